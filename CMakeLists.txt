@@ -1,0 +1,35 @@
+cmake_minimum_required(VERSION 3.25)
+project(hotfire VERSION 0.1.0 DESCRIPTION "Model-based fault detection for rocket-engine test benches" LANGUAGES CXX)
+
+option(HOTFIRE_SANITIZE "Build every project target with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(HOTFIRE_BUILD_TESTS "Build the unit and integration tests" ON)
+option(HOTFIRE_BUILD_BENCHMARKS "Build the Google Benchmark programs" ON)
+
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE RelWithDebInfo CACHE STRING "Build type" FORCE)
+endif()
+
+list(APPEND CMAKE_MODULE_PATH "${CMAKE_CURRENT_SOURCE_DIR}/cmake")
+include(HotfireTarget)
+
+find_package(absl REQUIRED CONFIG)
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(Protobuf 3.21 REQUIRED)
+
+add_subdirectory(proto)
+add_subdirectory(core)
+add_subdirectory(sim)
+add_subdirectory(eval)
+add_subdirectory(formats)
+add_subdirectory(clients)
+
+if(HOTFIRE_BUILD_TESTS)
+  find_package(GTest 1.12 REQUIRED CONFIG)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+
+if(HOTFIRE_BUILD_BENCHMARKS)
+  find_package(benchmark 1.7 REQUIRED CONFIG)
+  add_subdirectory(bench)
+endif()

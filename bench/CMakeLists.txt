@@ -1,0 +1,7 @@
+file(GLOB HOTFIRE_BENCH_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_benchmark.cc)
+foreach(source ${HOTFIRE_BENCH_SOURCES})
+  get_filename_component(name ${source} NAME_WE)
+  add_executable(${name} ${source})
+  hotfire_configure_target(${name})
+  target_link_libraries(${name} PRIVATE hotfire::core benchmark::benchmark benchmark::benchmark_main)
+endforeach()

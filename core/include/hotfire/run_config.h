@@ -1,0 +1,177 @@
+// Plain-struct configuration of a monitored test run: its channels and its detectors.
+//
+// These structs are what hotfire::core consumes. People write the same information as JSON files
+// read through the protobuf messages in proto/hotfire/v1/run_config.proto (the service carries the
+// very same messages); hotfire::formats converts those messages into these structs, so the engine
+// itself never sees protobuf.
+//
+// Units: every physical number here is SI (Pa, kg/s, s, K) unless a field's comment says
+// otherwise. Window lengths are in samples: conversions from seconds happen before, using
+// RunConfig::sample_rate_hz. Times are int64 nanoseconds on the recording's clock.
+//
+// Validation happens once, in RunMonitor::Create (run_monitor.h), which returns
+// InvalidArgumentError naming the offending field with its path, e.g.
+// "detectors[1].delta.theta_samples: must be >= 2, got 1". Nothing here is validated by itself.
+//
+// Value types; not thread-safe to mutate concurrently (plain data).
+#ifndef HOTFIRE_RUN_CONFIG_H_
+#define HOTFIRE_RUN_CONFIG_H_
+
+#include <cstdint>
+#include <string>
+#include <variant>
+#include <vector>
+
+namespace hotfire {
+
+// The part a channel plays in the water-circuit model of the paper (Eq. 1-6).
+enum class ChannelRole {
+  kOther = 0,           // any other measurement (vibration, voltage, ...): signal residuals, redlines
+  kInletPressure = 1,   // P1, upstream of the cooling section
+  kOutletPressure = 2,  // P2, in the cavity at the outlet of the section
+  kMassFlow = 3,        // q, measured at the outlet of the section
+  kTemperature = 4,     // water temperature
+};
+
+struct ChannelConfig {
+  std::string name;   // column name in recordings; unique within a run
+  std::string unit;   // see units.h for the accepted units; values are converted to SI on input
+  bool gauge = false; // pressure measured relative to ambient: RunConfig::ambient_pressure_pa is added
+  ChannelRole role = ChannelRole::kOther;
+};
+
+// Where a residual's reference value comes from.
+enum class ReferenceKind {
+  // Mean over the `reference_samples` samples that precede the current one (the current sample is
+  // not part of its own reference). The paper's "average over the latest time interval".
+  kRollingMean = 0,
+  // Mean over the first `reference_samples` valid samples after skipping `reference_skip_samples`
+  // valid samples, then frozen for the rest of the run (a calibration window).
+  kCalibrationMean = 1,
+};
+
+struct ReferenceConfig {
+  ReferenceKind kind = ReferenceKind::kRollingMean;
+  int64_t reference_samples = 1000;
+  int64_t reference_skip_samples = 0;  // kCalibrationMean only
+};
+
+// Residual r(t) = value(t) - reference(t) on any channel.
+struct SignalResidualConfig {
+  std::string channel;
+  ReferenceConfig reference;
+};
+
+// The client computed the residual itself and sends it as a channel; r(t) = value(t).
+struct PassthroughResidualConfig {
+  std::string channel;
+};
+
+// Recursive least squares for c in q = c * q^0.125 * sqrt(P1 - P2) (Eq. 5), with forgetting.
+// Residual r(t) = c_hat(t) - reference of c_hat (ReferenceConfig).
+struct RlsResidualConfig {
+  std::string inlet_pressure;   // P1 channel
+  std::string outlet_pressure;  // P2 channel; empty: P2 is the constant below (e.g. atmospheric)
+  double outlet_pressure_constant_pa = 101325.0;
+  std::string mass_flow;        // q channel
+  double forgetting_factor = 0.999;       // in (0, 1]; memory of about 1/(1-f) samples
+  double initial_c = 0.0;                 // 0: start from the first valid sample, c0 = q / phi
+  double initial_covariance = 1.0;        // P(0) on c, in (units of c)^2 scaled by phi^2
+  double min_regressor = 1e-6;            // excitation threshold on phi = q^0.125 sqrt(P1-P2)
+  double max_covariance = 1e3;            // the covariance is clamped to this bound (no wind-up)
+  ReferenceConfig reference;
+};
+
+// What the extended Kalman filter reports as its residual.
+enum class EkfResidualKind {
+  // The paper's residual: predicted outlet pressure (before the measurement update) minus the
+  // measured outlet pressure, in Pa.
+  kPredictionMinusMeasurement = 0,
+  // The same divided by the innovation's predicted standard deviation sqrt(S): unit-free, ~N(0,1).
+  kNormalizedInnovation = 1,
+  // d_hat(t) minus its reference (ReferenceConfig): the filter absorbs a slow leak into d.
+  kParameterDeviation = 2,
+};
+
+// Extended Kalman filter on x = [P2, d] with the dynamics of Eq. (6); inputs P1, q; measures P2.
+struct EkfResidualConfig {
+  std::string inlet_pressure;
+  std::string outlet_pressure;
+  std::string mass_flow;
+  double b = 0.0;                          // a^2 / V in 1/(m s), > 0
+  double initial_d = 0.0;                  // 0: from the first valid sample's steady state
+  double initial_p2_std_pa = 1e4;          // sqrt of P(0) on P2
+  double initial_d_relative_std = 0.1;     // sqrt of P(0) on d, relative to |d0|
+  double inlet_pressure_noise_pa = 100.0;  // std of the measured P1, carried through the model
+  double mass_flow_noise_kg_s = 0.005;     // std of the measured q, carried through the model
+  double outlet_pressure_noise_pa = 50.0;  // std of the P2 sensor: R = sigma^2
+  double p2_process_noise_pa = 10.0;       // extra std per sample on P2 (model error)
+  double d_relative_random_walk = 1e-5;    // std per sample of d's random walk, relative to |d0|
+  int substeps = 1;                        // implicit (backward-Euler) sub-steps per sample, >= 1
+  EkfResidualKind residual = EkfResidualKind::kPredictionMinusMeasurement;
+  ReferenceConfig reference;               // kParameterDeviation only
+};
+
+// A fixed redline on one channel: the baseline every comparison includes. Limits are in the
+// channel's own unit, as benches write them. A NaN limit is "no limit on that side".
+struct RedlineConfig {
+  std::string channel;
+  double low;
+  double high;
+};
+
+enum class DeltaMethod {
+  kStandardDeviation = 0,  // Eq. (8)-(9): t_det * population std of the window about its mean
+  kMaxAbs = 1,             // Eq. (10)-(11): t_det * max |r| over the window
+  kFixed = 2,              // a constant delta (the classical CUSUM): fixed_delta
+};
+
+struct DeltaConfig {
+  DeltaMethod method = DeltaMethod::kStandardDeviation;
+  int64_t theta_samples = 500;  // window length theta, >= 2
+  double t_det = 3.0;           // > 0
+  double alpha = 0.97;          // first-order filter of delta, in [0, 1)
+  double fixed_delta = 0.0;     // kFixed only, > 0
+  // Beyond the paper; each off by default so that the defaults reproduce it.
+  int64_t guard_samples = 0;        // the window ends this many samples before the current one
+  double floor = 0.0;               // delta_min: delta used = max(delta, floor)
+  bool freeze_while_flagged = false;  // hold delta while a flag is up ...
+  int64_t holdoff_samples = 0;        // ... and for this many samples after it drops
+  int64_t calibration_samples = 0;    // > 0: learn delta over this many samples after warm-up, then freeze
+};
+
+struct CusumConfig {
+  double lambda = 2.0;                  // decision S > lambda * delta, > 0
+  bool restart_after_detection = false; // Page's CUSUM: sums restart at 0 after a flagged sample
+  int64_t episode_merge_gap_ns = 0;     // flagged runs closer than this form one alarm episode
+};
+
+struct DetectorConfig {
+  std::string name;  // unique within a run; [A-Za-z0-9_.-], at most 64 characters
+  std::variant<SignalResidualConfig, PassthroughResidualConfig, RlsResidualConfig,
+               EkfResidualConfig, RedlineConfig>
+      kind;
+  DeltaConfig delta;   // unused by redlines
+  CusumConfig cusum;   // a redline uses only episode_merge_gap_ns
+};
+
+// A commanded change of arming at a time: from the first sample with time >= t_ns on, the
+// detector (or every detector when `detector` is empty) is armed or disarmed.
+struct ArmingCommand {
+  int64_t t_ns = 0;
+  std::string detector;
+  bool armed = true;
+};
+
+struct RunConfig {
+  std::string run_id;
+  double sample_rate_hz = 1000.0;           // nominal; converts seconds into samples
+  double ambient_pressure_pa = 101325.0;    // added to gauge pressures
+  std::vector<ChannelConfig> channels;
+  std::vector<DetectorConfig> detectors;
+  std::vector<ArmingCommand> arming;        // applied in time order
+};
+
+}  // namespace hotfire
+
+#endif  // HOTFIRE_RUN_CONFIG_H_

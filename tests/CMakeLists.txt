@@ -1,0 +1,31 @@
+include(GoogleTest)
+
+# One GoogleTest executable per *_test.cc file in DIR, linked against LIBS.
+function(hotfire_add_tests dir)
+  foreach(lib ${ARGN})
+    if(NOT TARGET ${lib})
+      return()
+    endif()
+  endforeach()
+  file(GLOB test_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/*_test.cc)
+  foreach(source ${test_sources})
+    get_filename_component(name ${source} NAME_WE)
+    set(target ${dir}_${name})
+    add_executable(${target} ${source})
+    hotfire_configure_target(${target})
+    target_link_libraries(${target} PRIVATE ${ARGN} GTest::gtest GTest::gmock GTest::gtest_main)
+    target_compile_definitions(${target} PRIVATE
+      HOTFIRE_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+      HOTFIRE_CLI_PATH="$<$<TARGET_EXISTS:hotfire>:$<TARGET_FILE:hotfire>>")
+    if(TARGET hotfire)
+      add_dependencies(${target} hotfire)
+    endif()
+    gtest_discover_tests(${target} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 900)
+  endforeach()
+endfunction()
+
+hotfire_add_tests(core hotfire::core)
+hotfire_add_tests(sim hotfire::sim hotfire::core)
+hotfire_add_tests(eval hotfire::eval hotfire::core)
+hotfire_add_tests(formats hotfire::formats hotfire::core hotfire::proto)
+hotfire_add_tests(cli hotfire::formats hotfire::core hotfire::eval)
