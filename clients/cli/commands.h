@@ -1,0 +1,20 @@
+// The subcommands of the `hotfire` command-line tool. Each returns the process exit code:
+// 0 on success, 1 on a failure it has reported on stderr, 2 on a usage error.
+//
+// main() has already parsed the flags (absl::ParseCommandLine); `args` are the positional
+// arguments that follow the subcommand's name.
+#ifndef HOTFIRE_CLIENTS_CLI_COMMANDS_H_
+#define HOTFIRE_CLIENTS_CLI_COMMANDS_H_
+
+#include <string>
+#include <vector>
+
+namespace hotfire::cli {
+
+int SimulateCommand(const std::vector<std::string>& args);  // simulate_command.cc
+int DetectCommand(const std::vector<std::string>& args);    // detect_command.cc
+int EvaluateCommand(const std::vector<std::string>& args);  // evaluate_command.cc
+
+}  // namespace hotfire::cli
+
+#endif  // HOTFIRE_CLIENTS_CLI_COMMANDS_H_
