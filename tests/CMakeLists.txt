@@ -14,10 +14,9 @@ function(hotfire_add_tests dir)
     add_executable(${target} ${source})
     hotfire_configure_target(${target})
     target_link_libraries(${target} PRIVATE ${ARGN} GTest::gtest GTest::gmock GTest::gtest_main)
-    target_compile_definitions(${target} PRIVATE
-      HOTFIRE_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
-      HOTFIRE_CLI_PATH="$<$<TARGET_EXISTS:hotfire>:$<TARGET_FILE:hotfire>>")
-    if(TARGET hotfire)
+    target_compile_definitions(${target} PRIVATE HOTFIRE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+    if(dir STREQUAL "cli")  # end-to-end tests run the real `hotfire` program
+      target_compile_definitions(${target} PRIVATE HOTFIRE_CLI_PATH="$<TARGET_FILE:hotfire>")
       add_dependencies(${target} hotfire)
     endif()
     gtest_discover_tests(${target} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 900)
