@@ -1,6 +1,7 @@
 #include "hotfire/units.h"
 
 #include <array>
+#include <string>
 
 #include "absl/status/status.h"
 #include "absl/strings/str_cat.h"
@@ -40,10 +41,13 @@ absl::StatusOr<UnitConversion> ParseUnit(std::string_view unit) {
   for (const UnitEntry& entry : kUnits) {
     if (entry.name == unit) return entry.conversion;
   }
+  // Debian's Abseil is built with its own absl::string_view, not std::string_view: convert.
   std::string accepted;
-  for (const UnitEntry& entry : kUnits) absl::StrAppend(&accepted, accepted.empty() ? "" : ", ", entry.name);
-  return absl::InvalidArgumentError(
-      absl::StrCat("unknown unit '", unit, "' (accepted: ", accepted, ", or empty for none)"));
+  for (const UnitEntry& entry : kUnits) {
+    absl::StrAppend(&accepted, accepted.empty() ? "" : ", ", absl::string_view(entry.name.data(), entry.name.size()));
+  }
+  return absl::InvalidArgumentError(absl::StrCat("unknown unit '", std::string(unit),
+                                                 "' (accepted: ", accepted, ", or empty for none)"));
 }
 
 std::string_view QuantityName(Quantity quantity) {
