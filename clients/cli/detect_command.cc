@@ -1,0 +1,164 @@
+// hotfire detect: run a configuration's detectors over a CSV recording.
+//
+// Writes <out_dir>/outputs.csv (every sample's outputs for every detector, numbers in shortest
+// round-trip form so two runs compare bit for bit) and <out_dir>/episodes.csv (the alarm
+// episodes), then prints a summary per detector. Nothing partial is written on an error.
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "absl/flags/flag.h"
+#include "absl/status/status.h"
+#include "absl/status/statusor.h"
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
+#include "cli_flags.h"
+#include "commands.h"
+#include "hotfire/formats/episodes_csv.h"
+#include "hotfire/formats/outputs_csv.h"
+#include "hotfire/formats/recording_csv.h"
+#include "hotfire/formats/run_config_json.h"
+#include "hotfire/run_monitor.h"
+
+ABSL_FLAG(std::string, detect_outputs, "", "path of the per-sample outputs CSV (default <out_dir>/outputs.csv)");
+
+namespace hotfire::cli {
+namespace {
+
+struct DetectResult {
+  std::vector<std::string> detector_names;
+  std::vector<formats::AlarmEpisode> episodes;
+  std::vector<int64_t> input_faults;  // per detector, all kinds together
+  std::vector<int64_t> flagged_samples;
+};
+
+// Maps each configured channel to its column in the recording.
+absl::StatusOr<std::vector<int>> MapChannels(const RunConfig& config, const Recording& recording,
+                                             const std::string& recording_path, const std::string& config_path) {
+  std::vector<int> columns;
+  for (size_t c = 0; c < config.channels.size(); ++c) {
+    const int column = recording.ChannelIndex(config.channels[c].name);
+    if (column < 0) {
+      std::string names;
+      for (const std::string& n : recording.channel_names) absl::StrAppend(&names, names.empty() ? "" : ", ", n);
+      return absl::InvalidArgumentError(absl::StrCat(recording_path, ":1: no column '", config.channels[c].name,
+                                                     "' for channels[", c, "] of ", config_path,
+                                                     " (columns: ", names, ")"));
+    }
+    columns.push_back(column);
+  }
+  return columns;
+}
+
+absl::StatusOr<DetectResult> Detect(const std::string& recording_path, const std::string& config_path,
+                                    const std::string& outputs_path, bool quiet) {
+  absl::StatusOr<RunConfig> config = formats::ReadRunConfigJson(config_path);
+  if (!config.ok()) return config.status();
+  absl::StatusOr<RunMonitor> monitor = RunMonitor::Create(*config);
+  if (!monitor.ok()) return absl::InvalidArgumentError(absl::StrCat(config_path, ": ", monitor.status().message()));
+  if (!quiet) std::fprintf(stderr, "reading %s\n", recording_path.c_str());
+  absl::StatusOr<Recording> recording = formats::ReadRecordingCsv(recording_path);
+  if (!recording.ok()) return recording.status();
+  absl::StatusOr<std::vector<int>> columns = MapChannels(*config, *recording, recording_path, config_path);
+  if (!columns.ok()) return columns.status();
+
+  formats::OutputColumnsSpec spec;
+  for (int d = 0; d < monitor->detector_count(); ++d) {
+    spec.detector_names.push_back(monitor->detector(d).name());
+    spec.flag_names.emplace_back(monitor->detector(d).flag_names().s1, monitor->detector(d).flag_names().s2);
+  }
+  absl::StatusOr<formats::OutputsCsvWriter> writer = formats::OutputsCsvWriter::Open(outputs_path, spec);
+  if (!writer.ok()) return writer.status();
+
+  const int detectors = monitor->detector_count();
+  std::vector<double> raw(columns->size());
+  std::vector<DetectorOutput> outputs(detectors);
+  std::vector<AlarmEvent> events;
+  DetectResult result;
+  result.flagged_samples.assign(detectors, 0);
+  const int64_t n = recording->size();
+  const auto start = std::chrono::steady_clock::now();
+  int last_percent = -1;
+  for (int64_t i = 0; i < n; ++i) {
+    for (size_t c = 0; c < columns->size(); ++c) raw[c] = recording->columns[(*columns)[c]][i];
+    monitor->Step(recording->time_ns[i], raw, outputs, &events);
+    writer->Append(recording->time_ns[i], outputs);
+    for (int d = 0; d < detectors; ++d) result.flagged_samples[d] += outputs[d].flag_s1 || outputs[d].flag_s2;
+    if (!quiet && (i & 0x3fff) == 0) {
+      const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+      const int percent = static_cast<int>(100 * i / n);
+      if (elapsed > 1.0 && percent != last_percent) {
+        std::fprintf(stderr, "\rdetect: %3d%% (%lld of %lld samples)", percent, static_cast<long long>(i),
+                     static_cast<long long>(n));
+        last_percent = percent;
+      }
+    }
+  }
+  if (last_percent >= 0) std::fprintf(stderr, "\rdetect: 100%% (%lld samples)          \n", static_cast<long long>(n));
+  monitor->Finish(&events);
+  if (absl::Status s = writer->Commit(); !s.ok()) return s;
+
+  for (const AlarmEvent& e : events) {
+    if (e.kind != AlarmEvent::Kind::kCleared) continue;
+    const Detector& d = monitor->detector(e.detector);
+    result.episodes.push_back({d.name(), e.direction,
+                               e.direction == FlagDirection::kS1 ? d.flag_names().s1 : d.flag_names().s2,
+                               e.start_ns, e.end_ns});
+  }
+  std::stable_sort(result.episodes.begin(), result.episodes.end(),
+                   [](const formats::AlarmEpisode& a, const formats::AlarmEpisode& b) { return a.start_ns < b.start_ns; });
+  for (int d = 0; d < detectors; ++d) {
+    int64_t faults = 0;
+    for (int k = 1; k < kInputFaultCount; ++k) faults += monitor->detector(d).input_fault_count(static_cast<InputFault>(k));
+    result.input_faults.push_back(faults);
+    result.detector_names.push_back(monitor->detector(d).name());
+  }
+  return result;
+}
+
+}  // namespace
+
+int DetectCommand(const std::vector<std::string>& args) {
+  if (!args.empty()) {
+    std::fprintf(stderr, "hotfire detect: unexpected argument '%s'\n", args[0].c_str());
+    return 2;
+  }
+  const std::string recording = absl::GetFlag(FLAGS_recording);
+  const std::string config = absl::GetFlag(FLAGS_config);
+  const std::string out_dir = absl::GetFlag(FLAGS_out_dir);
+  std::string outputs = absl::GetFlag(FLAGS_detect_outputs);
+  std::string episodes = absl::GetFlag(FLAGS_episodes);
+  if (recording.empty() || config.empty() || (out_dir.empty() && (outputs.empty() || episodes.empty()))) {
+    std::fprintf(stderr,
+                 "hotfire detect: --recording, --config and --out_dir (or --detect_outputs and --episodes) are "
+                 "required\n");
+    return 2;
+  }
+  if (outputs.empty()) outputs = out_dir + "/outputs.csv";
+  if (episodes.empty()) episodes = out_dir + "/episodes.csv";
+  absl::StatusOr<DetectResult> result = Detect(recording, config, outputs, absl::GetFlag(FLAGS_quiet));
+  if (!result.ok()) {
+    std::fprintf(stderr, "hotfire detect: %s\n", std::string(result.status().message()).c_str());
+    return 1;
+  }
+  if (absl::Status s = formats::WriteEpisodesCsv(result->episodes, episodes); !s.ok()) {
+    std::remove(outputs.c_str());  // the two files go together
+    std::fprintf(stderr, "hotfire detect: %s\n", std::string(s.message()).c_str());
+    return 1;
+  }
+  std::printf("%-28s %9s %16s %15s\n", "detector", "episodes", "flagged_samples", "invalid_inputs");
+  for (size_t d = 0; d < result->detector_names.size(); ++d) {
+    const std::string& name = result->detector_names[d];
+    const auto count = std::count_if(result->episodes.begin(), result->episodes.end(),
+                                     [&name](const formats::AlarmEpisode& e) { return e.detector == name; });
+    std::printf("%-28s %9lld %16lld %15lld\n", name.c_str(), static_cast<long long>(count),
+                static_cast<long long>(result->flagged_samples[d]), static_cast<long long>(result->input_faults[d]));
+  }
+  std::printf("wrote %s and %s (%zu episodes)\n", outputs.c_str(), episodes.c_str(), result->episodes.size());
+  return 0;
+}
+
+}  // namespace hotfire::cli

@@ -1,0 +1,168 @@
+#include "hotfire/detector.h"
+
+#include <utility>
+
+#include "absl/status/status.h"
+#include "absl/strings/str_cat.h"
+
+namespace hotfire {
+namespace {
+
+bool ValidNameCharacter(char c) {
+  return (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') || c == '_' || c == '.' ||
+         c == '-';
+}
+
+// Builds the residual generator of `config`; the kind's field name is appended to `field`.
+absl::StatusOr<std::variant<SignalResidual, PassthroughResidual, RlsResidual, EkfResidual, Redline>> MakeGenerator(
+    const DetectorConfig& config, const RunChannels& channels, const std::string& field) {
+  using Result = absl::StatusOr<std::variant<SignalResidual, PassthroughResidual, RlsResidual, EkfResidual, Redline>>;
+  struct Visitor {
+    const RunChannels& channels;
+    const std::string& field;
+    template <typename Generator>
+    static Result Wrap(absl::StatusOr<Generator> generator) {
+      if (!generator.ok()) return generator.status();
+      return *std::move(generator);
+    }
+    Result operator()(const SignalResidualConfig& c) const {
+      return Wrap(SignalResidual::Create(c, channels, field + ".signal"));
+    }
+    Result operator()(const PassthroughResidualConfig& c) const {
+      return Wrap(PassthroughResidual::Create(c, channels, field + ".passthrough"));
+    }
+    Result operator()(const RlsResidualConfig& c) const { return Wrap(RlsResidual::Create(c, channels, field + ".rls")); }
+    Result operator()(const EkfResidualConfig& c) const { return Wrap(EkfResidual::Create(c, channels, field + ".ekf")); }
+    Result operator()(const RedlineConfig& c) const { return Wrap(Redline::Create(c, channels, field + ".redline")); }
+  };
+  return std::visit(Visitor{channels, field}, config.kind);
+}
+
+}  // namespace
+
+absl::StatusOr<Detector> Detector::Create(const DetectorConfig& config, int index, const RunChannels& channels,
+                                          std::string_view field) {
+  const std::string path(field);
+  if (config.name.empty()) return absl::InvalidArgumentError(absl::StrCat(path, ".name: must not be empty"));
+  if (config.name.size() > kMaxNameLength) {
+    return absl::InvalidArgumentError(
+        absl::StrCat(path, ".name: at most ", kMaxNameLength, " characters, got ", config.name.size()));
+  }
+  for (char c : config.name) {
+    if (!ValidNameCharacter(c)) {
+      return absl::InvalidArgumentError(
+          absl::StrCat(path, ".name: '", config.name, "' may only hold letters, digits, '_', '.' and '-'"));
+    }
+  }
+  absl::StatusOr<Generator> generator = MakeGenerator(config, channels, path);
+  if (!generator.ok()) return generator.status();
+  std::optional<AdaptiveDelta> delta;
+  std::optional<Cusum> cusum;
+  const bool is_redline = std::holds_alternative<Redline>(*generator);
+  if (!is_redline) {
+    absl::StatusOr<AdaptiveDelta> d = AdaptiveDelta::Create(config.delta);
+    if (!d.ok()) return absl::InvalidArgumentError(absl::StrCat(path, ".delta.", d.status().message()));
+    delta = *std::move(d);
+  }
+  // A redline uses only the merge gap of its CUSUM settings; validate them all the same.
+  absl::StatusOr<Cusum> c = Cusum::Create(config.cusum);
+  if (!c.ok()) return absl::InvalidArgumentError(absl::StrCat(path, ".cusum.", c.status().message()));
+  if (!is_redline) cusum = *std::move(c);
+  return Detector(config.name, *std::move(generator), std::move(delta), std::move(cusum), index,
+                  config.cusum.episode_merge_gap_ns);
+}
+
+Detector::Detector(std::string name, Generator generator, std::optional<AdaptiveDelta> delta,
+                   std::optional<Cusum> cusum, int index, int64_t merge_gap_ns)
+    : name_(std::move(name)),
+      generator_(std::move(generator)),
+      delta_(std::move(delta)),
+      cusum_(std::move(cusum)),
+      flag_names_(std::visit([](const auto& g) { return g.flag_names(); }, generator_)),
+      s1_episodes_(index, FlagDirection::kS1, merge_gap_ns),
+      s2_episodes_(index, FlagDirection::kS2, merge_gap_ns) {}
+
+DetectorOutput Detector::HeldOutput(InputFault fault) {
+  ++input_faults_[static_cast<int>(fault)];
+  DetectorOutput out;
+  out.state = DetectorState::kInputInvalid;
+  out.input_fault = fault;
+  out.delta = last_delta_;
+  if (cusum_) {
+    out.s1 = cusum_->s1();
+    out.s2 = cusum_->s2();
+  }
+  return out;
+}
+
+DetectorOutput Detector::Refuse(InputFault fault) { return HeldOutput(fault); }
+
+DetectorOutput Detector::StepRedline(const Redline& redline, const SampleView& sample) {
+  const RedlineStep step = redline.Step(sample);
+  if (step.fault != InputFault::kNone) return HeldOutput(step.fault);
+  DetectorOutput out;
+  out.residual = step.value;
+  out.estimate = step.value;
+  out.state = armed_ ? DetectorState::kMonitoring : DetectorState::kDisarmed;
+  out.flag_s1 = armed_ && step.above_high;
+  out.flag_s2 = armed_ && step.below_low;
+  return out;
+}
+
+DetectorOutput Detector::Step(const SampleView& sample, std::vector<AlarmEvent>* events) {
+  DetectorOutput out;
+  if (const Redline* redline = std::get_if<Redline>(&generator_)) {
+    out = StepRedline(*redline, sample);
+    if (out.state == DetectorState::kInputInvalid) return out;
+  } else {
+    const ResidualSample r = std::visit(
+        [&sample](auto& g) -> ResidualSample {
+          if constexpr (std::is_same_v<std::decay_t<decltype(g)>, Redline>) {
+            return {};  // unreachable: handled above
+          } else {
+            return g.Step(sample);
+          }
+        },
+        generator_);
+    if (r.fault != InputFault::kNone) {
+      out = HeldOutput(r.fault);
+      out.estimate = r.estimate;
+      return out;
+    }
+    out.estimate = r.estimate;
+    out.nis = r.nis;
+    out.covariance = r.covariance;
+    out.residual = r.residual;
+    out.state = DetectorState::kWarmingUp;
+    if (r.available) {
+      const DeltaStep d = delta_->Step(r.residual, flagged_previous_);
+      if (d.ready) {
+        out.delta = d.delta;
+        out.delta_at_floor = d.at_floor;
+        last_delta_ = d.delta;
+        if (d.calibrating || !armed_) {
+          out.state = d.calibrating ? DetectorState::kCalibrating : DetectorState::kDisarmed;
+          cusum_->Reset();
+        } else {
+          const CusumStep c = cusum_->Step(r.residual, d.delta);
+          out.state = DetectorState::kMonitoring;
+          out.s1 = c.s1;
+          out.s2 = c.s2;
+          out.flag_s1 = c.flag_s1;
+          out.flag_s2 = c.flag_s2;
+        }
+      }
+    }
+  }
+  flagged_previous_ = out.flag_s1 || out.flag_s2;
+  s1_episodes_.Step(sample.t_ns, out.flag_s1, events);
+  s2_episodes_.Step(sample.t_ns, out.flag_s2, events);
+  return out;
+}
+
+void Detector::Finish(int64_t t_ns, std::vector<AlarmEvent>* events) {
+  s1_episodes_.Finish(t_ns, events);
+  s2_episodes_.Finish(t_ns, events);
+}
+
+}  // namespace hotfire

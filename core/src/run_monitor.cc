@@ -1,0 +1,123 @@
+#include "hotfire/run_monitor.h"
+
+#include <algorithm>
+#include <cmath>
+#include <utility>
+
+#include "absl/status/status.h"
+#include "absl/strings/str_cat.h"
+
+namespace hotfire {
+
+absl::StatusOr<RunMonitor> RunMonitor::Create(RunConfig config) {
+  if (!std::isfinite(config.sample_rate_hz) || config.sample_rate_hz <= 0 || config.sample_rate_hz > 1e6) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("sample_rate_hz: must be in (0, 1e6], got ", config.sample_rate_hz));
+  }
+  absl::StatusOr<RunChannels> channels = RunChannels::Create(config);
+  if (!channels.ok()) return channels.status();
+  if (config.detectors.empty()) return absl::InvalidArgumentError("detectors: a run needs at least one detector");
+  if (config.detectors.size() > static_cast<size_t>(kMaxDetectors)) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("detectors: at most ", kMaxDetectors, " detectors, got ", config.detectors.size()));
+  }
+  std::vector<Detector> detectors;
+  detectors.reserve(config.detectors.size());
+  for (size_t i = 0; i < config.detectors.size(); ++i) {
+    const std::string field = absl::StrCat("detectors[", i, "]");
+    for (size_t j = 0; j < i; ++j) {
+      if (config.detectors[j].name == config.detectors[i].name) {
+        return absl::InvalidArgumentError(absl::StrCat(field, ".name: '", config.detectors[i].name,
+                                                       "' is already the name of detectors[", j, "]"));
+      }
+    }
+    absl::StatusOr<Detector> detector = Detector::Create(config.detectors[i], static_cast<int>(i), *channels, field);
+    if (!detector.ok()) return detector.status();
+    detectors.push_back(*std::move(detector));
+  }
+  if (config.arming.size() > static_cast<size_t>(kMaxArmingCommands)) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("arming: at most ", kMaxArmingCommands, " commands, got ", config.arming.size()));
+  }
+  std::vector<ScheduledArming> schedule;
+  for (size_t i = 0; i < config.arming.size(); ++i) {
+    const ArmingCommand& command = config.arming[i];
+    int index = -1;
+    if (!command.detector.empty()) {
+      for (size_t d = 0; d < detectors.size(); ++d) {
+        if (detectors[d].name() == command.detector) index = static_cast<int>(d);
+      }
+      if (index < 0) {
+        return absl::InvalidArgumentError(
+            absl::StrCat("arming[", i, "].detector: no detector named '", command.detector, "'"));
+      }
+    }
+    schedule.push_back({command.t_ns, index, command.armed});
+  }
+  std::stable_sort(schedule.begin(), schedule.end(),
+                   [](const ScheduledArming& a, const ScheduledArming& b) { return a.t_ns < b.t_ns; });
+  return RunMonitor(std::move(config), *std::move(channels), std::move(detectors), std::move(schedule));
+}
+
+RunMonitor::RunMonitor(RunConfig config, RunChannels channels, std::vector<Detector> detectors,
+                       std::vector<ScheduledArming> schedule)
+    : config_(std::move(config)),
+      channels_(std::move(channels)),
+      detectors_(std::move(detectors)),
+      schedule_(std::move(schedule)),
+      si_(channels_.size(), 0.0),
+      raw_(channels_.size(), 0.0) {}
+
+void RunMonitor::SetArmed(int detector, bool armed) {
+  if (detector == -1) {
+    for (Detector& d : detectors_) d.SetArmed(armed);
+  } else if (detector >= 0 && detector < detector_count()) {
+    detectors_[detector].SetArmed(armed);
+  }
+}
+
+void RunMonitor::Step(int64_t t_ns, std::span<const double> raw, std::span<DetectorOutput> outputs,
+                      std::vector<AlarmEvent>* events) {
+  if (samples_ > 0 && t_ns <= last_t_ns_) {
+    for (int d = 0; d < detector_count(); ++d) outputs[d] = detectors_[d].Refuse(InputFault::kTimeNotIncreasing);
+    return;
+  }
+  while (next_arming_ < schedule_.size() && schedule_[next_arming_].t_ns <= t_ns) {
+    SetArmed(schedule_[next_arming_].detector, schedule_[next_arming_].armed);
+    ++next_arming_;
+  }
+  channels_.ToSi(raw, si_);
+  SampleView sample;
+  sample.t_ns = t_ns;
+  sample.dt_s = samples_ > 0 ? static_cast<double>(t_ns - last_t_ns_) * 1e-9 : 1.0 / config_.sample_rate_hz;
+  sample.si = si_;
+  for (int d = 0; d < detector_count(); ++d) outputs[d] = detectors_[d].Step(sample, events);
+  last_t_ns_ = t_ns;
+  ++samples_;
+}
+
+void RunMonitor::StepBatch(std::span<const int64_t> t_ns, std::span<const std::span<const double>> columns,
+                           std::vector<DetectorOutput>* outputs, std::vector<AlarmEvent>* events) {
+  const size_t first = outputs->size();
+  outputs->resize(first + t_ns.size() * detectors_.size());
+  for (size_t i = 0; i < t_ns.size(); ++i) {
+    for (size_t c = 0; c < raw_.size(); ++c) raw_[c] = columns[c][i];
+    Step(t_ns[i], raw_, std::span<DetectorOutput>(outputs->data() + first + i * detectors_.size(), detectors_.size()),
+         events);
+  }
+}
+
+void RunMonitor::Finish(std::vector<AlarmEvent>* events) {
+  if (finished_) return;
+  finished_ = true;
+  for (Detector& d : detectors_) d.Finish(last_t_ns_, events);
+}
+
+int RunMonitor::DetectorIndex(std::string_view name) const {
+  for (int d = 0; d < detector_count(); ++d) {
+    if (detectors_[d].name() == name) return d;
+  }
+  return -1;
+}
+
+}  // namespace hotfire
