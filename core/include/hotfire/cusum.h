@@ -1,0 +1,56 @@
+// The two-sided CUSUM test of the paper, Eq. (7), with the decision rule S > lambda * delta.
+//
+// Units: the sums S1, S2 and delta are in the residual's unit (Pa, units of c, ...); lambda is a
+// pure number.
+//
+// A value type: Step touches only *this, never allocates and never fails. Not thread-safe: one
+// owner steps an instance; copies are independent.
+//
+// Conventions:
+// - Eq. (7): S1(t) = max(S1(t-1) + r(t) - delta(t), 0), S2(t) = max(S2(t-1) - r(t) - delta(t), 0);
+//   flag_s1 = S1(t) > lambda * delta(t), flag_s2 = S2(t) > lambda * delta(t) (strict).
+//   Evaluated left to right in double, (S1 + r) - delta and (S2 - r) - delta, so that results
+//   are bit-for-bit reproducible; a sum that is not > 0 is stored as +0.0.
+// - restart_after_detection (Page's CUSUM): after a flagged sample the flagged direction's sum
+//   restarts at 0 for the next sample; the step still reports the sum that made the decision.
+// - A non-finite r or delta (the caller should never pass one) leaves the sums unchanged and
+//   raises no flag: the output is the current sums with both flags down.
+#ifndef HOTFIRE_CUSUM_H_
+#define HOTFIRE_CUSUM_H_
+
+#include "absl/status/statusor.h"
+#include "hotfire/run_config.h"
+
+namespace hotfire {
+
+struct CusumStep {
+  double s1, s2;
+  bool flag_s1, flag_s2;
+};
+
+class Cusum {
+ public:
+  // lambda > 0 and finite; episode_merge_gap_ns >= 0. InvalidArgumentError whose message starts
+  // with the field name relative to CusumConfig ("lambda: must be > 0 and finite, got 0").
+  static absl::StatusOr<Cusum> Create(const CusumConfig& config);
+
+  // Eq. (7) with the decision rule; see the conventions above.
+  CusumStep Step(double r, double delta);
+
+  void Reset();  // both sums to 0
+
+  double s1() const { return s1_; }
+  double s2() const { return s2_; }
+  const CusumConfig& config() const { return config_; }
+
+ private:
+  explicit Cusum(const CusumConfig& config) : config_(config) {}
+
+  CusumConfig config_;
+  double s1_ = 0.0;
+  double s2_ = 0.0;
+};
+
+}  // namespace hotfire
+
+#endif  // HOTFIRE_CUSUM_H_
