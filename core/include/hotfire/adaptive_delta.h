@@ -18,8 +18,9 @@
 //   theta) about the window's own mean, Eq. (8). kMaxAbs: raw(t) = t_det * max |r| over the
 //   window, Eq. (10). kFixed: delta = fixed_delta from the first sample on (ready at once; theta,
 //   guard and alpha unused).
-// - The filter starts at the first raw value, then delta(t) = alpha*delta(t-1) +
-//   (1-alpha)*raw(t), Eq. (9) and (11).
+// - The filter starts at the first raw value (on the first ready sample, whatever the flags),
+//   then delta(t) = alpha*delta(t-1) + (1-alpha)*raw(t), Eq. (9) and (11), evaluated in that
+//   order in double.
 // - Floor: the delta used is max(filtered, floor); the filter keeps the unfloored value;
 //   at_floor when floor > 0 and filtered < floor.
 // - freeze_while_flagged: on a sample whose previous sample had a flag up, and on the
