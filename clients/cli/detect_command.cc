@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
+#include <optional>
 #include <string>
 #include <utility>
 #include <vector>
@@ -23,7 +24,9 @@
 #include "hotfire/formats/run_config_json.h"
 #include "hotfire/run_monitor.h"
 
-ABSL_FLAG(std::string, detect_outputs, "", "path of the per-sample outputs CSV (default <out_dir>/outputs.csv)");
+ABSL_FLAG(std::string, detect_outputs, "",
+          "path of the per-sample outputs CSV (default <out_dir>/outputs.csv); 'none' writes no outputs, only the "
+          "episodes (for parameter sweeps)");
 
 namespace hotfire::cli {
 namespace {
@@ -70,8 +73,12 @@ absl::StatusOr<DetectResult> Detect(const std::string& recording_path, const std
     spec.detector_names.push_back(monitor->detector(d).name());
     spec.flag_names.emplace_back(monitor->detector(d).flag_names().s1, monitor->detector(d).flag_names().s2);
   }
-  absl::StatusOr<formats::OutputsCsvWriter> writer = formats::OutputsCsvWriter::Open(outputs_path, spec);
-  if (!writer.ok()) return writer.status();
+  std::optional<formats::OutputsCsvWriter> writer;
+  if (outputs_path != "none") {
+    absl::StatusOr<formats::OutputsCsvWriter> opened = formats::OutputsCsvWriter::Open(outputs_path, spec);
+    if (!opened.ok()) return opened.status();
+    writer.emplace(*std::move(opened));
+  }
 
   const int detectors = monitor->detector_count();
   std::vector<double> raw(columns->size());
@@ -85,7 +92,7 @@ absl::StatusOr<DetectResult> Detect(const std::string& recording_path, const std
   for (int64_t i = 0; i < n; ++i) {
     for (size_t c = 0; c < columns->size(); ++c) raw[c] = recording->columns[(*columns)[c]][i];
     monitor->Step(recording->time_ns[i], raw, outputs, &events);
-    writer->Append(recording->time_ns[i], outputs);
+    if (writer) writer->Append(recording->time_ns[i], outputs);
     for (int d = 0; d < detectors; ++d) result.flagged_samples[d] += outputs[d].flag_s1 || outputs[d].flag_s2;
     if (!quiet && (i & 0x3fff) == 0) {
       const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
@@ -99,7 +106,9 @@ absl::StatusOr<DetectResult> Detect(const std::string& recording_path, const std
   }
   if (last_percent >= 0) std::fprintf(stderr, "\rdetect: 100%% (%lld samples)          \n", static_cast<long long>(n));
   monitor->Finish(&events);
-  if (absl::Status s = writer->Commit(); !s.ok()) return s;
+  if (writer) {
+    if (absl::Status s = writer->Commit(); !s.ok()) return s;
+  }
 
   for (const AlarmEvent& e : events) {
     if (e.kind != AlarmEvent::Kind::kCleared) continue;
@@ -145,7 +154,7 @@ int DetectCommand(const std::vector<std::string>& args) {
     return 1;
   }
   if (absl::Status s = formats::WriteEpisodesCsv(result->episodes, episodes); !s.ok()) {
-    std::remove(outputs.c_str());  // the two files go together
+    if (outputs != "none") std::remove(outputs.c_str());  // the two files go together
     std::fprintf(stderr, "hotfire detect: %s\n", std::string(s.message()).c_str());
     return 1;
   }

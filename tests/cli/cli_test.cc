@@ -1,0 +1,128 @@
+// End-to-end tests of the `hotfire` program: real processes, real files.
+#include <sys/wait.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+namespace {
+
+namespace fs = std::filesystem;
+using ::testing::HasSubstr;
+
+const std::string kCli = HOTFIRE_CLI_PATH;
+const std::string kSource = HOTFIRE_SOURCE_DIR;
+
+struct Result {
+  int exit_code;
+  std::string out;
+  std::string err;
+};
+
+std::string ReadFile(const fs::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+class CliTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() /
+           ("hotfire_cli_" + std::to_string(::getpid()) + "_" +
+            ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+
+  Result Run(const std::string& args) {
+    const fs::path out = dir_ / "stdout.txt", err = dir_ / "stderr.txt";
+    const std::string command = kCli + " " + args + " >" + out.string() + " 2>" + err.string();
+    const int status = std::system(command.c_str());
+    return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, ReadFile(out), ReadFile(err)};
+  }
+
+  fs::path dir_;
+};
+
+const std::string kReferenceRecording = kSource + "/tests/data/reference_run/recording.csv";
+const std::string kReferenceLabels = kSource + "/tests/data/reference_run/labels.csv";
+const std::string kReferenceConfig = kSource + "/configs/reference_run.json";
+
+TEST_F(CliTest, DetectOnTheReferenceRunWritesTheSameBytesTwice) {
+  ASSERT_TRUE(fs::exists(kReferenceRecording));
+  for (const char* run : {"a", "b"}) {
+    const Result r = Run("detect --quiet --recording " + kReferenceRecording + " --config " + kReferenceConfig +
+                         " --out_dir " + (dir_ / run).string());
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+  }
+  const std::string a = ReadFile(dir_ / "a" / "outputs.csv");
+  EXPECT_GT(a.size(), 1'000'000u);  // 60 000 rows of outputs
+  EXPECT_EQ(a, ReadFile(dir_ / "b" / "outputs.csv"));
+  EXPECT_EQ(ReadFile(dir_ / "a" / "episodes.csv"), ReadFile(dir_ / "b" / "episodes.csv"));
+}
+
+TEST_F(CliTest, DetectNamesTheFileLineAndColumnOfABadCellAndWritesNothing) {
+  std::ofstream(dir_ / "bad.csv") << "time_ns,p_in,p_out,q,t_in,t_out\n"
+                                  << "0,6000000,5000000,3.5,290,291\n"
+                                  << "1000000,6000000,abc,3.5,290,291\n";
+  fs::create_directories(dir_ / "out");
+  const Result r = Run("detect --quiet --recording " + (dir_ / "bad.csv").string() + " --config " +
+                       kReferenceConfig + " --out_dir " + (dir_ / "out").string());
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_THAT(r.err, HasSubstr("bad.csv:3:3"));
+  EXPECT_THAT(r.err, HasSubstr("abc"));
+  EXPECT_TRUE(fs::is_empty(dir_ / "out"));
+}
+
+TEST_F(CliTest, DetectNamesAMissingChannel) {
+  std::ofstream(dir_ / "short.csv") << "time_ns,p_in,q\n0,6000000,3.5\n";
+  fs::create_directories(dir_ / "out");
+  const Result r = Run("detect --quiet --recording " + (dir_ / "short.csv").string() + " --config " +
+                       kReferenceConfig + " --out_dir " + (dir_ / "out").string());
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_THAT(r.err, HasSubstr("no column 'p_out'"));
+  EXPECT_TRUE(fs::is_empty(dir_ / "out"));
+}
+
+TEST_F(CliTest, SimulateIsDeterministicForASeed) {
+  for (const char* run : {"a", "b"}) {
+    const Result r = Run(std::string("simulate --quiet --seed 7 --sim_duration_s 5 --out_dir ") + (dir_ / run).string());
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+  }
+  EXPECT_EQ(ReadFile(dir_ / "a" / "recording.csv"), ReadFile(dir_ / "b" / "recording.csv"));
+  EXPECT_EQ(ReadFile(dir_ / "a" / "labels.csv"), ReadFile(dir_ / "b" / "labels.csv"));
+}
+
+TEST_F(CliTest, TheCommittedReferenceRunIsWhatSimulateMakesByDefault) {
+  const Result r = Run("simulate --quiet --out_dir " + dir_.string());
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(ReadFile(dir_ / "recording.csv"), ReadFile(kReferenceRecording));
+  EXPECT_EQ(ReadFile(dir_ / "labels.csv"), ReadFile(kReferenceLabels));
+}
+
+TEST_F(CliTest, EvaluateScoresTheReferenceRun) {
+  ASSERT_EQ(Run("detect --quiet --recording " + kReferenceRecording + " --config " + kReferenceConfig +
+                " --detect_outputs none --episodes " + (dir_ / "episodes.csv").string())
+                .exit_code,
+            0);
+  const Result r = Run("evaluate --recording " + kReferenceRecording + " --labels " + kReferenceLabels +
+                       " --episodes " + (dir_ / "episodes.csv").string());
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_THAT(r.out, HasSubstr("leak"));
+}
+
+TEST_F(CliTest, UnknownCommandIsAUsageError) {
+  const Result r = Run("frobnicate");
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_THAT(r.err, HasSubstr("unknown command 'frobnicate'"));
+}
+
+}  // namespace
