@@ -1,0 +1,114 @@
+// The water-circuit model of the paper (Eq. 1-6): one cavity fed through one orifice.
+//
+// P1 is the pressure upstream of the section, P2 the pressure in the cavity at its outlet, q the
+// mass flow measured at the outlet. Units are SI throughout: pressures absolute in Pa, mass flow
+// in kg/s, time in s, lengths in m; b = a^2 / V is in 1/(m s), c in (kg/s)^0.875 / Pa^0.5 (so
+// that q = c q^0.125 sqrt(P1 - P2) holds), d = b c in Pa/s per (kg/s)^0.125 Pa^0.5.
+//
+// Domain: the model needs q > 0 and P1 >= P2. The orifice is modelled without reverse flow, so
+// for P2 > P1 the inflow term is 0 (sqrt(max(P1 - P2, 0))); that is also what the discrete map
+// DiscreteEq6Step does. Functions return NaN for q < 0 (and Regressor for P1 < P2): callers that
+// face measured data check their inputs first (CoefficientRls, OutletPressureEkf).
+//
+// q^0.125 is computed as sqrt(sqrt(sqrt(q))), not std::pow: IEEE sqrt is correctly rounded, so
+// results are the same bit for bit on every machine.
+//
+// Free functions on plain values: pure, thread-safe, no allocation.
+#ifndef HOTFIRE_CIRCUIT_MODEL_H_
+#define HOTFIRE_CIRCUIT_MODEL_H_
+
+#include <Eigen/Core>
+
+#include "absl/status/status.h"
+
+namespace hotfire {
+
+// The physical description of one section of the cooling circuit.
+struct CircuitGeometry {
+  double density_kg_m3;         // rho, water density
+  double viscosity_pa_s;        // mu, dynamic viscosity
+  double sound_speed_m_s;       // a, speed of sound in water
+  double volume_m3;             // V2, volume of the outlet cavity
+  double orifice_area_m2;       // S, cross-section of the orifice element
+  double hydraulic_diameter_m;  // D_h
+  double length_m;              // L, characteristic length of the flow
+};
+
+// OK when every field is finite and > 0; otherwise InvalidArgumentError naming the field and value
+// ("viscosity_pa_s: must be finite and > 0, got 0").
+absl::Status ValidateCircuitGeometry(const CircuitGeometry& g);
+
+// q^0.125, bit-reproducible (three square roots). NaN for q < 0.
+double EighthRoot(double q);
+
+// Eq. (2): Blasius pressure-drop coefficient k_p = 0.3164 Re^-0.25 L / D_h / 2, with the
+// Reynolds number Re = q / (pi D_h / 4 mu). Non-dimensional. Needs q > 0.
+double BlasiusPressureDropCoefficient(const CircuitGeometry& g, double q);
+
+// Eq. (3): M = 0.3164 (1 / (pi D_h / 4 mu))^-0.25 L / D_h / 2, so that k_p = M q^-0.25.
+double BlasiusM(const CircuitGeometry& g);
+
+// Eq. (5): c = sqrt(rho S^2 / M), the steady-state coefficient of q = c q^0.125 sqrt(P1 - P2).
+double SteadyStateCoefficient(const CircuitGeometry& g);
+
+// b = a^2 / V2, the coefficient of Eq. (4) and (6), in 1/(m s).
+double PressureRateCoefficient(const CircuitGeometry& g);
+
+// Eq. (4): dP2/dt = a^2/V2 (-q + q^0.125 sqrt(rho S^2 / M) sqrt(P1 - P2)), in Pa/s. Equal to
+// Eq. (1) with k_p from Eq. (2). No inflow for P2 > P1 (see the domain note above).
+double CavityPressureRate(const CircuitGeometry& g, double p1, double p2, double q);
+
+// Eq. (6), first line: dP2/dt = -b q + d q^0.125 sqrt(P1 - P2), in Pa/s; the same clamp for P2 > P1.
+double Eq6PressureRate(double p2, double d, double p1, double q, double b);
+
+// Eq. (5): the regressor phi = q^0.125 sqrt(P1 - P2) of q = c phi. NaN for q < 0 or P1 < P2.
+double Regressor(double q, double p1, double p2);
+
+// Eq. (5) solved for q: q^0.875 = c sqrt(P1 - P2), so q = (c sqrt(P1 - P2))^(8/7), in kg/s.
+// Needs c >= 0 and P1 >= P2 (NaN otherwise).
+double SteadyStateFlow(double c, double p1, double p2);
+
+// Eq. (6) at rest, solved for P2: P2 = P1 - (b q^0.875 / d)^2, in Pa. Needs d > 0, q >= 0.
+double SteadyStateOutletPressure(double d, double p1, double q, double b);
+
+// One sample of the discrete model the Kalman filter uses, and its Jacobians.
+struct Eq6Step {
+  double p2_next;                              // Pa
+  Eigen::Matrix2d state_jacobian;              // d(P2_next, d_next) / d(P2, d)
+  Eigen::Matrix<double, 2, 2> input_jacobian;  // d(P2_next, d_next) / d(P1, q)
+};
+
+// One sample of Eq. (6) by `substeps` backward-Euler sub-steps of tau = h / substeps each, the
+// inputs P1, q held over the sample; d is constant (dd/dt = 0), so d_next = d.
+//
+// Why implicit: the cavity is quasi-static, its time constant 2 sqrt(P1 - P2) / (d q^0.125) is
+// 0.2-0.5 ms, so explicit Euler at h = 1 ms has |1 + h df/dP2| > 1 and diverges. Backward Euler
+// has a closed form here: with k = d q^0.125 and w = sqrt(P1 - P2_next), the step
+// P2_next = P2 + tau (-b q + k w) and P2_next = P1 - w^2 give w^2 + tau k w - A = 0 with
+// A = P1 - P2 + tau b q, so w = (-tau k + sqrt(tau^2 k^2 + 4 A)) / 2 and P2_next = P1 - w^2.
+// When A <= 0 no inflow is possible (P2_next would be >= P1): w = 0 and P2_next = P2 - tau b q,
+// continuous with the first branch at A = 0. For A > 0 and d >= 0 the map is increasing in P2
+// with slope 2w / sqrt(tau^2 k^2 + 4A) in [0, 1): it converges to the steady state of Eq. (6)
+// monotonically, without overshoot, at any h.
+//
+// Accuracy and sub-steps: linearised, the cavity is x' = -(x - u) / tau_c around its rest
+// pressure u. With the inputs of the sample's end, one step gives x_k = u_k - tau_c u' +
+// (tau_c^2 + tau_c h / 2) u'' + ..., the continuous lag tau_c u' exactly to first order (0.3 Pa
+// off a fine RK4 integration for the slow inputs of the tests). n > 1 held-input sub-steps settle
+// within the sample and lag by only h u' / ((1 + h / (n tau_c))^n - 1): for inputs that vary
+// continuously they are less accurate (~130 Pa in the same test); they help only when the inputs
+// really are piecewise constant (a step then settles as in the continuous model). Use
+// substeps = 1 on sampled bench data.
+//
+// The Jacobians are analytic (per sub-step, with s = sqrt(tau^2 k^2 + 4A) = 2w + tau k):
+//   dP2'/dP2 = 2w/s,  dP2'/dd = 2 tau w^2 q^0.125 / s,  dP2'/dP1 = 1 - 2w/s,
+//   dP2'/dq = -(2 tau w / s) (b - 0.125 d q^-0.875 w);   and 1, 0, 0, -tau b when A <= 0,
+// chained through the sub-steps. At A = 0 exactly the map is continuous but not differentiable;
+// the A <= 0 branch is used there.
+// Preconditions (not checked, the filter checks its inputs): q > 0, h > 0, substeps >= 1, all
+// finite.
+Eq6Step DiscreteEq6Step(double p2, double d, double p1, double q, double b, double h, int substeps);
+
+}  // namespace hotfire
+
+#endif  // HOTFIRE_CIRCUIT_MODEL_H_
