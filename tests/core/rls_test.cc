@@ -3,6 +3,7 @@
 #include <cmath>
 #include <functional>
 #include <limits>
+#include <ostream>
 #include <random>
 #include <string>
 #include <vector>
@@ -205,6 +206,7 @@ struct InvalidCase {
   double p1, p2, q;
   InputFault fault;
 };
+std::ostream& operator<<(std::ostream& os, const InvalidCase& c) { return os << c.name; }
 
 class RlsInvalidSampleTest : public ::testing::TestWithParam<InvalidCase> {};
 
@@ -247,6 +249,7 @@ struct ValidationCase {
   std::string field;
   std::function<void(RlsResidualConfig&)> mutate;
 };
+std::ostream& operator<<(std::ostream& os, const ValidationCase& c) { return os << c.field; }
 
 class RlsValidationTest : public ::testing::TestWithParam<ValidationCase> {};
 
