@@ -13,27 +13,35 @@ bool ValidNameCharacter(char c) {
          c == '-';
 }
 
+using GeneratorVariant = std::variant<SignalResidual, PassthroughResidual, RlsResidual, EkfResidual, Redline>;
+
+template <typename Generator>
+absl::StatusOr<GeneratorVariant> Wrap(absl::StatusOr<Generator> generator) {
+  if (!generator.ok()) return generator.status();
+  return GeneratorVariant(*std::move(generator));
+}
+
 // Builds the residual generator of `config`; the kind's field name is appended to `field`.
-absl::StatusOr<std::variant<SignalResidual, PassthroughResidual, RlsResidual, EkfResidual, Redline>> MakeGenerator(
-    const DetectorConfig& config, const RunChannels& channels, const std::string& field) {
-  using Result = absl::StatusOr<std::variant<SignalResidual, PassthroughResidual, RlsResidual, EkfResidual, Redline>>;
+absl::StatusOr<GeneratorVariant> MakeGenerator(const DetectorConfig& config, const RunChannels& channels,
+                                               const std::string& field) {
   struct Visitor {
     const RunChannels& channels;
     const std::string& field;
-    template <typename Generator>
-    static Result Wrap(absl::StatusOr<Generator> generator) {
-      if (!generator.ok()) return generator.status();
-      return *std::move(generator);
-    }
-    Result operator()(const SignalResidualConfig& c) const {
+    absl::StatusOr<GeneratorVariant> operator()(const SignalResidualConfig& c) const {
       return Wrap(SignalResidual::Create(c, channels, field + ".signal"));
     }
-    Result operator()(const PassthroughResidualConfig& c) const {
+    absl::StatusOr<GeneratorVariant> operator()(const PassthroughResidualConfig& c) const {
       return Wrap(PassthroughResidual::Create(c, channels, field + ".passthrough"));
     }
-    Result operator()(const RlsResidualConfig& c) const { return Wrap(RlsResidual::Create(c, channels, field + ".rls")); }
-    Result operator()(const EkfResidualConfig& c) const { return Wrap(EkfResidual::Create(c, channels, field + ".ekf")); }
-    Result operator()(const RedlineConfig& c) const { return Wrap(Redline::Create(c, channels, field + ".redline")); }
+    absl::StatusOr<GeneratorVariant> operator()(const RlsResidualConfig& c) const {
+      return Wrap(RlsResidual::Create(c, channels, field + ".rls"));
+    }
+    absl::StatusOr<GeneratorVariant> operator()(const EkfResidualConfig& c) const {
+      return Wrap(EkfResidual::Create(c, channels, field + ".ekf"));
+    }
+    absl::StatusOr<GeneratorVariant> operator()(const RedlineConfig& c) const {
+      return Wrap(Redline::Create(c, channels, field + ".redline"));
+    }
   };
   return std::visit(Visitor{channels, field}, config.kind);
 }

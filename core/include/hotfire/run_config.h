@@ -107,7 +107,10 @@ struct EkfResidualConfig {
   double outlet_pressure_noise_pa = 50.0;  // std of the P2 sensor: R = sigma^2
   double p2_process_noise_pa = 10.0;       // extra std per sample on P2 (model error)
   double d_relative_random_walk = 1e-5;    // std per sample of d's random walk, relative to |d0|
-  int substeps = 1;                        // implicit (backward-Euler) sub-steps per sample, >= 1
+  // Backward-Euler sub-steps per sample, in [1, 64]. Keep 1 on sampled data: one step with the
+  // inputs at the end of the sample keeps the cavity's lag to first order; sub-steps with inputs
+  // held make the cavity settle within the sample (ekf.h, DiscreteEq6StepTest).
+  int substeps = 1;
   EkfResidualKind residual = EkfResidualKind::kPredictionMinusMeasurement;
   ReferenceConfig reference;               // kParameterDeviation only
 };
