@@ -97,42 +97,61 @@ void CircuitSimulator::UpdateProperties() {
 // Backward Euler on Eq. (1)/(4): the root x of g(x) = x - P2_old - dt b (q_in(x) - k sqrt(x - P_ex)),
 // with k = (CdA_out + CdA_leak) sqrt(2 rho). g is strictly increasing, so a bracket [lo, hi] with
 // g(lo) <= 0 <= g(hi) holds exactly one root; Newton steps that leave the bracket are replaced by
-// bisection.
-double CircuitSimulator::SolveCavityPressure(double p1, double outflow_k, double dt_b) const {
+// bisection. Each iterate costs one evaluation of the laws (one pow, two sqrt), the last one
+// included, so the inflow at the root comes for free.
+double CircuitSimulator::SolveCavityPressure(double p1, double outflow_k, double dt_b,
+                                             double* q_in) const {
   const double p_ex = params_.exhaust_pressure_pa;
   const double x_old = p2_;
-  auto f = [&](double x) {
-    return InletFlow(c_, p1 - x) - (x > p_ex ? outflow_k * std::sqrt(x - p_ex) : 0.0);
+  struct Laws {
+    double f;     // q_in - q_out - q_leak
+    double df;    // its derivative in P2, <= 0
+    double q_in;
   };
-  auto df = [&](double x) {
-    double d = 0.0;
+  auto evaluate = [&](double x) {
+    Laws e{0.0, 0.0, 0.0};
     const double dp = p1 - x;
-    if (dp > 0.0) d -= (4.0 / 7.0) * InletFlow(c_, dp) / dp;  // d/dx of (c sqrt(p1 - x))^(8/7)
-    if (x > p_ex) d -= 0.5 * outflow_k / std::sqrt(x - p_ex);
-    return d;
+    if (dp > 0.0) {
+      e.q_in = InletFlow(c_, dp);
+      e.df -= (4.0 / 7.0) * e.q_in / dp;  // d/dx of (c sqrt(p1 - x))^(8/7)
+    }
+    e.f = e.q_in;
+    if (x > p_ex) {
+      const double root = std::sqrt(x - p_ex);
+      e.f -= outflow_k * root;
+      e.df -= 0.5 * outflow_k / root;
+    }
+    return e;
   };
-  const double f_old = f(x_old);
-  if (f_old == 0.0) return x_old;
+  double x = x_old;
+  Laws e = evaluate(x);
+  *q_in = e.q_in;
+  if (e.f == 0.0) return x;
   double lo, hi;
-  if (f_old > 0.0) {  // g(x_old) < 0; at max(p1, p_ex, x_old) q_in = 0 and g >= 0
+  if (e.f > 0.0) {  // g(x_old) < 0; at max(p1, p_ex, x_old) q_in = 0 and g >= 0
     lo = x_old;
     hi = std::max({p1, p_ex, x_old});
   } else {  // g(x_old) > 0; at min(x_old, p_ex) there is no outflow and g <= 0
     lo = std::min(x_old, p_ex);
     hi = x_old;
   }
-  double x = x_old;
+  // Stop when the next Newton step would be below kTolerancePa: the current iterate (whose laws are
+  // already evaluated) is then within ~1e-7 Pa of the root. Testing this before the bracket
+  // matters: a step that rounds to nothing would otherwise look like one leaving the bracket.
   constexpr double kTolerancePa = 1e-7;
   for (int iteration = 0; iteration < 200; ++iteration) {
-    const double g = x - x_old - dt_b * f(x);
-    if (g == 0.0) return x;
+    const double g = x - x_old - dt_b * e.f;
+    if (g == 0.0) break;
     if (g < 0.0) lo = x; else hi = x;
-    const double slope = 1.0 - dt_b * df(x);  // >= 1
-    double next = x - g / slope;
-    if (!(next > lo && next < hi)) next = 0.5 * (lo + hi);
-    if (std::abs(next - x) < kTolerancePa || hi - lo < kTolerancePa) return next;
+    const double step = g / (1.0 - dt_b * e.df);  // the slope is >= 1
+    if (std::abs(step) < kTolerancePa) break;
+    double next = x - step;
+    if (!(next > lo && next < hi)) next = 0.5 * (lo + hi);  // Newton left the bracket: bisect
     x = next;
+    e = evaluate(x);
+    if (hi - lo < kTolerancePa) break;
   }
+  *q_in = e.q_in;
   return x;
 }
 
@@ -150,12 +169,12 @@ void CircuitSimulator::Step(const CircuitInputs& inputs, double dt_s) {
   const double leak_cda = std::max(inputs.leak_cda_m2, 0.0);
   const double outlet_cda = params_.outlet_discharge_coefficient * params_.outlet_area_m2;
   const double sqrt_two_rho = std::sqrt(2.0 * rho_out_);
-  p2_ = SolveCavityPressure(inputs.p1_pa, (outlet_cda + leak_cda) * sqrt_two_rho, dt_s * b_);
+  p2_ = SolveCavityPressure(inputs.p1_pa, (outlet_cda + leak_cda) * sqrt_two_rho, dt_s * b_, &q_in_);
 
   const double dp_out = p2_ - params_.exhaust_pressure_pa;
-  q_in_ = InletFlow(c_, inputs.p1_pa - p2_);
-  q_out_ = OrificeFlow(outlet_cda, rho_out_, dp_out);
-  q_leak_ = OrificeFlow(leak_cda, rho_out_, dp_out);
+  const double root = dp_out > 0.0 ? std::sqrt(dp_out) : 0.0;
+  q_out_ = outlet_cda * sqrt_two_rho * root;
+  q_leak_ = leak_cda * sqrt_two_rho * root;
 }
 
 }  // namespace hotfire::sim

@@ -96,7 +96,7 @@ class CircuitSimulator {
  private:
   explicit CircuitSimulator(const CircuitParameters& params, double initial_pressure_pa);
   void UpdateProperties();
-  double SolveCavityPressure(double p1, double outflow_k, double dt_b) const;
+  double SolveCavityPressure(double p1, double outflow_k, double dt_b, double* q_in) const;
 
   CircuitParameters params_;
   double p2_;
