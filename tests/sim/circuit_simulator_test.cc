@@ -1,6 +1,7 @@
 #include "hotfire/sim/circuit_simulator.h"
 
 #include <cmath>
+#include <ostream>
 #include <string>
 
 #include "absl/status/status.h"
@@ -76,6 +77,10 @@ struct OperatingPoint {
   double p1_pa;
   double leak_cda_m2;
 };
+
+void PrintTo(const OperatingPoint& p, std::ostream* os) {
+  *os << p.p1_pa << " Pa, leak CdA " << p.leak_cda_m2 << " m^2";
+}
 
 class CircuitSteadyStateTest : public ::testing::TestWithParam<OperatingPoint> {};
 
@@ -186,6 +191,8 @@ struct BadParameter {
   std::string field;
   void (*spoil)(CircuitParameters&);
 };
+
+void PrintTo(const BadParameter& b, std::ostream* os) { *os << b.field; }
 
 class CircuitValidationTest : public ::testing::TestWithParam<BadParameter> {};
 

@@ -1,5 +1,7 @@
 #include "hotfire/sim/fluid_properties.h"
 
+#include <ostream>
+
 #include "gtest/gtest.h"
 
 namespace hotfire::sim {
@@ -13,6 +15,8 @@ struct WaterPoint {
   double viscosity_pa_s;
   double sound_speed_m_s;
 };
+
+void PrintTo(const WaterPoint& p, std::ostream* os) { *os << p.t_k << " K"; }
 
 class WaterPropertiesTest : public ::testing::TestWithParam<WaterPoint> {};
 

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstring>
 #include <functional>
+#include <ostream>
 #include <string>
 #include <vector>
 
@@ -130,6 +131,10 @@ struct OperatingPoint {
   double setpoint_pa;
   double outlet_area_scale;
 };
+
+void PrintTo(const OperatingPoint& p, std::ostream* os) {
+  *os << p.setpoint_pa << " Pa, outlet area x" << p.outlet_area_scale;
+}
 
 class ScenarioEquilibriumTest : public ::testing::TestWithParam<OperatingPoint> {};
 
@@ -479,6 +484,8 @@ struct BadOption {
   std::function<void(ScenarioOptions&)> spoil;
   std::string message_prefix;
 };
+
+void PrintTo(const BadOption& b, std::ostream* os) { *os << b.name; }
 
 class ScenarioValidationTest : public ::testing::TestWithParam<BadOption> {};
 

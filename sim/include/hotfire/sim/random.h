@@ -10,9 +10,10 @@
 //   - Uniform() takes the top 53 bits: (x >> 11) * 2^-53, exact in a double, in [0, 1);
 //   - Normal() is Marsaglia's polar method (no trigonometry), caching the second deviate.
 // Integer steps are bit-exact everywhere. Normal() uses std::log and std::sqrt: sqrt is exact
-// (correctly rounded) under IEEE 754, log is what the C library gives (glibc's is accurate to
-// < 1 ulp and is what our runs are made with); a libm with a different log could change the last
-// bit of a deviate, never the sequence of accepted pairs in practice.
+// (correctly rounded) under IEEE 754; log is what the C library gives. glibc's log is accurate to
+// < 1 ulp and is what our runs are made with, but it is not guaranteed correctly rounded (and
+// glibc picks an FMA build of it on CPUs that have FMA), so another libm could, rarely, change the
+// last bit of a deviate; the accept/reject sequence of the polar method uses no libm call.
 //
 // Units: none. Value type, not thread-safe (each thread or purpose owns its own generator; see
 // ForStream for independent streams from one seed).

@@ -17,9 +17,12 @@
 // channels: p_in (P1, Pa), p_out (P2, Pa), q (outlet mass flow, kg/s), t_in and t_out (water
 // temperatures, K). Sample i is at time_ns = round(i * 1e9 / sample_rate_hz).
 //
-// Determinism: one seed gives the same bytes on every platform (random.h). Each random purpose
-// has its own stream, so runs that differ only in the leak (or only in noise_scale) share the
-// supply ripple and the sensor noise realisation sample for sample.
+// Determinism: the same options and seed give the same bytes, run after run. The random numbers
+// are the same on every platform (random.h); the physics also calls std::pow, exp, sin and cos,
+// so bit-identity across machines holds for the same libm (glibc on x86-64 here; glibc may pick
+// FMA builds of these on CPUs that have FMA, whose last bits can differ in rare cases). Each
+// random purpose has its own stream, so runs that differ only in the leak (or only in
+// noise_scale) share the supply ripple and the sensor noise realisation sample for sample.
 //
 // Functions are thread-safe (no shared state); Simulate allocates only its outputs.
 #ifndef HOTFIRE_SIM_SCENARIO_H_
