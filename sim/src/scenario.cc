@@ -1,7 +1,7 @@
 #include "hotfire/sim/scenario.h"
 
 #include <algorithm>
-#include <array>
+#include <vector>
 #include <cmath>
 #include <cstddef>
 #include <string>

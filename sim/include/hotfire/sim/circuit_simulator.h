@@ -15,7 +15,8 @@
 //   water temperature: the outlet temperature T_out = T_in + dT, with
 //       d(dT)/dt = (Q / (q_in cp) - dT) / tau_wall, the first-order response of the walls'
 //       heat soak to the chamber heat load Q; the inlet section's properties use the mean
-//       T_m = T_in + dT / 2, the cavity and orifices use T_out.
+//       T_m = T_in + dT / 2, the cavity and orifices use T_out. (q_in is floored at 0.1 kg/s in
+//       Q / (q_in cp): a guard against heat with no flow, which the scenario never applies.)
 //
 // Integration (Step): the cavity is stiff (time constant 1 / (b |df/dP2|) ~ 0.2 ms at the nominal
 // point, and unbounded near P1 = P2 or P2 = P_ex, where the square roots have infinite slope), so

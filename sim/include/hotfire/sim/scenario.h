@@ -24,7 +24,7 @@
 // random purpose has its own stream, so runs that differ only in the leak (or only in
 // noise_scale) share the supply ripple and the sensor noise realisation sample for sample.
 //
-// Functions are thread-safe (no shared state); Simulate allocates only its outputs.
+// Functions are thread-safe (no shared state); Simulate allocates before its time loop only.
 #ifndef HOTFIRE_SIM_SCENARIO_H_
 #define HOTFIRE_SIM_SCENARIO_H_
 
