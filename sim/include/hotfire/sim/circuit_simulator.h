@@ -19,7 +19,7 @@
 //       Q / (q_in cp): a guard against heat with no flow, which the scenario never applies.)
 //
 // Integration (Step): the cavity is stiff (time constant 1 / (b |df/dP2|) ~ 0.2 ms at the nominal
-// point, and unbounded near P1 = P2 or P2 = P_ex, where the square roots have infinite slope), so
+// point, tending to 0 near P1 = P2 or P2 = P_ex, where the square roots have infinite slope), so
 // P2 is advanced by backward Euler, solved by a bracketed Newton iteration. Because
 // f(P2) = q_in - q_out - q_leak is non-increasing in P2, g(x) = x - P2_old - dt b f(x) is strictly
 // increasing: the step has exactly one root, and backward Euler is unconditionally stable and
