@@ -9,5 +9,5 @@ add_library(hotfire::formats ALIAS hotfire_formats)
 hotfire_configure_target(hotfire_formats)
 target_include_directories(hotfire_formats PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(hotfire_formats
-  PUBLIC hotfire::core hotfire::eval absl::status absl::statusor absl::strings
+  PUBLIC hotfire::core absl::status absl::statusor absl::strings
   PRIVATE hotfire::proto absl::str_format)

@@ -1,5 +1,12 @@
-// CSV labels files: `start_ns,end_ns,kind,name` with kind "fault" or "commanded_transient".
-// Errors name the file, line and column. Writing is atomic (temporary file, then rename).
+// CSV labels files: the header `start_ns,end_ns,kind,name`, then one interval per line, with kind
+// "fault" or "commanded_transient" (LabelKindName) and [start_ns, end_ns] inclusive, end_ns >=
+// start_ns. `name` may be empty. Lines are not required to be in time order. The CSV dialect
+// (CRLF/LF, empty lines, no quoting) is csv_text.h's, with ',' as the only separator.
+//
+// Errors are InvalidArgumentError "<file>:<line>:<column>: <what>" with a 1-based line and a
+// 1-based FIELD number as the column. Writing is atomic (temporary file, then rename) and
+// refuses, with InvalidArgumentError, labels that would not read back (end before start, a name
+// holding ',', ';', a line break or edge spaces). Thread-compatible.
 #ifndef HOTFIRE_FORMATS_LABELS_CSV_H_
 #define HOTFIRE_FORMATS_LABELS_CSV_H_
 
@@ -13,7 +20,7 @@
 namespace hotfire::formats {
 
 absl::StatusOr<Labels> ParseLabelsCsv(std::string_view text, std::string_view source_name);
-absl::StatusOr<Labels> ReadLabelsCsv(const std::string& path);
+absl::StatusOr<Labels> ReadLabelsCsv(const std::string& path);  // NotFoundError naming the path
 absl::Status WriteLabelsCsv(const Labels& labels, const std::string& path);
 
 }  // namespace hotfire::formats
