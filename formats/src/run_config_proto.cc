@@ -1,5 +1,6 @@
 #include "hotfire/formats/run_config_proto.h"
 
+#include <charconv>
 #include <cmath>
 #include <cstdint>
 #include <limits>
@@ -9,7 +10,6 @@
 #include "absl/status/status.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
-#include "hotfire/formats/csv_text.h"
 
 namespace hotfire::formats {
 namespace {
@@ -20,7 +20,12 @@ constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 // Largest magnitude safely converted to int64 (2^63 is about 9.223e18).
 constexpr double kMaxInt64AsDouble = 9.2e18;
 
-std::string Num(double v) { return FormatCsvDouble(v); }  // shortest form, "0.001" not "1e-03"
+// Shortest round-trip digits in %g style ("0.0004", "1e+12"), for messages.
+std::string Num(double v) {
+  char buffer[32];
+  const auto result = std::to_chars(buffer, buffer + sizeof(buffer), v, std::chars_format::general);
+  return std::string(buffer, result.ptr);
+}
 
 absl::Status FieldError(std::string_view path, std::string_view what) {
   return absl::InvalidArgumentError(absl::StrFormat("%s: %s", path, what));
