@@ -91,7 +91,7 @@ absl::StatusOr<OutputsCsvWriter> OutputsCsvWriter::Open(const std::string& path,
   absl::StatusOr<AtomicTextFile> file = AtomicTextFile::Create(path);
   if (!file.ok()) return file.status();
   OutputsCsvWriter writer(*std::move(file), spec.detector_names.size());
-  writer.buffer_ = HeaderLine(spec);
+  writer.buffer_.append(HeaderLine(spec));  // keeps the capacity reserved in the constructor
   writer.buffer_.push_back('\n');
   return writer;
 }

@@ -69,6 +69,7 @@ void AtomicTextFile::Abandon() {
 
 void AtomicTextFile::Write(std::string_view text) {
   if (done_ || write_errno_ != 0 || text.empty()) return;
+  errno = 0;
   if (std::fwrite(text.data(), 1, text.size(), file_) != text.size()) {
     write_errno_ = errno != 0 ? errno : EIO;
   }
