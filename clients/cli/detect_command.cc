@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
+#include <filesystem>
 #include <optional>
 #include <string>
 #include <utility>
@@ -145,6 +146,15 @@ int DetectCommand(const std::vector<std::string>& args) {
                  "hotfire detect: --recording, --config and --out_dir (or --detect_outputs and --episodes) are "
                  "required\n");
     return 2;
+  }
+  if (!out_dir.empty()) {
+    std::error_code error;
+    std::filesystem::create_directories(out_dir, error);
+    if (error) {
+      std::fprintf(stderr, "hotfire detect: cannot create --out_dir '%s': %s\n", out_dir.c_str(),
+                   error.message().c_str());
+      return 1;
+    }
   }
   if (outputs.empty()) outputs = out_dir + "/outputs.csv";
   if (episodes.empty()) episodes = out_dir + "/episodes.csv";
