@@ -33,6 +33,7 @@
 #include "hotfire/formats/episodes_csv.h"
 #include "hotfire/formats/labels_csv.h"
 #include "hotfire/formats/recording_csv.h"
+#include "hotfire/formats/run_config_json.h"
 #include "hotfire/labels.h"
 
 ABSL_FLAG(double, eval_scored_from_s, -std::numeric_limits<double>::infinity(),
@@ -46,7 +47,8 @@ ABSL_FLAG(double, eval_nab_window_s, 60.0, "evaluate: NAB window to the right of
 ABSL_FLAG(std::string, eval_nab_function, "skab",
           "evaluate: NAB true-positive curve: skab (SKAB/tsad) or nab_sigmoid (Lavin & Ahmad 2015)");
 ABSL_FLAG(std::string, eval_detector, "",
-          "evaluate: comma-separated detector names to score (default: every detector in --episodes); "
+          "evaluate: comma-separated detector names to score (default: every detector of --config, or else "
+          "every detector in --episodes); "
           "a named detector without episodes is scored as silent");
 ABSL_FLAG(std::string, eval_format, "text", "evaluate: output format: text, csv or json");
 
@@ -302,8 +304,16 @@ int EvaluateCommand(const std::vector<std::string>& args) {
   for (absl::string_view name : absl::StrSplit(wanted, ',', absl::SkipEmpty())) {
     by_detector[std::string(name.data(), name.size())];  // scored even without episodes
   }
+  // With --config, every detector of the run is scored, the silent ones included: a detector
+  // that raised nothing must show up as having missed the faults, not vanish from the table.
+  const std::string config_path = absl::GetFlag(FLAGS_config);
+  if (wanted.empty() && !config_path.empty()) {
+    absl::StatusOr<RunConfig> config = formats::ReadRunConfigJson(config_path);
+    if (!config.ok()) return Failure(config.status());
+    for (const DetectorConfig& d : config->detectors) by_detector[d.name];
+  }
   for (const formats::AlarmEpisode& e : *episodes) {
-    if (!wanted.empty() && by_detector.find(e.detector) == by_detector.end()) continue;
+    if ((!wanted.empty() || !config_path.empty()) && by_detector.find(e.detector) == by_detector.end()) continue;
     by_detector[e.detector].push_back({e.start_ns, e.end_ns});
   }
 

@@ -119,6 +119,18 @@ TEST_F(CliTest, EvaluateScoresTheReferenceRun) {
   EXPECT_THAT(r.out, HasSubstr("leak"));
 }
 
+TEST_F(CliTest, EvaluateWithTheConfigScoresSilentDetectorsToo) {
+  // An episodes file in which only one detector of the configuration raised anything.
+  std::ofstream(dir_ / "episodes.csv") << "detector,direction,flag,start_ns,end_ns\n"
+                                       << "rls_c,s2,flow_coefficient_low,38000000000,39000000000\n";
+  const Result r = Run("evaluate --recording " + kReferenceRecording + " --labels " + kReferenceLabels +
+                       " --episodes " + (dir_ / "episodes.csv").string() + " --config " + kReferenceConfig);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_THAT(r.out, HasSubstr("detector rls_c"));
+  EXPECT_THAT(r.out, HasSubstr("detector ekf_p_out"));  // silent: scored as having missed the leak
+  EXPECT_THAT(r.out, HasSubstr("detector p_out_redline"));
+}
+
 TEST_F(CliTest, UnknownCommandIsAUsageError) {
   const Result r = Run("frobnicate");
   EXPECT_EQ(r.exit_code, 2);
