@@ -28,3 +28,15 @@ hotfire_add_tests(sim hotfire::sim hotfire::core)
 hotfire_add_tests(eval hotfire::eval hotfire::core)
 hotfire_add_tests(formats hotfire::formats hotfire::core hotfire::proto)
 hotfire_add_tests(cli hotfire::formats hotfire::core hotfire::eval)
+
+# The Python tools (figures, reports) under Debian's /usr/bin/python3, which has numpy and
+# matplotlib. Each tests/python/test_*.py is one ctest test.
+file(GLOB HOTFIRE_PYTHON_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/python/test_*.py)
+foreach(test_file ${HOTFIRE_PYTHON_TESTS})
+  get_filename_component(name ${test_file} NAME_WE)
+  add_test(NAME python.${name}
+           COMMAND /usr/bin/python3 -m unittest -v ${name}
+           WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/python)
+  set_tests_properties(python.${name} PROPERTIES TIMEOUT 600
+                       ENVIRONMENT "HOTFIRE_SOURCE_DIR=${PROJECT_SOURCE_DIR};HOTFIRE_CLI_PATH=$<TARGET_FILE:hotfire>")
+endforeach()
