@@ -1,0 +1,498 @@
+#!/usr/bin/python3
+"""Figures of a Hotfire run, in the style of the paper's: signals, residuals, flags, CUSUM sums.
+
+Reads what `hotfire simulate` and `hotfire detect` write (recording.csv, labels.csv, outputs.csv,
+episodes.csv; see hotfire_csv.py) and writes PNGs:
+
+  signals.png              the recording (paper Fig. 1-3): pressures in bar and mass flows in kg/s,
+                           each group on its own axis, any other channel raw on its own axis
+  residual_<detector>.png  r(t) with the +delta/-delta band dotted (Fig. 4, 7, 10, 12)
+  flags_<detector>.png     the S1 and S2 flags as 0/1 lanes (Fig. 5, 6, 8, 9, 11, 13)
+  cusum_<detector>.png     S1 and S2 of Eq. (7), with lambda*delta when --lambda gives lambda
+  flags_overview.png       (--summary) one lane per detector, to compare configurations
+
+Time is in seconds from the recording's first sample (from the outputs' first sample when no
+recording is given), so that labels, outputs and episodes line up. Labelled intervals are shaded,
+faults red and commanded transients grey; stretches where a detector is not monitoring
+(warming_up, calibrating, disarmed, input_invalid) are hatched, so that "no flag" there is not read
+as "no fault". Channel units are guessed from the names Hotfire's simulator uses (p_* pressures in
+Pa, q* mass flows in kg/s); --raw_channels plots every channel as written instead.
+
+Run with Debian's /usr/bin/python3 (numpy, matplotlib); prints the paths it writes.
+"""
+
+import argparse
+import os
+import re
+import sys
+
+import numpy as np
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import hotfire_csv  # noqa: E402  (next to this script)
+
+import matplotlib  # noqa: E402
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+from matplotlib.lines import Line2D  # noqa: E402
+from matplotlib.patches import Patch  # noqa: E402
+
+WIDTH_IN = 10.0
+LANE_HEIGHT_IN = 2.0
+DPI = 120
+FAULT_COLOR = "tab:red"
+TRANSIENT_COLOR = "0.55"
+S1_COLOR = "tab:blue"
+S2_COLOR = "tab:orange"
+# Hatches for the states in which a detector does not decide (detector_output.h).
+NOT_MONITORING_HATCH = {
+    "warming_up": "..",
+    "calibrating": "\\\\\\",
+    "disarmed": "///",
+    "input_invalid": "xxx",
+}
+NOT_MONITORING_COLOR = "0.35"
+PA_PER_BAR = 1e5
+
+
+# ---------------------------------------------------------------------------------------------
+# Time and intervals.
+
+class Timebase:
+    """Seconds since t0_ns, and the optional window [lo, hi] the figures show."""
+
+    def __init__(self, t0_ns, window):
+        self.t0_ns = int(t0_ns)
+        self.window = window  # (lo or None, hi or None) in seconds
+
+    def seconds(self, ns):
+        return (np.asarray(ns, dtype=np.int64) - self.t0_ns) / 1e9
+
+    def visible(self, x):
+        """Mask of the samples to draw: those in the window, plus one either side so that lines
+        and steps reach the window's edges."""
+        lo, hi = self.window
+        keep = np.ones(x.shape, dtype=bool)
+        if lo is not None:
+            keep &= x >= lo
+        if hi is not None:
+            keep &= x <= hi
+        grown = keep.copy()
+        grown[:-1] |= keep[1:]
+        grown[1:] |= keep[:-1]
+        return grown
+
+    def apply(self, ax, x):
+        lo, hi = self.window
+        if x.size:
+            lo = x[0] if lo is None else lo
+            hi = x[-1] if hi is None else hi
+            if hi > lo:
+                ax.set_xlim(lo, hi)
+
+
+def parse_time_window(text):
+    """'30:60', '30:' or ':60' (seconds) -> (lo, hi), None for an open end."""
+    parts = text.split(":")
+    if len(parts) != 2:
+        raise argparse.ArgumentTypeError(f"--time_window: expected 'start:end' in seconds, got '{text}'")
+    try:
+        lo, hi = (float(p) if p.strip() else None for p in parts)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--time_window: '{text}' is not 'start:end' in seconds") from None
+    if lo is not None and hi is not None and not hi > lo:
+        raise argparse.ArgumentTypeError(f"--time_window: end must be after start, got '{text}'")
+    return lo, hi
+
+
+def runs(mask):
+    """(first, last + 1) index pairs of the runs of True in `mask`."""
+    padded = np.concatenate(([False], np.asarray(mask, dtype=bool), [False]))
+    edges = np.flatnonzero(padded[1:] != padded[:-1])
+    return edges[0::2], edges[1::2]
+
+
+def spans(x, mask):
+    """(start, width) in seconds of the runs of `mask`; a sample's state lasts until the next one."""
+    if x.size == 0:
+        return []
+    first, end = runs(mask)
+    stop = np.where(end < x.size, x[np.minimum(end, x.size - 1)], x[-1])
+    return list(zip(x[first], stop - x[first]))
+
+
+def shade_labels(ax, labels, timebase, annotate=False):
+    """Shades the labelled intervals over the whole height of `ax`; returns legend handles."""
+    handles = []
+    for kind, color, alpha, title in (("fault", FAULT_COLOR, 0.18, "fault"),
+                                      ("commanded_transient", TRANSIENT_COLOR, 0.25, "commanded transient")):
+        chosen = [label for label in labels if label.kind == kind]
+        if not chosen:
+            continue
+        bars = [(timebase.seconds(lb.start_ns), max(timebase.seconds(lb.end_ns) - timebase.seconds(lb.start_ns), 0.0))
+                for lb in chosen]
+        ax.broken_barh(bars, (0, 1), transform=ax.get_xaxis_transform(), facecolor=color, alpha=alpha,
+                       edgecolor=color, linewidth=0.5, zorder=0)
+        names = ", ".join(dict.fromkeys(lb.name for lb in chosen))
+        handles.append(Patch(facecolor=color, alpha=alpha + 0.1, label=f"{title}: {names}"))
+        if annotate:
+            for label, (start, width) in zip(chosen, bars):
+                ax.annotate(label.name, xy=(start + width / 2, 1.0), xycoords=("data", "axes fraction"),
+                            xytext=(0, 2), textcoords="offset points", ha="center", va="bottom",
+                            fontsize="x-small", color="darkred" if kind == "fault" else "0.3",
+                            annotation_clip=True)
+    return handles
+
+
+def shade_not_monitoring(ax, x, state, y=(0, 1)):
+    """Hatches the stretches where the detector does not decide; returns legend handles."""
+    handles = []
+    for name, hatch in NOT_MONITORING_HATCH.items():
+        mask = state == hotfire_csv.STATES.index(name)
+        if not mask.any():
+            continue
+        ax.broken_barh(spans(x, mask), y, transform=ax.get_xaxis_transform(), facecolor="none",
+                       edgecolor=NOT_MONITORING_COLOR, hatch=hatch, linewidth=0.4, alpha=0.45, zorder=1)
+        handles.append(Patch(facecolor="white", edgecolor=NOT_MONITORING_COLOR, hatch=hatch,
+                             label=f"not monitoring: {name}"))
+    return handles
+
+
+# ---------------------------------------------------------------------------------------------
+# Figures.
+
+def new_figure(lanes, height_per_lane=LANE_HEIGHT_IN, extra_height=1.0):
+    height = max(4.0, lanes * height_per_lane + extra_height)
+    fig, axes = plt.subplots(lanes, 1, sharex=True, figsize=(WIDTH_IN, height), dpi=DPI, squeeze=False)
+    return fig, list(axes[:, 0])
+
+
+def finish_axis(ax, handles):
+    ax.grid(True, which="major", linewidth=0.5, alpha=0.6)
+    if handles:
+        ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0,
+                  fontsize="small", framealpha=0.9)
+
+
+def save(fig, out_dir, name, written):
+    path = os.path.join(out_dir, name)
+    fig.tight_layout()
+    fig.savefig(path, dpi=DPI)
+    plt.close(fig)
+    written.append(path)
+
+
+def file_part(name):
+    return re.sub(r"[^A-Za-z0-9_.-]", "_", name)
+
+
+def titled(args, text):
+    return f"{args.title}: {text}" if args.title else text
+
+
+def is_pressure(name):
+    """Hotfire's simulator names pressures p_in, p_out, ... and writes them in Pa."""
+    return re.match(r"^[pP](_|\d|$)", name) is not None
+
+
+def is_mass_flow(name):
+    """... and mass flows q, q_out, ... in kg/s."""
+    return re.match(r"^[qQ](_|\d|$)", name) is not None
+
+
+def channel_groups(names, raw):
+    """[(axis label, [channels], scale to the plotted unit)] for signals.png."""
+    if raw:
+        return [(name, [name], 1.0) for name in names]
+    pressures = [n for n in names if is_pressure(n)]
+    flows = [n for n in names if is_mass_flow(n)]
+    groups = []
+    if pressures:
+        groups.append(("pressure (bar)", pressures, 1.0 / PA_PER_BAR))
+    if flows:
+        groups.append(("mass flow (kg/s)", flows, 1.0))
+    groups += [(name, [name], 1.0) for name in names if name not in pressures and name not in flows]
+    return groups
+
+
+def plot_signals(args, recording, labels, timebase, written):
+    names = list(recording.channels)
+    if args.channels:
+        unknown = [c for c in args.channels if c not in recording.channels]
+        if unknown:
+            raise ValueError(f"--channels: no channel {', '.join(repr(c) for c in unknown)} in {recording.path} "
+                             f"(channels: {', '.join(names)})")
+        names = args.channels
+    elif not args.raw_channels:
+        # The paper's Fig. 1-3 show pressures and mass flow; other channels only when asked for.
+        names = [n for n in names if is_pressure(n) or is_mass_flow(n)] or names
+    groups = channel_groups(names, args.raw_channels)
+    x_all = timebase.seconds(recording.time_ns)
+    keep = timebase.visible(x_all)
+    x = x_all[keep]
+    fig, axes = new_figure(len(groups), height_per_lane=1.9)
+    for i, (ax, (ylabel, channels, scale)) in enumerate(zip(axes, groups)):
+        handles = []
+        for channel in channels:
+            (line,) = ax.plot(x, recording.channels[channel][keep] * scale, linewidth=0.7, label=channel)
+            handles.append(line)
+        handles += shade_labels(ax, labels, timebase, annotate=(i == 0))
+        ax.set_ylabel(ylabel)
+        finish_axis(ax, handles)
+    axes[-1].set_xlabel("time (s)")
+    timebase.apply(axes[-1], x)
+    axes[0].set_title(titled(args, "measured signals and labelled events"), pad=14 if labels else 6)
+    save(fig, args.out_dir, "signals.png", written)
+
+
+def fitted_ylim(ax, values_monitored, values_all):
+    """Fits the y range to the samples where the detector monitors, so that an estimator's
+    start-up swing does not flatten the part that matters; returns how many samples fall outside."""
+    finite = values_monitored[np.isfinite(values_monitored)]
+    if finite.size == 0:
+        return 0
+    lo, hi = float(finite.min()), float(finite.max())
+    pad = 0.08 * (hi - lo) if hi > lo else max(abs(hi), 1.0) * 0.1
+    lo, hi = lo - pad, hi + pad
+    ax.set_ylim(lo, hi)
+    every = values_all[np.isfinite(values_all)]
+    return int(np.count_nonzero((every < lo) | (every > hi)))
+
+
+def plot_residual(args, det, outputs, labels, timebase, written):
+    x_all = timebase.seconds(outputs.time_ns)
+    keep = timebase.visible(x_all)
+    x, r, delta, state = x_all[keep], det.residual[keep], det.delta[keep], det.state[keep]
+    fig, (ax,) = new_figure(1)
+    (line_r,) = ax.plot(x, r, color="tab:blue", linewidth=0.6, label="residual r(t)")
+    (line_d,) = ax.plot(x, delta, color="black", linestyle=":", linewidth=1.1, label="+δ(t), −δ(t)")
+    ax.plot(x, -delta, color="black", linestyle=":", linewidth=1.1)
+    ax.axhline(0.0, color="0.3", linewidth=0.5)
+    handles = [line_r, line_d] + shade_labels(ax, labels, timebase) + shade_not_monitoring(ax, x, state)
+    if not args.full_scale:
+        monitored = state == hotfire_csv.MONITORING
+        clipped = fitted_ylim(ax, np.concatenate([r[monitored], delta[monitored], -delta[monitored]]),
+                              np.concatenate([r, delta, -delta]))
+        if clipped:
+            ax.text(0.005, 0.015, f"y range fitted to the monitored samples: {clipped} values off scale "
+                    "(--full_scale shows all)", transform=ax.transAxes, fontsize="x-small", color="0.3")
+    ax.set_ylabel("r(t), ±δ(t) (residual's unit)")
+    ax.set_xlabel("time (s)")
+    timebase.apply(ax, x)
+    ax.set_title(titled(args, f"{det.name}: residual and adaptive CUSUM threshold ±δ (dotted)\n"
+                              f"S1 flag: {det.flag_s1_name}, S2 flag: {det.flag_s2_name}"), fontsize="medium")
+    finish_axis(ax, handles)
+    save(fig, args.out_dir, f"residual_{file_part(det.name)}.png", written)
+
+
+def episode_bars(episodes, detector, direction, timebase):
+    return [(timebase.seconds(e.start_ns), max(timebase.seconds(e.end_ns) - timebase.seconds(e.start_ns), 0.0))
+            for e in episodes if e.detector == detector and e.direction == direction]
+
+
+def plot_flags(args, det, outputs, labels, episodes, timebase, written):
+    x_all = timebase.seconds(outputs.time_ns)
+    keep = timebase.visible(x_all)
+    x, state = x_all[keep], det.state[keep]
+    fig, axes = new_figure(2, height_per_lane=1.8)
+    lanes = (("s1", "S1", det.flag_s1[keep], det.flag_s1_name, S1_COLOR),
+             ("s2", "S2", det.flag_s2[keep], det.flag_s2_name, S2_COLOR))
+    for ax, (direction, sum_name, flag, flag_name, color) in zip(axes, lanes):
+        (step,) = ax.step(x, flag.astype(float), where="post", color=color, linewidth=0.9,
+                          label=f"{sum_name} > λδ: {flag_name}")
+        ax.fill_between(x, 0, flag.astype(float), step="post", color=color, alpha=0.35, linewidth=0)
+        handles = [step]
+        if episodes is not None:
+            bars = episode_bars(episodes, det.name, direction, timebase)
+            if bars:
+                ax.broken_barh(bars, (1.12, 0.1), facecolor="black", edgecolor="black", linewidth=0.6)
+            handles.append(Patch(facecolor="black", label=f"alarm episodes ({len(bars)})"))
+        handles += shade_labels(ax, labels, timebase, annotate=(direction == "s1"))
+        handles += shade_not_monitoring(ax, x, state)
+        ax.set_ylim(-0.08, 1.3)
+        ax.set_yticks([0, 1])
+        ax.set_ylabel(f"{sum_name} flag")
+        finish_axis(ax, handles)
+    axes[-1].set_xlabel("time (s)")
+    timebase.apply(axes[-1], x)
+    axes[0].set_title(titled(args, f"{det.name}: detection flags\nS1: {det.flag_s1_name}, "
+                                   f"S2: {det.flag_s2_name}"), fontsize="medium", pad=14 if labels else 6)
+    save(fig, args.out_dir, f"flags_{file_part(det.name)}.png", written)
+
+
+def plot_cusum(args, det, outputs, labels, timebase, written):
+    x_all = timebase.seconds(outputs.time_ns)
+    keep = timebase.visible(x_all)
+    x, state = x_all[keep], det.state[keep]
+    lam = args.lambdas.get(det.name, args.lambdas.get(None))
+    fig, (ax,) = new_figure(1)
+    (l1,) = ax.plot(x, det.s1[keep], color=S1_COLOR, linewidth=0.8, label=f"S1 ({det.flag_s1_name})")
+    (l2,) = ax.plot(x, det.s2[keep], color=S2_COLOR, linewidth=0.8, label=f"S2 ({det.flag_s2_name})")
+    handles = [l1, l2]
+    if lam is not None:
+        (lt,) = ax.plot(x, lam * det.delta[keep], color="black", linestyle="--", linewidth=0.9,
+                        label=f"λ·δ(t), λ = {lam:g}")
+        handles.append(lt)
+    handles += shade_labels(ax, labels, timebase) + shade_not_monitoring(ax, x, state)
+    ax.set_ylabel("CUSUM sum (residual's unit)")
+    ax.set_xlabel("time (s)")
+    timebase.apply(ax, x)
+    threshold = f"threshold λ·δ with λ = {lam:g}" if lam is not None else "threshold λ·δ not shown (--lambda)"
+    ax.set_title(titled(args, f"{det.name}: CUSUM sums S1, S2 of Eq. (7); {threshold}"), fontsize="medium")
+    finish_axis(ax, handles)
+    save(fig, args.out_dir, f"cusum_{file_part(det.name)}.png", written)
+
+
+def plot_overview(args, detectors, outputs, labels, episodes, timebase, written):
+    x_all = timebase.seconds(outputs.time_ns)
+    keep = timebase.visible(x_all)
+    x = x_all[keep]
+    n = len(detectors)
+    fig, (ax,) = new_figure(1, height_per_lane=0.62 * n, extra_height=1.4)
+    ticks, ticklabels = [], []
+    for i, det in enumerate(detectors):
+        base = n - 1 - i  # first detector on top
+        ax.axhline(base - 0.5, color="0.4", linewidth=0.6)
+        for flag, color, y0, flag_name in ((det.flag_s1[keep], S1_COLOR, base, det.flag_s1_name),
+                                           (det.flag_s2[keep], S2_COLOR, base - 0.42, det.flag_s2_name)):
+            bars = spans(x, flag)
+            if bars:
+                ax.broken_barh(bars, (y0, 0.42), facecolor=color, edgecolor=color, linewidth=0.6, zorder=3)
+            ticks.append(y0 + 0.21)
+            ticklabels.append(f"{det.name}: {flag_name}")
+        state = det.state[keep]
+        monitoring = state == hotfire_csv.MONITORING
+        not_monitoring = spans(x, ~monitoring)
+        if not_monitoring:
+            ax.broken_barh(not_monitoring, (base - 0.46, 0.92), facecolor="none", edgecolor=NOT_MONITORING_COLOR,
+                           hatch="///", linewidth=0.3, alpha=0.45, zorder=2)
+        if episodes is not None:
+            count = sum(1 for e in episodes if e.detector == det.name)
+            ax.annotate(f"{count} episodes", xy=(1.0, base + 0.3), xycoords=("axes fraction", "data"),
+                        xytext=(3, 0), textcoords="offset points", fontsize="x-small", va="center")
+    ax.set_ylim(-0.5, n - 0.5)
+    ax.set_yticks(ticks)
+    ax.set_yticklabels(ticklabels, fontsize="small")
+    handles = [Patch(facecolor=S1_COLOR, label="S1 flag raised (upper half of a lane)"),
+               Patch(facecolor=S2_COLOR, label="S2 flag raised (lower half)"),
+               Patch(facecolor="white", edgecolor=NOT_MONITORING_COLOR, hatch="///", label="not monitoring")]
+    handles += shade_labels(ax, labels, timebase, annotate=True)
+    ax.grid(True, axis="x", linewidth=0.5, alpha=0.6)
+    ax.legend(handles=handles, loc="upper center", bbox_to_anchor=(0.5, -0.12 - 0.25 / max(n, 1)), ncol=3,
+              fontsize="small", framealpha=0.9)
+    ax.set_xlabel("time (s)")
+    timebase.apply(ax, x)
+    ax.set_title(titled(args, f"detection flags of {n} detector{'s' if n != 1 else ''}"), pad=14 if labels else 6)
+    save(fig, args.out_dir, "flags_overview.png", written)
+
+
+# ---------------------------------------------------------------------------------------------
+# Command line.
+
+def parse_lambdas(text):
+    """'2' (every detector) or 'ekf_std=2,rls_max=7' -> {name or None: lambda}."""
+    out = {}
+    for part in text.split(","):
+        name, _, value = part.rpartition("=")
+        try:
+            lam = float(value)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"--lambda: '{value}' is not a number (in '{text}')") from None
+        if not lam > 0:
+            raise argparse.ArgumentTypeError(f"--lambda: must be > 0, got {value}")
+        out[name or None] = lam
+    return out
+
+
+def comma_list(text):
+    return [item for item in (s.strip() for s in text.split(",")) if item]
+
+
+def parse_args(argv):
+    parser = argparse.ArgumentParser(
+        description="Write the paper-style figures of a Hotfire run (PNG, printed as written).")
+    parser.add_argument("--recording", help="recording.csv (signals.png; its first sample is t = 0)")
+    parser.add_argument("--labels", help="labels.csv: intervals shaded on every figure")
+    parser.add_argument("--outputs", help="outputs.csv from `hotfire detect` (residual, flags, cusum figures)")
+    parser.add_argument("--episodes", help="episodes.csv from `hotfire detect`: drawn over the flags")
+    parser.add_argument("--out_dir", required=True, help="directory for the PNGs (created if missing)")
+    parser.add_argument("--detectors", type=comma_list, help="comma-separated detector names (default: all)")
+    parser.add_argument("--title", default="", help="prefix of every figure's title, e.g. the run's name")
+    parser.add_argument("--time_window", type=parse_time_window, default=(None, None),
+                        help="'start:end' in seconds from t = 0, either end may be empty")
+    parser.add_argument("--channels", type=comma_list, help="recording channels for signals.png "
+                        "(default: the pressures and flows, or every channel if there are none)")
+    parser.add_argument("--raw_channels", action="store_true",
+                        help="plot channels as written, one axis each, without guessing units from names")
+    parser.add_argument("--summary", action="store_true",
+                        help="also flags_overview.png: one lane per detector")
+    parser.add_argument("--cusum", action="store_true", help="also cusum_<detector>.png (implied by --lambda)")
+    parser.add_argument("--lambda", dest="lambdas", type=parse_lambdas, default={},
+                        help="lambda of Eq. (7) to draw lambda*delta on cusum figures: '2' or 'name=2,name2=7'")
+    parser.add_argument("--full_scale", action="store_true",
+                        help="residual y axes span every sample, not only the monitored ones")
+    args = parser.parse_args(argv)
+    if not args.recording and not args.outputs:
+        parser.error("nothing to plot: give --recording and/or --outputs")
+    if args.lambdas:
+        args.cusum = True
+    return args
+
+
+def run(args):
+    recording = hotfire_csv.read_recording(args.recording) if args.recording else None
+    outputs = hotfire_csv.read_outputs(args.outputs) if args.outputs else None
+    labels = hotfire_csv.read_labels(args.labels) if args.labels else []
+    episodes = hotfire_csv.read_episodes(args.episodes) if args.episodes else None
+
+    if recording is not None and recording.time_ns.size:
+        t0 = recording.time_ns[0]
+    elif outputs is not None and outputs.time_ns.size:
+        t0 = outputs.time_ns[0]
+    else:
+        raise ValueError("no samples to plot: the recording and outputs are empty")
+    timebase = Timebase(t0, args.time_window)
+
+    detectors = []
+    if outputs is not None:
+        names = args.detectors or outputs.names
+        missing = [n for n in names if n not in outputs.names]
+        if missing:
+            raise ValueError(f"--detectors: no detector {', '.join(repr(n) for n in missing)} in {outputs.path} "
+                             f"(detectors: {', '.join(outputs.names)})")
+        detectors = [outputs.detector(n) for n in names]
+        unknown = [n for n in args.lambdas if n is not None and n not in outputs.names]
+        if unknown:
+            raise ValueError(f"--lambda: no detector {', '.join(repr(n) for n in unknown)} in {outputs.path}")
+    elif args.detectors or args.summary or args.cusum:
+        raise ValueError("--detectors, --summary, --cusum and --lambda need --outputs")
+
+    os.makedirs(args.out_dir, exist_ok=True)
+    written = []
+    if recording is not None:
+        plot_signals(args, recording, labels, timebase, written)
+    for det in detectors:
+        plot_residual(args, det, outputs, labels, timebase, written)
+        plot_flags(args, det, outputs, labels, episodes, timebase, written)
+        if args.cusum:
+            plot_cusum(args, det, outputs, labels, timebase, written)
+    if args.summary and detectors:
+        plot_overview(args, detectors, outputs, labels, episodes, timebase, written)
+    return written
+
+
+def main(argv=None):
+    args = parse_args(sys.argv[1:] if argv is None else argv)
+    try:
+        written = run(args)
+    except (hotfire_csv.CsvFormatError, OSError, ValueError) as e:
+        print(f"plot_figures: error: {e}", file=sys.stderr)
+        return 1
+    for path in written:
+        print(path)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
