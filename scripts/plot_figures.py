@@ -35,6 +35,7 @@ import matplotlib  # noqa: E402
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+from matplotlib.collections import PolyCollection  # noqa: E402
 from matplotlib.lines import Line2D  # noqa: E402
 from matplotlib.patches import Patch  # noqa: E402
 
@@ -83,6 +84,20 @@ class Timebase:
         grown[1:] |= keep[:-1]
         return grown
 
+    def overlaps(self, start_ns, end_ns):
+        """Whether [start_ns, end_ns] shows in the window."""
+        lo, hi = self.window
+        return ((lo is None or self.seconds(end_ns) >= lo) and (hi is None or self.seconds(start_ns) <= hi))
+
+    def resolution(self, x):
+        """A span of time well below one pixel of a figure's width, for merging runs."""
+        if x.size == 0:
+            return 0.0
+        lo, hi = self.window
+        lo = x[0] if lo is None else lo
+        hi = x[-1] if hi is None else hi
+        return max(hi - lo, 0.0) / 1500.0
+
     def apply(self, ax, x):
         lo, hi = self.window
         if x.size:
@@ -113,13 +128,38 @@ def runs(mask):
     return edges[0::2], edges[1::2]
 
 
-def spans(x, mask):
-    """(start, width) in seconds of the runs of `mask`; a sample's state lasts until the next one."""
+def spans(x, mask, resolution=0.0):
+    """(start, width) in seconds of the runs of `mask`; a sample's state lasts until the next one.
+
+    Runs closer than `resolution` seconds are merged: thousands of one-sample runs (a sensor
+    dropping out every few samples) would otherwise be thousands of patches, none of them visible.
+    """
     if x.size == 0:
         return []
     first, end = runs(mask)
+    if first.size == 0:
+        return []
+    start = x[first]
     stop = np.where(end < x.size, x[np.minimum(end, x.size - 1)], x[-1])
-    return list(zip(x[first], stop - x[first]))
+    if resolution > 0 and start.size > 1:
+        breaks = np.flatnonzero(start[1:] - stop[:-1] >= resolution)
+        start = start[np.concatenate(([0], breaks + 1))]
+        stop = stop[np.concatenate((breaks, [stop.size - 1]))]
+    return list(zip(start, stop - start))
+
+
+def add_bars(ax, bars, y, full_height=False, **style):
+    """Rectangles [start, start + width] x [y0, y0 + height], as one collection.
+
+    full_height: y is in axes fractions, so the bars span the axis whatever its data range. The
+    collection never changes the axis' data limits (broken_barh's would, in data units).
+    """
+    y0, height = y
+    verts = [[(x0, y0), (x0 + w, y0), (x0 + w, y0 + height), (x0, y0 + height)] for x0, w in bars]
+    transform = ax.get_xaxis_transform() if full_height else ax.transData
+    collection = PolyCollection(verts, transform=transform, **style)
+    ax.add_collection(collection, autolim=False)
+    return collection
 
 
 def shade_labels(ax, labels, timebase, annotate=False):
@@ -127,13 +167,13 @@ def shade_labels(ax, labels, timebase, annotate=False):
     handles = []
     for kind, color, alpha, title in (("fault", FAULT_COLOR, 0.18, "fault"),
                                       ("commanded_transient", TRANSIENT_COLOR, 0.25, "commanded transient")):
-        chosen = [label for label in labels if label.kind == kind]
+        chosen = [lb for lb in labels if lb.kind == kind and timebase.overlaps(lb.start_ns, lb.end_ns)]
         if not chosen:
             continue
         bars = [(timebase.seconds(lb.start_ns), max(timebase.seconds(lb.end_ns) - timebase.seconds(lb.start_ns), 0.0))
                 for lb in chosen]
-        ax.broken_barh(bars, (0, 1), transform=ax.get_xaxis_transform(), facecolor=color, alpha=alpha,
-                       edgecolor=color, linewidth=0.5, zorder=0)
+        add_bars(ax, bars, (0, 1), full_height=True, facecolor=color, alpha=alpha, edgecolor=color,
+                 linewidth=0.5, zorder=0)
         names = ", ".join(dict.fromkeys(lb.name for lb in chosen))
         handles.append(Patch(facecolor=color, alpha=alpha + 0.1, label=f"{title}: {names}"))
         if annotate:
@@ -145,15 +185,16 @@ def shade_labels(ax, labels, timebase, annotate=False):
     return handles
 
 
-def shade_not_monitoring(ax, x, state, y=(0, 1)):
+def shade_not_monitoring(ax, x, state, timebase, y=(0, 1)):
     """Hatches the stretches where the detector does not decide; returns legend handles."""
     handles = []
+    resolution = timebase.resolution(x)
     for name, hatch in NOT_MONITORING_HATCH.items():
         mask = state == hotfire_csv.STATES.index(name)
         if not mask.any():
             continue
-        ax.broken_barh(spans(x, mask), y, transform=ax.get_xaxis_transform(), facecolor="none",
-                       edgecolor=NOT_MONITORING_COLOR, hatch=hatch, linewidth=0.4, alpha=0.45, zorder=1)
+        add_bars(ax, spans(x, mask, resolution), y, full_height=True, facecolor="none",
+                 edgecolor=NOT_MONITORING_COLOR, hatch=hatch, linewidth=0.4, alpha=0.45, zorder=1)
         handles.append(Patch(facecolor="white", edgecolor=NOT_MONITORING_COLOR, hatch=hatch,
                              label=f"not monitoring: {name}"))
     return handles
@@ -175,10 +216,12 @@ def finish_axis(ax, handles):
                   fontsize="small", framealpha=0.9)
 
 
-def save(fig, out_dir, name, written):
+def save(fig, out_dir, name, written, outside_legend=False):
     path = os.path.join(out_dir, name)
     fig.tight_layout()
-    fig.savefig(path, dpi=DPI)
+    # A legend outside the figure needs the tight box, which draws the figure twice: only then.
+    extra = {"bbox_inches": "tight", "pad_inches": 0.1} if outside_legend else {}
+    fig.savefig(path, dpi=DPI, **extra)
     plt.close(fig)
     written.append(path)
 
@@ -269,14 +312,15 @@ def plot_residual(args, det, outputs, labels, timebase, written):
     (line_d,) = ax.plot(x, delta, color="black", linestyle=":", linewidth=1.1, label="+δ(t), −δ(t)")
     ax.plot(x, -delta, color="black", linestyle=":", linewidth=1.1)
     ax.axhline(0.0, color="0.3", linewidth=0.5)
-    handles = [line_r, line_d] + shade_labels(ax, labels, timebase) + shade_not_monitoring(ax, x, state)
+    handles = [line_r, line_d] + shade_labels(ax, labels, timebase) + shade_not_monitoring(ax, x, state, timebase)
     if not args.full_scale:
         monitored = state == hotfire_csv.MONITORING
         clipped = fitted_ylim(ax, np.concatenate([r[monitored], delta[monitored], -delta[monitored]]),
                               np.concatenate([r, delta, -delta]))
         if clipped:
-            ax.text(0.005, 0.015, f"y range fitted to the monitored samples: {clipped} values off scale "
-                    "(--full_scale shows all)", transform=ax.transAxes, fontsize="x-small", color="0.3")
+            # Said in the legend, where it covers no data.
+            handles.append(Line2D([], [], linestyle="none", label=f"{clipped} values off scale: y fitted to\n"
+                                  "the monitored samples (--full_scale)"))
     ax.set_ylabel("r(t), ±δ(t) (residual's unit)")
     ax.set_xlabel("time (s)")
     timebase.apply(ax, x)
@@ -288,7 +332,8 @@ def plot_residual(args, det, outputs, labels, timebase, written):
 
 def episode_bars(episodes, detector, direction, timebase):
     return [(timebase.seconds(e.start_ns), max(timebase.seconds(e.end_ns) - timebase.seconds(e.start_ns), 0.0))
-            for e in episodes if e.detector == detector and e.direction == direction]
+            for e in episodes
+            if e.detector == detector and e.direction == direction and timebase.overlaps(e.start_ns, e.end_ns)]
 
 
 def plot_flags(args, det, outputs, labels, episodes, timebase, written):
@@ -300,16 +345,19 @@ def plot_flags(args, det, outputs, labels, episodes, timebase, written):
              ("s2", "S2", det.flag_s2[keep], det.flag_s2_name, S2_COLOR))
     for ax, (direction, sum_name, flag, flag_name, color) in zip(axes, lanes):
         (step,) = ax.step(x, flag.astype(float), where="post", color=color, linewidth=0.9,
-                          label=f"{sum_name} > λδ: {flag_name}")
-        ax.fill_between(x, 0, flag.astype(float), step="post", color=color, alpha=0.35, linewidth=0)
+                          label=f"{sum_name} flag: {flag_name}")
+        add_bars(ax, spans(x, flag, timebase.resolution(x)), (0, 1), facecolor=color, alpha=0.35, linewidth=0)
         handles = [step]
         if episodes is not None:
             bars = episode_bars(episodes, det.name, direction, timebase)
             if bars:
-                ax.broken_barh(bars, (1.12, 0.1), facecolor="black", edgecolor="black", linewidth=0.6)
+                add_bars(ax, bars, (1.12, 0.1), facecolor="black", edgecolor="black", linewidth=0.6)
             handles.append(Patch(facecolor="black", label=f"alarm episodes ({len(bars)})"))
-        handles += shade_labels(ax, labels, timebase, annotate=(direction == "s1"))
-        handles += shade_not_monitoring(ax, x, state)
+        # Labels and states are the same in both lanes: their legend entries go with the top one.
+        shared = shade_labels(ax, labels, timebase, annotate=(direction == "s1"))
+        shared += shade_not_monitoring(ax, x, state, timebase)
+        if direction == "s1":
+            handles += shared
         ax.set_ylim(-0.08, 1.3)
         ax.set_yticks([0, 1])
         ax.set_ylabel(f"{sum_name} flag")
@@ -334,7 +382,7 @@ def plot_cusum(args, det, outputs, labels, timebase, written):
         (lt,) = ax.plot(x, lam * det.delta[keep], color="black", linestyle="--", linewidth=0.9,
                         label=f"λ·δ(t), λ = {lam:g}")
         handles.append(lt)
-    handles += shade_labels(ax, labels, timebase) + shade_not_monitoring(ax, x, state)
+    handles += shade_labels(ax, labels, timebase) + shade_not_monitoring(ax, x, state, timebase)
     ax.set_ylabel("CUSUM sum (residual's unit)")
     ax.set_xlabel("time (s)")
     timebase.apply(ax, x)
@@ -354,37 +402,42 @@ def plot_overview(args, detectors, outputs, labels, episodes, timebase, written)
     for i, det in enumerate(detectors):
         base = n - 1 - i  # first detector on top
         ax.axhline(base - 0.5, color="0.4", linewidth=0.6)
-        for flag, color, y0, flag_name in ((det.flag_s1[keep], S1_COLOR, base, det.flag_s1_name),
-                                           (det.flag_s2[keep], S2_COLOR, base - 0.42, det.flag_s2_name)):
-            bars = spans(x, flag)
+        for direction, flag, color, y0, flag_name in (
+                ("s1", det.flag_s1[keep], S1_COLOR, base, det.flag_s1_name),
+                ("s2", det.flag_s2[keep], S2_COLOR, base - 0.42, det.flag_s2_name)):
+            bars = spans(x, flag, timebase.resolution(x))
             if bars:
-                ax.broken_barh(bars, (y0, 0.42), facecolor=color, edgecolor=color, linewidth=0.6, zorder=3)
+                add_bars(ax, bars, (y0, 0.42), facecolor=color, edgecolor=color, linewidth=0.6, zorder=3)
             ticks.append(y0 + 0.21)
-            ticklabels.append(f"{det.name}: {flag_name}")
+            # The detector's name heads its lane; each half names its flag.
+            label = f"{det.name}\n{flag_name}" if direction == "s1" else flag_name
+            if episodes is not None:
+                count = len(episode_bars(episodes, det.name, direction, timebase))
+                label += f" ({count} ep.)"
+            ticklabels.append(label)
         state = det.state[keep]
         monitoring = state == hotfire_csv.MONITORING
-        not_monitoring = spans(x, ~monitoring)
+        not_monitoring = spans(x, ~monitoring, timebase.resolution(x))
         if not_monitoring:
-            ax.broken_barh(not_monitoring, (base - 0.46, 0.92), facecolor="none", edgecolor=NOT_MONITORING_COLOR,
-                           hatch="///", linewidth=0.3, alpha=0.45, zorder=2)
-        if episodes is not None:
-            count = sum(1 for e in episodes if e.detector == det.name)
-            ax.annotate(f"{count} episodes", xy=(1.0, base + 0.3), xycoords=("axes fraction", "data"),
-                        xytext=(3, 0), textcoords="offset points", fontsize="x-small", va="center")
+            add_bars(ax, not_monitoring, (base - 0.46, 0.92), facecolor="none", edgecolor=NOT_MONITORING_COLOR,
+                     hatch="///", linewidth=0.3, alpha=0.45, zorder=2)
     ax.set_ylim(-0.5, n - 0.5)
     ax.set_yticks(ticks)
     ax.set_yticklabels(ticklabels, fontsize="small")
-    handles = [Patch(facecolor=S1_COLOR, label="S1 flag raised (upper half of a lane)"),
-               Patch(facecolor=S2_COLOR, label="S2 flag raised (lower half)"),
+    handles = [Patch(facecolor=S1_COLOR, label="S1 flag raised"),
+               Patch(facecolor=S2_COLOR, label="S2 flag raised"),
                Patch(facecolor="white", edgecolor=NOT_MONITORING_COLOR, hatch="///", label="not monitoring")]
     handles += shade_labels(ax, labels, timebase, annotate=True)
     ax.grid(True, axis="x", linewidth=0.5, alpha=0.6)
-    ax.legend(handles=handles, loc="upper center", bbox_to_anchor=(0.5, -0.12 - 0.25 / max(n, 1)), ncol=3,
-              fontsize="small", framealpha=0.9)
+    # Below the figure, so the lanes keep the width; savefig's tight box takes it in.
+    fig.legend(handles=handles, loc="upper center", bbox_to_anchor=(0.5, 0.0), ncol=min(len(handles), 5),
+               fontsize="small", framealpha=0.9)
     ax.set_xlabel("time (s)")
     timebase.apply(ax, x)
-    ax.set_title(titled(args, f"detection flags of {n} detector{'s' if n != 1 else ''}"), pad=14 if labels else 6)
-    save(fig, args.out_dir, "flags_overview.png", written)
+    title = f"detection flags of {n} detector{'s' if n != 1 else ''} (upper half of a lane: S1, lower: S2"
+    title += ", ep. = alarm episodes)" if episodes is not None else ")"
+    ax.set_title(titled(args, title), fontsize="medium", pad=14 if labels else 6)
+    save(fig, args.out_dir, "flags_overview.png", written, outside_legend=True)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -475,7 +528,7 @@ def run(args):
     for det in detectors:
         plot_residual(args, det, outputs, labels, timebase, written)
         plot_flags(args, det, outputs, labels, episodes, timebase, written)
-        if args.cusum:
+        if args.cusum and np.isfinite(det.delta).any():  # a redline has no CUSUM: nothing to show
             plot_cusum(args, det, outputs, labels, timebase, written)
     if args.summary and detectors:
         plot_overview(args, detectors, outputs, labels, episodes, timebase, written)

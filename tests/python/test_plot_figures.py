@@ -79,7 +79,7 @@ def make_run(seed=7):
         state[t >= 17.0] = "disarmed"
         state[list(NAN_ROWS)] = "input_invalid"
         fault = np.where(state == "input_invalid", "not_finite", "none").astype(object)
-        residual = rng.normal(0, 100.0 * (d + 1), N) + leak * (0.05 if d == 0 else -0.03)
+        residual = rng.normal(0, 100.0 * (d + 1), N) + leak * (0.05, -0.03, -0.08)[d]
         residual[:20] = 1e5 * (d + 1)  # an estimator's start-up swing
         residual[list(NAN_ROWS)] = np.nan
         delta = np.where(t < 0.5, np.nan, 300.0 * (d + 1) * (1 + 0.5 * t / DURATION_S))
@@ -94,8 +94,8 @@ def make_run(seed=7):
                 a1 = a2 = 0.0
             else:
                 # Eq. (7) of the paper; a flag is S > lambda * delta.
-                a1 = max(a1 + residual[i] - delta[i] / 3, 0.0)
-                a2 = max(a2 - residual[i] - delta[i] / 3, 0.0)
+                a1 = max(a1 + residual[i] - delta[i], 0.0)
+                a2 = max(a2 - residual[i] - delta[i], 0.0)
                 f1[i] = a1 > LAMBDA * delta[i]
                 f2[i] = a2 > LAMBDA * delta[i]
             s1[i], s2[i] = a1, a2
