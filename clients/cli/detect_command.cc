@@ -176,7 +176,11 @@ int DetectCommand(const std::vector<std::string>& args) {
     std::printf("%-28s %9lld %16lld %15lld\n", name.c_str(), static_cast<long long>(count),
                 static_cast<long long>(result->flagged_samples[d]), static_cast<long long>(result->input_faults[d]));
   }
-  std::printf("wrote %s and %s (%zu episodes)\n", outputs.c_str(), episodes.c_str(), result->episodes.size());
+  if (outputs == "none") {
+    std::printf("wrote %s (%zu episodes; no per-sample outputs)\n", episodes.c_str(), result->episodes.size());
+  } else {
+    std::printf("wrote %s and %s (%zu episodes)\n", outputs.c_str(), episodes.c_str(), result->episodes.size());
+  }
   return 0;
 }
 

@@ -6,6 +6,8 @@
 
 #include "absl/flags/parse.h"
 #include "absl/flags/usage.h"
+#include "absl/flags/usage_config.h"
+#include "absl/strings/match.h"
 #include "commands.h"
 
 namespace {
@@ -14,15 +16,16 @@ struct Command {
   const char* name;
   const char* summary;
   int (*run)(const std::vector<std::string>&);
+  const char* source;  // the file defining the command's own flags, for --help
 };
 
 constexpr Command kCommands[] = {
     {"simulate", "simulate a run of the water-cooling circuit: CSV recording + labels",
-     hotfire::cli::SimulateCommand},
+     hotfire::cli::SimulateCommand, "simulate_command.cc"},
     {"detect", "run a configuration's detectors over a recording: per-sample outputs + episodes",
-     hotfire::cli::DetectCommand},
+     hotfire::cli::DetectCommand, "detect_command.cc"},
     {"evaluate", "score alarm episodes against labels (detection, delay, F1, FAR/MAR, NAB)",
-     hotfire::cli::EvaluateCommand},
+     hotfire::cli::EvaluateCommand, "evaluate_command.cc"},
 };
 
 void PrintCommands(FILE* out) {
@@ -41,6 +44,15 @@ int main(int argc, char** argv) {
     if (std::strcmp(argv[1], c.name) != 0) continue;
     std::string program = std::string("hotfire ") + c.name;
     absl::SetProgramUsageMessage(std::string(c.summary) + "\nusage: " + program + " [--flags]");
+    // --help lists the flags defined in the command's own file and the shared ones (Abseil's
+    // default matches files named after the program, which a subcommand tool does not have).
+    static const char* command_source = c.source;
+    absl::FlagsUsageConfig usage;
+    usage.contains_help_flags = [](absl::string_view path) {
+      return absl::EndsWith(path, command_source) || absl::EndsWith(path, "cli_flags.cc");
+    };
+    usage.contains_helpshort_flags = usage.contains_help_flags;
+    absl::SetFlagsUsageConfig(usage);
     // Parse the flags after the subcommand's name, as if it were the program.
     std::vector<char*> sub_argv{program.data()};
     for (int i = 2; i < argc; ++i) sub_argv.push_back(argv[i]);

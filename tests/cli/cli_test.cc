@@ -131,6 +131,13 @@ TEST_F(CliTest, EvaluateWithTheConfigScoresSilentDetectorsToo) {
   EXPECT_THAT(r.out, HasSubstr("detector p_out_redline"));
 }
 
+TEST_F(CliTest, HelpListsTheCommandsOwnFlagsAndTheSharedOnes) {
+  const Result r = Run("detect --help");
+  EXPECT_THAT(r.out + r.err, HasSubstr("--detect_outputs"));
+  EXPECT_THAT(r.out + r.err, HasSubstr("--recording"));
+  EXPECT_THAT(r.out + r.err, ::testing::Not(HasSubstr("--sim_duration_s")));  // another command's flag
+}
+
 TEST_F(CliTest, UnknownCommandIsAUsageError) {
   const Result r = Run("frobnicate");
   EXPECT_EQ(r.exit_code, 2);
