@@ -13,3 +13,15 @@ function(hotfire_configure_target target)
     target_link_options(${target} PUBLIC -fsanitize=address,undefined)
   endif()
 endfunction()
+
+# hotfire_add_library(<name>): the library hotfire_<name>, alias hotfire::<name>, from the
+# current folder's src/*.cc with public headers in include/. Sources are globbed (with
+# CONFIGURE_DEPENDS, so a new file re-runs CMake): one concept per file makes listing them by
+# hand busywork. Dependencies are linked by the caller, target-scoped.
+function(hotfire_add_library name)
+  file(GLOB sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cc)
+  add_library(hotfire_${name} ${sources})
+  add_library(hotfire::${name} ALIAS hotfire_${name})
+  hotfire_configure_target(hotfire_${name})
+  target_include_directories(hotfire_${name} PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+endfunction()

@@ -1,9 +1,6 @@
 # hotfire::proto: generated code for proto/hotfire/v1/*.proto. Linked by the formats library, the
 # server and the clients; never by hotfire::core.
 file(GLOB HOTFIRE_PROTOS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/hotfire/v1/*.proto)
-if(NOT HOTFIRE_PROTOS)  # scaffolding while the tree is being built up
-  return()
-endif()
 add_library(hotfire_proto ${HOTFIRE_PROTOS})
 add_library(hotfire::proto ALIAS hotfire_proto)
 target_compile_features(hotfire_proto PUBLIC cxx_std_20)

@@ -2,11 +2,6 @@ include(GoogleTest)
 
 # One GoogleTest executable per *_test.cc file in DIR, linked against LIBS.
 function(hotfire_add_tests dir)
-  foreach(lib ${ARGN})
-    if(NOT TARGET ${lib})
-      return()
-    endif()
-  endforeach()
   file(GLOB test_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/*_test.cc)
   foreach(source ${test_sources})
     get_filename_component(name ${source} NAME_WE)

@@ -2,10 +2,6 @@
 file(GLOB HOTFIRE_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cc)
 add_executable(hotfire ${HOTFIRE_CLI_SOURCES})
 hotfire_configure_target(hotfire)
-foreach(lib hotfire::core hotfire::sim hotfire::eval hotfire::formats)
-  if(TARGET ${lib})  # scaffolding while the tree is being built up
-    target_link_libraries(hotfire PRIVATE ${lib})
-  endif()
-endforeach()
-target_link_libraries(hotfire PRIVATE absl::flags absl::flags_parse absl::flags_usage absl::status
-                      absl::statusor absl::strings absl::str_format absl::time)
+target_link_libraries(hotfire PRIVATE hotfire::core hotfire::sim hotfire::eval hotfire::formats
+                      absl::flags absl::flags_parse absl::flags_usage absl::status absl::statusor
+                      absl::strings absl::str_format absl::time)
