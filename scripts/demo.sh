@@ -16,8 +16,11 @@ echo "== simulating the reference run (60 s at 1 kHz, a 0.5 % leak from 37 s to 
 "$hotfire" simulate --out_dir "$out/run"
 
 echo "== detecting and scoring the paper's configurations" >&2
-/usr/bin/python3 scripts/reproduce_paper.py --hotfire "$hotfire" --recording_dir "$out/run" --out "$out" --no_grid
+/usr/bin/python3 scripts/reproduce_paper.py --hotfire "$hotfire" --recording_dir "$out/run" --out "$out" \
+  --reference_only
 
 echo
-echo "Figures: $out/figures/   Per-sample outputs and episodes: $out/<configuration>/"
+echo "Figures: $out/reference/figures/   Per-sample outputs and episodes: $out/reference/"
+echo "The whole reproduction (grid over leak size x operating point x seeds) is"
+echo "  /usr/bin/python3 scripts/reproduce_paper.py   (docs/paper-reproduction.md)"
 echo "Hotfire is advisory: its flags inform people and bench logic; it is never the interlock."

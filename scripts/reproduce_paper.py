@@ -237,12 +237,12 @@ def event_summary(episodes, name, armed):
     }
 
 
-def run_reference(hotfire, merged, out):
-    log("step 1: the paper's configurations on the reference run (tests/data/reference_run)")
+def run_reference(hotfire, merged, out, run_dir=REFERENCE_RUN):
+    log(f"step 1: the paper's configurations on the reference run ({os.path.relpath(run_dir, REPO)})")
     ref_dir = os.path.join(out, "reference")
     config_path = write_json(os.path.join(ref_dir, "paper_configs.json"), merged)
-    recording = os.path.join(REFERENCE_RUN, "recording.csv")
-    labels = os.path.join(REFERENCE_RUN, "labels.csv")
+    recording = os.path.join(run_dir, "recording.csv")
+    labels = os.path.join(run_dir, "labels.csv")
     episodes_path = hotfire.detect(recording, config_path, ref_dir)
     names = [d["name"] for d in merged["detectors"]]
     scores = hotfire.evaluate(recording, labels, episodes_path, names)
@@ -252,7 +252,7 @@ def run_reference(hotfire, merged, out):
     for name in names:
         ev = event_summary(episodes, name, armed)
         rows.append((name, ev, scores[name]))
-    return {"dir": ref_dir, "rows": rows, "episodes_path": episodes_path,
+    return {"dir": ref_dir, "run_dir": run_dir, "rows": rows, "episodes_path": episodes_path,
             "outputs_path": os.path.join(ref_dir, "outputs.csv"), "armed": armed}
 
 
@@ -289,7 +289,7 @@ def print_reference(ref):
         claim = paper[name][5] if name in paper else ""
         log(f"{name:18s} {fmt(ev['e1_delay']):>9s} {ev['during']:6d} {fmt(ev['e2_delay']):>9s} "
             f"{len(ev['false_alarm_starts']):4d} {fmt(sc['pointwise']['f1'], 3):>6s} "
-            f"{fmt(sc['nab']['scores'].get('Standard'), 1):>6s}   {claim}")
+            f"{fmt(sc['nab']['scores'].get('standard'), 1):>6s}   {claim}")
 
 
 # ---------------------------------------------------------------------------------------------
@@ -317,17 +317,17 @@ def copy_figure(src_dir, name, dest_name):
     return dest_name
 
 
-def reference_figures(ref, merged):
+def reference_figures(ref, merged, copy_to_docs=True):
     log("step 2: the paper's figures of the reference run (scripts/plot_figures.py)")
     fig_dir = os.path.join(ref["dir"], "figures")
     names = [p[0] for p in PAPER] + ["p_out_cusum", "p_out_redline"]
-    ok = plot(["--recording", os.path.join(REFERENCE_RUN, "recording.csv"),
-               "--labels", os.path.join(REFERENCE_RUN, "labels.csv"),
+    ok = plot(["--recording", os.path.join(ref["run_dir"], "recording.csv"),
+               "--labels", os.path.join(ref["run_dir"], "labels.csv"),
                "--outputs", ref["outputs_path"], "--episodes", ref["episodes_path"],
                "--out_dir", fig_dir, "--detectors", ",".join(names), "--summary",
                "--title", "reference run"], "the reference run")
     shown = {}
-    if ok:
+    if ok and copy_to_docs:
         for src, dest in [("signals.png", "signals.png"), ("flags_overview.png", "flags_overview.png"),
                           ("residual_rls_std_tdet3.png", "residual_rls_std_tdet3.png"),
                           ("residual_rls_max_lambda7.png", "residual_rls_max_lambda7.png"),
@@ -965,6 +965,11 @@ def main(argv=None):
     parser.add_argument("--doc", default=os.path.join(REPO, "docs", "paper-reproduction.md"), help="document to write")
     parser.add_argument("--quick", action="store_true", help="fewer seeds (3 in the grid, 2 in the tuning study)")
     parser.add_argument("--jobs", type=int, default=2, help="parallel hotfire processes (default 2)")
+    parser.add_argument("--recording_dir", default=REFERENCE_RUN,
+                        help="run to detect on: recording.csv and labels.csv (default tests/data/reference_run)")
+    parser.add_argument("--reference_only", action="store_true",
+                        help="only the reference run: detection table and figures under --out; no tuning "
+                             "study, no grid, no document (the demo's mode)")
     args = parser.parse_args(argv)
     args.out = os.path.abspath(args.out)
     os.makedirs(args.out, exist_ok=True)
@@ -972,8 +977,12 @@ def main(argv=None):
     hotfire = Hotfire(args.hotfire)
     merged, source = load_paper_configs()
 
-    ref = run_reference(hotfire, merged, args.out)
+    ref = run_reference(hotfire, merged, args.out, os.path.abspath(args.recording_dir))
     print_reference(ref)
+    if args.reference_only:
+        reference_figures(ref, merged, copy_to_docs=False)
+        log(f"figures in {os.path.join(ref['dir'], 'figures')}; done in {time.monotonic() - start:.0f} s")
+        return
     shown = reference_figures(ref, merged)
     tuning = tuning_study(hotfire, merged, args.out, TUNING_SEEDS_QUICK if args.quick else TUNING_SEEDS, args.jobs)
     grid = grid_study(hotfire, merged, args.out, GRID_SEEDS_QUICK if args.quick else GRID_SEEDS, args.jobs)
