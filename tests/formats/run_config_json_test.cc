@@ -466,7 +466,7 @@ TEST(RunConfigJsonTest, ReferenceRunExampleLoads) {
   EXPECT_EQ(signal.cusum.episode_merge_gap_ns, 500'000'000);
 
   ASSERT_EQ(config->arming.size(), 3u);
-  EXPECT_EQ(config->arming[1].t_ns, 5'000'000'000);
+  EXPECT_EQ(config->arming[1].t_ns, 5'500'000'000);  // armed after the start-up transient
   ExpectRoundTrip(*config);
 }
 
