@@ -33,9 +33,10 @@ DIRECTIONS = ("s1", "s2")
 # Per-detector column suffixes of outputs.csv, in order; None marks the two flag columns, whose
 # names are the flags' physical names ("p_out_below_model").
 OUTPUT_SUFFIXES = ("residual", "delta", "s1", "s2", None, None, "state", "input_fault", "estimate", "nis",
-                   "covariance")
+                   "covariance", "delta_at_floor")
 COLUMNS_PER_DETECTOR = len(OUTPUT_SUFFIXES)
-_FLAG_OFFSETS = (4, 5)
+_FLOOR_OFFSET = 11
+_FLAG_OFFSETS = (4, 5, _FLOOR_OFFSET)  # the 0/1 columns: the two flags and delta_at_floor
 _STATE_OFFSET, _FAULT_OFFSET = 6, 7
 
 _INT64_MIN, _INT64_MAX = -(2**63), 2**63 - 1
@@ -67,7 +68,7 @@ class Label:
 
 @dataclasses.dataclass
 class DetectorBlock:
-    """One detector's 11 columns of outputs.csv."""
+    """One detector's 12 columns of outputs.csv."""
     name: str
     flag_s1_name: str  # physical names, e.g. "p_out_below_model"
     flag_s2_name: str
@@ -82,6 +83,7 @@ class DetectorBlock:
     estimate: np.ndarray
     nis: np.ndarray
     covariance: np.ndarray
+    delta_at_floor: np.ndarray  # bool
 
     @property
     def monitoring(self):
@@ -241,7 +243,7 @@ def read_recording(path):
 def _output_blocks(path, number, header):
     """[(detector name, flag_s1 name, flag_s2 name)] from the header, checked block by block.
 
-    Blocks are found by position (11 columns each after time_ns), never by splitting names on
+    Blocks are found by position (12 columns each after time_ns), never by splitting names on
     '.', since detector names may hold dots.
     """
     if header[0] != "time_ns":
@@ -277,7 +279,7 @@ def _output_blocks(path, number, header):
 
 
 def read_outputs(path):
-    """outputs.csv as `hotfire detect` writes it: time_ns, then 11 columns per detector."""
+    """outputs.csv as `hotfire detect` writes it: time_ns, then 12 columns per detector."""
     table = _Table(path)
     path = table.path
     blocks = _output_blocks(path, table.header_number, table.header)
@@ -316,7 +318,8 @@ def read_outputs(path):
             flag_s1=codes[:, base + 4].astype(bool), flag_s2=codes[:, base + 5].astype(bool),
             state=np.ascontiguousarray(codes[:, base + _STATE_OFFSET]),
             input_fault=np.ascontiguousarray(codes[:, base + _FAULT_OFFSET]),
-            estimate=column(8), nis=column(9), covariance=column(10)))
+            estimate=column(8), nis=column(9), covariance=column(10),
+            delta_at_floor=codes[:, base + _FLOOR_OFFSET].astype(bool)))
     return Outputs(path, times, detectors)
 
 

@@ -11,7 +11,7 @@
 namespace hotfire::formats {
 namespace {
 
-constexpr size_t kColumnsPerDetector = 11;
+constexpr size_t kColumnsPerDetector = 12;
 constexpr size_t kFlushBytes = 1 << 16;
 
 std::vector<std::string> HeaderColumns(const OutputColumnsSpec& spec) {
@@ -23,7 +23,7 @@ std::vector<std::string> HeaderColumns(const OutputColumnsSpec& spec) {
          {std::string_view("residual"), std::string_view("delta"), std::string_view("s1"),
           std::string_view("s2"), std::string_view(flag_s1), std::string_view(flag_s2),
           std::string_view("state"), std::string_view("input_fault"), std::string_view("estimate"),
-          std::string_view("nis"), std::string_view("covariance")}) {
+          std::string_view("nis"), std::string_view("covariance"), std::string_view("delta_at_floor")}) {
       columns.push_back(absl::StrFormat("%s.%s", n, suffix));
     }
   }
@@ -125,6 +125,7 @@ void OutputsCsvWriter::Append(int64_t time_ns, std::span<const DetectorOutput> o
       buffer_.push_back(',');
       AppendCsvDouble(v, &buffer_);
     }
+    buffer_.append(out.delta_at_floor ? ",1" : ",0");
   }
   buffer_.push_back('\n');
   ++rows_;
@@ -178,7 +179,7 @@ absl::StatusOr<OutputsTable> ParseOutputsCsv(std::string_view text, std::string_
     std::string flags[2];
     constexpr std::string_view kSuffixes[kColumnsPerDetector] = {
         "residual", "delta", "s1", "s2", "", "", "state", "input_fault", "estimate", "nis",
-        "covariance"};
+        "covariance", "delta_at_floor"};
     for (size_t k = 1; k < kColumnsPerDetector; ++k) {
       const std::string_view column = fields[base + k];
       const bool is_flag = k == 4 || k == 5;
@@ -226,13 +227,13 @@ absl::StatusOr<OutputsTable> ParseOutputsCsv(std::string_view text, std::string_
                           absl::StrFormat("'%s' is not a number", cell));
         }
       }
-      for (size_t k : {size_t{4}, size_t{5}}) {
+      for (size_t k : {size_t{4}, size_t{5}, size_t{11}}) {
         const std::string_view cell = fields[base + k];
         if (cell != "0" && cell != "1") {
           return CsvError(source_name, line_number, column(k),
                           absl::StrFormat("flag '%s' is not 0 or 1", cell));
         }
-        (k == 4 ? out.flag_s1 : out.flag_s2) = cell == "1";
+        (k == 4 ? out.flag_s1 : k == 5 ? out.flag_s2 : out.delta_at_floor) = cell == "1";
       }
       if (!ParseState(fields[base + 6], &out.state)) {
         return CsvError(source_name, line_number, column(6),

@@ -56,6 +56,7 @@ TEST_F(OutputsCsvTest, WritesTheDocumentedHeaderAndRows) {
   invalid.s2 = -0.0;
   invalid.flag_s2 = true;
   invalid.covariance = 1e-300;
+  invalid.delta_at_floor = true;
   const std::vector<DetectorOutput> row1 = {ekf, rls};
   const std::vector<DetectorOutput> row2 = {rls, invalid};
   writer->Append(1'000'000, row1);
@@ -66,13 +67,13 @@ TEST_F(OutputsCsvTest, WritesTheDocumentedHeaderAndRows) {
   EXPECT_EQ(*ReadTextFile(path),
             "time_ns,"
             "ekf.residual,ekf.delta,ekf.s1,ekf.s2,ekf.p_out_below_model,ekf.p_out_above_model,"
-            "ekf.state,ekf.input_fault,ekf.estimate,ekf.nis,ekf.covariance,"
+            "ekf.state,ekf.input_fault,ekf.estimate,ekf.nis,ekf.covariance,ekf.delta_at_floor,"
             "rls.residual,rls.delta,rls.s1,rls.s2,rls.c_above_reference,rls.c_below_reference,"
-            "rls.state,rls.input_fault,rls.estimate,rls.nis,rls.covariance\n"
-            "1000000,12.5,0.1,3,0,1,0,monitoring,none,2500000,0.25,nan,"
-            "nan,nan,0,0,0,0,warming_up,none,nan,nan,nan\n"
-            "2000000,nan,nan,0,0,0,0,warming_up,none,nan,nan,nan,"
-            "nan,nan,0,-0,0,1,input_invalid,negative_pressure_drop,nan,nan,1e-300\n");
+            "rls.state,rls.input_fault,rls.estimate,rls.nis,rls.covariance,rls.delta_at_floor\n"
+            "1000000,12.5,0.1,3,0,1,0,monitoring,none,2500000,0.25,nan,0,"
+            "nan,nan,0,0,0,0,warming_up,none,nan,nan,nan,0\n"
+            "2000000,nan,nan,0,0,0,0,warming_up,none,nan,nan,nan,0,"
+            "nan,nan,0,-0,0,1,input_invalid,negative_pressure_drop,nan,nan,1e-300,1\n");
   EXPECT_EQ(std::distance(fs::directory_iterator(dir_), fs::directory_iterator()), 1);
 }
 
@@ -80,7 +81,7 @@ TEST_F(OutputsCsvTest, HeaderLineMatchesWhatOpenWrites) {
   const OutputColumnsSpec spec = {{"d.1"}, {{"up", "down"}}};
   EXPECT_EQ(OutputsCsvWriter::HeaderLine(spec),
             "time_ns,d.1.residual,d.1.delta,d.1.s1,d.1.s2,d.1.up,d.1.down,d.1.state,"
-            "d.1.input_fault,d.1.estimate,d.1.nis,d.1.covariance");
+            "d.1.input_fault,d.1.estimate,d.1.nis,d.1.covariance,d.1.delta_at_floor");
 }
 
 class OutputsRoundTripTest : public OutputsCsvTest, public ::testing::WithParamInterface<uint64_t> {};
@@ -114,6 +115,7 @@ TEST_P(OutputsRoundTripTest, ReadsBackEveryFieldBitForBit) {
       out.estimate = random_double();
       out.nis = random_double();
       out.covariance = random_double();
+      out.delta_at_floor = rng() % 2;
     }
     times.push_back(i * 1'000'000 + static_cast<int64_t>(rng() % 1000));
     writer->Append(times.back(), row);
@@ -142,6 +144,7 @@ TEST_P(OutputsRoundTripTest, ReadsBackEveryFieldBitForBit) {
       EXPECT_EQ(w.flag_s2, r.flag_s2);
       EXPECT_EQ(w.state, r.state);
       EXPECT_EQ(w.input_fault, r.input_fault);
+      EXPECT_EQ(w.delta_at_floor, r.delta_at_floor);
     }
   }
 }
@@ -210,29 +213,31 @@ void ExpectParseError(const std::string& text, const std::string& message) {
 
 TEST(ParseOutputsCsvTest, ReportsEachErrorWithFileLineAndField) {
   const std::string header = OutputsCsvWriter::HeaderLine({{"d"}, {{"up", "down"}}}) + "\n";
-  const std::string good = "0,1,2,3,4,0,1,monitoring,none,5,6,7";
+  const std::string good = "0,1,2,3,4,0,1,monitoring,none,5,6,7,0";
   ExpectParseError("", "o.csv:1:1: empty file: expected a header starting with time_ns");
   ExpectParseError("t,d.residual\n", "o.csv:1:1: first column must be time_ns, got 't'");
   ExpectParseError("time_ns,d.residual,d.delta\n",
-                   "o.csv:1:3: expected time_ns then 11 columns per detector, got 3 columns");
+                   "o.csv:1:3: expected time_ns then 12 columns per detector, got 3 columns");
   ExpectParseError("time_ns,d.res,d.delta,d.s1,d.s2,d.up,d.down,d.state,d.input_fault,d.estimate,"
-                   "d.nis,d.covariance\n",
+                   "d.nis,d.covariance,d.delta_at_floor\n",
                    "o.csv:1:2: expected '<detector>.residual', got 'd.res'");
   ExpectParseError("time_ns,d.residual,d.delta,d.s1,d.s2,d.up,d.down,d.state,d.fault,d.estimate,"
-                   "d.nis,d.covariance\n",
+                   "d.nis,d.covariance,d.delta_at_floor\n",
                    "o.csv:1:9: expected 'd.input_fault', got 'd.fault'");
   ExpectParseError("time_ns,d.residual,d.delta,d.s1,d.s2,e.up,d.down,d.state,d.input_fault,"
-                   "d.estimate,d.nis,d.covariance\n",
+                   "d.estimate,d.nis,d.covariance,d.delta_at_floor\n",
                    "o.csv:1:6: expected 'd.<flag name>', got 'e.up'");
-  ExpectParseError(header + good + ",8\n", "o.csv:2:13: expected 12 fields as in the header, got 13");
+  ExpectParseError(header + good + ",8\n", "o.csv:2:14: expected 13 fields as in the header, got 14");
   ExpectParseError(header + "x" + good.substr(1) + "\n",
                    "o.csv:2:1: 'x' is not an integer number of nanoseconds");
-  ExpectParseError(header + "0,1,2,3,4,0,1,monitoring,none,5,,7\n", "o.csv:2:11: '' is not a number");
-  ExpectParseError(header + "0,1,2,3,4,0,2,monitoring,none,5,6,7\n", "o.csv:2:7: flag '2' is not 0 or 1");
-  ExpectParseError(header + "0,1,2,3,4,0,1,watching,none,5,6,7\n",
+  ExpectParseError(header + "0,1,2,3,4,0,1,monitoring,none,5,,7,0\n", "o.csv:2:11: '' is not a number");
+  ExpectParseError(header + "0,1,2,3,4,0,2,monitoring,none,5,6,7,0\n", "o.csv:2:7: flag '2' is not 0 or 1");
+  ExpectParseError(header + "0,1,2,3,4,0,1,watching,none,5,6,7,0\n",
                    "o.csv:2:8: 'watching' is not a detector state");
-  ExpectParseError(header + "0,1,2,3,4,0,1,monitoring,broken,5,6,7\n",
+  ExpectParseError(header + "0,1,2,3,4,0,1,monitoring,broken,5,6,7,0\n",
                    "o.csv:2:9: 'broken' is not an input fault");
+  ExpectParseError(header + "0,1,2,3,4,0,1,monitoring,none,5,6,7,x\n",
+                   "o.csv:2:13: flag 'x' is not 0 or 1");
 }
 
 }  // namespace

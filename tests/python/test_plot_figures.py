@@ -45,7 +45,8 @@ LABELS = (  # start_s, end_s, kind, name
 )
 NAN_ROWS = range(1000, 1010)  # p_out not finite: the detectors' input_invalid stretch
 EXACT_ROW = 700               # where the exact values below are written
-SUFFIXES = ("residual", "delta", "s1", "s2", None, None, "state", "input_fault", "estimate", "nis", "covariance")
+SUFFIXES = ("residual", "delta", "s1", "s2", None, None, "state", "input_fault", "estimate", "nis", "covariance",
+            "delta_at_floor")
 
 
 def ns(seconds):
@@ -150,7 +151,8 @@ def write_run(directory, recording, outputs):
                 o = outputs[name]
                 cells += [fmt(o["residual"][i]), fmt(o["delta"][i]), fmt(o["s1"][i]), fmt(o["s2"][i]),
                           str(o["flag_s1"][i]), str(o["flag_s2"][i]), o["state"][i], o["input_fault"][i],
-                          fmt(o["estimate"][i]), fmt(o["nis"][i]), fmt(o["covariance"][i])]
+                          fmt(o["estimate"][i]), fmt(o["nis"][i]), fmt(o["covariance"][i]),
+                          "1" if i == EXACT_ROW else "0"]
             f.write(",".join(cells) + "\n")
     with open(paths["episodes"], "w") as f:
         f.write("detector,direction,flag,start_ns,end_ns\n")
@@ -236,6 +238,8 @@ class HotfireCsvTest(SyntheticRun):
         self.assertEqual(ekf.residual[EXACT_ROW], 0.1)
         self.assertEqual(ekf.estimate[EXACT_ROW], np.inf)
         self.assertEqual(ekf.covariance[EXACT_ROW], 5e-324)
+        self.assertTrue(ekf.delta_at_floor[EXACT_ROW])
+        self.assertFalse(ekf.delta_at_floor[EXACT_ROW + 1])
         self.assertTrue(np.isnan(ekf.residual[NAN_ROWS.start]))
         for name, _, _ in DETECTORS:
             block, want = out.detector(name), self.outputs[name]
@@ -261,12 +265,12 @@ class HotfireCsvTest(SyntheticRun):
         self.assertTrue(all(e.flag == "p_out_below_model" for e in episodes
                             if e.detector == "ekf.std" and e.direction == "s1"))
 
-    def test_rejects_outputs_whose_column_count_is_not_blocks_of_eleven(self):
-        header = "time_ns," + ",".join(f"d.{s or 'f'}" for s in SUFFIXES[:10])
-        path = self.write("ten_columns.csv", header + "\n")
+    def test_rejects_outputs_whose_column_count_is_not_blocks_of_twelve(self):
+        header = "time_ns," + ",".join(f"d.{s or 'f'}" for s in SUFFIXES[:11])
+        path = self.write("eleven_columns.csv", header + "\n")
         with self.assertRaises(hotfire_csv.CsvFormatError) as ctx:
             hotfire_csv.read_outputs(path)
-        self.assertIn(f"{path}:1: expected time_ns then blocks of 11 columns per detector, got 10", str(ctx.exception))
+        self.assertIn(f"{path}:1: expected time_ns then blocks of 12 columns per detector, got 11", str(ctx.exception))
 
     def test_rejects_a_block_that_does_not_start_with_residual(self):
         cols = ["x.delta"] + [f"x.{s or 'f' + str(k)}" for k, s in enumerate(SUFFIXES[1:])]
@@ -285,17 +289,17 @@ class HotfireCsvTest(SyntheticRun):
 
     def outputs_with_row(self, row):
         header = "time_ns," + ",".join(f"d.x.{s or 'f' + str(k)}" for k, s in enumerate(SUFFIXES))
-        good = "5,0.5,1,0,0,0,1,monitoring,none,2,nan,3"
+        good = "5,0.5,1,0,0,0,1,monitoring,none,2,nan,3,0"
         return self.write("row.csv", f"{header}\n{good}\n\n{row}\n")
 
     def test_names_line_and_column_of_a_bad_cell(self):
         cases = (
-            ("6,abc,1,0,0,0,1,monitoring,none,2,nan,3", ":4:2: 'abc' is not a number"),
-            ("6,0.5,1,0,0,2,1,monitoring,none,2,nan,3", ":4:6: flag '2' is not 0 or 1"),
-            ("6,0.5,1,0,0,0,1,armed,none,2,nan,3", ":4:8: 'armed' is not a detector state"),
-            ("6,0.5,1,0,0,0,1,monitoring,nan,2,nan,3", ":4:9: 'nan' is not an input fault"),
-            ("6.5,0.5,1,0,0,0,1,monitoring,none,2,nan,3", ":4:1: '6.5' is not an integer number of nanoseconds"),
-            ("6,0.5,1,0,0,0,1,monitoring,none,2,nan", ":4:12: expected 12 fields as in the header, got 11"),
+            ("6,abc,1,0,0,0,1,monitoring,none,2,nan,3,0", ":4:2: 'abc' is not a number"),
+            ("6,0.5,1,0,0,2,1,monitoring,none,2,nan,3,0", ":4:6: flag '2' is not 0 or 1"),
+            ("6,0.5,1,0,0,0,1,armed,none,2,nan,3,0", ":4:8: 'armed' is not a detector state"),
+            ("6,0.5,1,0,0,0,1,monitoring,nan,2,nan,3,0", ":4:9: 'nan' is not an input fault"),
+            ("6.5,0.5,1,0,0,0,1,monitoring,none,2,nan,3,0", ":4:1: '6.5' is not an integer number of nanoseconds"),
+            ("6,0.5,1,0,0,0,1,monitoring,none,2,nan,3", ":4:13: expected 13 fields as in the header, got 12"),
         )
         for row, message in cases:
             with self.subTest(row=row):
@@ -305,12 +309,13 @@ class HotfireCsvTest(SyntheticRun):
                 self.assertIn(path + message, str(ctx.exception))
 
     def test_reads_a_good_row_next_to_an_empty_line(self):
-        out = hotfire_csv.read_outputs(self.outputs_with_row("6,-0,1,0,0,1,0,input_invalid,not_finite,2,nan,3"))
+        out = hotfire_csv.read_outputs(self.outputs_with_row("6,-0,1,0,0,1,0,input_invalid,not_finite,2,nan,3,1"))
         block = out.detector("d.x")
         self.assertEqual(out.time_ns.tolist(), [5, 6])
         self.assertEqual(block.flag_s1.tolist(), [False, True])  # columns 6 and 7 of each row
         self.assertEqual(block.flag_s2.tolist(), [True, False])
         self.assertEqual([hotfire_csv.STATES[s] for s in block.state], ["monitoring", "input_invalid"])
+        self.assertEqual(block.delta_at_floor.tolist(), [False, True])
         self.assertEqual(np.copysign(1.0, block.residual[1]), -1.0)
 
     def test_rejects_unknown_label_kind_and_reversed_interval(self):
@@ -410,7 +415,7 @@ class PlotFiguresTest(SyntheticRun):
         path = self.write("malformed_outputs.csv", ",".join(header[:-1]) + "\n")  # 32 columns, not 33
         result = run_plot("--outputs", path, "--out_dir", os.path.join(self.dir, "bad"))
         self.assertNotEqual(result.returncode, 0)
-        self.assertIn(f"plot_figures: error: {path}:1: expected time_ns then blocks of 11 columns", result.stderr)
+        self.assertIn(f"plot_figures: error: {path}:1: expected time_ns then blocks of 12 columns", result.stderr)
         self.assertNotIn("Traceback", result.stderr)
         self.assertEqual(result.stdout, "")
 

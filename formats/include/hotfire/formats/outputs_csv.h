@@ -1,11 +1,11 @@
 // CSV of per-sample detector outputs (hotfire::DetectorOutput), as `hotfire detect` writes them.
 //
-// Header: `time_ns`, then for every detector d, in order, the 11 columns
+// Header: `time_ns`, then for every detector d, in order, the 12 columns
 //   d.residual,d.delta,d.s1,d.s2,d.<flag_s1 name>,d.<flag_s2 name>,d.state,d.input_fault,
-//   d.estimate,d.nis,d.covariance
+//   d.estimate,d.nis,d.covariance,d.delta_at_floor
 // where the flag names are physical ("p_out_below_model"). Rows: time in integer ns, doubles in
 // shortest round-trip form ("nan" for NaN), flags as 0/1, state and input_fault by name
-// (DetectorStateName / InputFaultName). DetectorOutput::delta_at_floor is not written.
+// (DetectorStateName / InputFaultName), delta_at_floor as 0/1.
 // The CSV dialect is csv_text.h's, separator ','.
 //
 // OutputsCsvWriter streams rows into a temporary file beside the target and renames it into place
