@@ -75,7 +75,11 @@ absl::StatusOr<AdaptiveDelta> AdaptiveDelta::Create(const DeltaConfig& config) {
   return AdaptiveDelta(config);
 }
 
-AdaptiveDelta::AdaptiveDelta(const DeltaConfig& config) : config_(config) {
+AdaptiveDelta::AdaptiveDelta(const DeltaConfig& config)
+    : config_(config),
+      one_minus_alpha_(1.0 - config.alpha),
+      plain_(UsesWindow(config.method) && config.guard_samples == 0 && !config.freeze_while_flagged &&
+             config.calibration_samples == 0) {
   switch (config_.method) {
     case DeltaMethod::kStandardDeviation:
       mean_variance_ = *RollingMeanVariance::Create(config_.theta_samples);
@@ -95,15 +99,7 @@ int64_t AdaptiveDelta::warmup_samples() const {
   return config_.theta_samples + config_.guard_samples - 1;
 }
 
-double AdaptiveDelta::RawDelta() const {
-  if (mean_variance_.has_value()) {
-    return config_.t_det * std::sqrt(mean_variance_->Variance());  // Eq. (8)
-  }
-  if (max_abs_.has_value()) return config_.t_det * max_abs_->MaxAbs();  // Eq. (10)
-  return config_.fixed_delta;
-}
-
-DeltaStep AdaptiveDelta::Step(double r, bool flag_up_on_previous_sample) {
+DeltaStep AdaptiveDelta::StepExtended(double r, bool flag_up_on_previous_sample) {
   ++steps_;
 
   // Freeze while flagged (section 7.2): held on a sample after a flagged one, and for
@@ -119,27 +115,29 @@ DeltaStep AdaptiveDelta::Step(double r, bool flag_up_on_previous_sample) {
     }
   }
 
-  bool ready = true;
-  if (UsesWindow(config_.method)) {
-    // The residual entering the window is the one from guard_samples Step calls ago.
-    bool enters = true;
-    double entering = r;
-    if (!guard_ring_.empty()) {
-      const size_t slot = static_cast<size_t>(guard_next_);
-      enters = steps_ > config_.guard_samples;
-      entering = guard_ring_[slot];
-      guard_ring_[slot] = r;
-      guard_next_ = guard_next_ + 1 == config_.guard_samples ? 0 : guard_next_ + 1;
-    }
-    if (mean_variance_.has_value()) {
-      if (enters) mean_variance_->Push(entering);
-      ready = mean_variance_->full();
-    } else {
-      if (enters) max_abs_->Push(entering);
-      ready = max_abs_->full();
-    }
+  // The residual entering the window is the one from guard_samples Step calls ago (the guard
+  // ring is empty without a guard, and for kFixed).
+  bool enters = true;
+  double entering = r;
+  if (!guard_ring_.empty()) {
+    const size_t slot = static_cast<size_t>(guard_next_);
+    enters = steps_ > config_.guard_samples;
+    entering = guard_ring_[slot];
+    guard_ring_[slot] = r;
+    guard_next_ = guard_next_ + 1 == config_.guard_samples ? 0 : guard_next_ + 1;
   }
-  if (!ready) return DeltaStep{kNaN, false, false, false};
+  switch (config_.method) {
+    case DeltaMethod::kStandardDeviation:
+      if (enters) mean_variance_->Push(entering);
+      if (!mean_variance_->full()) return DeltaStep{kNaN, false, false, false};
+      break;
+    case DeltaMethod::kMaxAbs:
+      if (enters) max_abs_->Push(entering);
+      if (!max_abs_->full()) return DeltaStep{kNaN, false, false, false};
+      break;
+    case DeltaMethod::kFixed:
+      break;
+  }
 
   ++ready_samples_;
   const int64_t calibration = config_.calibration_samples;
@@ -154,7 +152,7 @@ DeltaStep AdaptiveDelta::Step(double r, bool flag_up_on_previous_sample) {
     have_filtered_ = true;
   } else if (!held && !calibrated) {
     // Eq. (9) / (11).
-    filtered_ = config_.alpha * filtered_ + (1.0 - config_.alpha) * RawDelta();
+    filtered_ = config_.alpha * filtered_ + one_minus_alpha_ * RawDelta();
   }
 
   const bool at_floor = config_.floor > 0.0 && filtered_ < config_.floor;

@@ -8,19 +8,10 @@ namespace hotfire {
 EpisodeTracker::EpisodeTracker(int detector, FlagDirection direction, int64_t merge_gap_ns)
     : detector_(detector), direction_(direction), merge_gap_ns_(merge_gap_ns) {}
 
-void EpisodeTracker::Step(int64_t t_ns, bool flagged, std::vector<AlarmEvent>* events) {
-  if (flagged) {
-    if (!in_episode_) {
-      in_episode_ = true;
-      start_ns_ = t_ns;
-      events->push_back(AlarmEvent{AlarmEvent::Kind::kRaised, detector_, direction_, t_ns, t_ns,
-                                   t_ns});
-    }
-    last_flagged_ns_ = t_ns;
-    return;
-  }
-  // Compared as a difference so that a gap near INT64_MAX cannot overflow t + gap.
-  if (in_episode_ && t_ns - last_flagged_ns_ > merge_gap_ns_) Clear(t_ns, events);
+void EpisodeTracker::Raise(int64_t t_ns, std::vector<AlarmEvent>* events) {
+  in_episode_ = true;
+  start_ns_ = t_ns;
+  events->push_back(AlarmEvent{AlarmEvent::Kind::kRaised, detector_, direction_, t_ns, t_ns, t_ns});
 }
 
 void EpisodeTracker::Finish(int64_t t_ns, std::vector<AlarmEvent>* events) {

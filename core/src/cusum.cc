@@ -19,22 +19,6 @@ absl::StatusOr<Cusum> Cusum::Create(const CusumConfig& config) {
   return Cusum(config);
 }
 
-CusumStep Cusum::Step(double r, double delta) {
-  if (!std::isfinite(r) || !std::isfinite(delta)) return CusumStep{s1_, s2_, false, false};
-  // Eq. (7) of the paper.
-  const double up = s1_ + r - delta;
-  const double down = s2_ - r - delta;
-  const double s1 = up > 0.0 ? up : 0.0;
-  const double s2 = down > 0.0 ? down : 0.0;
-  const double threshold = config_.lambda * delta;
-  const bool flag_s1 = s1 > threshold;
-  const bool flag_s2 = s2 > threshold;
-  const bool restart = config_.restart_after_detection;
-  s1_ = restart && flag_s1 ? 0.0 : s1;
-  s2_ = restart && flag_s2 ? 0.0 : s2;
-  return CusumStep{s1, s2, flag_s1, flag_s2};
-}
-
 void Cusum::Reset() {
   s1_ = 0.0;
   s2_ = 0.0;

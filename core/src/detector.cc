@@ -1,6 +1,8 @@
 #include "hotfire/detector.h"
 
+#include <type_traits>
 #include <utility>
+#include <variant>
 
 #include "absl/status/status.h"
 #include "absl/strings/str_cat.h"
@@ -117,31 +119,47 @@ DetectorOutput Detector::StepRedline(const Redline& redline, const SampleView& s
   return out;
 }
 
+static_assert(std::variant_size_v<GeneratorVariant> == 5 &&
+                  std::is_same_v<std::variant_alternative_t<4, GeneratorVariant>, Redline>,
+              "StepGenerator steps alternatives 0..3; the redline is the last one");
+
+ResidualSample Detector::StepGenerator(const SampleView& sample) {
+  // A switch on the alternative rather than std::visit: one predictable jump, and the signal
+  // and passthrough steps (inline) are inlined here.
+  switch (generator_.index()) {
+    case 0: return std::get_if<0>(&generator_)->Step(sample);
+    case 1: return std::get_if<1>(&generator_)->Step(sample);
+    case 2: return std::get_if<2>(&generator_)->Step(sample);
+    case 3: return std::get_if<3>(&generator_)->Step(sample);
+    default: return {};  // a redline is stepped by StepRedline
+  }
+}
+
 DetectorOutput Detector::Step(const SampleView& sample, std::vector<AlarmEvent>* events) {
+  DetectorOutput out;
+  StepInto(sample, events, &out);
+  return out;
+}
+
+[[gnu::flatten]] void Detector::StepInto(const SampleView& sample, std::vector<AlarmEvent>* events, DetectorOutput* output) {
   DetectorOutput out;
   if (const Redline* redline = std::get_if<Redline>(&generator_)) {
     out = StepRedline(*redline, sample);
-    if (out.state == DetectorState::kInputInvalid) return out;
-  } else {
-    const ResidualSample r = std::visit(
-        [&sample](auto& g) -> ResidualSample {
-          if constexpr (std::is_same_v<std::decay_t<decltype(g)>, Redline>) {
-            return {};  // unreachable: handled above
-          } else {
-            return g.Step(sample);
-          }
-        },
-        generator_);
-    if (r.fault != InputFault::kNone) {
-      out = HeldOutput(r.fault);
-      out.estimate = r.estimate;
-      return out;
+    if (out.state == DetectorState::kInputInvalid) {
+      *output = out;
+      return;
     }
+  } else {
+    const ResidualSample r = StepGenerator(sample);
     out.estimate = r.estimate;
+    if (r.fault != InputFault::kNone) {
+      *output = HeldOutput(r.fault);
+      output->estimate = r.estimate;
+      return;
+    }
     out.nis = r.nis;
     out.covariance = r.covariance;
     out.residual = r.residual;
-    out.state = DetectorState::kWarmingUp;
     if (r.available) {
       const DeltaStep d = delta_->Step(r.residual, flagged_previous_);
       if (d.ready) {
@@ -165,7 +183,7 @@ DetectorOutput Detector::Step(const SampleView& sample, std::vector<AlarmEvent>*
   flagged_previous_ = out.flag_s1 || out.flag_s2;
   s1_episodes_.Step(sample.t_ns, out.flag_s1, events);
   s2_episodes_.Step(sample.t_ns, out.flag_s2, events);
-  return out;
+  *output = out;
 }
 
 void Detector::Finish(int64_t t_ns, std::vector<AlarmEvent>* events) {

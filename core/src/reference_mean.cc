@@ -17,19 +17,13 @@ absl::StatusOr<ReferenceMean> ReferenceMean::Create(const ReferenceConfig& confi
     return absl::InvalidArgumentError(
         absl::StrCat("reference_skip_samples: must be >= 0, got ", config.reference_skip_samples));
   }
-  absl::StatusOr<RollingMeanVariance> window = RollingMeanVariance::Create(config.reference_samples);
+  absl::StatusOr<RollingMean> window = RollingMean::Create(config.reference_samples);
   if (!window.ok()) return window.status();
   return ReferenceMean(config, *std::move(window));
 }
 
-double ReferenceMean::Step(double x) {
+double ReferenceMean::StepCalibration(double x) {
   constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
-  if (config_.kind == ReferenceKind::kRollingMean) {
-    const double reference = window_.full() ? window_.Mean() : kNaN;
-    window_.Push(x);
-    return reference;
-  }
-  // kCalibrationMean.
   if (calibrated_) return frozen_;
   if (skipped_ < config_.reference_skip_samples) {
     ++skipped_;

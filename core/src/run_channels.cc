@@ -103,8 +103,4 @@ absl::StatusOr<int> RunChannels::FindFlow(std::string_view name, std::string_vie
   return index;
 }
 
-void RunChannels::ToSi(std::span<const double> raw, std::span<double> si) const {
-  for (size_t i = 0; i < conversions_.size(); ++i) si[i] = conversions_[i].ToSi(raw[i]);
-}
-
 }  // namespace hotfire

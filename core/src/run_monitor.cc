@@ -91,7 +91,9 @@ void RunMonitor::Step(int64_t t_ns, std::span<const double> raw, std::span<Detec
   sample.t_ns = t_ns;
   sample.dt_s = samples_ > 0 ? static_cast<double>(t_ns - last_t_ns_) * 1e-9 : 1.0 / config_.sample_rate_hz;
   sample.si = si_;
-  for (int d = 0; d < detector_count(); ++d) outputs[d] = detectors_[d].Step(sample, events);
+  const size_t detectors = detectors_.size();
+  Detector* const detector = detectors_.data();
+  for (size_t d = 0; d < detectors; ++d) detector[d].StepInto(sample, events, &outputs[d]);
   last_t_ns_ = t_ns;
   ++samples_;
 }

@@ -22,33 +22,12 @@ absl::StatusOr<SignalResidual> SignalResidual::Create(const SignalResidualConfig
   return SignalResidual(*channel, *std::move(reference), std::move(names));
 }
 
-ResidualSample SignalResidual::Step(const SampleView& sample) {
-  ResidualSample out;
-  const double value = sample.si[channel_];
-  out.fault = FiniteFault(value);
-  if (out.fault != InputFault::kNone) return out;
-  out.estimate = reference_.Step(value);
-  out.available = !std::isnan(out.estimate);
-  if (out.available) out.residual = value - out.estimate;
-  return out;
-}
-
 absl::StatusOr<PassthroughResidual> PassthroughResidual::Create(const PassthroughResidualConfig& config,
                                                                 const RunChannels& channels,
                                                                 std::string_view field) {
   absl::StatusOr<int> channel = channels.Find(config.channel, std::string(field) + ".channel", Quantity::kOther);
   if (!channel.ok()) return channel.status();
   return PassthroughResidual(*channel);
-}
-
-ResidualSample PassthroughResidual::Step(const SampleView& sample) const {
-  ResidualSample out;
-  const double value = sample.si[channel_];
-  out.fault = FiniteFault(value);
-  if (out.fault != InputFault::kNone) return out;
-  out.available = true;
-  out.residual = value;
-  return out;
 }
 
 }  // namespace hotfire

@@ -33,7 +33,9 @@
 #ifndef HOTFIRE_ADAPTIVE_DELTA_H_
 #define HOTFIRE_ADAPTIVE_DELTA_H_
 
+#include <cmath>
 #include <cstdint>
+#include <limits>
 #include <optional>
 #include <vector>
 
@@ -76,8 +78,13 @@ class AdaptiveDelta {
  private:
   explicit AdaptiveDelta(const DeltaConfig& config);
   double RawDelta() const;
+  // Step in general: guard gap, freeze while flagged, calibration, kFixed.
+  DeltaStep StepExtended(double r, bool flag_up_on_previous_sample);
 
   DeltaConfig config_;
+  double one_minus_alpha_;  // 1 - alpha of Eq. (9)/(11), computed once
+  // std or max without guard, freeze or calibration: Step takes a short path. Fixed at creation.
+  bool plain_;
   std::optional<RollingMeanVariance> mean_variance_;  // kStandardDeviation only
   std::optional<RollingMaxAbs> max_abs_;              // kMaxAbs only
   std::vector<double> guard_ring_;  // the last guard_samples residuals, not yet in the window
@@ -88,6 +95,39 @@ class AdaptiveDelta {
   int64_t hold_remaining_ = 0;      // holdoff samples left after the last flagged one
   int64_t ready_samples_ = 0;       // ready Step calls so far (for calibration)
 };
+
+// Step and RawDelta are defined here, inline, because they run on every sample of a detector.
+
+inline double AdaptiveDelta::RawDelta() const {
+  switch (config_.method) {
+    case DeltaMethod::kStandardDeviation:
+      return config_.t_det * std::sqrt(mean_variance_->Variance());  // Eq. (8)
+    case DeltaMethod::kMaxAbs:
+      return config_.t_det * max_abs_->MaxAbs();  // Eq. (10)
+    case DeltaMethod::kFixed:
+      break;
+  }
+  return config_.fixed_delta;
+}
+
+inline DeltaStep AdaptiveDelta::Step(double r, bool flag_up_on_previous_sample) {
+  if (!plain_) return StepExtended(r, flag_up_on_previous_sample);
+  // The paper's Eq. (8)-(11) with none of the extensions (a floor aside): what StepExtended
+  // computes in that case, without its bookkeeping.
+  if (config_.method == DeltaMethod::kStandardDeviation) {
+    mean_variance_->Push(r);
+    if (!mean_variance_->full()) return DeltaStep{std::numeric_limits<double>::quiet_NaN(), false, false, false};
+  } else {
+    max_abs_->Push(r);
+    if (!max_abs_->full()) return DeltaStep{std::numeric_limits<double>::quiet_NaN(), false, false, false};
+  }
+  const double raw = RawDelta();
+  // Eq. (9) / (11); the filter starts at the first raw value.
+  filtered_ = have_filtered_ ? config_.alpha * filtered_ + one_minus_alpha_ * raw : raw;
+  have_filtered_ = true;
+  const bool at_floor = config_.floor > 0.0 && filtered_ < config_.floor;
+  return DeltaStep{at_floor ? config_.floor : filtered_, true, false, at_floor};
+}
 
 }  // namespace hotfire
 

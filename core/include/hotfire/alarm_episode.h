@@ -31,8 +31,17 @@ class EpisodeTracker {
   EpisodeTracker(int detector, FlagDirection direction, int64_t merge_gap_ns);
 
   // One call per decided sample (the caller skips invalid-input samples entirely), with
-  // increasing t_ns. Appends at most one event to *events.
-  void Step(int64_t t_ns, bool flagged, std::vector<AlarmEvent>* events);
+  // increasing t_ns. Appends at most one event to *events. Inline: it runs twice per sample of
+  // every detector, and mostly does nothing.
+  void Step(int64_t t_ns, bool flagged, std::vector<AlarmEvent>* events) {
+    if (flagged) {
+      if (!in_episode_) Raise(t_ns, events);
+      last_flagged_ns_ = t_ns;
+      return;
+    }
+    // Compared as a difference so that a gap near INT64_MAX cannot overflow t + gap.
+    if (in_episode_ && t_ns - last_flagged_ns_ > merge_gap_ns_) Clear(t_ns, events);
+  }
 
   // End of the run: an open episode is cleared with decided_ns = t_ns (end = last flagged t).
   void Finish(int64_t t_ns, std::vector<AlarmEvent>* events);
@@ -42,6 +51,7 @@ class EpisodeTracker {
   FlagDirection direction() const { return direction_; }
 
  private:
+  void Raise(int64_t t_ns, std::vector<AlarmEvent>* events);
   void Clear(int64_t decided_ns, std::vector<AlarmEvent>* events);
 
   int detector_;

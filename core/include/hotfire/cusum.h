@@ -18,6 +18,8 @@
 #ifndef HOTFIRE_CUSUM_H_
 #define HOTFIRE_CUSUM_H_
 
+#include <cmath>
+
 #include "absl/status/statusor.h"
 #include "hotfire/run_config.h"
 
@@ -34,8 +36,22 @@ class Cusum {
   // with the field name relative to CusumConfig ("lambda: must be > 0 and finite, got 0").
   static absl::StatusOr<Cusum> Create(const CusumConfig& config);
 
-  // Eq. (7) with the decision rule; see the conventions above.
-  CusumStep Step(double r, double delta);
+  // Eq. (7) with the decision rule; see the conventions above. Inline: the per-sample path.
+  CusumStep Step(double r, double delta) {
+    if (!std::isfinite(r) || !std::isfinite(delta)) return CusumStep{s1_, s2_, false, false};
+    // Eq. (7) of the paper.
+    const double up = s1_ + r - delta;
+    const double down = s2_ - r - delta;
+    const double s1 = up > 0.0 ? up : 0.0;
+    const double s2 = down > 0.0 ? down : 0.0;
+    const double threshold = config_.lambda * delta;
+    const bool flag_s1 = s1 > threshold;
+    const bool flag_s2 = s2 > threshold;
+    const bool restart = config_.restart_after_detection;
+    s1_ = restart && flag_s1 ? 0.0 : s1;
+    s2_ = restart && flag_s2 ? 0.0 : s2;
+    return CusumStep{s1, s2, flag_s1, flag_s2};
+  }
 
   void Reset();  // both sums to 0
 

@@ -50,6 +50,8 @@ class Detector {
                                          std::string_view field);
 
   DetectorOutput Step(const SampleView& sample, std::vector<AlarmEvent>* events);
+  // The same, written to *output (what RunMonitor calls: no temporary output to copy).
+  void StepInto(const SampleView& sample, std::vector<AlarmEvent>* events, DetectorOutput* output);
   // The output for a sample the run refused as a whole (its time did not increase): nothing
   // steps, the fault is counted.
   DetectorOutput Refuse(InputFault fault);
@@ -69,6 +71,7 @@ class Detector {
   Detector(std::string name, Generator generator, std::optional<AdaptiveDelta> delta, std::optional<Cusum> cusum,
            int index, int64_t merge_gap_ns);
   DetectorOutput StepRedline(const Redline& redline, const SampleView& sample);
+  ResidualSample StepGenerator(const SampleView& sample);  // any generator but a redline
   DetectorOutput HeldOutput(InputFault fault);
 
   std::string name_;

@@ -5,11 +5,13 @@
 // interval"). kCalibrationMean: the mean of the first `reference_samples` values after skipping
 // `reference_skip_samples`, then frozen.
 // Until the window has filled there is no reference (NaN), and the residual is in warm-up.
-// O(1) per value whatever the window (RollingMeanVariance). Value type, not thread-safe.
+// O(1) per value whatever the window (RollingMean). Value type, not thread-safe.
 #ifndef HOTFIRE_REFERENCE_MEAN_H_
 #define HOTFIRE_REFERENCE_MEAN_H_
 
 #include <cstdint>
+#include <limits>
+#include <utility>
 
 #include "absl/status/statusor.h"
 #include "hotfire/run_config.h"
@@ -25,14 +27,21 @@ class ReferenceMean {
   static absl::StatusOr<ReferenceMean> Create(const ReferenceConfig& config);
 
   // Returns the reference for `x` (NaN while not ready), then takes `x` into account.
-  double Step(double x);
+  // Inline: it is on every signal residual's per-sample path.
+  double Step(double x) {
+    if (config_.kind != ReferenceKind::kRollingMean) return StepCalibration(x);
+    const double reference = window_.full() ? window_.Mean() : std::numeric_limits<double>::quiet_NaN();
+    window_.Push(x);
+    return reference;
+  }
 
  private:
-  ReferenceMean(const ReferenceConfig& config, RollingMeanVariance window)
+  ReferenceMean(const ReferenceConfig& config, RollingMean window)
       : config_(config), window_(std::move(window)) {}
+  double StepCalibration(double x);  // kCalibrationMean
 
   ReferenceConfig config_;
-  RollingMeanVariance window_;  // kRollingMean: the preceding values; kCalibrationMean: the calibration values
+  RollingMean window_;  // kRollingMean: the preceding values; kCalibrationMean: the calibration values
   int64_t skipped_ = 0;
   double frozen_ = 0.0;
   bool calibrated_ = false;

@@ -39,8 +39,11 @@ class RunChannels {
   absl::StatusOr<int> FindFlow(std::string_view name, std::string_view field) const;
 
   // Converts one sample of raw values (in channel units, channel order) to SI, gauge pressures
-  // made absolute. `si` must have size() elements.
-  void ToSi(std::span<const double> raw, std::span<double> si) const;
+  // made absolute. `si` must have size() elements. Inline: once per sample.
+  void ToSi(std::span<const double> raw, std::span<double> si) const {
+    const UnitConversion* const conversions = conversions_.data();
+    for (size_t i = 0; i < conversions_.size(); ++i) si[i] = conversions[i].ToSi(raw[i]);
+  }
 
  private:
   RunChannels() = default;

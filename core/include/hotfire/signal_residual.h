@@ -5,7 +5,9 @@
 #ifndef HOTFIRE_SIGNAL_RESIDUAL_H_
 #define HOTFIRE_SIGNAL_RESIDUAL_H_
 
+#include <cmath>
 #include <string_view>
+#include <utility>
 
 #include "absl/status/statusor.h"
 #include "hotfire/reference_mean.h"
@@ -20,7 +22,17 @@ class SignalResidual {
   // `field` is the config path of this residual ("detectors[0].signal") for error messages.
   static absl::StatusOr<SignalResidual> Create(const SignalResidualConfig& config, const RunChannels& channels,
                                                std::string_view field);
-  ResidualSample Step(const SampleView& sample);
+  // Inline: the per-sample path of every signal detector.
+  ResidualSample Step(const SampleView& sample) {
+    ResidualSample out;
+    const double value = sample.si[channel_];
+    out.fault = FiniteFault(value);
+    if (out.fault != InputFault::kNone) return out;
+    out.estimate = reference_.Step(value);
+    out.available = !std::isnan(out.estimate);
+    if (out.available) out.residual = value - out.estimate;
+    return out;
+  }
   FlagNames flag_names() const { return names_; }
 
  private:
@@ -35,7 +47,15 @@ class PassthroughResidual {
  public:
   static absl::StatusOr<PassthroughResidual> Create(const PassthroughResidualConfig& config,
                                                     const RunChannels& channels, std::string_view field);
-  ResidualSample Step(const SampleView& sample) const;
+  ResidualSample Step(const SampleView& sample) const {
+    ResidualSample out;
+    const double value = sample.si[channel_];
+    out.fault = FiniteFault(value);
+    if (out.fault != InputFault::kNone) return out;
+    out.available = true;
+    out.residual = value;
+    return out;
+  }
   FlagNames flag_names() const { return {"residual_high", "residual_low"}; }
 
  private:
