@@ -45,8 +45,6 @@ absl::Status ValidateCircuitGeometry(const CircuitGeometry& g) {
   return absl::OkStatus();
 }
 
-double EighthRoot(double q) { return std::sqrt(std::sqrt(std::sqrt(q))); }
-
 // Eq. (2) of the paper.
 double BlasiusPressureDropCoefficient(const CircuitGeometry& g, double q) {
   const double reynolds = q / (std::numbers::pi * g.hydraulic_diameter_m / 4.0 * g.viscosity_pa_s);
@@ -80,9 +78,6 @@ double Eq6PressureRate(double p2, double d, double p1, double q, double b) {
   return -b * q + d * EighthRoot(q) * OrificeRootDrop(p1, p2);
 }
 
-// Eq. (5) of the paper.
-double Regressor(double q, double p1, double p2) { return EighthRoot(q) * std::sqrt(p1 - p2); }
-
 // Eq. (5) solved for q: q^(7/8) = c sqrt(P1 - P2).
 double SteadyStateFlow(double c, double p1, double p2) {
   return std::pow(c * std::sqrt(p1 - p2), 8.0 / 7.0);
@@ -96,48 +91,11 @@ double SteadyStateOutletPressure(double d, double p1, double q, double b) {
 
 Eq6Step DiscreteEq6Step(double p2, double d, double p1, double q, double b, double h,
                         int substeps) {
-  const double tau = h / substeps;
-  const double q_eighth = EighthRoot(q);
-  const double k = d * q_eighth;             // inflow gain of Eq. (6)
-  const double dk_dq = 0.125 * d * q_eighth / q;  // d(d q^0.125)/dq = 0.125 d q^-0.875
-  const double tau_k = tau * k;
-
+  const Eq6StepRow row = DiscreteEq6StepRow(p2, d, p1, q, b, h, substeps);
   Eq6Step out;
-  out.state_jacobian.setIdentity();
-  out.input_jacobian.setZero();
-  double x = p2;
-  for (int i = 0; i < substeps; ++i) {
-    // Backward Euler on Eq. (6): w^2 + tau k w - A = 0, w = sqrt(P1 - P2_next) >= 0.
-    const double a = p1 - x + tau * b * q;
-    double dx_dp2, dx_dd, dx_dp1, dx_dq;
-    if (a > 0.0) {
-      const double s = std::sqrt(tau_k * tau_k + 4.0 * a);
-      // w = (s - tau k) / 2 written without the cancellation when A << (tau k)^2; s + tau k > 0.
-      const double w = 2.0 * a / (s + tau_k);
-      x = p1 - w * w;
-      // Implicit differentiation of w^2 + tau k w - A = 0: dw/dA = 1/s, dw/dk = -tau w / s.
-      const double two_w_over_s = 2.0 * w / s;
-      dx_dp2 = two_w_over_s;                            // dA/dP2 = -1
-      dx_dd = two_w_over_s * tau * w * q_eighth;        // dk/dd = q^0.125
-      dx_dp1 = 1.0 - two_w_over_s;                      // dA/dP1 = +1
-      dx_dq = -two_w_over_s * tau * (b - dk_dq * w);    // dA/dq = tau b
-    } else {
-      // No inflow: P2_next = P2 - tau b q (>= P1).
-      x = x - tau * b * q;
-      dx_dp2 = 1.0;
-      dx_dd = 0.0;
-      dx_dp1 = 0.0;
-      dx_dq = -tau * b;
-    }
-    // Chain rule: the sub-step's Jacobian wrt (P2, d) is [[dx_dp2, dx_dd], [0, 1]].
-    const double j_p2 = out.state_jacobian(0, 0);
-    const double j_d = out.state_jacobian(0, 1);
-    out.state_jacobian(0, 0) = dx_dp2 * j_p2;
-    out.state_jacobian(0, 1) = dx_dp2 * j_d + dx_dd;
-    out.input_jacobian(0, 0) = dx_dp2 * out.input_jacobian(0, 0) + dx_dp1;
-    out.input_jacobian(0, 1) = dx_dp2 * out.input_jacobian(0, 1) + dx_dq;
-  }
-  out.p2_next = x;
+  out.p2_next = row.p2_next;
+  out.state_jacobian << row.dp2_dp2, row.dp2_dd, 0.0, 1.0;
+  out.input_jacobian << row.dp2_dp1, row.dp2_dq, 0.0, 0.0;
   return out;
 }
 

@@ -12,6 +12,32 @@ namespace {
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 constexpr int kMaxSubsteps = 64;
 
+// A 2x2 matrix as four doubles, with the products the filter needs. Each entry of a product is
+// a(i,0) b(0,j) + a(i,1) b(1,j), as Eigen computes a fixed 2x2 product (two terms, so the order
+// of the sum does not matter), and no term is dropped: multiplying by an exact 0 still gives
+// -0 or NaN where Eigen did. Written out because the Eigen expressions cost temporaries and
+// calls on the per-sample path; the results are the same doubles.
+struct Mat2 {
+  double m00, m01, m10, m11;
+};
+
+Mat2 FromEigen(const Eigen::Matrix2d& m) { return Mat2{m(0, 0), m(0, 1), m(1, 0), m(1, 1)}; }
+
+Mat2 Mul(const Mat2& a, const Mat2& b) {
+  return Mat2{a.m00 * b.m00 + a.m01 * b.m10, a.m00 * b.m01 + a.m01 * b.m11,
+              a.m10 * b.m00 + a.m11 * b.m10, a.m10 * b.m01 + a.m11 * b.m11};
+}
+
+Mat2 Mul(const Mat2& a, const Eigen::Matrix2d& b) { return Mul(a, FromEigen(b)); }
+
+// a b^T.
+Mat2 MulTransposed(const Mat2& a, const Mat2& b) {
+  return Mat2{a.m00 * b.m00 + a.m01 * b.m01, a.m00 * b.m10 + a.m01 * b.m11,
+              a.m10 * b.m00 + a.m11 * b.m01, a.m10 * b.m10 + a.m11 * b.m11};
+}
+
+Mat2 Add(const Mat2& a, const Mat2& b) { return Mat2{a.m00 + b.m00, a.m01 + b.m01, a.m10 + b.m10, a.m11 + b.m11}; }
+
 absl::Status FieldError(const char* field, const char* rule, double value) {
   return absl::InvalidArgumentError(absl::StrFormat("%s: must be %s, got %g", field, rule, value));
 }
@@ -121,28 +147,43 @@ EkfStep OutletPressureEkf::Step(double p1, double q, double p2_measured, double 
   const double samples_spanned = static_cast<double>(held_samples_ + 1);
   held_time_s_ = 0.0;
   held_samples_ = 0;
-  const Eq6Step step = DiscreteEq6Step(x_(0), x_(1), p1, q, b_, span_s, substeps_);
-  const Eigen::Matrix2d& f = step.state_jacobian;
-  const Eigen::Matrix2d& g = step.input_jacobian;
-  Eigen::Matrix2d p_prior = f * p_ * f.transpose() + g * input_noise_ * g.transpose();
-  p_prior(0, 0) += samples_spanned * p2_process_variance_;
-  p_prior(1, 1) += samples_spanned * d_process_variance_;
-  const Eigen::Vector2d x_prior(step.p2_next, x_(1));
+  const Eq6StepRow step = DiscreteEq6StepRow(x_(0), x_(1), p1, q, b_, span_s, substeps_);
+  // The 2x2 algebra is written out (Mat2 above), in the order Eigen evaluated it, so that the
+  // results are the same doubles: F = [[dp2_dp2, dp2_dd], [0, 1]], G = [[dp2_dp1, dp2_dq], [0, 0]].
+  const Mat2 f{step.dp2_dp2, step.dp2_dd, 0.0, 1.0};
+  const Mat2 g{step.dp2_dp1, step.dp2_dq, 0.0, 0.0};
+  const Mat2 p = FromEigen(p_);
+  Mat2 p_prior = Add(MulTransposed(Mul(f, p), f), MulTransposed(Mul(g, input_noise_), g));
+  p_prior.m00 += samples_spanned * p2_process_variance_;
+  p_prior.m11 += samples_spanned * d_process_variance_;
+  const double x_prior0 = step.p2_next;
+  const double x_prior1 = x_(1);
 
   // Update with H = [1 0]: S is scalar, no inverse.
-  const double innovation = z - x_prior(0);
-  const double s = p_prior(0, 0) + measurement_variance_;
-  const Eigen::Vector2d k = p_prior.col(0) / s;
-  x_ = x_prior + k * innovation;
-  Eigen::Matrix2d i_kh = Eigen::Matrix2d::Identity();
-  i_kh.col(0) -= k;
-  p_ = i_kh * p_prior * i_kh.transpose() + measurement_variance_ * (k * k.transpose());
-  p_ = 0.5 * (p_ + p_.transpose()).eval();
+  const double innovation = z - x_prior0;
+  const double s = p_prior.m00 + measurement_variance_;
+  const double k0 = p_prior.m00 / s;
+  const double k1 = p_prior.m10 / s;
+  x_(0) = x_prior0 + k0 * innovation;
+  x_(1) = x_prior1 + k1 * innovation;
+  // Joseph form (I - K H) P^- (I - K H)^T + R K K^T; I - K H = [[1 - k0, 0], [0 - k1, 1]], and
+  // R K K^T as (R K) K^T.
+  const Mat2 i_kh{1.0 - k0, 0.0, 0.0 - k1, 1.0};
+  const double r = measurement_variance_;
+  const double rk0 = r * k0;
+  const double rk1 = r * k1;
+  const Mat2 joseph = Add(MulTransposed(Mul(i_kh, p_prior), i_kh), Mat2{rk0 * k0, rk0 * k1, rk1 * k0, rk1 * k1});
+  // Symmetrised: 0.5 (P + P^T).
+  const double off_diagonal = 0.5 * (joseph.m01 + joseph.m10);
+  p_(0, 0) = 0.5 * (joseph.m00 + joseph.m00);
+  p_(0, 1) = off_diagonal;
+  p_(1, 0) = 0.5 * (joseph.m10 + joseph.m01);
+  p_(1, 1) = 0.5 * (joseph.m11 + joseph.m11);
 
   return EkfStep{
       .initialized = true,
       .fault = InputFault::kNone,
-      .predicted_p2 = x_prior(0),
+      .predicted_p2 = x_prior0,
       .innovation = innovation,
       .innovation_variance = s,
       .nis = innovation * innovation / s,

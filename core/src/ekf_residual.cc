@@ -32,31 +32,4 @@ absl::StatusOr<EkfResidual> EkfResidual::Create(const EkfResidualConfig& config,
   return EkfResidual(*std::move(ekf), *std::move(reference), config.residual, *p1, *p2, *q, std::move(names));
 }
 
-ResidualSample EkfResidual::Step(const SampleView& sample) {
-  ResidualSample out;
-  const EkfStep step = ekf_.Step(sample.si[p1_], sample.si[q_], sample.si[p2_], sample.dt_s);
-  out.fault = step.fault;
-  if (out.fault != InputFault::kNone || !step.initialized) return out;
-  out.estimate = step.predicted_p2;
-  out.nis = step.nis;
-  out.covariance = step.d_variance;
-  const double prediction_minus_measurement = -step.innovation;
-  switch (kind_) {
-    case EkfResidualKind::kPredictionMinusMeasurement:
-      out.residual = prediction_minus_measurement;
-      break;
-    case EkfResidualKind::kNormalizedInnovation:
-      out.residual = prediction_minus_measurement / std::sqrt(step.innovation_variance);
-      break;
-    case EkfResidualKind::kParameterDeviation: {
-      const double reference = reference_.Step(step.d_estimate);
-      out.estimate = step.d_estimate;
-      out.residual = step.d_estimate - reference;  // NaN while the reference warms up
-      break;
-    }
-  }
-  out.available = !std::isnan(out.residual);
-  return out;
-}
-
 }  // namespace hotfire

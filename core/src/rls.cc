@@ -47,34 +47,4 @@ CoefficientRls::CoefficientRls(double forgetting, double c0, double p0, double m
       covariance_(p0),
       initialized_(c0 > 0.0) {}
 
-double CoefficientRls::c_hat() const {
-  return initialized_ ? c_hat_ : std::numeric_limits<double>::quiet_NaN();
-}
-
-RlsStep CoefficientRls::Report(bool updated, InputFault fault) const {
-  return RlsStep{c_hat(), covariance_, updated, fault, initialized_};
-}
-
-RlsStep CoefficientRls::Step(double p1, double p2, double q) {
-  if (!std::isfinite(p1) || !std::isfinite(p2) || !std::isfinite(q)) {
-    return Report(false, InputFault::kNotFinite);
-  }
-  if (p1 < p2) return Report(false, InputFault::kNegativePressureDrop);
-  if (q <= 0.0) return Report(false, InputFault::kNonPositiveFlow);
-
-  const double phi = Regressor(q, p1, p2);  // Eq. (5)
-  if (phi < min_regressor_) return Report(false, InputFault::kNone);  // no excitation: hold
-  if (!initialized_) {
-    c_hat_ = q / phi;
-    initialized_ = true;
-    return Report(false, InputFault::kNone);
-  }
-  // Scalar RLS with forgetting on q = c phi.
-  const double denominator = forgetting_ + phi * phi * covariance_;
-  const double gain = covariance_ * phi / denominator;
-  c_hat_ += gain * (q - c_hat_ * phi);
-  covariance_ = std::min(covariance_ / denominator, max_covariance_);
-  return Report(true, InputFault::kNone);
-}
-
 }  // namespace hotfire

@@ -34,18 +34,4 @@ absl::StatusOr<RlsResidual> RlsResidual::Create(const RlsResidualConfig& config,
   return RlsResidual(*std::move(rls), *std::move(reference), *p1, p2, config.outlet_pressure_constant_pa, *q);
 }
 
-ResidualSample RlsResidual::Step(const SampleView& sample) {
-  ResidualSample out;
-  const double p2 = p2_ >= 0 ? sample.si[p2_] : p2_constant_;
-  const RlsStep step = rls_.Step(sample.si[p1_], p2, sample.si[q_]);
-  out.fault = step.fault;
-  if (out.fault != InputFault::kNone || !rls_.initialized()) return out;
-  out.estimate = step.c_hat;
-  out.covariance = step.covariance;
-  const double reference = reference_.Step(step.c_hat);
-  out.available = !std::isnan(reference);
-  if (out.available) out.residual = step.c_hat - reference;
-  return out;
-}
-
 }  // namespace hotfire

@@ -78,24 +78,30 @@ void RunMonitor::SetArmed(int detector, bool armed) {
 
 void RunMonitor::Step(int64_t t_ns, std::span<const double> raw, std::span<DetectorOutput> outputs,
                       std::vector<AlarmEvent>* events) {
-  if (samples_ > 0 && t_ns <= last_t_ns_) {
+  const bool first = samples_ == 0;
+  if (!first && t_ns <= last_t_ns_) {
     for (int d = 0; d < detector_count(); ++d) outputs[d] = detectors_[d].Refuse(InputFault::kTimeNotIncreasing);
     return;
   }
+  if (next_arming_ < schedule_.size()) ApplyArming(t_ns);
+  channels_.ToSi(raw, si_);
+  SampleView sample;
+  sample.t_ns = t_ns;
+  sample.dt_s = first ? 1.0 / config_.sample_rate_hz : static_cast<double>(t_ns - last_t_ns_) * 1e-9;
+  sample.si = si_;
+  Detector* const detectors = detectors_.data();
+  const size_t count = detectors_.size();
+  DetectorOutput* const out = outputs.data();
+  for (size_t d = 0; d < count; ++d) detectors[d].StepInto(sample, events, &out[d]);
+  last_t_ns_ = t_ns;
+  ++samples_;
+}
+
+void RunMonitor::ApplyArming(int64_t t_ns) {
   while (next_arming_ < schedule_.size() && schedule_[next_arming_].t_ns <= t_ns) {
     SetArmed(schedule_[next_arming_].detector, schedule_[next_arming_].armed);
     ++next_arming_;
   }
-  channels_.ToSi(raw, si_);
-  SampleView sample;
-  sample.t_ns = t_ns;
-  sample.dt_s = samples_ > 0 ? static_cast<double>(t_ns - last_t_ns_) * 1e-9 : 1.0 / config_.sample_rate_hz;
-  sample.si = si_;
-  const size_t detectors = detectors_.size();
-  Detector* const detector = detectors_.data();
-  for (size_t d = 0; d < detectors; ++d) detector[d].StepInto(sample, events, &outputs[d]);
-  last_t_ns_ = t_ns;
-  ++samples_;
 }
 
 void RunMonitor::StepBatch(std::span<const int64_t> t_ns, std::span<const std::span<const double>> columns,

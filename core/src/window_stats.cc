@@ -34,14 +34,12 @@ void BasicRollingMean<kWithVariance>::Rebase() {
       sums_.Add(d);
     }
   }
-  pushes_since_rebase_ = 0;
 }
 
 template <bool kWithVariance>
 void BasicRollingMean<kWithVariance>::Clear() {
   next_ = 0;
   count_ = 0;
-  pushes_since_rebase_ = 0;
   equal_run_ = 0;
   shift_ = 0.0;
   last_ = 0.0;

@@ -17,6 +17,8 @@
 #ifndef HOTFIRE_CIRCUIT_MODEL_H_
 #define HOTFIRE_CIRCUIT_MODEL_H_
 
+#include <cmath>
+
 #include <Eigen/Core>
 
 #include "absl/status/status.h"
@@ -39,7 +41,7 @@ struct CircuitGeometry {
 absl::Status ValidateCircuitGeometry(const CircuitGeometry& g);
 
 // q^0.125, bit-reproducible (three square roots). NaN for q < 0.
-double EighthRoot(double q);
+inline double EighthRoot(double q) { return std::sqrt(std::sqrt(std::sqrt(q))); }
 
 // Eq. (2): Blasius pressure-drop coefficient k_p = 0.3164 Re^-0.25 L / D_h / 2, with the
 // Reynolds number Re = q / (pi D_h / 4 mu). Non-dimensional. Needs q > 0.
@@ -62,7 +64,7 @@ double CavityPressureRate(const CircuitGeometry& g, double p1, double p2, double
 double Eq6PressureRate(double p2, double d, double p1, double q, double b);
 
 // Eq. (5): the regressor phi = q^0.125 sqrt(P1 - P2) of q = c phi. NaN for q < 0 or P1 < P2.
-double Regressor(double q, double p1, double p2);
+inline double Regressor(double q, double p1, double p2) { return EighthRoot(q) * std::sqrt(p1 - p2); }
 
 // Eq. (5) solved for q: q^0.875 = c sqrt(P1 - P2), so q = (c sqrt(P1 - P2))^(8/7), in kg/s.
 // Needs c >= 0 and P1 >= P2 (NaN otherwise).
@@ -108,6 +110,65 @@ struct Eq6Step {
 // Preconditions (not checked, the filter checks its inputs): q > 0, h > 0, substeps >= 1, all
 // finite.
 Eq6Step DiscreteEq6Step(double p2, double d, double p1, double q, double b, double h, int substeps);
+
+// DiscreteEq6Step as plain numbers, for the filter's per-sample path: P2_next and the first rows
+// of the Jacobians (their second rows are always [0 1] and [0 0], since d_next = d).
+// DiscreteEq6Step is built on it, so the two agree bit for bit.
+struct Eq6StepRow {
+  double p2_next;  // Pa
+  double dp2_dp2;  // state_jacobian(0, 0)
+  double dp2_dd;   // state_jacobian(0, 1)
+  double dp2_dp1;  // input_jacobian(0, 0)
+  double dp2_dq;   // input_jacobian(0, 1)
+};
+Eq6StepRow DiscreteEq6StepRow(double p2, double d, double p1, double q, double b, double h, int substeps);
+
+// Defined here, inline, because the filter calls it on every sample.
+inline Eq6StepRow DiscreteEq6StepRow(double p2, double d, double p1, double q, double b, double h,
+                                     int substeps) {
+  const double tau = h / substeps;
+  const double q_eighth = EighthRoot(q);
+  const double k = d * q_eighth;             // inflow gain of Eq. (6)
+  const double dk_dq = 0.125 * d * q_eighth / q;  // d(d q^0.125)/dq = 0.125 d q^-0.875
+  const double tau_k = tau * k;
+
+  // The Jacobians start as identity (state) and zero (input); only their first rows change.
+  Eq6StepRow out{p2, 1.0, 0.0, 0.0, 0.0};
+  double x = p2;
+  for (int i = 0; i < substeps; ++i) {
+    // Backward Euler on Eq. (6): w^2 + tau k w - A = 0, w = sqrt(P1 - P2_next) >= 0.
+    const double a = p1 - x + tau * b * q;
+    double dx_dp2, dx_dd, dx_dp1, dx_dq;
+    if (a > 0.0) {
+      const double s = std::sqrt(tau_k * tau_k + 4.0 * a);
+      // w = (s - tau k) / 2 written without the cancellation when A << (tau k)^2; s + tau k > 0.
+      const double w = 2.0 * a / (s + tau_k);
+      x = p1 - w * w;
+      // Implicit differentiation of w^2 + tau k w - A = 0: dw/dA = 1/s, dw/dk = -tau w / s.
+      const double two_w_over_s = 2.0 * w / s;
+      dx_dp2 = two_w_over_s;                            // dA/dP2 = -1
+      dx_dd = two_w_over_s * tau * w * q_eighth;        // dk/dd = q^0.125
+      dx_dp1 = 1.0 - two_w_over_s;                      // dA/dP1 = +1
+      dx_dq = -two_w_over_s * tau * (b - dk_dq * w);    // dA/dq = tau b
+    } else {
+      // No inflow: P2_next = P2 - tau b q (>= P1).
+      x = x - tau * b * q;
+      dx_dp2 = 1.0;
+      dx_dd = 0.0;
+      dx_dp1 = 0.0;
+      dx_dq = -tau * b;
+    }
+    // Chain rule: the sub-step's Jacobian wrt (P2, d) is [[dx_dp2, dx_dd], [0, 1]].
+    const double j_p2 = out.dp2_dp2;
+    const double j_d = out.dp2_dd;
+    out.dp2_dp2 = dx_dp2 * j_p2;
+    out.dp2_dd = dx_dp2 * j_d + dx_dd;
+    out.dp2_dp1 = dx_dp2 * out.dp2_dp1 + dx_dp1;
+    out.dp2_dq = dx_dp2 * out.dp2_dq + dx_dq;
+  }
+  out.p2_next = x;
+  return out;
+}
 
 }  // namespace hotfire
 

@@ -9,8 +9,10 @@
 #ifndef HOTFIRE_EKF_RESIDUAL_H_
 #define HOTFIRE_EKF_RESIDUAL_H_
 
+#include <cmath>
 #include <string>
 #include <string_view>
+#include <utility>
 
 #include "absl/status/statusor.h"
 #include "hotfire/ekf.h"
@@ -25,7 +27,33 @@ class EkfResidual {
  public:
   static absl::StatusOr<EkfResidual> Create(const EkfResidualConfig& config, const RunChannels& channels,
                                             std::string_view field);
-  ResidualSample Step(const SampleView& sample);
+  // Inline: the per-sample path of an EKF detector.
+  ResidualSample Step(const SampleView& sample) {
+    ResidualSample out;
+    const EkfStep step = ekf_.Step(sample.si[p1_], sample.si[q_], sample.si[p2_], sample.dt_s);
+    out.fault = step.fault;
+    if (out.fault != InputFault::kNone || !step.initialized) return out;
+    out.estimate = step.predicted_p2;
+    out.nis = step.nis;
+    out.covariance = step.d_variance;
+    const double prediction_minus_measurement = -step.innovation;
+    switch (kind_) {
+      case EkfResidualKind::kPredictionMinusMeasurement:
+        out.residual = prediction_minus_measurement;
+        break;
+      case EkfResidualKind::kNormalizedInnovation:
+        out.residual = prediction_minus_measurement / std::sqrt(step.innovation_variance);
+        break;
+      case EkfResidualKind::kParameterDeviation: {
+        const double reference = reference_.Step(step.d_estimate);
+        out.estimate = step.d_estimate;
+        out.residual = step.d_estimate - reference;  // NaN while the reference warms up
+        break;
+      }
+    }
+    out.available = !std::isnan(out.residual);
+    return out;
+  }
   FlagNames flag_names() const { return names_; }
 
  private:

@@ -21,7 +21,12 @@
 #ifndef HOTFIRE_RLS_H_
 #define HOTFIRE_RLS_H_
 
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
 #include "absl/status/statusor.h"
+#include "hotfire/circuit_model.h"
 #include "hotfire/detector_output.h"
 #include "hotfire/run_config.h"
 
@@ -51,16 +56,40 @@ class CoefficientRls {
   // Anti-wind-up: when phi < min_regressor (q ~ 0, P1 ~ P2, shutdown) the sample carries no
   // information: the update and the forgetting are both skipped, so the covariance does not grow
   // while there is no excitation. The covariance is also clamped to max_covariance.
-  RlsStep Step(double p1, double p2, double q);
+  RlsStep Step(double p1, double p2, double q) {  // inline: the per-sample path
+    if (!std::isfinite(p1) || !std::isfinite(p2) || !std::isfinite(q)) {
+      return Report(false, InputFault::kNotFinite);
+    }
+    if (p1 < p2) return Report(false, InputFault::kNegativePressureDrop);
+    if (q <= 0.0) return Report(false, InputFault::kNonPositiveFlow);
+
+    const double phi = Regressor(q, p1, p2);  // Eq. (5)
+    if (phi < min_regressor_) return Report(false, InputFault::kNone);  // no excitation: hold
+    if (!initialized_) {
+      c_hat_ = q / phi;
+      initialized_ = true;
+      return Report(false, InputFault::kNone);
+    }
+    // Scalar RLS with forgetting on q = c phi.
+    const double denominator = forgetting_ + phi * phi * covariance_;
+    const double gain = covariance_ * phi / denominator;
+    c_hat_ += gain * (q - c_hat_ * phi);
+    covariance_ = std::min(covariance_ / denominator, max_covariance_);
+    return Report(true, InputFault::kNone);
+  }
 
   bool initialized() const { return initialized_; }
-  double c_hat() const;  // NaN while not initialized
+  double c_hat() const {  // NaN while not initialized
+    return initialized_ ? c_hat_ : std::numeric_limits<double>::quiet_NaN();
+  }
   double covariance() const { return covariance_; }
 
  private:
   CoefficientRls(double forgetting, double c0, double p0, double min_regressor,
                  double max_covariance);
-  RlsStep Report(bool updated, InputFault fault) const;
+  RlsStep Report(bool updated, InputFault fault) const {
+    return RlsStep{c_hat(), covariance_, updated, fault, initialized_};
+  }
 
   double forgetting_;
   double min_regressor_;

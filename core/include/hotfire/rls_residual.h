@@ -8,7 +8,9 @@
 #ifndef HOTFIRE_RLS_RESIDUAL_H_
 #define HOTFIRE_RLS_RESIDUAL_H_
 
+#include <cmath>
 #include <string_view>
+#include <utility>
 
 #include "absl/status/statusor.h"
 #include "hotfire/reference_mean.h"
@@ -23,7 +25,20 @@ class RlsResidual {
  public:
   static absl::StatusOr<RlsResidual> Create(const RlsResidualConfig& config, const RunChannels& channels,
                                             std::string_view field);
-  ResidualSample Step(const SampleView& sample);
+  // Inline: the per-sample path of an RLS detector.
+  ResidualSample Step(const SampleView& sample) {
+    ResidualSample out;
+    const double p2 = p2_ >= 0 ? sample.si[p2_] : p2_constant_;
+    const RlsStep step = rls_.Step(sample.si[p1_], p2, sample.si[q_]);
+    out.fault = step.fault;
+    if (out.fault != InputFault::kNone || !rls_.initialized()) return out;
+    out.estimate = step.c_hat;
+    out.covariance = step.covariance;
+    const double reference = reference_.Step(step.c_hat);
+    out.available = !std::isnan(reference);
+    if (out.available) out.residual = step.c_hat - reference;
+    return out;
+  }
   FlagNames flag_names() const { return {"flow_coefficient_high", "flow_coefficient_low"}; }
 
  private:

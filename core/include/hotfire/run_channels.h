@@ -42,7 +42,10 @@ class RunChannels {
   // made absolute. `si` must have size() elements. Inline: once per sample.
   void ToSi(std::span<const double> raw, std::span<double> si) const {
     const UnitConversion* const conversions = conversions_.data();
-    for (size_t i = 0; i < conversions_.size(); ++i) si[i] = conversions[i].ToSi(raw[i]);
+    const size_t n = conversions_.size();
+    const double* const in = raw.data();
+    double* const out = si.data();
+    for (size_t i = 0; i < n; ++i) out[i] = conversions[i].ToSi(in[i]);
   }
 
  private:

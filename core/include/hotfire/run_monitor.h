@@ -69,6 +69,7 @@ class RunMonitor {
 
   RunMonitor(RunConfig config, RunChannels channels, std::vector<Detector> detectors,
              std::vector<ScheduledArming> schedule);
+  void ApplyArming(int64_t t_ns);  // the scheduled commands due at t_ns
 
   RunConfig config_;
   RunChannels channels_;

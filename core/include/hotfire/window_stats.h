@@ -114,10 +114,13 @@ class BasicRollingMean {
       sums_.Add(d);
     }
     *slot = x;
-    next_ = next_ + 1 == window_ ? 0 : next_ + 1;
     last_ = x;
     equal_run_ = equal_to_last ? (equal_run_ < window_ ? equal_run_ + 1 : window_) : 1;
-    if (++pushes_since_rebase_ >= window_) Rebase();
+    // Re-based every window pushes since Clear: exactly when the ring's cursor wraps.
+    if (++next_ == window_) {
+      next_ = 0;
+      Rebase();
+    }
   }
 
   int64_t count() const { return count_; }  // min(values pushed since Clear, window)
@@ -163,9 +166,8 @@ class BasicRollingMean {
 
   int64_t window_;
   std::vector<double> ring_;  // the last count_ values; ring_[next_] is the oldest when full
-  int64_t next_ = 0;          // where the next value goes
+  int64_t next_ = 0;          // where the next value goes (also: pushes since the last re-base)
   int64_t count_ = 0;
-  int64_t pushes_since_rebase_ = 0;
   int64_t equal_run_ = 0;     // how many trailing values equal the last one (capped at window_)
   double last_ = 0.0;         // the last value pushed
   double shift_ = 0.0;
