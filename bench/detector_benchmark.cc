@@ -1,6 +1,7 @@
 // Nanoseconds per sample of one detector through RunMonitor::Step (SI conversion, residual,
 // delta, CUSUM, episodes), for each detector kind and window length theta.
 // Run: build/bench/detector_benchmark --benchmark_counters_tabular=true
+// The CPU time column is the time per sample (one iteration is one sample of one detector).
 #include <cmath>
 #include <cstdint>
 #include <vector>
@@ -94,9 +95,12 @@ void BM_DetectorStep(benchmark::State& state) {
     if (events.size() > (1 << 15)) events.clear();
   }
   state.SetItemsProcessed(state.iterations());
-  // kIsRate|kInvert turns "iterations per second" into seconds per iteration; scaled to ns.
-  state.counters["ns_per_sample"] = benchmark::Counter(
-      static_cast<double>(state.iterations()) * 1e-9, benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+  // CPU seconds per sample (kIsRate|kInvert: the inverse of samples per CPU second), which the
+  // console prints with its SI prefix ("29.1ns") and JSON/CSV give in seconds. It repeats the CPU
+  // column, whose iterations are samples. (It used to be samples * 1e-9 per second inverted: the
+  // right number of ns, but printed as "29.1s".)
+  state.counters["time_per_sample"] = benchmark::Counter(
+      static_cast<double>(state.iterations()), benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
 }
 
 void Args(benchmark::internal::Benchmark* b) {
