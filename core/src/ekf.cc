@@ -58,6 +58,7 @@ absl::StatusOr<OutletPressureEkf> OutletPressureEkf::Create(const EkfResidualCon
   const absl::Status checks[] = {
       CheckPositive("b", config.b),
       CheckNonNegative("initial_d", config.initial_d),
+      CheckNonNegative("min_regressor", config.min_regressor),
       CheckPositive("initial_p2_std_pa", config.initial_p2_std_pa),
       CheckPositive("initial_d_relative_std", config.initial_d_relative_std),
       CheckNonNegative("inlet_pressure_noise_pa", config.inlet_pressure_noise_pa),
@@ -79,6 +80,7 @@ absl::StatusOr<OutletPressureEkf> OutletPressureEkf::Create(const EkfResidualCon
 OutletPressureEkf::OutletPressureEkf(const EkfResidualConfig& config)
     : b_(config.b),
       initial_d_(config.initial_d),
+      min_regressor_(config.min_regressor),
       initial_p2_variance_(config.initial_p2_std_pa * config.initial_p2_std_pa),
       initial_d_relative_std_(config.initial_d_relative_std),
       measurement_variance_(config.outlet_pressure_noise_pa * config.outlet_pressure_noise_pa),
@@ -119,6 +121,9 @@ EkfStep OutletPressureEkf::Step(double p1, double q, double p2_measured, double 
     fault = InputFault::kNonPositiveFlow;
   } else if (!initialized_ && initial_d_ == 0.0 && p1 == z) {
     fault = InputFault::kNegativePressureDrop;  // d0 of Eq. (6) at rest needs P1 > P2
+  }
+  if (fault == InputFault::kNone && !initialized_ && initial_d_ == 0.0 && Regressor(q, p1, z) < min_regressor_) {
+    return Held(InputFault::kNone);  // no flow yet to take d0 from: wait, uninitialised
   }
   if (fault != InputFault::kNone) {
     if (initialized_ && fault != InputFault::kTimeNotIncreasing && std::isfinite(h)) {

@@ -183,6 +183,7 @@ absl::StatusOr<EkfResidualConfig> EkfFromProto(const pb::EkfResidual& proto, dou
   config.mass_flow = proto.mass_flow();
   config.b = proto.b();
   config.initial_d = proto.initial_d();
+  config.min_regressor = proto.min_regressor();
   if (proto.has_initial_p2_std_pa()) config.initial_p2_std_pa = proto.initial_p2_std_pa();
   if (proto.has_initial_d_relative_std()) config.initial_d_relative_std = proto.initial_d_relative_std();
   if (proto.has_inlet_pressure_noise_pa()) config.inlet_pressure_noise_pa = proto.inlet_pressure_noise_pa();
@@ -359,6 +360,7 @@ struct KindToProto {
     p->set_mass_flow(c.mass_flow);
     p->set_b(c.b);
     p->set_initial_d(c.initial_d);
+    p->set_min_regressor(c.min_regressor);
     p->set_initial_p2_std_pa(c.initial_p2_std_pa);
     p->set_initial_d_relative_std(c.initial_d_relative_std);
     p->set_inlet_pressure_noise_pa(c.inlet_pressure_noise_pa);

@@ -201,6 +201,32 @@ TEST(EkfTest, FirstSampleInitialisesFromTheSteadyStateOfEq6) {
   EXPECT_NEAR(Eq6PressureRate(z, step.d_estimate, p1, q, kB), 0.0, 1e-9 * kB * q);
 }
 
+TEST(EkfTest, SteadyStateStartWaitsForTheRegressorToReachMinRegressor) {
+  EkfResidualConfig config = Config(0.0);
+  config.min_regressor = 500.0;  // phi at 60 bar / 51 bar / 3 kg/s is 1.147 * 948.7 = 1088
+  OutletPressureEkf ekf = MakeEkf(config);
+  // A bench at rest: 0.002 kg/s and 300 Pa of noise give phi = 0.46 * 17.3 = 8, far below.
+  const EkfStep rest = ekf.Step(101625.0, 0.002, 101325.0, kH);
+  EXPECT_EQ(rest.fault, InputFault::kNone);
+  EXPECT_FALSE(rest.initialized);
+  EXPECT_FALSE(ekf.initialized());
+  EXPECT_TRUE(std::isnan(rest.d_estimate));
+  // With flow, d0 comes from that sample's steady state, not from the noise at rest.
+  const double p1 = 60e5, q = 3.0, z = 51e5;
+  const EkfStep first = ekf.Step(p1, q, z, kH);
+  EXPECT_TRUE(ekf.initialized());
+  const double d0 = kB * q / (std::pow(q, 0.125) * std::sqrt(p1 - z));
+  EXPECT_NEAR(first.d_estimate, d0, 1e-9 * d0);
+}
+
+TEST(EkfTest, NegativeMinRegressorIsRefused) {
+  EkfResidualConfig config = Config(0.0);
+  config.min_regressor = -1.0;
+  const auto ekf = OutletPressureEkf::Create(config);
+  EXPECT_EQ(ekf.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(ekf.status().message().find("min_regressor"), absl::string_view::npos);
+}
+
 TEST(EkfTest, ConfiguredInitialDIsUsedAsIs) {
   OutletPressureEkf ekf = MakeEkf(Config(7e6));
   const EkfStep step = ekf.Step(60e5, 3.0, 60e5, kH);  // P1 == z is fine when d0 is given

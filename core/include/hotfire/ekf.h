@@ -68,7 +68,10 @@ class OutletPressureEkf {
   // counted once per sample spanned.
   // First valid sample: x = [z, d0], d0 = initial_d or, if 0, the steady state of Eq. (6),
   // d0 = b q / (q^0.125 sqrt(P1 - z)); that needs P1 > z, and P1 == z is then reported as
-  // kNegativePressureDrop. P(0) = diag(initial_p2_std_pa^2, (initial_d_relative_std d0)^2).
+  // kNegativePressureDrop. With initial_d = 0 and min_regressor > 0, valid samples whose
+  // q^0.125 sqrt(P1 - z) is below min_regressor leave the filter uninitialised (a bench at rest:
+  // d0 would come from sensor noise, and d's random walk, relative to d0, with it).
+  // P(0) = diag(initial_p2_std_pa^2, (initial_d_relative_std d0)^2).
   // Then: predict with DiscreteEq6Step, P^- = F P F^T + Q (see above); update with H = [1 0],
   // R = sigma_P2^2, K = P^- H^T / S, Joseph form P = (I-KH) P^- (I-KH)^T + K R K^T, symmetrised.
   EkfStep Step(double p1, double q, double p2_measured, double h);
@@ -83,6 +86,7 @@ class OutletPressureEkf {
 
   double b_;
   double initial_d_;
+  double min_regressor_;  // with initial_d_ == 0: the excitation d0 waits for
   double initial_p2_variance_;
   double initial_d_relative_std_;
   Eigen::Matrix2d input_noise_;  // diag(sigma_P1^2, sigma_q^2)

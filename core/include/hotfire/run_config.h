@@ -99,7 +99,12 @@ struct EkfResidualConfig {
   std::string outlet_pressure;
   std::string mass_flow;
   double b = 0.0;                          // a^2 / V in 1/(m s), > 0
-  double initial_d = 0.0;                  // 0: from the first valid sample's steady state
+  double initial_d = 0.0;                  // 0: from the steady state of the first excited sample
+  // With initial_d = 0, d0 is taken from the first valid sample whose regressor
+  // phi = q^0.125 sqrt(P1 - P2) reaches this (the filter waits, uninitialised, before). A bench
+  // at rest has phi made of sensor noise; set it to a fraction of the nominal phi (e.g. 10 %),
+  // or give initial_d = b c from the circuit's design.
+  double min_regressor = 0.0;
   double initial_p2_std_pa = 1e4;          // sqrt of P(0) on P2
   double initial_d_relative_std = 0.1;     // sqrt of P(0) on d, relative to |d0|
   double inlet_pressure_noise_pa = 100.0;  // std of the measured P1, carried through the model
