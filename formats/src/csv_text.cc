@@ -96,6 +96,22 @@ bool ParseCsvInt64(std::string_view cell, int64_t* value) {
   return ec == std::errc() && ptr == end;
 }
 
+absl::Status ParseCsvInterval(std::string_view start_cell, std::string_view end_cell, std::string_view source,
+                              int64_t line, int64_t column, int64_t* start_ns, int64_t* end_ns) {
+  if (!ParseCsvInt64(start_cell, start_ns)) {
+    return CsvError(source, line, column,
+                    absl::StrFormat("start_ns '%s' is not an integer number of nanoseconds", start_cell));
+  }
+  if (!ParseCsvInt64(end_cell, end_ns)) {
+    return CsvError(source, line, column + 1,
+                    absl::StrFormat("end_ns '%s' is not an integer number of nanoseconds", end_cell));
+  }
+  if (*end_ns < *start_ns) {
+    return CsvError(source, line, column + 1, absl::StrCat("end_ns ", *end_ns, " is before start_ns ", *start_ns));
+  }
+  return absl::OkStatus();
+}
+
 void AppendCsvDouble(double value, std::string* out) {
   if (std::isnan(value)) {  // to_chars would write "-nan" for a negative NaN
     out->append("nan");

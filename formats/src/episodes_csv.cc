@@ -60,18 +60,10 @@ absl::StatusOr<std::vector<AlarmEpisode>> ParseEpisodesCsv(std::string_view text
     }
     if (fields[2].empty()) return CsvError(source_name, line_number, 3, "empty flag name");
     episode.flag_name = std::string(fields[2]);
-    if (!ParseCsvInt64(fields[3], &episode.start_ns)) {
-      return CsvError(source_name, line_number, 4,
-                      absl::StrFormat("start_ns '%s' is not an integer number of nanoseconds", fields[3]));
-    }
-    if (!ParseCsvInt64(fields[4], &episode.end_ns)) {
-      return CsvError(source_name, line_number, 5,
-                      absl::StrFormat("end_ns '%s' is not an integer number of nanoseconds", fields[4]));
-    }
-    if (episode.end_ns < episode.start_ns) {
-      return CsvError(source_name, line_number, 5,
-                      absl::StrCat("end_ns ", episode.end_ns, " is before start_ns ",
-                                   episode.start_ns));
+    if (absl::Status s = ParseCsvInterval(fields[3], fields[4], source_name, line_number, 4, &episode.start_ns,
+                                          &episode.end_ns);
+        !s.ok()) {
+      return s;
     }
     episodes.push_back(std::move(episode));
   }

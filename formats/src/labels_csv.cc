@@ -47,18 +47,10 @@ absl::StatusOr<Labels> ParseLabelsCsv(std::string_view text, std::string_view so
                                    fields.size()));
     }
     LabelInterval interval;
-    if (!ParseCsvInt64(fields[0], &interval.start_ns)) {
-      return CsvError(source_name, line_number, 1,
-                      absl::StrFormat("start_ns '%s' is not an integer number of nanoseconds", fields[0]));
-    }
-    if (!ParseCsvInt64(fields[1], &interval.end_ns)) {
-      return CsvError(source_name, line_number, 2,
-                      absl::StrFormat("end_ns '%s' is not an integer number of nanoseconds", fields[1]));
-    }
-    if (interval.end_ns < interval.start_ns) {
-      return CsvError(source_name, line_number, 2,
-                      absl::StrCat("end_ns ", interval.end_ns, " is before start_ns ",
-                                   interval.start_ns));
+    if (absl::Status s = ParseCsvInterval(fields[0], fields[1], source_name, line_number, 1, &interval.start_ns,
+                                          &interval.end_ns);
+        !s.ok()) {
+      return s;
     }
     if (!ParseLabelKind(fields[2], &interval.kind)) {
       return CsvError(source_name, line_number, 3,

@@ -50,6 +50,11 @@ absl::Status CsvError(std::string_view source, int64_t line, int64_t column, std
 bool ParseCsvDouble(std::string_view cell, double* value);  // "" -> false; "nan", "inf" accepted
 bool ParseCsvInt64(std::string_view cell, int64_t* value);
 
+// The `start_ns,end_ns` pair of an interval (labels, episodes) in fields `column` and
+// `column + 1` (1-based): both integers, end not before start; errors name the cell.
+absl::Status ParseCsvInterval(std::string_view start_cell, std::string_view end_cell, std::string_view source,
+                              int64_t line, int64_t column, int64_t* start_ns, int64_t* end_ns);
+
 // Appends `value` in shortest round-trip form ("0.1", "1e-300", "-0", "nan", "inf").
 void AppendCsvDouble(double value, std::string* out);
 void AppendCsvInt64(int64_t value, std::string* out);
