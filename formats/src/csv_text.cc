@@ -1,5 +1,6 @@
 #include "hotfire/formats/csv_text.h"
 
+#include <algorithm>
 #include <charconv>
 #include <cmath>
 #include <system_error>
@@ -94,6 +95,12 @@ bool ParseCsvInt64(std::string_view cell, int64_t* value) {
   const char* const end = cell.data() + cell.size();
   const auto [ptr, ec] = std::from_chars(cell.data(), end, *value);
   return ec == std::errc() && ptr == end;
+}
+
+absl::Status CheckCsvFieldCount(std::string_view source, int64_t line, size_t got, size_t expected) {
+  if (got == expected) return absl::OkStatus();
+  return CsvError(source, line, static_cast<int64_t>(std::min(got, expected) + 1),
+                  absl::StrCat("expected ", expected, " fields as in the header, got ", got));
 }
 
 absl::Status ParseCsvInterval(std::string_view start_cell, std::string_view end_cell, std::string_view source,

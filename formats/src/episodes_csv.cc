@@ -41,11 +41,8 @@ absl::StatusOr<std::vector<AlarmEpisode>> ParseEpisodesCsv(std::string_view text
   std::vector<AlarmEpisode> episodes;
   while (lines.Next(&line, &line_number)) {
     SplitCsvFields(line, ',', &fields);
-    if (fields.size() != kHeader.size()) {
-      return CsvError(source_name, line_number,
-                      static_cast<int64_t>(std::min(fields.size(), kHeader.size()) + 1),
-                      absl::StrCat("expected ", kHeader.size(), " fields as in the header, got ",
-                                   fields.size()));
+    if (absl::Status s = CheckCsvFieldCount(source_name, line_number, fields.size(), kHeader.size()); !s.ok()) {
+      return s;
     }
     AlarmEpisode episode;
     if (fields[0].empty()) return CsvError(source_name, line_number, 1, "empty detector name");

@@ -40,11 +40,8 @@ absl::StatusOr<Labels> ParseLabelsCsv(std::string_view text, std::string_view so
   Labels labels;
   while (lines.Next(&line, &line_number)) {
     SplitCsvFields(line, ',', &fields);
-    if (fields.size() != kHeader.size()) {
-      return CsvError(source_name, line_number,
-                      static_cast<int64_t>(std::min(fields.size(), kHeader.size()) + 1),
-                      absl::StrCat("expected ", kHeader.size(), " fields as in the header, got ",
-                                   fields.size()));
+    if (absl::Status s = CheckCsvFieldCount(source_name, line_number, fields.size(), kHeader.size()); !s.ok()) {
+      return s;
     }
     LabelInterval interval;
     if (absl::Status s = ParseCsvInterval(fields[0], fields[1], source_name, line_number, 1, &interval.start_ns,

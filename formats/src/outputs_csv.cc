@@ -201,11 +201,8 @@ absl::StatusOr<OutputsTable> ParseOutputsCsv(std::string_view text, std::string_
   const size_t width = fields.size();
   while (lines.Next(&line, &line_number)) {
     SplitCsvFields(line, ',', &fields);
-    if (fields.size() != width) {
-      return CsvError(source_name, line_number,
-                      static_cast<int64_t>(std::min(fields.size(), width) + 1),
-                      absl::StrCat("expected ", width, " fields as in the header, got ",
-                                   fields.size()));
+    if (absl::Status s = CheckCsvFieldCount(source_name, line_number, fields.size(), width); !s.ok()) {
+      return s;
     }
     int64_t t = 0;
     if (!ParseCsvInt64(fields[0], &t)) {

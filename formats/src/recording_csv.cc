@@ -199,11 +199,8 @@ absl::StatusOr<Recording> ParseRecordingCsv(std::string_view text, std::string_v
   int64_t previous_line = 0;
   while (lines.Next(&line, &line_number)) {
     SplitCsvFields(line, separator, &fields);
-    if (fields.size() != width) {
-      return CsvError(source_name, line_number,
-                      static_cast<int64_t>(std::min(fields.size(), width) + 1),
-                      absl::StrCat("expected ", width, " fields as in the header, got ",
-                                   fields.size()));
+    if (absl::Status s = CheckCsvFieldCount(source_name, line_number, fields.size(), width); !s.ok()) {
+      return s;
     }
     int64_t t = 0;
     if (!ParseTime(time_kind, fields[0], &t)) {

@@ -50,6 +50,10 @@ absl::Status CsvError(std::string_view source, int64_t line, int64_t column, std
 bool ParseCsvDouble(std::string_view cell, double* value);  // "" -> false; "nan", "inf" accepted
 bool ParseCsvInt64(std::string_view cell, int64_t* value);
 
+// A data line must have as many fields as the header: "expected N fields as in the header, got M",
+// at the first missing or extra field.
+absl::Status CheckCsvFieldCount(std::string_view source, int64_t line, size_t got, size_t expected);
+
 // The `start_ns,end_ns` pair of an interval (labels, episodes) in fields `column` and
 // `column + 1` (1-based): both integers, end not before start; errors name the cell.
 absl::Status ParseCsvInterval(std::string_view start_cell, std::string_view end_cell, std::string_view source,
