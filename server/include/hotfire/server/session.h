@@ -1,0 +1,149 @@
+// Session: one test run's detectors behind the service, with everything the streams need:
+// sequence numbers, the replay buffer, the alarm events and their ids, arming and
+// acknowledgements, the attached bench stream and the watchers.
+//
+// No gRPC here: requests and responses are the hotfire.v1 protobuf messages, and the streams are
+// reached through the StreamSink / WatchSink interfaces, which the gRPC reactors implement. So
+// everything a session decides is testable without a network.
+//
+// Determinism: the detectors' outputs are a pure function of the configuration and of the
+// processed samples and controls in stream order (RunMonitor), whatever the batch sizes; a
+// resent sample is never processed twice.
+//
+// Thread-safe: every public method takes the session's mutex. Sinks are called with that mutex
+// held, so a sink must not block and must not call back into the session (lock order: session,
+// then sink).
+#ifndef HOTFIRE_SERVER_SESSION_H_
+#define HOTFIRE_SERVER_SESSION_H_
+
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "absl/status/status.h"
+#include "absl/status/statusor.h"
+#include "absl/synchronization/mutex.h"
+#include "absl/time/time.h"
+#include "hotfire/server/session_limits.h"
+#include "hotfire/v1/session_service.pb.h"
+
+namespace hotfire::server {
+
+// The attached bench stream, as the session sees it.
+class StreamSink {
+ public:
+  virtual ~StreamSink() = default;
+  // Queues one message for the client. Never blocks, never fails (the reactor bounds its queue
+  // by not reading while it is full).
+  virtual void Send(v1::StreamResponse response) = 0;
+  // Ends the stream with this status after what was queued (take-over: ABORTED; session closed
+  // or expired: OK after a SESSION_CLOSED notice).
+  virtual void End(absl::Status status) = 0;
+};
+
+// One dashboard watching the session.
+class WatchSink {
+ public:
+  virtual ~WatchSink() = default;
+  virtual void Send(v1::WatchResponse response) = 0;
+  // Messages queued and not yet written: the session decimates a watcher further, then drops
+  // it, when this grows (SessionLimits::watch_queue_*).
+  virtual size_t Queued() const = 0;
+  virtual void End(absl::Status status) = 0;
+};
+
+// Who did something, for the log and the run's record.
+struct Caller {
+  std::string tenant;
+  std::string label;       // token label
+  std::string request_id;  // for the structured log
+};
+
+class Session {
+ public:
+  // Validates the request (run_id, record, configuration through RunConfigFromProto and
+  // RunMonitor::Create, and `limits`: channels, detectors, theta, strings) with errors naming the
+  // field: INVALID_ARGUMENT, or RESOURCE_EXHAUSTED for a limit ("detectors: 70 exceeds the limit
+  // of 64"). `session_id` is chosen by the registry.
+  static absl::StatusOr<std::unique_ptr<Session>> Create(std::string session_id, std::string tenant,
+                                                         const v1::CreateSessionRequest& request,
+                                                         const SessionLimits& limits, absl::Time now);
+
+  // Whether `request` is the one this session was created with (idempotent create): same run_id,
+  // same record, same configuration (compared by their deterministic serialisation).
+  bool SameRequest(const v1::CreateSessionRequest& request) const;
+
+  // Attaches a bench stream. Ends a previous stream with ABORTED ("taken over by a new
+  // attach"). Sends, through `sink`, Attached, then the outputs (or changes) of the processed
+  // samples after attach.received_outputs_through and the events after
+  // attach.received_event_id, then live traffic. Errors (nothing sent): FAILED_PRECONDITION if
+  // the session is not open; OUT_OF_RANGE if what the client asks for is no longer held (the
+  // message says which sequence numbers or event ids are); INVALID_ARGUMENT if it asks for
+  // outputs or events the session never produced. Returns the attachment id to pass back.
+  absl::StatusOr<uint64_t> Attach(const v1::Attach& attach, StreamSink* sink, const Caller& caller,
+                                  absl::Time now);
+  // The stream ended (broken or finished). Only the current attachment detaches.
+  void Detach(uint64_t attachment);
+
+  // One batch from the attached stream. Sends, through the sink: outputs (or changes), events,
+  // then an Acknowledgement; or a BatchRejected (the stream stays up). Returns ABORTED if
+  // `attachment` is no longer the current one (taken over), FAILED_PRECONDITION if closed.
+  absl::Status ProcessBatch(uint64_t attachment, const v1::SampleBatch& batch, absl::Time now);
+  // Controls from the stream: answered with a ControlResult through the sink (an unknown
+  // detector or event id is ok = false with a message; the stream stays up).
+  absl::Status ApplyArm(uint64_t attachment, const v1::Arm& arm, const Caller& caller, absl::Time now);
+  absl::Status ApplyAcknowledge(uint64_t attachment, const v1::Acknowledge& ack, const Caller& caller,
+                                absl::Time now);
+  // An acknowledgement out of band (AcknowledgeAlarm): NOT_FOUND for an unknown event id,
+  // INVALID_ARGUMENT if it is not a RAISED event or `by` is empty or too long. Returns the
+  // ACKNOWLEDGED event, which also goes to the stream and the watchers.
+  absl::StatusOr<v1::AlarmEvent> Acknowledge(const v1::Acknowledge& ack, const Caller& caller, absl::Time now);
+
+  // Closes the run (state CLOSED, or EXPIRED / ABANDONED): finishes the detectors (open
+  // episodes end), tells the stream and the watchers (notice, then End), releases the detectors
+  // and buffers, keeps the summary. Closing again returns the same summary.
+  v1::RunSummary Close(v1::SessionState state, std::string reason, absl::Time now);
+
+  // Watchers. Sends the Session, then the history asked for, then live traffic, decimated to
+  // request.max_points_per_second (min/max kept, every change and event exact). A watcher whose
+  // queue grows past the limits is decimated further (KIND_DECIMATED), then dropped
+  // (KIND_DROPPED, End with RESOURCE_EXHAUSTED). RESOURCE_EXHAUSTED past max watchers;
+  // INVALID_ARGUMENT for a bad rate or history. Returns the watcher id.
+  absl::StatusOr<uint64_t> AddWatcher(const v1::WatchRequest& request, WatchSink* sink, absl::Time now);
+  void RemoveWatcher(uint64_t watcher);
+
+  // Tells the stream and the watchers that the server drains (Notice / WatchNotice DRAINING).
+  void NotifyDraining(absl::Time deadline);
+
+  v1::Session Snapshot() const;
+  v1::RunSummary Summary() const;
+  v1::RunExport Export(const std::string& build_version) const;
+
+  const std::string& session_id() const { return session_id_; }
+  const std::string& tenant() const { return tenant_; }
+  const std::string& run_id() const;
+  bool open() const;
+  absl::Time last_activity() const;  // create, attach, batch or control
+  absl::Time close_time() const;     // InfiniteFuture while open
+  int detector_count() const;
+  // Memory held now (monitor, buffers), for the memory-per-session figure; approximate.
+  size_t ApproximateBytes() const;
+
+  ~Session();
+  Session(const Session&) = delete;
+  Session& operator=(const Session&) = delete;
+
+ private:
+  struct State;  // everything behind the mutex (the RunMonitor, buffers, events, sinks)
+  Session(std::string session_id, std::string tenant, std::unique_ptr<State> state);
+
+  const std::string session_id_;
+  const std::string tenant_;
+  mutable absl::Mutex mu_;
+  std::unique_ptr<State> state_ ABSL_GUARDED_BY(mu_);
+};
+
+}  // namespace hotfire::server
+
+#endif  // HOTFIRE_SERVER_SESSION_H_

@@ -1,0 +1,35 @@
+// SessionLimits: the bounds of everything a client controls about one session, and the
+// session-wide settings of the server. Plain struct; the defaults are the server's defaults
+// (hotfired flags override them; a tenant's quotas may lower the per-tenant ones).
+#ifndef HOTFIRE_SERVER_SESSION_LIMITS_H_
+#define HOTFIRE_SERVER_SESSION_LIMITS_H_
+
+#include <cstddef>
+#include <cstdint>
+
+#include "absl/time/time.h"
+
+namespace hotfire::server {
+
+struct SessionLimits {
+  int32_t max_batch_samples = 10'000;        // samples in one SampleBatch
+  int32_t max_channels = 64;                 // channels in a run
+  int32_t max_detectors = 32;                // detectors in a run (tenant quota may lower it)
+  int64_t max_theta_samples = 200'000;       // any window (theta, reference, guard...), samples
+  int32_t max_string_length = 256;           // names, labels, "by", reasons
+  int32_t max_description_length = 4096;     // descriptions, notes
+  int32_t max_run_id_length = 128;
+  int32_t max_arming_commands = 1'000;       // in the configuration
+  int64_t replay_buffer_samples = 30'000;    // per session: outputs and inputs kept for resume/watch
+  int64_t max_events_per_session = 100'000;  // alarm events kept (and replayable)
+  int64_t max_controls_per_session = 100'000;
+  int32_t max_watchers_per_session = 8;
+  double max_watch_points_per_second = 1'000;
+  int32_t max_samples_per_output_message = 4'096;  // Outputs split so messages stay small
+  size_t watch_queue_decimate = 64;          // a watcher's queued messages before decimating it
+  size_t watch_queue_drop = 256;             // ... before dropping it
+};
+
+}  // namespace hotfire::server
+
+#endif  // HOTFIRE_SERVER_SESSION_LIMITS_H_

@@ -1,0 +1,100 @@
+// SessionRegistry: every session of the server, by tenant. Creates them idempotently on run_id,
+// finds them for their own tenant only, pages lists, closes, expires idle ones and forgets closed
+// ones after their retention. No gRPC here.
+//
+// Thread-safe (one mutex for the maps; sessions have their own). Lock order: registry, then
+// session; a session is never locked while calling back into the registry.
+#ifndef HOTFIRE_SERVER_SESSION_REGISTRY_H_
+#define HOTFIRE_SERVER_SESSION_REGISTRY_H_
+
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "absl/container/flat_hash_map.h"
+#include "absl/status/statusor.h"
+#include "absl/synchronization/mutex.h"
+#include "absl/time/time.h"
+#include "hotfire/server/session.h"
+#include "hotfire/server/session_limits.h"
+#include "hotfire/v1/session_service.pb.h"
+
+namespace hotfire::server {
+
+struct RegistryOptions {
+  absl::Duration idle_timeout = absl::Minutes(30);      // open session with no activity: EXPIRED
+  absl::Duration closed_retention = absl::Hours(24);    // summaries of closed sessions kept
+  int32_t max_sessions_total = 10'000;                  // open sessions, all tenants
+  int32_t max_page_size = 500;
+  int32_t default_page_size = 50;
+};
+
+// What a tenant may have open now (from its quotas, capped by the server's limits).
+struct TenantAllowance {
+  int32_t max_open_sessions = 100;
+  int32_t max_detectors_per_session = 32;
+};
+
+class SessionRegistry {
+ public:
+  SessionRegistry(RegistryOptions options, SessionLimits limits);
+
+  struct CreateResult {
+    std::shared_ptr<Session> session;
+    bool created = false;
+  };
+  // Same tenant + run_id + same request: the existing session (created = false), also when it is
+  // closed. Different request: ALREADY_EXISTS naming the run_id. Past the tenant's or the
+  // server's open-session limit: RESOURCE_EXHAUSTED naming the limit and its value. While
+  // draining: UNAVAILABLE. Validation errors from Session::Create.
+  absl::StatusOr<CreateResult> Create(const std::string& tenant, const TenantAllowance& allowance,
+                                      const v1::CreateSessionRequest& request, absl::Time now);
+
+  // The session if it exists and belongs to `tenant`; otherwise NOT_FOUND ("session <id> not
+  // found"), the same message whether it does not exist or is another tenant's.
+  absl::StatusOr<std::shared_ptr<Session>> Find(const std::string& tenant, const std::string& session_id) const;
+
+  // Newest first. page_token is opaque (encodes the position); a bad one: INVALID_ARGUMENT.
+  // page_size 0: default; above the maximum: INVALID_ARGUMENT naming the limit.
+  absl::StatusOr<v1::ListSessionsResponse> List(const std::string& tenant, const v1::ListSessionsRequest& request) const;
+
+  absl::StatusOr<v1::RunSummary> Close(const std::string& tenant, const std::string& session_id,
+                                       const std::string& reason, absl::Time now);
+
+  // Housekeeping, called periodically: expires sessions idle longer than idle_timeout (state
+  // EXPIRED, summary kept) and forgets closed ones older than closed_retention. Returns the
+  // sessions it expired (for the log and metrics).
+  std::vector<std::shared_ptr<Session>> Sweep(absl::Time now);
+
+  // Draining: Create refused with UNAVAILABLE; every open session is notified.
+  void StartDraining(absl::Time deadline);
+  bool draining() const;
+  // Closes every open session with state ABANDONED (at the end of a shutdown). Returns them.
+  std::vector<std::shared_ptr<Session>> AbandonAll(absl::Time now);
+
+  int32_t open_sessions() const;
+  int32_t open_sessions(const std::string& tenant) const;
+  // Every session, open or kept (for metrics).
+  void ForEach(const std::function<void(const std::shared_ptr<Session>&)>& fn) const;
+
+  const SessionLimits& limits() const { return limits_; }
+  const RegistryOptions& options() const { return options_; }
+
+ private:
+  struct Entry;
+  const RegistryOptions options_;
+  const SessionLimits limits_;
+  mutable absl::Mutex mu_;
+  // ... maps chosen by the implementation (by session id; by tenant and run id; creation order)
+  absl::flat_hash_map<std::string, std::shared_ptr<Session>> by_id_ ABSL_GUARDED_BY(mu_);
+  absl::flat_hash_map<std::string, std::string> by_tenant_run_ ABSL_GUARDED_BY(mu_);  // tenant+'\0'+run_id
+  std::vector<std::shared_ptr<Session>> order_ ABSL_GUARDED_BY(mu_);  // creation order
+  bool draining_ ABSL_GUARDED_BY(mu_) = false;
+  uint64_t next_id_ ABSL_GUARDED_BY(mu_) = 1;
+};
+
+}  // namespace hotfire::server
+
+#endif  // HOTFIRE_SERVER_SESSION_REGISTRY_H_
