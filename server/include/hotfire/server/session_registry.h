@@ -91,6 +91,8 @@ class SessionRegistry {
   absl::flat_hash_map<std::string, std::shared_ptr<Session>> by_id_ ABSL_GUARDED_BY(mu_);
   absl::flat_hash_map<std::string, std::string> by_tenant_run_ ABSL_GUARDED_BY(mu_);  // tenant+'\0'+run_id
   std::vector<std::shared_ptr<Session>> order_ ABSL_GUARDED_BY(mu_);  // creation order
+  // Session id -> creation number (from 1, never reused): the position page tokens encode.
+  absl::flat_hash_map<std::string, uint64_t> creation_ ABSL_GUARDED_BY(mu_);
   bool draining_ ABSL_GUARDED_BY(mu_) = false;
   uint64_t next_id_ ABSL_GUARDED_BY(mu_) = 1;
 };

@@ -1,0 +1,249 @@
+#include "hotfire/server/session_registry.h"
+
+#include <algorithm>
+#include <random>
+#include <string>
+#include <utility>
+
+#include "absl/status/status.h"
+#include "absl/strings/escaping.h"
+#include "absl/strings/numbers.h"
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
+#include "absl/strings/strip.h"
+
+namespace hotfire::server {
+namespace {
+
+std::string TenantRunKey(const std::string& tenant, const std::string& run_id) {
+  return absl::StrCat(tenant, std::string(1, '\0'), run_id);
+}
+
+std::string NotFound(const std::string& session_id) { return absl::StrCat("session ", session_id, " not found"); }
+
+// Page tokens: web-safe base64 of "p1:<creation number>", the creation number of the last
+// session listed; the next page starts just before it. Opaque to clients; anything that does not
+// decode to a number this registry has handed out is refused.
+constexpr char kTokenPrefix[] = "p1:";
+
+std::string EncodePageToken(uint64_t creation) {
+  return absl::WebSafeBase64Escape(absl::StrCat(kTokenPrefix, creation));
+}
+
+// 64 random bits for a session id. The ids need only be unique (the registry checks) and not
+// follow from one another; the tenant check, not the id, is the boundary between tenants.
+uint64_t RandomBits() {
+  thread_local std::mt19937_64 engine(std::random_device{}());
+  return engine();
+}
+
+}  // namespace
+
+SessionRegistry::SessionRegistry(RegistryOptions options, SessionLimits limits)
+    : options_(options), limits_(limits) {}
+
+absl::StatusOr<SessionRegistry::CreateResult> SessionRegistry::Create(const std::string& tenant,
+                                                                       const TenantAllowance& allowance,
+                                                                       const v1::CreateSessionRequest& request,
+                                                                       absl::Time now) {
+  // Held for the whole creation (RunMonitor::Create is quick) so that two concurrent creates of
+  // one run_id cannot both succeed.
+  absl::MutexLock lock(&mu_);
+  if (draining_) return absl::UnavailableError("the server is draining: no new sessions");
+  const auto existing = by_tenant_run_.find(TenantRunKey(tenant, request.run_id()));
+  if (existing != by_tenant_run_.end()) {
+    const std::shared_ptr<Session>& session = by_id_.at(existing->second);
+    if (session->SameRequest(request)) return CreateResult{session, false};
+    return absl::AlreadyExistsError(absl::StrCat("run_id '", request.run_id(), "' already has session ",
+                                                 session->session_id(),
+                                                 " with a different record or configuration"));
+  }
+  int32_t tenant_open = 0;
+  int32_t total_open = 0;
+  for (const std::shared_ptr<Session>& session : order_) {
+    if (!session->open()) continue;
+    ++total_open;
+    tenant_open += session->tenant() == tenant;
+  }
+  if (tenant_open >= allowance.max_open_sessions) {
+    return absl::ResourceExhaustedError(absl::StrCat("open sessions: tenant '", tenant, "' has ", tenant_open,
+                                                     " open, the limit is ", allowance.max_open_sessions));
+  }
+  if (total_open >= options_.max_sessions_total) {
+    return absl::ResourceExhaustedError(absl::StrCat("open sessions: the server has ", total_open,
+                                                     " open, the limit is ", options_.max_sessions_total,
+                                                     " (max_sessions_total)"));
+  }
+  SessionLimits limits = limits_;
+  limits.max_detectors = std::min(limits.max_detectors, allowance.max_detectors_per_session);
+  // Unique, and not derivable from another tenant's ids (the tenant check is the boundary).
+  std::string id;
+  do {
+    id = absl::StrFormat("s-%016x", RandomBits());
+  } while (by_id_.contains(id));
+  absl::StatusOr<std::unique_ptr<Session>> created = Session::Create(id, tenant, request, limits, now);
+  if (!created.ok()) return created.status();
+  std::shared_ptr<Session> session = *std::move(created);
+  by_id_[id] = session;
+  by_tenant_run_[TenantRunKey(tenant, request.run_id())] = id;
+  order_.push_back(session);
+  creation_[id] = next_id_++;
+  return CreateResult{std::move(session), true};
+}
+
+absl::StatusOr<std::shared_ptr<Session>> SessionRegistry::Find(const std::string& tenant,
+                                                               const std::string& session_id) const {
+  absl::MutexLock lock(&mu_);
+  const auto it = by_id_.find(session_id);
+  // Another tenant's session answers exactly like a missing one.
+  if (it == by_id_.end() || it->second->tenant() != tenant) return absl::NotFoundError(NotFound(session_id));
+  return it->second;
+}
+
+absl::StatusOr<v1::ListSessionsResponse> SessionRegistry::List(const std::string& tenant,
+                                                               const v1::ListSessionsRequest& request) const {
+  int32_t page_size = request.page_size();
+  if (page_size < 0) return absl::InvalidArgumentError(absl::StrCat("page_size: must be >= 0, got ", page_size));
+  if (page_size > options_.max_page_size) {
+    return absl::InvalidArgumentError(absl::StrCat("page_size: ", page_size, " exceeds the limit of ",
+                                                   options_.max_page_size, " (max_page_size)"));
+  }
+  if (page_size == 0) page_size = options_.default_page_size;
+  std::vector<std::shared_ptr<Session>> page;
+  bool more = false;
+  uint64_t last_listed = 0;
+  {
+    absl::MutexLock lock(&mu_);
+    uint64_t before = next_id_;  // list sessions created before this number
+    if (!request.page_token().empty()) {
+      std::string decoded;
+      uint64_t creation = 0;
+      if (!absl::WebSafeBase64Unescape(request.page_token(), &decoded) ||
+          !absl::StartsWith(decoded, kTokenPrefix) ||
+          !absl::SimpleAtoi(absl::StripPrefix(decoded, kTokenPrefix), &creation) || creation == 0 ||
+          creation >= next_id_ || EncodePageToken(creation) != request.page_token()) {
+        return absl::InvalidArgumentError("page_token: not a token from ListSessions");
+      }
+      before = creation;
+    }
+    // order_ is in creation order: walk it from the newest session created before `before`.
+    for (auto it = order_.rbegin(); it != order_.rend(); ++it) {
+      const std::shared_ptr<Session>& session = *it;
+      const uint64_t creation = creation_.at(session->session_id());
+      if (creation >= before) continue;
+      if (session->tenant() != tenant) continue;
+      if (!request.include_closed() && !session->open()) continue;
+      if (static_cast<int32_t>(page.size()) == page_size) {
+        more = true;
+        break;
+      }
+      page.push_back(session);
+      last_listed = creation;
+    }
+  }
+  // Snapshots outside the registry's lock (each takes its session's).
+  v1::ListSessionsResponse response;
+  for (const std::shared_ptr<Session>& session : page) *response.add_sessions() = session->Snapshot();
+  if (more) response.set_next_page_token(EncodePageToken(last_listed));
+  return response;
+}
+
+absl::StatusOr<v1::RunSummary> SessionRegistry::Close(const std::string& tenant, const std::string& session_id,
+                                                      const std::string& reason, absl::Time now) {
+  absl::StatusOr<std::shared_ptr<Session>> session = Find(tenant, session_id);
+  if (!session.ok()) return session.status();
+  if (static_cast<int64_t>(reason.size()) > limits_.max_string_length) {
+    return absl::InvalidArgumentError(absl::StrCat("reason: ", reason.size(), " characters exceeds the limit of ",
+                                                   limits_.max_string_length, " (max_string_length)"));
+  }
+  return (*session)->Close(v1::SESSION_STATE_CLOSED, reason, now);
+}
+
+std::vector<std::shared_ptr<Session>> SessionRegistry::Sweep(absl::Time now) {
+  std::vector<std::shared_ptr<Session>> expired;
+  std::vector<absl::Duration> idle;
+  {
+    absl::MutexLock lock(&mu_);
+    std::vector<std::shared_ptr<Session>> kept;
+    kept.reserve(order_.size());
+    for (std::shared_ptr<Session>& session : order_) {
+      if (session->open()) {
+        const absl::Duration for_how_long = now - session->last_activity();
+        if (for_how_long > options_.idle_timeout) {
+          expired.push_back(session);
+          idle.push_back(for_how_long);
+        }
+        kept.push_back(std::move(session));
+      } else if (now - session->close_time() > options_.closed_retention) {
+        // Forgotten: its run_id may be used again.
+        by_tenant_run_.erase(TenantRunKey(session->tenant(), session->run_id()));
+        creation_.erase(session->session_id());
+        by_id_.erase(session->session_id());
+      } else {
+        kept.push_back(std::move(session));
+      }
+    }
+    order_ = std::move(kept);
+  }
+  // Closing notifies the streams and watchers: done without the registry's lock.
+  for (size_t i = 0; i < expired.size(); ++i) {
+    expired[i]->Close(v1::SESSION_STATE_EXPIRED, absl::StrCat("idle for ", absl::FormatDuration(idle[i])), now);
+  }
+  return expired;
+}
+
+void SessionRegistry::StartDraining(absl::Time deadline) {
+  std::vector<std::shared_ptr<Session>> open;
+  {
+    absl::MutexLock lock(&mu_);
+    draining_ = true;
+    for (const std::shared_ptr<Session>& session : order_) {
+      if (session->open()) open.push_back(session);
+    }
+  }
+  for (const std::shared_ptr<Session>& session : open) session->NotifyDraining(deadline);
+}
+
+bool SessionRegistry::draining() const {
+  absl::MutexLock lock(&mu_);
+  return draining_;
+}
+
+std::vector<std::shared_ptr<Session>> SessionRegistry::AbandonAll(absl::Time now) {
+  std::vector<std::shared_ptr<Session>> open;
+  {
+    absl::MutexLock lock(&mu_);
+    for (const std::shared_ptr<Session>& session : order_) {
+      if (session->open()) open.push_back(session);
+    }
+  }
+  for (const std::shared_ptr<Session>& session : open) {
+    session->Close(v1::SESSION_STATE_ABANDONED, "the server shut down before the run was closed", now);
+  }
+  return open;
+}
+
+int32_t SessionRegistry::open_sessions() const {
+  absl::MutexLock lock(&mu_);
+  int32_t count = 0;
+  for (const std::shared_ptr<Session>& session : order_) count += session->open();
+  return count;
+}
+
+int32_t SessionRegistry::open_sessions(const std::string& tenant) const {
+  absl::MutexLock lock(&mu_);
+  int32_t count = 0;
+  for (const std::shared_ptr<Session>& session : order_) count += session->tenant() == tenant && session->open();
+  return count;
+}
+
+void SessionRegistry::ForEach(const std::function<void(const std::shared_ptr<Session>&)>& fn) const {
+  std::vector<std::shared_ptr<Session>> all;
+  {
+    absl::MutexLock lock(&mu_);
+    all = order_;
+  }
+  for (const std::shared_ptr<Session>& session : all) fn(session);
+}
+
+}  // namespace hotfire::server
