@@ -5,3 +5,19 @@ target_link_libraries(hotfire_server
   PUBLIC hotfire::core hotfire::formats hotfire::proto absl::status absl::statusor absl::strings
          absl::synchronization absl::time absl::flat_hash_map
   PRIVATE absl::str_format OpenSSL::Crypto)
+add_subdirectory(service)
+
+# The build's version: the project version and, in a git checkout, the commit.
+execute_process(COMMAND git describe --always --dirty --match "v*"
+                WORKING_DIRECTORY ${PROJECT_SOURCE_DIR} OUTPUT_VARIABLE HOTFIRE_GIT_DESCRIBE
+                OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
+set(HOTFIRE_VERSION "${PROJECT_VERSION}")
+if(HOTFIRE_GIT_DESCRIBE)
+  set(HOTFIRE_VERSION "${PROJECT_VERSION}+g${HOTFIRE_GIT_DESCRIBE}")
+endif()
+
+add_executable(hotfired hotfired_main.cc)
+hotfire_configure_target(hotfired)
+target_compile_definitions(hotfired PRIVATE HOTFIRE_VERSION="${HOTFIRE_VERSION}")
+target_link_libraries(hotfired PRIVATE hotfire::service gRPC::grpc++_reflection absl::flags absl::flags_parse
+                      absl::flags_usage absl::synchronization absl::time)

@@ -1,0 +1,277 @@
+// hotfired: the Hotfire service. Multi-tenant detector sessions behind streaming gRPC
+// (hotfire.v1.SessionService), with grpc.health.v1 health checking and server reflection.
+//
+// Signals: SIGHUP reloads the tenants file (a bad file is refused and the old tenants stay);
+// TLS certificates are re-read by a file watcher every --tls_refresh_s seconds. SIGTERM (or
+// SIGINT) drains: health goes NOT_SERVING, no new sessions, every stream is told, open streams
+// are kept until their runs close or --drain_timeout passes; then what was still open is logged
+// as lost and the process exits. A second SIGTERM skips the wait.
+#include <signal.h>
+
+#include <atomic>
+#include <cstdio>
+#include <fstream>
+#include <memory>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "absl/flags/flag.h"
+#include "absl/flags/parse.h"
+#include "absl/flags/usage.h"
+#include "absl/strings/str_cat.h"
+#include "absl/synchronization/mutex.h"
+#include "absl/synchronization/notification.h"
+#include "absl/time/clock.h"
+#include "absl/time/time.h"
+#include "grpcpp/ext/proto_server_reflection_plugin.h"
+#include "grpcpp/grpcpp.h"
+#include "grpcpp/health_check_service_interface.h"
+#include "grpcpp/security/server_credentials.h"
+#include "grpcpp/security/tls_certificate_provider.h"
+#include "grpcpp/security/tls_credentials_options.h"
+#include "hotfire/server/session_registry.h"
+#include "hotfire/server/tenants.h"
+#include "hotfire/service/hotfire_service.h"
+#include "hotfire/service/structured_log.h"
+
+ABSL_FLAG(std::string, listen, "127.0.0.1:50051", "address:port to serve gRPC on (port 0: any free port)");
+ABSL_FLAG(std::string, port_file, "", "if set, the chosen port is written to this file once listening");
+ABSL_FLAG(std::string, tenants, "", "tenants file (JSON, see docs/tenants.md); required");
+ABSL_FLAG(std::string, tls_cert, "", "PEM certificate chain; with --tls_key, serve TLS only");
+ABSL_FLAG(std::string, tls_key, "", "PEM private key of --tls_cert");
+ABSL_FLAG(std::string, tls_client_ca, "", "PEM CA bundle: require and verify client certificates");
+ABSL_FLAG(int32_t, tls_refresh_s, 10, "how often the TLS files are re-read, seconds");
+ABSL_FLAG(bool, allow_plaintext_tokens_from_any_peer, false,
+          "accept tokens over plaintext from non-loopback peers (only behind a TLS-terminating proxy on a "
+          "private network)");
+ABSL_FLAG(int64_t, max_message_bytes, 4 << 20, "largest request message accepted, bytes");
+ABSL_FLAG(int32_t, max_batch_samples, 10'000, "samples in one batch");
+ABSL_FLAG(int32_t, max_channels, 64, "channels in one run");
+ABSL_FLAG(int32_t, max_detectors, 32, "detectors in one run (a tenant's quota may lower it)");
+ABSL_FLAG(int64_t, max_theta_samples, 200'000, "any detector window, samples (bounds memory per detector)");
+ABSL_FLAG(int64_t, replay_buffer_samples, 30'000, "per session: samples of outputs kept for resume and watch");
+ABSL_FLAG(int64_t, max_events_per_session, 100'000, "alarm events kept per session");
+ABSL_FLAG(int32_t, max_watchers_per_session, 8, "watchers of one session");
+ABSL_FLAG(int32_t, max_watchers, 1'000, "watchers over all sessions");
+ABSL_FLAG(int32_t, max_sessions, 10'000, "open sessions over all tenants");
+ABSL_FLAG(int32_t, max_page_size, 500, "largest ListSessions page");
+ABSL_FLAG(int32_t, max_stream_queue, 64, "responses queued to a bench stream before the server stops reading it");
+ABSL_FLAG(absl::Duration, idle_timeout, absl::Minutes(30), "an open session with no activity this long is closed");
+ABSL_FLAG(absl::Duration, closed_retention, absl::Hours(24), "how long closed sessions' summaries are kept");
+ABSL_FLAG(absl::Duration, keepalive_time, absl::Seconds(20), "the server pings an idle connection this often");
+ABSL_FLAG(absl::Duration, keepalive_timeout, absl::Seconds(10), "a ping unanswered this long closes the connection");
+ABSL_FLAG(absl::Duration, min_ping_interval, absl::Seconds(5), "clients may ping at most this often");
+ABSL_FLAG(absl::Duration, max_connection_age, absl::InfiniteDuration(),
+          "connections are asked to reconnect after this long (inf: never)");
+ABSL_FLAG(absl::Duration, max_connection_age_grace, absl::Hours(2),
+          "after max_connection_age, open streams get this long to end (longer than a firing)");
+ABSL_FLAG(absl::Duration, drain_timeout, absl::Minutes(15), "on SIGTERM, how long open runs may go on");
+ABSL_FLAG(std::string, log_level, "info", "debug, info, warning or error");
+
+namespace {
+
+using hotfire::service::StructuredLog;
+
+std::string Version() { return HOTFIRE_VERSION; }
+
+int ToMs(absl::Duration d) {
+  if (d == absl::InfiniteDuration()) return INT32_MAX;
+  return static_cast<int>(std::min<int64_t>(absl::ToInt64Milliseconds(d), INT32_MAX));
+}
+
+StructuredLog::Level ParseLevel(const std::string& s) {
+  if (s == "debug") return StructuredLog::Level::kDebug;
+  if (s == "warning") return StructuredLog::Level::kWarning;
+  if (s == "error") return StructuredLog::Level::kError;
+  return StructuredLog::Level::kInfo;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  absl::SetProgramUsageMessage(
+      "hotfired --tenants FILE [--listen 127.0.0.1:50051] [--tls_cert C --tls_key K [--tls_client_ca CA]]\n"
+      "The Hotfire service: detector sessions for test runs over gRPC (advisory: never the interlock).");
+  absl::ParseCommandLine(argc, argv);
+
+  // Signals are taken by one thread with sigwait: blocked here, before any thread starts.
+  sigset_t signals;
+  sigemptyset(&signals);
+  sigaddset(&signals, SIGHUP);
+  sigaddset(&signals, SIGTERM);
+  sigaddset(&signals, SIGINT);
+  pthread_sigmask(SIG_BLOCK, &signals, nullptr);
+
+  StructuredLog log(2, ParseLevel(absl::GetFlag(FLAGS_log_level)));
+  const std::string tenants_path = absl::GetFlag(FLAGS_tenants);
+  if (tenants_path.empty()) {
+    std::fprintf(stderr, "hotfired: --tenants is required (see docs/tenants.md)\n");
+    return 2;
+  }
+  hotfire::server::QuotaDefaults quota_defaults;
+  quota_defaults.max_detectors_per_session = absl::GetFlag(FLAGS_max_detectors);
+  quota_defaults.max_open_sessions = absl::GetFlag(FLAGS_max_sessions);
+  hotfire::server::TenantRegistry tenants(quota_defaults);
+  if (absl::Status s = tenants.Load(tenants_path); !s.ok()) {
+    std::fprintf(stderr, "hotfired: %s\n", std::string(s.message()).c_str());
+    return 2;
+  }
+
+  hotfire::server::SessionLimits limits;
+  limits.max_batch_samples = absl::GetFlag(FLAGS_max_batch_samples);
+  limits.max_channels = absl::GetFlag(FLAGS_max_channels);
+  limits.max_detectors = absl::GetFlag(FLAGS_max_detectors);
+  limits.max_theta_samples = absl::GetFlag(FLAGS_max_theta_samples);
+  limits.replay_buffer_samples = absl::GetFlag(FLAGS_replay_buffer_samples);
+  limits.max_events_per_session = absl::GetFlag(FLAGS_max_events_per_session);
+  limits.max_watchers_per_session = absl::GetFlag(FLAGS_max_watchers_per_session);
+  hotfire::server::RegistryOptions registry_options;
+  registry_options.idle_timeout = absl::GetFlag(FLAGS_idle_timeout);
+  registry_options.closed_retention = absl::GetFlag(FLAGS_closed_retention);
+  registry_options.max_sessions_total = absl::GetFlag(FLAGS_max_sessions);
+  registry_options.max_page_size = absl::GetFlag(FLAGS_max_page_size);
+  hotfire::server::SessionRegistry registry(registry_options, limits);
+
+  hotfire::service::ServiceOptions service_options;
+  service_options.version = Version();
+  service_options.max_stream_queue = absl::GetFlag(FLAGS_max_stream_queue);
+  service_options.max_message_bytes = absl::GetFlag(FLAGS_max_message_bytes);
+  service_options.max_watchers_total = absl::GetFlag(FLAGS_max_watchers);
+  service_options.allow_insecure_tokens_from_any_peer = absl::GetFlag(FLAGS_allow_plaintext_tokens_from_any_peer);
+  hotfire::service::HotfireService service(service_options, &registry, &tenants, &log);
+
+  std::shared_ptr<grpc::ServerCredentials> credentials;
+  const std::string cert = absl::GetFlag(FLAGS_tls_cert), key = absl::GetFlag(FLAGS_tls_key);
+  const std::string client_ca = absl::GetFlag(FLAGS_tls_client_ca);
+  if (cert.empty() != key.empty()) {
+    std::fprintf(stderr, "hotfired: --tls_cert and --tls_key go together\n");
+    return 2;
+  }
+  if (!cert.empty()) {
+    for (const std::string& path : {cert, key, client_ca}) {
+      if (!path.empty() && !std::ifstream(path).good()) {
+        std::fprintf(stderr, "hotfired: cannot read TLS file %s\n", path.c_str());
+        return 2;
+      }
+    }
+    auto provider = std::make_shared<grpc::experimental::FileWatcherCertificateProvider>(
+        key, cert, client_ca, static_cast<unsigned>(std::max(1, absl::GetFlag(FLAGS_tls_refresh_s))));
+    grpc::experimental::TlsServerCredentialsOptions tls(provider);
+    tls.watch_identity_key_cert_pairs();
+    if (!client_ca.empty()) {
+      tls.watch_root_certs();
+      tls.set_cert_request_type(GRPC_SSL_REQUEST_AND_REQUIRE_CLIENT_CERTIFICATE_AND_VERIFY);
+    }
+    credentials = grpc::experimental::TlsServerCredentials(tls);
+  } else if (!client_ca.empty()) {
+    std::fprintf(stderr, "hotfired: --tls_client_ca needs --tls_cert and --tls_key\n");
+    return 2;
+  } else {
+    credentials = grpc::InsecureServerCredentials();
+  }
+
+  grpc::EnableDefaultHealthCheckService(true);
+  grpc::reflection::InitProtoReflectionServerBuilderPlugin();
+  grpc::ServerBuilder builder;
+  int port = 0;
+  builder.AddListeningPort(absl::GetFlag(FLAGS_listen), credentials, &port);
+  builder.RegisterService(&service);
+  builder.SetMaxReceiveMessageSize(static_cast<int>(service_options.max_message_bytes));
+  builder.SetMaxSendMessageSize(64 << 20);
+  builder.AddChannelArgument(GRPC_ARG_KEEPALIVE_TIME_MS, ToMs(absl::GetFlag(FLAGS_keepalive_time)));
+  builder.AddChannelArgument(GRPC_ARG_KEEPALIVE_TIMEOUT_MS, ToMs(absl::GetFlag(FLAGS_keepalive_timeout)));
+  builder.AddChannelArgument(GRPC_ARG_KEEPALIVE_PERMIT_WITHOUT_CALLS, 1);
+  builder.AddChannelArgument(GRPC_ARG_HTTP2_MIN_RECV_PING_INTERVAL_WITHOUT_DATA_MS,
+                             ToMs(absl::GetFlag(FLAGS_min_ping_interval)));
+  builder.AddChannelArgument(GRPC_ARG_HTTP2_MAX_PING_STRIKES, 2);
+  builder.AddChannelArgument(GRPC_ARG_MAX_CONNECTION_AGE_MS, ToMs(absl::GetFlag(FLAGS_max_connection_age)));
+  builder.AddChannelArgument(GRPC_ARG_MAX_CONNECTION_AGE_GRACE_MS,
+                             ToMs(absl::GetFlag(FLAGS_max_connection_age_grace)));
+  std::unique_ptr<grpc::Server> server = builder.BuildAndStart();
+  if (server == nullptr || port == 0) {
+    std::fprintf(stderr, "hotfired: cannot listen on %s\n", absl::GetFlag(FLAGS_listen).c_str());
+    return 1;
+  }
+  grpc::HealthCheckServiceInterface* health = server->GetHealthCheckService();
+  constexpr const char* kReadiness[] = {"", "hotfire.v1.SessionService"};
+  for (const char* name : kReadiness) health->SetServingStatus(name, true);
+  health->SetServingStatus("hotfire.liveness", true);  // alive while draining: not to be killed
+
+  log.Info("listening", {{"address", absl::GetFlag(FLAGS_listen)},
+                         {"port", port},
+                         {"version", Version()},
+                         {"tls", !cert.empty()},
+                         {"client_certificates", !client_ca.empty()},
+                         {"tenants", tenants.tenant_count()}});
+  if (const std::string port_file = absl::GetFlag(FLAGS_port_file); !port_file.empty()) {
+    std::ofstream(port_file + ".tmp") << port << "\n";
+    std::rename((port_file + ".tmp").c_str(), port_file.c_str());
+  }
+
+  // Housekeeping: idle sessions expire, old summaries are forgotten.
+  absl::Notification stop_housekeeping;
+  std::thread housekeeping([&] {
+    while (!stop_housekeeping.WaitForNotificationWithTimeout(absl::Seconds(1))) {
+      for (const auto& session : registry.Sweep(absl::Now())) {
+        const hotfire::v1::Session s = session->Snapshot();
+        log.Info("session_expired", {{"tenant", s.tenant()},
+                                     {"session", s.session_id()},
+                                     {"run_id", s.run_id()},
+                                     {"samples_processed", s.counts().samples_processed()},
+                                     {"alarms_raised", s.counts().alarms_raised()}});
+      }
+    }
+  });
+
+  // Signals until the first SIGTERM/SIGINT.
+  std::atomic<bool> hurry{false};
+  for (;;) {
+    int sig = 0;
+    sigwait(&signals, &sig);
+    if (sig == SIGHUP) {
+      absl::Status s = tenants.Load(tenants_path);
+      if (s.ok()) {
+        log.Info("tenants_reloaded", {{"path", tenants_path}, {"tenants", tenants.tenant_count()}});
+      } else {
+        log.Error("tenants_reload_refused", {{"path", tenants_path}, {"reason", std::string(s.message())}});
+      }
+      continue;
+    }
+    break;
+  }
+
+  const absl::Time deadline = absl::Now() + absl::GetFlag(FLAGS_drain_timeout);
+  for (const char* name : kReadiness) health->SetServingStatus(name, false);
+  service.StartDraining(deadline);
+  // A second SIGTERM/SIGINT ends the wait.
+  std::thread second_signal([&] {
+    int sig = 0;
+    while (sigwait(&signals, &sig) == 0) {
+      if (sig == SIGTERM || sig == SIGINT) {
+        hurry.store(true);
+        return;
+      }
+    }
+  });
+  second_signal.detach();
+  while (registry.open_sessions() > 0 && absl::Now() < deadline && !hurry.load()) {
+    absl::SleepFor(absl::Milliseconds(200));
+  }
+  const std::vector<std::shared_ptr<hotfire::server::Session>> lost = registry.AbandonAll(absl::Now());
+  for (const auto& session : lost) {
+    const hotfire::v1::Session s = session->Snapshot();
+    log.Warning("session_lost_on_shutdown", {{"tenant", s.tenant()},
+                                             {"session", s.session_id()},
+                                             {"run_id", s.run_id()},
+                                             {"samples_processed", s.counts().samples_processed()},
+                                             {"alarms_raised", s.counts().alarms_raised()},
+                                             {"attached", s.attached()}});
+  }
+  server->Shutdown(absl::ToChronoTime(absl::Now() + absl::Seconds(5)));
+  server->Wait();
+  stop_housekeeping.Notify();
+  housekeeping.join();
+  log.Info("stopped", {{"sessions_lost", static_cast<int64_t>(lost.size())}});
+  return 0;
+}

@@ -1,0 +1,115 @@
+// HotfireService: hotfire.v1.SessionService on gRPC's callback API.
+//
+// The gRPC boundary: authenticates every call (Bearer token, tenants.h; plaintext tokens only
+// from loopback peers), checks the caller's role, turns absl::Status into gRPC codes (same
+// numbers), logs session events (StructuredLog) and hands everything else to the registry and
+// its sessions, which know nothing of gRPC.
+//
+// Streams: one reactor per StreamSamples or WatchSession call. Nothing blocks inside a reaction;
+// each reactor has one write in flight and a bounded queue; a bench stream whose queue is full
+// stops reading (gRPC flow control pushes back to the client); the tenant's sample-rate quota
+// delays reads with a timer, never refuses samples.
+//
+// Thread-safe. Outlives the grpc::Server it is registered with (destroy the server first).
+#ifndef HOTFIRE_SERVICE_HOTFIRE_SERVICE_H_
+#define HOTFIRE_SERVICE_HOTFIRE_SERVICE_H_
+
+#include <atomic>
+#include <memory>
+#include <string>
+
+#include "absl/container/flat_hash_map.h"
+#include "absl/status/statusor.h"
+#include "absl/synchronization/mutex.h"
+#include "absl/time/time.h"
+#include "grpcpp/grpcpp.h"
+#include "hotfire/server/session_registry.h"
+#include "hotfire/server/tenants.h"
+#include "hotfire/server/token_bucket.h"
+#include "hotfire/service/delayed_calls.h"
+#include "hotfire/service/structured_log.h"
+#include "hotfire/v1/session_service.grpc.pb.h"
+
+namespace hotfire::service {
+
+struct ServiceOptions {
+  std::string version = "0.0.0";  // build version, reported in ServerInfo and exports
+  int32_t max_stream_queue = 64;  // messages queued to a bench stream before it stops reading
+  int32_t max_watch_queue = 256;  // a watcher's queue bound (SessionLimits::watch_queue_drop)
+  int64_t max_message_bytes = 4 << 20;
+  int32_t max_watchers_total = 1'000;  // over all sessions
+  bool allow_insecure_tokens_from_any_peer = false;  // tests behind a proxy only; never in production
+};
+
+class HotfireService final : public v1::SessionService::CallbackService {
+ public:
+  static constexpr std::string_view kApiVersion = "hotfire.v1.0";
+
+  HotfireService(ServiceOptions options, server::SessionRegistry* registry, server::TenantRegistry* tenants,
+                 StructuredLog* log);
+  ~HotfireService() override;
+
+  grpc::ServerUnaryReactor* CreateSession(grpc::CallbackServerContext* context, const v1::CreateSessionRequest* request,
+                                          v1::CreateSessionResponse* response) override;
+  grpc::ServerUnaryReactor* GetSession(grpc::CallbackServerContext* context, const v1::GetSessionRequest* request,
+                                       v1::Session* response) override;
+  grpc::ServerUnaryReactor* ListSessions(grpc::CallbackServerContext* context, const v1::ListSessionsRequest* request,
+                                         v1::ListSessionsResponse* response) override;
+  grpc::ServerUnaryReactor* CloseSession(grpc::CallbackServerContext* context, const v1::CloseSessionRequest* request,
+                                         v1::CloseSessionResponse* response) override;
+  grpc::ServerUnaryReactor* ExportSession(grpc::CallbackServerContext* context,
+                                          const v1::ExportSessionRequest* request, v1::RunExport* response) override;
+  grpc::ServerUnaryReactor* AcknowledgeAlarm(grpc::CallbackServerContext* context,
+                                             const v1::AcknowledgeAlarmRequest* request,
+                                             v1::AlarmEvent* response) override;
+  grpc::ServerBidiReactor<v1::StreamRequest, v1::StreamResponse>* StreamSamples(
+      grpc::CallbackServerContext* context) override;
+  grpc::ServerWriteReactor<v1::WatchResponse>* WatchSession(grpc::CallbackServerContext* context,
+                                                            const v1::WatchRequest* request) override;
+  grpc::ServerUnaryReactor* GetServerInfo(grpc::CallbackServerContext* context,
+                                          const v1::GetServerInfoRequest* request, v1::ServerInfo* response) override;
+
+  // Draining (SIGTERM): no new sessions, every stream and watcher told; health is the caller's.
+  void StartDraining(absl::Time deadline);
+  bool draining() const { return draining_.load(); }
+  // Streams and watchers currently open (for shutdown and tests).
+  int open_streams() const { return open_streams_.load(); }
+  int open_watchers() const { return open_watchers_.load(); }
+
+  // Internal to the reactors (sample_stream_reactor.cc, watch_reactor.cc).
+  struct CallInfo {
+    server::Principal principal;
+    std::string request_id;
+    std::string peer;
+  };
+  // Authenticates the call and checks its role; the status is the one to finish the call with.
+  absl::StatusOr<CallInfo> Authorize(grpc::CallbackServerContext* context, server::Role needed,
+                                     std::string_view method) const;
+  std::shared_ptr<server::TokenBucket> TenantBucket(const server::Principal& principal);
+  server::SessionRegistry* registry() const { return registry_; }
+  StructuredLog* log() const { return log_; }
+  const ServiceOptions& options() const { return options_; }
+  std::atomic<int>& open_streams_counter() { return open_streams_; }
+  std::atomic<int>& open_watchers_counter() { return open_watchers_; }
+  DelayedCalls& delayed_calls() { return delayed_calls_; }
+
+ private:
+  const ServiceOptions options_;
+  server::SessionRegistry* const registry_;
+  server::TenantRegistry* const tenants_;
+  StructuredLog* const log_;
+  const absl::Time start_time_;
+  std::atomic<bool> draining_{false};
+  std::atomic<int> open_streams_{0};
+  std::atomic<int> open_watchers_{0};
+  DelayedCalls delayed_calls_;
+  absl::Mutex buckets_mu_;
+  absl::flat_hash_map<std::string, std::shared_ptr<server::TokenBucket>> buckets_ ABSL_GUARDED_BY(buckets_mu_);
+};
+
+// absl::Status -> grpc::Status (the codes have the same numbers).
+grpc::Status ToGrpc(const absl::Status& status);
+
+}  // namespace hotfire::service
+
+#endif  // HOTFIRE_SERVICE_HOTFIRE_SERVICE_H_

@@ -1,0 +1,86 @@
+// SampleStreamReactor: one bench stream (StreamSamples) on gRPC's callback API.
+//
+// Reads requests one at a time and hands them to the attached Session, which answers through
+// this reactor as its StreamSink. One write in flight; the queue of responses is bounded by
+// ServiceOptions::max_stream_queue: at the bound the reactor stops reading, so gRPC's flow
+// control pushes back to the bench instead of the server buffering without end or dropping
+// outputs. The tenant's sample-rate quota delays the next read with a timer (DelayedCalls):
+// backpressure again, never a refusal.
+//
+// Nothing blocks inside a reaction. Lock order: session, then this reactor's mutex; the reactor
+// never calls into the session with its mutex held, and never in OnWriteDone.
+// Owned by gRPC: deletes itself in OnDone.
+#ifndef HOTFIRE_SERVICE_SAMPLE_STREAM_REACTOR_H_
+#define HOTFIRE_SERVICE_SAMPLE_STREAM_REACTOR_H_
+
+#include <cstdint>
+#include <deque>
+#include <memory>
+#include <optional>
+#include <string>
+
+#include "absl/synchronization/mutex.h"
+#include "grpcpp/grpcpp.h"
+#include "hotfire/server/session.h"
+#include "hotfire/server/token_bucket.h"
+#include "hotfire/service/hotfire_service.h"
+
+namespace hotfire::service {
+
+class SampleStreamReactor final : public grpc::ServerBidiReactor<v1::StreamRequest, v1::StreamResponse>,
+                                  public server::StreamSink {
+ public:
+  SampleStreamReactor(HotfireService* service, grpc::CallbackServerContext* context);
+
+  // server::StreamSink (called by the session with its mutex held).
+  void Send(v1::StreamResponse response) override;
+  void End(absl::Status status) override;
+
+  void OnReadDone(bool ok) override;
+  void OnWriteDone(bool ok) override;
+  void OnCancel() override;
+  void OnDone() override;
+
+ private:
+  ~SampleStreamReactor() override;
+  // Handles request_; returns the tokens' wait before the next read (batches only).
+  absl::Duration Handle(const v1::StreamRequest& request);
+  void HandleAttach(const v1::Attach& attach);
+  // Ends the stream with `status` once the queue is written (ABORTED: the queue is dropped, its
+  // messages are in the session's replay buffer for the next attach).
+  void RequestFinish(const grpc::Status& status, bool drop_queue);
+  // After a read is handled or a write completes: read on, pause, or wait for the quota.
+  void ScheduleNextRead(absl::Duration wait);
+  void LogResponse(const v1::StreamResponse& response);
+
+  HotfireService* const service_;
+  grpc::CallbackServerContext* const context_;
+  std::optional<HotfireService::CallInfo> call_;  // set once authorized (constructor)
+  std::shared_ptr<server::Session> session_;      // set by the attach (reaction thread only)
+  std::shared_ptr<server::TokenBucket> bucket_;
+  uint64_t attachment_ = 0;
+  v1::StreamRequest request_;  // the read buffer
+
+  absl::Mutex mu_;
+  std::deque<v1::StreamResponse> queue_ ABSL_GUARDED_BY(mu_);
+  v1::StreamResponse in_flight_ ABSL_GUARDED_BY(mu_);
+  bool writing_ ABSL_GUARDED_BY(mu_) = false;
+  bool reading_ ABSL_GUARDED_BY(mu_) = false;
+  bool read_paused_ ABSL_GUARDED_BY(mu_) = false;  // queue full: resume in OnWriteDone
+  bool finish_requested_ ABSL_GUARDED_BY(mu_) = false;
+  bool finish_called_ ABSL_GUARDED_BY(mu_) = false;
+  grpc::Status finish_status_ ABSL_GUARDED_BY(mu_);
+  bool timer_pending_ ABSL_GUARDED_BY(mu_) = false;
+  std::string session_id_;  // for the log; set before the attach registers this sink
+
+  // What a delayed call reaches: null once the reactor is done, so a late timer does nothing.
+  struct TimerHandle {
+    absl::Mutex mu;
+    SampleStreamReactor* reactor ABSL_GUARDED_BY(mu);
+  };
+  std::shared_ptr<TimerHandle> handle_;
+};
+
+}  // namespace hotfire::service
+
+#endif  // HOTFIRE_SERVICE_SAMPLE_STREAM_REACTOR_H_

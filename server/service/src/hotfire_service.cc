@@ -1,0 +1,301 @@
+#include "hotfire/service/hotfire_service.h"
+
+#include <cstdint>
+#include <string>
+#include <utility>
+
+#include "absl/random/random.h"
+#include "absl/status/status.h"
+#include "absl/strings/ascii.h"
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
+#include "absl/time/clock.h"
+#include "google/protobuf/util/time_util.h"
+#include "hotfire/service/sample_stream_reactor.h"
+#include "hotfire/service/watch_reactor.h"
+
+namespace hotfire::service {
+
+namespace {
+
+constexpr size_t kMaxRequestIdLength = 64;
+
+std::string_view Metadata(const grpc::CallbackServerContext* context, std::string_view key) {
+  const auto& md = context->client_metadata();
+  auto it = md.find(grpc::string_ref(key.data(), key.size()));
+  if (it == md.end()) return {};
+  return std::string_view(it->second.data(), it->second.size());
+}
+
+// The caller's x-request-id when it is short and printable, else a fresh one.
+std::string RequestId(const grpc::CallbackServerContext* context) {
+  std::string_view given = Metadata(context, "x-request-id");
+  bool usable = !given.empty() && given.size() <= kMaxRequestIdLength;
+  for (char c : given) usable = usable && absl::ascii_isgraph(static_cast<unsigned char>(c)) && c != '"';
+  if (usable) return std::string(given);
+  static absl::Mutex mu(absl::kConstInit);
+  static absl::BitGen* gen = new absl::BitGen();
+  absl::MutexLock lock(&mu);
+  return absl::StrFormat("r-%016x", absl::Uniform<uint64_t>(*gen));
+}
+
+bool OverTls(const grpc::CallbackServerContext* context) {
+  const auto auth = context->auth_context();
+  if (auth == nullptr) return false;
+  for (const grpc::string_ref& value : auth->FindPropertyValues(GRPC_TRANSPORT_SECURITY_TYPE_PROPERTY_NAME)) {
+    if (std::string_view(value.data(), value.size()) == "ssl") return true;
+  }
+  return false;
+}
+
+grpc::ServerUnaryReactor* Finish(grpc::CallbackServerContext* context, const absl::Status& status) {
+  grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
+  reactor->Finish(ToGrpc(status));
+  return reactor;
+}
+
+google::protobuf::Timestamp ToProto(absl::Time t) {
+  return google::protobuf::util::TimeUtil::NanosecondsToTimestamp(absl::ToUnixNanos(t));
+}
+
+}  // namespace
+
+grpc::Status ToGrpc(const absl::Status& status) {
+  if (status.ok()) return grpc::Status::OK;
+  return grpc::Status(static_cast<grpc::StatusCode>(status.code()), std::string(status.message()));
+}
+
+HotfireService::HotfireService(ServiceOptions options, server::SessionRegistry* registry,
+                               server::TenantRegistry* tenants, StructuredLog* log)
+    : options_(std::move(options)), registry_(registry), tenants_(tenants), log_(log), start_time_(absl::Now()) {}
+
+HotfireService::~HotfireService() = default;
+
+absl::StatusOr<HotfireService::CallInfo> HotfireService::Authorize(grpc::CallbackServerContext* context,
+                                                                  server::Role needed,
+                                                                  std::string_view method) const {
+  CallInfo info;
+  info.peer = context->peer();
+  info.request_id = RequestId(context);
+  const std::string_view authorization = Metadata(context, "authorization");
+  if (authorization.empty()) {
+    return absl::UnauthenticatedError("missing 'authorization: Bearer <token>' metadata");
+  }
+  absl::StatusOr<std::string_view> token = server::BearerToken(authorization);
+  if (!token.ok()) return token.status();
+  if (!OverTls(context) && !server::IsLoopbackPeer(info.peer) && !options_.allow_insecure_tokens_from_any_peer) {
+    return absl::UnauthenticatedError(absl::StrCat("tokens are accepted over plaintext only from loopback (peer ",
+                                                   info.peer, "); connect with TLS"));
+  }
+  absl::StatusOr<server::Principal> principal = tenants_->Authenticate(*token);
+  if (!principal.ok()) return principal.status();
+  if (static_cast<int>(principal->role) < static_cast<int>(needed)) {
+    return absl::PermissionDeniedError(absl::StrCat("role ", std::string(server::RoleName(principal->role)),
+                                                    " may not call ", std::string(method), " (needs ",
+                                                    std::string(server::RoleName(needed)), ")"));
+  }
+  info.principal = *std::move(principal);
+  return info;
+}
+
+std::shared_ptr<server::TokenBucket> HotfireService::TenantBucket(const server::Principal& principal) {
+  absl::MutexLock lock(&buckets_mu_);
+  std::shared_ptr<server::TokenBucket>& bucket = buckets_[principal.tenant];
+  const double rate = principal.quotas.max_samples_per_second;
+  const double burst = principal.quotas.burst_s;
+  if (bucket == nullptr) {
+    bucket = std::make_shared<server::TokenBucket>(rate, burst, absl::Now());
+  } else if (bucket->rate() != rate) {
+    bucket->SetRate(rate, burst, absl::Now());  // the tenants file was reloaded
+  }
+  return bucket;
+}
+
+grpc::ServerUnaryReactor* HotfireService::CreateSession(grpc::CallbackServerContext* context,
+                                                       const v1::CreateSessionRequest* request,
+                                                       v1::CreateSessionResponse* response) {
+  absl::StatusOr<CallInfo> call = Authorize(context, server::Role::kWriter, "CreateSession");
+  if (!call.ok()) return Finish(context, call.status());
+  const server::Principal& who = call->principal;
+  if (draining()) return Finish(context, absl::UnavailableError("the server is draining; create the session elsewhere"));
+
+  // The sample-rate quota, checked at create: the declared rates of the tenant's open sessions
+  // plus this one's must fit. (An existing session with this run id is not counted twice.)
+  const double declared = request->config().has_sample_rate_hz() ? request->config().sample_rate_hz() : 1000.0;
+  double open_rate = 0;
+  bool exists = false;
+  registry_->ForEach([&](const std::shared_ptr<server::Session>& s) {
+    if (s->tenant() != who.tenant) return;
+    if (s->run_id() == request->run_id()) exists = true;
+    if (!s->open() || s->run_id() == request->run_id()) return;
+    const v1::Session snapshot = s->Snapshot();
+    open_rate += snapshot.config().has_sample_rate_hz() ? snapshot.config().sample_rate_hz() : 1000.0;
+  });
+  if (!exists && open_rate + declared > who.quotas.max_samples_per_second) {
+    return Finish(context, absl::ResourceExhaustedError(absl::StrFormat(
+                               "samples per second: tenant '%s' has %g declared by its open sessions, this run "
+                               "declares %g, the limit is %g",
+                               who.tenant, open_rate, declared, who.quotas.max_samples_per_second)));
+  }
+
+  server::TenantAllowance allowance;
+  allowance.max_open_sessions = who.quotas.max_open_sessions;
+  allowance.max_detectors_per_session = who.quotas.max_detectors_per_session;
+  absl::StatusOr<server::SessionRegistry::CreateResult> result =
+      registry_->Create(who.tenant, allowance, *request, absl::Now());
+  if (!result.ok()) {
+    log_->Warning("session_create_refused", {{"request_id", call->request_id},
+                                             {"tenant", who.tenant},
+                                             {"run_id", request->run_id()},
+                                             {"code", absl::StatusCodeToString(result.status().code())},
+                                             {"reason", std::string(result.status().message())}});
+    return Finish(context, result.status());
+  }
+  *response->mutable_session() = result->session->Snapshot();
+  response->set_created(result->created);
+  log_->Info(result->created ? "session_created" : "session_create_repeated",
+             {{"request_id", call->request_id},
+              {"tenant", who.tenant},
+              {"token", who.label},
+              {"session", result->session->session_id()},
+              {"run_id", request->run_id()},
+              {"detectors", result->session->detector_count()},
+              {"config_sha256", response->session().config_sha256()}});
+  return Finish(context, absl::OkStatus());
+}
+
+grpc::ServerUnaryReactor* HotfireService::GetSession(grpc::CallbackServerContext* context,
+                                                    const v1::GetSessionRequest* request, v1::Session* response) {
+  absl::StatusOr<CallInfo> call = Authorize(context, server::Role::kViewer, "GetSession");
+  if (!call.ok()) return Finish(context, call.status());
+  absl::StatusOr<std::shared_ptr<server::Session>> session =
+      registry_->Find(call->principal.tenant, request->session_id());
+  if (!session.ok()) return Finish(context, session.status());
+  *response = (*session)->Snapshot();
+  return Finish(context, absl::OkStatus());
+}
+
+grpc::ServerUnaryReactor* HotfireService::ListSessions(grpc::CallbackServerContext* context,
+                                                      const v1::ListSessionsRequest* request,
+                                                      v1::ListSessionsResponse* response) {
+  absl::StatusOr<CallInfo> call = Authorize(context, server::Role::kViewer, "ListSessions");
+  if (!call.ok()) return Finish(context, call.status());
+  absl::StatusOr<v1::ListSessionsResponse> list = registry_->List(call->principal.tenant, *request);
+  if (!list.ok()) return Finish(context, list.status());
+  *response = *std::move(list);
+  return Finish(context, absl::OkStatus());
+}
+
+grpc::ServerUnaryReactor* HotfireService::CloseSession(grpc::CallbackServerContext* context,
+                                                      const v1::CloseSessionRequest* request,
+                                                      v1::CloseSessionResponse* response) {
+  absl::StatusOr<CallInfo> call = Authorize(context, server::Role::kWriter, "CloseSession");
+  if (!call.ok()) return Finish(context, call.status());
+  if (request->reason().size() > static_cast<size_t>(registry_->limits().max_string_length)) {
+    return Finish(context, absl::InvalidArgumentError(absl::StrCat("reason: ", request->reason().size(),
+                                                                   " characters exceeds the limit of ",
+                                                                   registry_->limits().max_string_length)));
+  }
+  absl::StatusOr<v1::RunSummary> summary =
+      registry_->Close(call->principal.tenant, request->session_id(), request->reason(), absl::Now());
+  if (!summary.ok()) return Finish(context, summary.status());
+  const v1::Session& s = summary->session();
+  log_->Info("session_closed", {{"request_id", call->request_id},
+                                {"tenant", s.tenant()},
+                                {"session", s.session_id()},
+                                {"run_id", s.run_id()},
+                                {"reason", summary->close_reason()},
+                                {"samples_processed", s.counts().samples_processed()},
+                                {"samples_rejected", s.counts().samples_rejected()},
+                                {"alarms_raised", s.counts().alarms_raised()}});
+  *response->mutable_summary() = *std::move(summary);
+  return Finish(context, absl::OkStatus());
+}
+
+grpc::ServerUnaryReactor* HotfireService::ExportSession(grpc::CallbackServerContext* context,
+                                                       const v1::ExportSessionRequest* request,
+                                                       v1::RunExport* response) {
+  absl::StatusOr<CallInfo> call = Authorize(context, server::Role::kViewer, "ExportSession");
+  if (!call.ok()) return Finish(context, call.status());
+  absl::StatusOr<std::shared_ptr<server::Session>> session =
+      registry_->Find(call->principal.tenant, request->session_id());
+  if (!session.ok()) return Finish(context, session.status());
+  *response = (*session)->Export(options_.version);
+  return Finish(context, absl::OkStatus());
+}
+
+grpc::ServerUnaryReactor* HotfireService::AcknowledgeAlarm(grpc::CallbackServerContext* context,
+                                                          const v1::AcknowledgeAlarmRequest* request,
+                                                          v1::AlarmEvent* response) {
+  absl::StatusOr<CallInfo> call = Authorize(context, server::Role::kOperator, "AcknowledgeAlarm");
+  if (!call.ok()) return Finish(context, call.status());
+  absl::StatusOr<std::shared_ptr<server::Session>> session =
+      registry_->Find(call->principal.tenant, request->session_id());
+  if (!session.ok()) return Finish(context, session.status());
+  server::Caller caller{call->principal.tenant, call->principal.label, call->request_id};
+  absl::StatusOr<v1::AlarmEvent> event = (*session)->Acknowledge(request->acknowledge(), caller, absl::Now());
+  if (!event.ok()) return Finish(context, event.status());
+  log_->Info("alarm_acknowledged", {{"request_id", call->request_id},
+                                    {"tenant", call->principal.tenant},
+                                    {"session", request->session_id()},
+                                    {"event_id", event->episode_event_id()},
+                                    {"by", event->acknowledged_by()},
+                                    {"token", call->principal.label},
+                                    {"via", "AcknowledgeAlarm"}});
+  *response = *std::move(event);
+  return Finish(context, absl::OkStatus());
+}
+
+grpc::ServerBidiReactor<v1::StreamRequest, v1::StreamResponse>* HotfireService::StreamSamples(
+    grpc::CallbackServerContext* context) {
+  return new SampleStreamReactor(this, context);
+}
+
+grpc::ServerWriteReactor<v1::WatchResponse>* HotfireService::WatchSession(grpc::CallbackServerContext* context,
+                                                                         const v1::WatchRequest* request) {
+  return new WatchReactor(this, context, *request);
+}
+
+grpc::ServerUnaryReactor* HotfireService::GetServerInfo(grpc::CallbackServerContext* context,
+                                                       const v1::GetServerInfoRequest* /*request*/,
+                                                       v1::ServerInfo* response) {
+  absl::StatusOr<CallInfo> call = Authorize(context, server::Role::kViewer, "GetServerInfo");
+  if (!call.ok()) return Finish(context, call.status());
+  const server::SessionLimits& l = registry_->limits();
+  const server::RegistryOptions& r = registry_->options();
+  const server::Quotas& q = call->principal.quotas;
+  response->set_version(options_.version);
+  response->set_api_version(std::string(kApiVersion));
+  response->set_tenant(call->principal.tenant);
+  response->set_role(std::string(server::RoleName(call->principal.role)));
+  response->set_draining(draining());
+  *response->mutable_start_time() = ToProto(start_time_);
+  v1::Limits& limits = *response->mutable_limits();
+  limits.set_max_message_bytes(options_.max_message_bytes);
+  limits.set_max_batch_samples(l.max_batch_samples);
+  limits.set_max_channels(l.max_channels);
+  limits.set_max_detectors(std::min(l.max_detectors, q.max_detectors_per_session));
+  limits.set_max_theta_samples(l.max_theta_samples);
+  limits.set_max_string_length(l.max_string_length);
+  limits.set_max_description_length(l.max_description_length);
+  limits.set_max_page_size(r.max_page_size);
+  limits.set_max_watchers_per_session(l.max_watchers_per_session);
+  limits.set_replay_buffer_samples(l.replay_buffer_samples);
+  limits.set_idle_timeout_s(absl::ToDoubleSeconds(r.idle_timeout));
+  limits.set_max_watch_points_per_second(l.max_watch_points_per_second);
+  limits.set_max_open_sessions(q.max_open_sessions);
+  limits.set_max_samples_per_second(q.max_samples_per_second);
+  limits.set_max_events_per_session(l.max_events_per_session);
+  limits.set_closed_session_retention_s(absl::ToDoubleSeconds(r.closed_retention));
+  return Finish(context, absl::OkStatus());
+}
+
+void HotfireService::StartDraining(absl::Time deadline) {
+  draining_.store(true);
+  registry_->StartDraining(deadline);
+  log_->Info("draining", {{"deadline", absl::FormatTime(absl::RFC3339_sec, deadline, absl::UTCTimeZone())},
+                          {"open_sessions", registry_->open_sessions()},
+                          {"open_streams", open_streams()}});
+}
+
+}  // namespace hotfire::service

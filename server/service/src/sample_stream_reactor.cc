@@ -1,0 +1,324 @@
+#include "hotfire/service/sample_stream_reactor.h"
+
+#include <utility>
+
+#include "absl/status/status.h"
+#include "absl/strings/str_cat.h"
+#include "absl/time/clock.h"
+
+namespace hotfire::service {
+
+namespace {
+
+std::string_view EventKindName(v1::AlarmEvent::Kind kind) {
+  switch (kind) {
+    case v1::AlarmEvent::KIND_RAISED: return "alarm_raised";
+    case v1::AlarmEvent::KIND_CLEARED: return "alarm_cleared";
+    case v1::AlarmEvent::KIND_ACKNOWLEDGED: return "alarm_acknowledged";
+    default: return "alarm_event";
+  }
+}
+
+}  // namespace
+
+SampleStreamReactor::SampleStreamReactor(HotfireService* service, grpc::CallbackServerContext* context)
+    : service_(service), context_(context), handle_(std::make_shared<TimerHandle>()) {
+  {
+    absl::MutexLock lock(&handle_->mu);
+    handle_->reactor = this;
+  }
+  service_->open_streams_counter()++;
+  absl::StatusOr<HotfireService::CallInfo> call = service_->Authorize(context, server::Role::kWriter, "StreamSamples");
+  if (!call.ok()) {
+    service_->log()->Warning("stream_refused", {{"peer", context->peer()},
+                                                {"code", absl::StatusCodeToString(call.status().code())},
+                                                {"reason", std::string(call.status().message())}});
+    RequestFinish(ToGrpc(call.status()), /*drop_queue=*/false);
+    return;
+  }
+  call_ = *std::move(call);
+  bucket_ = service_->TenantBucket(call_->principal);
+  {
+    absl::MutexLock lock(&mu_);
+    reading_ = true;
+  }
+  StartRead(&request_);
+}
+
+SampleStreamReactor::~SampleStreamReactor() = default;
+
+void SampleStreamReactor::Send(v1::StreamResponse response) {
+  LogResponse(response);
+  bool start = false;
+  {
+    absl::MutexLock lock(&mu_);
+    if (finish_requested_) return;  // the stream is ending; the session's buffer keeps it for a resume
+    if (!writing_) {
+      in_flight_ = std::move(response);
+      writing_ = true;
+      start = true;
+    } else {
+      queue_.push_back(std::move(response));
+    }
+  }
+  if (start) StartWrite(&in_flight_);
+}
+
+void SampleStreamReactor::End(absl::Status status) {
+  if (status.code() == absl::StatusCode::kAborted) {
+    service_->log()->Info("stream_taken_over", {{"request_id", call_ ? call_->request_id : ""},
+                                                {"session", session_id_},
+                                                {"peer", context_->peer()}});
+  }
+  RequestFinish(ToGrpc(status), /*drop_queue=*/status.code() == absl::StatusCode::kAborted);
+}
+
+void SampleStreamReactor::RequestFinish(const grpc::Status& status, bool drop_queue) {
+  bool finish_now = false;
+  {
+    absl::MutexLock lock(&mu_);
+    if (finish_requested_) return;
+    finish_requested_ = true;
+    finish_status_ = status;
+    if (drop_queue) queue_.clear();
+    if (!writing_ && !finish_called_) finish_called_ = finish_now = true;
+  }
+  if (finish_now) Finish(status);
+}
+
+void SampleStreamReactor::OnReadDone(bool ok) {
+  {
+    absl::MutexLock lock(&mu_);
+    reading_ = false;
+    if (finish_requested_) return;
+  }
+  if (!ok) {  // the client closed its side, or the connection broke
+    if (session_ != nullptr) session_->Detach(attachment_);
+    RequestFinish(grpc::Status::OK, /*drop_queue=*/false);
+    return;
+  }
+  const absl::Duration wait = Handle(request_);
+  ScheduleNextRead(wait);
+}
+
+absl::Duration SampleStreamReactor::Handle(const v1::StreamRequest& request) {
+  const absl::Time now = absl::Now();
+  if (request.has_attach()) {
+    if (session_ != nullptr) {
+      RequestFinish(grpc::Status(grpc::StatusCode::FAILED_PRECONDITION,
+                                 "attach may only be the first message of a stream"),
+                    false);
+    } else {
+      HandleAttach(request.attach());
+    }
+    return absl::ZeroDuration();
+  }
+  if (session_ == nullptr) {
+    RequestFinish(grpc::Status(grpc::StatusCode::FAILED_PRECONDITION,
+                               "the first message of StreamSamples must be an attach"),
+                  false);
+    return absl::ZeroDuration();
+  }
+  const server::Caller caller{call_->principal.tenant, call_->principal.label, call_->request_id};
+  absl::Status status;
+  absl::Duration wait = absl::ZeroDuration();
+  switch (request.message_case()) {
+    case v1::StreamRequest::kBatch:
+      status = session_->ProcessBatch(attachment_, request.batch(), now);
+      wait = bucket_->Take(request.batch().t_ns_size(), now);
+      break;
+    case v1::StreamRequest::kArm:
+      status = session_->ApplyArm(attachment_, request.arm(), caller, now);
+      break;
+    case v1::StreamRequest::kAcknowledge:
+      status = session_->ApplyAcknowledge(attachment_, request.acknowledge(), caller, now);
+      break;
+    default: {
+      // An empty message, or a kind this server does not know (a newer client): answered, the
+      // stream stays up.
+      v1::StreamResponse response;
+      response.mutable_control()->set_ok(false);
+      response.mutable_control()->set_message(
+          absl::StrCat("unknown or empty StreamRequest (case ", request.message_case(), ")"));
+      Send(std::move(response));
+      break;
+    }
+  }
+  // ABORTED (taken over) and a closed session were already ended by the session itself; this
+  // is a no-op then.
+  if (!status.ok()) RequestFinish(ToGrpc(status), status.code() == absl::StatusCode::kAborted);
+  return wait;
+}
+
+void SampleStreamReactor::HandleAttach(const v1::Attach& attach) {
+  absl::StatusOr<std::shared_ptr<server::Session>> session =
+      service_->registry()->Find(call_->principal.tenant, attach.session_id());
+  if (!session.ok()) {
+    RequestFinish(ToGrpc(session.status()), false);
+    return;
+  }
+  session_id_ = attach.session_id();
+  const server::Caller caller{call_->principal.tenant, call_->principal.label, call_->request_id};
+  absl::StatusOr<uint64_t> attachment = (*session)->Attach(attach, this, caller, absl::Now());
+  if (!attachment.ok()) {
+    service_->log()->Warning("attach_refused", {{"request_id", call_->request_id},
+                                                {"session", session_id_},
+                                                {"code", absl::StatusCodeToString(attachment.status().code())},
+                                                {"reason", std::string(attachment.status().message())}});
+    RequestFinish(ToGrpc(attachment.status()), false);
+    return;
+  }
+  session_ = *std::move(session);
+  attachment_ = *attachment;
+}
+
+void SampleStreamReactor::ScheduleNextRead(absl::Duration wait) {
+  {
+    absl::MutexLock lock(&mu_);
+    if (finish_requested_ || reading_ || timer_pending_) return;
+    if (queue_.size() >= static_cast<size_t>(service_->options().max_stream_queue)) {
+      read_paused_ = true;  // OnWriteDone resumes
+      return;
+    }
+    if (wait > absl::ZeroDuration()) {
+      timer_pending_ = true;
+    } else {
+      reading_ = true;
+    }
+  }
+  if (wait > absl::ZeroDuration()) {
+    std::shared_ptr<TimerHandle> handle = handle_;
+    service_->delayed_calls().RunAt(absl::Now() + wait, [handle] {
+      absl::MutexLock lock(&handle->mu);
+      SampleStreamReactor* self = handle->reactor;
+      if (self == nullptr) return;  // done meanwhile
+      {
+        absl::MutexLock inner(&self->mu_);
+        self->timer_pending_ = false;
+      }
+      self->ScheduleNextRead(self->bucket_->Wait(absl::Now()));
+    });
+    return;
+  }
+  StartRead(&request_);
+}
+
+void SampleStreamReactor::OnWriteDone(bool ok) {
+  bool start = false, finish = false, resume = false;
+  grpc::Status status;
+  {
+    absl::MutexLock lock(&mu_);
+    writing_ = false;
+    if (!ok) {  // the stream broke: nothing more will be written
+      queue_.clear();
+      if (!finish_requested_) {
+        finish_requested_ = true;
+        finish_status_ = grpc::Status(grpc::StatusCode::UNAVAILABLE, "write failed: the stream broke");
+      }
+    } else if (!queue_.empty()) {
+      in_flight_ = std::move(queue_.front());
+      queue_.pop_front();
+      writing_ = start = true;
+    }
+    if (finish_requested_ && !writing_ && !finish_called_) {
+      finish_called_ = finish = true;
+      status = finish_status_;
+    }
+    if (read_paused_ && !finish_requested_ &&
+        queue_.size() <= static_cast<size_t>(service_->options().max_stream_queue) / 2) {
+      read_paused_ = false;
+      resume = true;
+    }
+  }
+  if (start) StartWrite(&in_flight_);
+  if (finish) Finish(status);
+  if (resume) ScheduleNextRead(bucket_ ? bucket_->Wait(absl::Now()) : absl::ZeroDuration());
+}
+
+void SampleStreamReactor::OnCancel() {
+  RequestFinish(grpc::Status(grpc::StatusCode::CANCELLED, "cancelled by the client"), /*drop_queue=*/true);
+}
+
+void SampleStreamReactor::OnDone() {
+  {
+    absl::MutexLock lock(&handle_->mu);  // waits for a running timer callback
+    handle_->reactor = nullptr;
+  }
+  if (session_ != nullptr) session_->Detach(attachment_);
+  service_->open_streams_counter()--;
+  if (call_) {
+    grpc::Status status;
+    {
+      absl::MutexLock lock(&mu_);
+      status = finish_status_;
+    }
+    service_->log()->Info("stream_ended", {{"request_id", call_->request_id},
+                                           {"session", session_id_},
+                                           {"code", static_cast<int>(status.error_code())},
+                                           {"reason", status.error_message()}});
+  }
+  delete this;
+}
+
+void SampleStreamReactor::LogResponse(const v1::StreamResponse& response) {
+  StructuredLog* log = service_->log();
+  const std::string request_id = call_ ? call_->request_id : "";
+  switch (response.message_case()) {
+    case v1::StreamResponse::kAttached: {
+      const v1::Attached& a = response.attached();
+      log->Info(a.resumed() ? "stream_resumed" : "stream_attached",
+                {{"request_id", request_id},
+                 {"session", a.session().session_id()},
+                 {"run_id", a.session().run_id()},
+                 {"peer", context_->peer()},
+                 {"next_sequence", a.next_sequence()},
+                 {"took_over", a.took_over()},
+                 {"replayed_outputs_from", a.replayed_outputs_from()},
+                 {"replayed_events", a.replayed_events()}});
+      break;
+    }
+    case v1::StreamResponse::kEvent: {
+      const v1::AlarmEvent& e = response.event();
+      log->Info(EventKindName(e.kind()), {{"request_id", request_id},
+                                          {"session", session_id_},
+                                          {"event_id", e.id()},
+                                          {"detector", e.detector_name()},
+                                          {"flag", e.flag()},
+                                          {"start_ns", e.start_ns()},
+                                          {"decided_sequence", e.decided_sequence()},
+                                          {"by", e.acknowledged_by()}});
+      break;
+    }
+    case v1::StreamResponse::kRejected: {
+      const v1::BatchRejected& r = response.rejected();
+      log->Warning("batch_rejected", {{"request_id", request_id},
+                                      {"session", session_id_},
+                                      {"first_sequence", r.first_sequence()},
+                                      {"samples", r.samples()},
+                                      {"reason", v1::BatchRejected::Reason_Name(r.reason())},
+                                      {"message", r.message()},
+                                      {"consumed", r.consumed()},
+                                      {"next_sequence", r.next_sequence()}});
+      break;
+    }
+    case v1::StreamResponse::kControl: {
+      const v1::ControlResult& c = response.control();
+      if (c.has_arm()) {
+        log->Info(c.arm().armed() ? "detector_armed" : "detector_disarmed",
+                  {{"request_id", request_id},
+                   {"session", session_id_},
+                   {"detector", c.arm().detector().empty() ? "*" : c.arm().detector()},
+                   {"ok", c.ok()},
+                   {"message", c.message()},
+                   {"applied_from_sequence", c.applied_from_sequence()}});
+      } else if (!c.ok()) {
+        log->Warning("control_refused", {{"request_id", request_id}, {"session", session_id_}, {"message", c.message()}});
+      }
+      break;
+    }
+    default:
+      break;
+  }
+}
+
+}  // namespace hotfire::service
