@@ -57,11 +57,12 @@ void ReplayBuffer::Release() {
   capacity_ = 0;
   head_ = 0;
   size_ = 0;
-  sequences_ = {};
-  times_ = {};
-  inputs_ = {};
-  outputs_ = {};
-  last_dropped_outputs_ = {};
+  // Assigning a new vector frees the memory (`= {}` would only clear it).
+  sequences_ = std::vector<int64_t>();
+  times_ = std::vector<int64_t>();
+  inputs_ = std::vector<double>();
+  outputs_ = std::vector<DetectorOutput>();
+  last_dropped_outputs_ = std::vector<DetectorOutput>();
 }
 
 size_t ReplayBuffer::ApproximateBytes() const {

@@ -315,7 +315,10 @@ struct Session::State {
       w.sink->Send(std::move(notice));
       w.sink->End(absl::ResourceExhaustedError(absl::StrCat("watcher fell behind: ", queued, " messages queued")));
       w.dropped = true;
-    } else if (queued > limits.watch_queue_decimate && !w.decimated_this_batch) {
+    } else if (queued > limits.watch_queue_decimate && !w.decimated_this_batch &&
+               static_cast<double>(w.decimator.bucket_samples()) < config.sample_rate_hz) {
+      // Halved at most once per batch, down to about a point per second of sample time (coarser
+      // says nothing to a person); a watcher still falling behind then is dropped.
       w.decimator.DoubleBucket();
       w.decimated_this_batch = true;
       const double rate = config.sample_rate_hz / static_cast<double>(w.decimator.bucket_samples());
@@ -1041,8 +1044,8 @@ struct Session::State {
     // The detectors and buffers go; events, counts, configuration and controls stay.
     monitor.reset();
     ring.Release();
-    outputs = {};
-    engine_events = {};
+    outputs = std::vector<DetectorOutput>();  // frees (`= {}` would keep the capacity)
+    engine_events = std::vector<AlarmEvent>();
     return Summary();
   }
 
