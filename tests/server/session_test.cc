@@ -735,13 +735,19 @@ TEST(SessionArmTest, DisarmAppliesFromTheNextSample) {
   EXPECT_EQ(received.rows[7000 * 4 + 0].state, DetectorState::kMonitoring) << "only the named detector";
 }
 
-class EffectiveConfigTest : public ::testing::TestWithParam<uint32_t> {};
+struct EffectiveCase {
+  uint32_t seed;
+  int64_t clock_offset_ns;  // 0: the run's clock; 1.7e18: an epoch clock (seconds lose precision)
+};
+
+class EffectiveConfigTest : public ::testing::TestWithParam<EffectiveCase> {};
 
 // The export's effective configuration, run offline on the samples the session processed,
 // reproduces the live session's outputs and events, arms from the stream included.
 TEST_P(EffectiveConfigTest, ReproducesTheLiveSessionsOutputsOffline) {
-  const Recording recording = Slice(Ref().recording, 0, 20000);
-  std::mt19937 rng(GetParam());
+  Recording recording = Slice(Ref().recording, 0, 20000);
+  for (int64_t& t : recording.time_ns) t += GetParam().clock_offset_ns;
+  std::mt19937 rng(GetParam().seed);
   std::unique_ptr<Session> session = NewSession();
   FakeStream stream;
   const uint64_t attachment = MustAttach(*session, AttachFresh(), &stream);
@@ -784,7 +790,10 @@ TEST_P(EffectiveConfigTest, ReproducesTheLiveSessionsOutputsOffline) {
   EXPECT_TRUE(differs);
 }
 
-INSTANTIATE_TEST_SUITE_P(Seeds, EffectiveConfigTest, ::testing::Values(1u, 2u, 3u, 4u));
+INSTANTIATE_TEST_SUITE_P(Seeds, EffectiveConfigTest,
+                         ::testing::Values(EffectiveCase{1, 0}, EffectiveCase{2, 0}, EffectiveCase{3, 0},
+                                           EffectiveCase{4, 0}, EffectiveCase{5, 1'700'000'000'000'000'000},
+                                           EffectiveCase{6, 1'700'000'000'000'000'000}));
 
 TEST(SessionArmTest, EffectiveConfigKeepsALiveArmBeforeAConfiguredCommandDueOnTheSameSample) {
   // The configuration arms everything at 5.5 s; a live disarm sent just before the sample at
