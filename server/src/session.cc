@@ -33,6 +33,11 @@
 namespace hotfire::server {
 namespace {
 
+// The export's effective configuration carries the configured and the live arming commands: by
+// default they fit in what the engine accepts.
+static_assert(SessionLimits{}.max_arming_commands + SessionLimits{}.max_controls_per_session <=
+              RunMonitor::kMaxArmingCommands);
+
 // The bytes protobuf writes with deterministic serialisation (map order fixed), so that equal
 // messages give equal bytes and the hash of a configuration is stable.
 std::string DeterministicBytes(const google::protobuf::MessageLite& message) {

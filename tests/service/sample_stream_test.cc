@@ -170,7 +170,7 @@ TEST(SampleStreamTest, ResumeAfterABrokenStreamLosesAndRepeatsNothing) {
   std::vector<v1::AlarmEvent> events;
   int64_t sent = 0;
   const ReferenceRun::Offline offline = run.RunOffline(n);
-  for (int attempt = 0; sent < n && attempt < 10; ++attempt) {
+  for (int attempt = 0; sent < n && attempt < 100; ++attempt) {
     auto stub = server.NewStub();  // a new connection each time, as after a network break
     TestStream stream(*stub, kWriterToken);
     const int64_t received_through = rows.empty() ? -1 : rows.rbegin()->first;
@@ -188,6 +188,9 @@ TEST(SampleStreamTest, ResumeAfterABrokenStreamLosesAndRepeatsNothing) {
     if (stop == n) {
       ASSERT_TRUE(stream.WaitProcessed(n - 1));
     }
+    // At least the first batch is processed (so every attempt makes progress), then the break
+    // comes at a random later point.
+    ASSERT_TRUE(stream.WaitProcessed(next));
     absl::SleepFor(absl::Milliseconds(random() % 50));
     stream.Cancel();
     stream.Finish();
@@ -327,6 +330,30 @@ TEST(SampleStreamTest, ArmingFromTheStreamAppliesFromTheNextSample) {
   ExpectEqualsOffline(rows, offline, 30'000);
   EXPECT_EQ(rows.at(20'000)[0].state, DetectorState::kDisarmed);
   EXPECT_NE(rows.at(19'999)[0].state, DetectorState::kDisarmed);
+}
+
+TEST(SampleStreamTest, TheSampleRateQuotaHoldsTheStreamBackAndDropsNothing) {
+  const ReferenceRun& run = ReferenceRun::Get();
+  server::QuotaDefaults quotas;
+  quotas.max_samples_per_second = 4000;  // the run declares 1000 Hz, so create passes
+  quotas.burst_s = 0.25;                 // 1000 samples of burst
+  TestServer server({}, {}, {}, quotas);
+  const v1::Session session = server.CreateReference("throttled");
+  TestStream stream(server.stub(), kWriterToken);
+  ASSERT_TRUE(stream.Attach(session.session_id()));
+  const int64_t n = 6'000;  // 5000 samples over the burst: held back for about 1.25 s
+  for (int64_t begin = 0; begin < n; begin += 500) ASSERT_TRUE(stream.Send(run.Batch(begin, begin + 500, begin)));
+  ASSERT_TRUE(stream.WaitProcessed(n - 1));
+  bool throttled = false;
+  for (const auto& r : stream.Received()) {
+    if (r.has_notice() && r.notice().kind() == v1::Notice::KIND_THROTTLED) {
+      throttled = true;
+      EXPECT_TRUE(absl::StrContains(r.notice().message(), "4000")) << r.notice().message();
+    }
+    EXPECT_FALSE(r.has_rejected()) << r.DebugString();
+  }
+  EXPECT_TRUE(throttled);
+  ExpectEqualsOffline(TestStream::OutputsBySequence(stream.Received(), session.detectors_size()), run.RunOffline(n), n);
 }
 
 }  // namespace

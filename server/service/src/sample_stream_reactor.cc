@@ -4,11 +4,14 @@
 
 #include "absl/status/status.h"
 #include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
 #include "absl/time/clock.h"
 
 namespace hotfire::service {
 
 namespace {
+
+constexpr absl::Duration kThrottleNoticeInterval = absl::Seconds(5);
 
 std::string_view EventKindName(v1::AlarmEvent::Kind kind) {
   switch (kind) {
@@ -126,6 +129,16 @@ absl::Duration SampleStreamReactor::Handle(const v1::StreamRequest& request) {
     case v1::StreamRequest::kBatch:
       status = session_->ProcessBatch(attachment_, request.batch(), now);
       wait = bucket_->Take(request.batch().t_ns_size(), now);
+      // Said at most every few seconds, so a bench sending too fast learns why it is held back.
+      if (wait > absl::ZeroDuration() && now - last_throttle_notice_ > kThrottleNoticeInterval) {
+        last_throttle_notice_ = now;
+        v1::StreamResponse notice;
+        notice.mutable_notice()->set_kind(v1::Notice::KIND_THROTTLED);
+        notice.mutable_notice()->set_message(absl::StrFormat(
+            "tenant '%s' is over its quota of %g samples per second: reads are delayed (nothing is dropped)",
+            call_->principal.tenant, bucket_->rate()));
+        Send(std::move(notice));
+      }
       break;
     case v1::StreamRequest::kArm:
       status = session_->ApplyArm(attachment_, request.arm(), caller, now);

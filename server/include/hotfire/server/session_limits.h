@@ -22,7 +22,10 @@ struct SessionLimits {
   int32_t max_arming_commands = 1'000;       // in the configuration
   int64_t replay_buffer_samples = 30'000;    // per session: outputs and inputs kept for resume/watch
   int64_t max_events_per_session = 100'000;  // alarm events kept (and replayable)
-  int64_t max_controls_per_session = 100'000;
+  // Arms and acknowledgements from the stream, kept for the export. With max_arming_commands it
+  // stays within RunMonitor::kMaxArmingCommands (10 000), so an exported effective
+  // configuration (its arming commands plus the live arms) is always one the engine accepts.
+  int64_t max_controls_per_session = 9'000;
   int32_t max_watchers_per_session = 8;
   double max_watch_points_per_second = 1'000;
   int32_t max_samples_per_output_message = 4'096;  // Outputs split so messages stay small

@@ -60,6 +60,7 @@ class SampleStreamReactor final : public grpc::ServerBidiReactor<v1::StreamReque
   std::shared_ptr<server::TokenBucket> bucket_;
   uint64_t attachment_ = 0;
   v1::StreamRequest request_;  // the read buffer
+  absl::Time last_throttle_notice_ = absl::InfinitePast();  // reaction thread only
 
   absl::Mutex mu_;
   std::deque<v1::StreamResponse> queue_ ABSL_GUARDED_BY(mu_);
