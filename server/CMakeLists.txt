@@ -21,3 +21,9 @@ hotfire_configure_target(hotfired)
 target_compile_definitions(hotfired PRIVATE HOTFIRE_VERSION="${HOTFIRE_VERSION}")
 target_link_libraries(hotfired PRIVATE hotfire::service gRPC::grpc++_reflection absl::flags absl::flags_parse
                       absl::flags_usage absl::synchronization absl::time)
+
+# hotfire-health-probe: grpc.health.v1 Check as an exit code, for HEALTHCHECK and people.
+add_executable(hotfire-health-probe health_probe_main.cc)
+hotfire_configure_target(hotfire-health-probe)
+target_link_libraries(hotfire-health-probe PRIVATE hotfire::grpc_std gRPC::grpc++ absl::flags absl::flags_parse
+                      absl::flags_usage absl::strings absl::time)
