@@ -14,6 +14,14 @@ function(hotfire_add_tests dir)
       target_compile_definitions(${target} PRIVATE HOTFIRE_CLI_PATH="$<TARGET_FILE:hotfire>")
       add_dependencies(${target} hotfire)
     endif()
+    if(dir STREQUAL "service")  # the process tests run the real hotfired and its health probe
+      target_compile_definitions(${target} PRIVATE HOTFIRE_HOTFIRED_PATH="$<TARGET_FILE:hotfired>"
+                                 HOTFIRE_HEALTH_PROBE_PATH="$<TARGET_FILE:hotfire-health-probe>")
+      add_dependencies(${target} hotfired hotfire-health-probe)
+      if(name STREQUAL "hotfired_process_test")  # a client of grpc.health.v1 and reflection
+        target_link_libraries(${target} PRIVATE hotfire::grpc_std)
+      endif()
+    endif()
     gtest_discover_tests(${target} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 900)
   endforeach()
 endfunction()
