@@ -150,6 +150,14 @@ TEST_F(HotfiredProcessTest, HealthProbeExitsZeroWhenServingOneForAnUnknownServic
   EXPECT_THAT(out, HasSubstr("--tls_cert and --tls_key go together"));
 }
 
+TEST_F(HotfiredProcessTest, HealthProbeReportsAnErrorForAServerWithoutHealthChecking) {
+  TestServer server;  // in-process, without gRPC's health service
+  std::string out;
+  EXPECT_EQ(hotfired_.Probe("", {}, &out, absl::StrCat("127.0.0.1:", server.port())), 2) << out;
+  EXPECT_THAT(out, StartsWith("ERROR: "));
+  EXPECT_THAT(out, HasSubstr(absl::StrCat("code ", static_cast<int>(grpc::StatusCode::UNIMPLEMENTED))));
+}
+
 TEST_F(HotfiredProcessTest, ReflectionListsTheSessionServiceAndHealth) {
   hotfired_.WriteTenants(BenchTokens());
   ASSERT_TRUE(hotfired_.Start());
@@ -234,8 +242,9 @@ TEST_F(HotfiredProcessTest, TheReferenceRunIsLoggedOneLinePerSessionEventNeverPe
     ASSERT_TRUE(parsed.has_value()) << "not a JSON object: " << line;
     EXPECT_TRUE(parsed->count("ts") && parsed->count("level") && parsed->count("event")) << line;
   }
-  // No line per sample (or per batch: 60 were sent).
-  EXPECT_LT(raw.size(), 50u);
+  // A line per alarm event and a few per session and server; none per sample or per batch (60
+  // were sent).
+  EXPECT_LE(raw.size(), TestStream::Events(received).size() + 8) << ::testing::PrintToString(raw);
 
   const std::vector<LogLine> session_created = hotfired_.Events("session_created");
   ASSERT_EQ(session_created.size(), 1u);
