@@ -24,6 +24,8 @@
 #include "absl/synchronization/notification.h"
 #include "absl/time/clock.h"
 #include "absl/time/time.h"
+#include "absl/container/flat_hash_map.h"
+#include "grpc/support/log.h"
 #include "grpcpp/ext/proto_server_reflection_plugin.h"
 #include "grpcpp/grpcpp.h"
 #include "grpcpp/health_check_service_interface.h"
@@ -80,6 +82,20 @@ int ToMs(absl::Duration d) {
   return static_cast<int>(std::min<int64_t>(absl::ToInt64Milliseconds(d), INT32_MAX));
 }
 
+// gRPC's own messages (a failed TLS handshake, a misbehaving client) as JSON lines like every
+// other, so that stderr stays one JSON object per line. The log is never destroyed: gRPC's
+// threads may still write while main returns.
+std::atomic<StructuredLog*> grpc_log{nullptr};
+
+void LogFromGrpc(gpr_log_func_args* args) {
+  StructuredLog* log = grpc_log.load();
+  if (log == nullptr) return;
+  const StructuredLog::Level level = args->severity == GPR_LOG_SEVERITY_ERROR  ? StructuredLog::Level::kWarning
+                                     : args->severity == GPR_LOG_SEVERITY_INFO ? StructuredLog::Level::kInfo
+                                                                               : StructuredLog::Level::kDebug;
+  log->Write(level, "grpc", {{"file", args->file}, {"line", args->line}, {"message", args->message}});
+}
+
 StructuredLog::Level ParseLevel(const std::string& s) {
   if (s == "debug") return StructuredLog::Level::kDebug;
   if (s == "warning") return StructuredLog::Level::kWarning;
@@ -103,7 +119,9 @@ int main(int argc, char** argv) {
   sigaddset(&signals, SIGINT);
   pthread_sigmask(SIG_BLOCK, &signals, nullptr);
 
-  StructuredLog log(2, ParseLevel(absl::GetFlag(FLAGS_log_level)));
+  StructuredLog& log = *new StructuredLog(2, ParseLevel(absl::GetFlag(FLAGS_log_level)));
+  grpc_log.store(&log);
+  gpr_set_log_function(LogFromGrpc);
   const std::string tenants_path = absl::GetFlag(FLAGS_tenants);
   if (tenants_path.empty()) {
     std::fprintf(stderr, "hotfired: --tenants is required (see docs/tenants.md)\n");
@@ -258,6 +276,11 @@ int main(int argc, char** argv) {
   while (registry.open_sessions() > 0 && absl::Now() < deadline && !hurry.load()) {
     absl::SleepFor(absl::Milliseconds(200));
   }
+  // Which runs still had a stream is read before AbandonAll closes them (and detaches it).
+  absl::flat_hash_map<std::string, bool> attached_at_end;
+  registry.ForEach([&](const std::shared_ptr<hotfire::server::Session>& session) {
+    if (session->open()) attached_at_end[session->session_id()] = session->Snapshot().attached();
+  });
   const std::vector<std::shared_ptr<hotfire::server::Session>> lost = registry.AbandonAll(absl::Now());
   for (const auto& session : lost) {
     const hotfire::v1::Session s = session->Snapshot();
@@ -266,7 +289,7 @@ int main(int argc, char** argv) {
                                              {"run_id", s.run_id()},
                                              {"samples_processed", s.counts().samples_processed()},
                                              {"alarms_raised", s.counts().alarms_raised()},
-                                             {"attached", s.attached()}});
+                                             {"attached", attached_at_end[s.session_id()]}});
   }
   server->Shutdown(absl::ToChronoTime(absl::Now() + absl::Seconds(5)));
   server->Wait();

@@ -372,9 +372,7 @@ TEST_F(HotfiredProcessTest, AtTheDrainTimeoutTheOpenRunIsLoggedAsLostAndTheServe
   EXPECT_EQ(lost[0].at("run_id"), "left-open");
   EXPECT_EQ(lost[0].at("samples_processed"), "500");
   EXPECT_EQ(lost[0].at("level"), "warning");
-  // Not checked: "attached". A stream was attached at the deadline, but hotfired reads the
-  // snapshot after AbandonAll has closed the session (and detached it), so the line always says
-  // false. Reported to the owner of hotfired_main.cc with a patch.
+  EXPECT_EQ(lost[0].at("attached"), "true");  // the stream was still attached at the deadline
   const std::vector<LogLine> stopped = hotfired_.Events("stopped");
   ASSERT_EQ(stopped.size(), 1u);
   EXPECT_EQ(stopped[0].at("sessions_lost"), "1");

@@ -279,6 +279,8 @@ void SampleStreamReactor::LogResponse(const v1::StreamResponse& response) {
   switch (response.message_case()) {
     case v1::StreamResponse::kAttached: {
       const v1::Attached& a = response.attached();
+      // The events replayed after it were logged when they happened (on an earlier stream).
+      replayed_events_to_skip_ = a.replayed_events();
       log->Info(a.resumed() ? "stream_resumed" : "stream_attached",
                 {{"request_id", request_id},
                  {"session", a.session().session_id()},
@@ -291,7 +293,14 @@ void SampleStreamReactor::LogResponse(const v1::StreamResponse& response) {
       break;
     }
     case v1::StreamResponse::kEvent: {
+      if (replayed_events_to_skip_ > 0) {
+        --replayed_events_to_skip_;
+        break;
+      }
       const v1::AlarmEvent& e = response.event();
+      // An acknowledgement is logged where it is made (the stream's control below, or the
+      // AcknowledgeAlarm call), with who made it; its echo to the stream is not logged again.
+      if (e.kind() == v1::AlarmEvent::KIND_ACKNOWLEDGED) break;
       log->Info(EventKindName(e.kind()), {{"request_id", request_id},
                                           {"session", session_id_},
                                           {"event_id", e.id()},
@@ -324,6 +333,13 @@ void SampleStreamReactor::LogResponse(const v1::StreamResponse& response) {
                    {"ok", c.ok()},
                    {"message", c.message()},
                    {"applied_from_sequence", c.applied_from_sequence()}});
+      } else if (c.has_acknowledge() && c.ok()) {
+        log->Info("alarm_acknowledged", {{"request_id", request_id},
+                                         {"session", session_id_},
+                                         {"event_id", c.acknowledge().event_id()},
+                                         {"by", c.acknowledge().by()},
+                                         {"token", call_ ? call_->principal.label : ""},
+                                         {"via", "StreamSamples"}});
       } else if (!c.ok()) {
         log->Warning("control_refused", {{"request_id", request_id}, {"session", session_id_}, {"message", c.message()}});
       }

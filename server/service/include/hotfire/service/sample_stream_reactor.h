@@ -52,6 +52,9 @@ class SampleStreamReactor final : public grpc::ServerBidiReactor<v1::StreamReque
   // After a read is handled or a write completes: read on, pause, or wait for the quota.
   void ScheduleNextRead(absl::Duration wait);
   void LogResponse(const v1::StreamResponse& response);
+  // Events of the replay that follows Attached, not to be logged again. Send (hence LogResponse)
+  // is called by the session under its lock, one call at a time.
+  int32_t replayed_events_to_skip_ = 0;
 
   HotfireService* const service_;
   grpc::CallbackServerContext* const context_;
