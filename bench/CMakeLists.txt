@@ -5,3 +5,21 @@ foreach(source ${HOTFIRE_BENCH_SOURCES})
   hotfire_configure_target(${name})
   target_link_libraries(${name} PRIVATE hotfire::core benchmark::benchmark benchmark::benchmark_main)
 endforeach()
+
+# The service's load generator and the transport's ceiling it is measured against (plain
+# programs, not Google Benchmark ones: they start servers and drive gRPC streams). See
+# docs/service-performance.md.
+add_executable(hotfire_noop_server hotfire_noop_server.cc)
+hotfire_configure_target(hotfire_noop_server)
+target_link_libraries(hotfire_noop_server PRIVATE hotfire::grpc_service hotfire::formats hotfire::core gRPC::grpc++
+                      absl::flags absl::flags_parse absl::flags_usage absl::strings absl::synchronization)
+
+add_executable(hotfire_loadgen hotfire_loadgen.cc)
+hotfire_configure_target(hotfire_loadgen)
+target_compile_definitions(hotfire_loadgen PRIVATE HOTFIRE_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+                           HOTFIRE_HOTFIRED_PATH="$<TARGET_FILE:hotfired>"
+                           HOTFIRE_NOOP_SERVER_PATH="$<TARGET_FILE:hotfire_noop_server>")
+target_link_libraries(hotfire_loadgen PRIVATE hotfire::grpc_service hotfire::formats hotfire::server gRPC::grpc++
+                      absl::flags absl::flags_parse absl::flags_usage absl::status absl::statusor absl::strings
+                      absl::str_format absl::synchronization absl::time)
+add_dependencies(hotfire_loadgen hotfired hotfire_noop_server)
