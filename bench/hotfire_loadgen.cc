@@ -68,6 +68,7 @@ ABSL_FLAG(std::string, sessions, "1,2,4", "concurrent sessions; a comma-separate
 ABSL_FLAG(std::string, batch, "20,100,1000", "samples per batch; a list runs each (paced: the first)");
 ABSL_FLAG(double, seconds, 5, "measured time per scenario, s");
 ABSL_FLAG(double, warmup_s, 2, "time before measuring, s (detectors calibrate, connections settle)");
+ABSL_FLAG(int32_t, repeat, 1, "throughput: runs of each scenario per server (alternating which goes first); the median is reported");
 ABSL_FLAG(int32_t, window, 8, "throughput: batches unacknowledged per stream at most");
 ABSL_FLAG(double, rate_hz, 1000, "paced: samples per second per session");
 ABSL_FLAG(bool, sweep, false, "paced: raise the sessions through --sweep_sessions until p99 > --p99_limit_ms");
@@ -128,13 +129,15 @@ Percentiles Summarize(std::vector<int64_t> ns, int64_t infinite = 0) {
 
 struct CellResult {
   std::string target, mode;
-  int sessions = 0, batch = 0, tenants = 0;
+  int sessions = 0, batch = 0, tenants = 0, repeat = 0;
   double seconds = 0;
   double samples_per_s = 0;
   Percentiles rtt, lag, alarm_send, alarm_sample;
   int64_t unacked = 0, raised = 0, rejected = 0, output_mismatch = 0;
   int64_t rss_before = -1, rss_created = -1, rss_end = -1;
   double create_s = 0;
+  // CPU per sample over the measured time (throughput) or the whole timetable (paced), us.
+  double server_cpu_us_per_sample = NAN, client_cpu_us_per_sample = NAN;
   int errors = 0;
   std::string first_error;
   bool held = true;  // paced: p99 within the limit, nothing lost, no error
@@ -339,8 +342,17 @@ class Runner {
     r.rss_created = target.process->RssBytes();
 
     const double seconds = absl::GetFlag(FLAGS_seconds), warmup = absl::GetFlag(FLAGS_warmup_s);
+    auto cpu_per_sample = [&](double server0, double client0, int64_t samples) {
+      if (samples <= 0) return;
+      r.server_cpu_us_per_sample = (target.process->CpuSeconds() - server0) * 1e6 / static_cast<double>(samples);
+      r.client_cpu_us_per_sample = (ProcessCpuSeconds(0) - client0) * 1e6 / static_cast<double>(samples);
+    };
     if (r.errors == 0 && paced) {
+      const double server0 = target.process->CpuSeconds(), client0 = ProcessCpuSeconds(0);
+      const int64_t a0 = SumAcked(streams);
       RunTimetable(streams, batch, rate, warmup, seconds);
+      WaitDrained(streams, absl::Seconds(5));
+      cpu_per_sample(server0, client0, SumAcked(streams) - a0);
     } else if (r.errors == 0 && sample_limit > 0) {
       for (auto& s : streams) s->Go();
       const absl::Time deadline = absl::Now() + absl::Seconds(300);
@@ -348,9 +360,11 @@ class Runner {
     } else if (r.errors == 0) {
       for (auto& s : streams) s->Go();
       absl::SleepFor(absl::Seconds(warmup));
+      const double server0 = target.process->CpuSeconds(), client0 = ProcessCpuSeconds(0);
       const int64_t a0 = SumAcked(streams), t0 = NowNs();
       absl::SleepFor(absl::Seconds(seconds));
       const int64_t a1 = SumAcked(streams), t1 = NowNs();
+      cpu_per_sample(server0, client0, a1 - a0);
       r.samples_per_s = static_cast<double>(a1 - a0) / (static_cast<double>(t1 - t0) / 1e9);
     }
     for (auto& s : streams) s->StopSending();
@@ -504,9 +518,12 @@ google::protobuf::Value CellValue(const CellResult& r) {
   f["sessions"] = Number(r.sessions);
   f["batch"] = Number(r.batch);
   f["tenants"] = Number(r.tenants);
+  f["repeat"] = Number(r.repeat);
   f["seconds"] = Number(r.seconds);
   f["samples_per_s"] = Number(r.samples_per_s);
   f["create_s"] = Number(r.create_s);
+  f["server_cpu_us_per_sample"] = Number(r.server_cpu_us_per_sample);
+  f["client_cpu_us_per_sample"] = Number(r.client_cpu_us_per_sample);
   f["errors"] = Number(r.errors);
   f["first_error"] = Text(r.first_error);
   f["rejected_batches"] = Number(static_cast<double>(r.rejected));
@@ -530,12 +547,19 @@ google::protobuf::Value CellValue(const CellResult& r) {
   return value;
 }
 
-const CellResult* Find(const std::vector<CellResult>& results, const std::string& target, const std::string& mode,
-                       int sessions, int batch) {
+// The median samples/s of a scenario's repeats against one server (NaN if none ran).
+double MedianRate(const std::vector<CellResult>& results, const std::string& target, const std::string& mode,
+                  int sessions, int batch) {
+  std::vector<double> rates;
   for (const CellResult& r : results) {
-    if (r.target == target && r.mode == mode && r.sessions == sessions && r.batch == batch) return &r;
+    if (r.target == target && r.mode == mode && r.sessions == sessions && r.batch == batch) {
+      rates.push_back(r.samples_per_s);
+    }
   }
-  return nullptr;
+  if (rates.empty()) return NAN;
+  std::sort(rates.begin(), rates.end());
+  const size_t n = rates.size();
+  return n % 2 == 1 ? rates[n / 2] : 0.5 * (rates[n / 2 - 1] + rates[n / 2]);
 }
 
 std::string Ratio(double a, double b) { return b > 0 && std::isfinite(a) ? absl::StrFormat("%.2f", a / b) : "-"; }
@@ -544,7 +568,8 @@ std::string Mib(int64_t bytes) { return bytes < 0 ? "-" : absl::StrFormat("%.1f"
 
 void PrintTable(const std::vector<CellResult>& results, const std::string& mode) {
   if (mode == "throughput") {
-    std::printf("\n%-7s %-8s %16s %16s %7s\n", "batch", "sessions", "hotfire samp/s", "noop samp/s", "ratio");
+    std::printf("\n%-7s %-8s %16s %16s %7s   (median of the repeats)\n", "batch", "sessions", "hotfire samp/s",
+                "noop samp/s", "ratio");
     std::vector<std::pair<int, int>> keys;
     for (const CellResult& r : results) {
       if (std::find(keys.begin(), keys.end(), std::make_pair(r.batch, r.sessions)) == keys.end()) {
@@ -552,12 +577,9 @@ void PrintTable(const std::vector<CellResult>& results, const std::string& mode)
       }
     }
     for (auto [batch, sessions] : keys) {
-      const CellResult* h = Find(results, "hotfire", mode, sessions, batch);
-      const CellResult* n = Find(results, "noop", mode, sessions, batch);
-      std::printf("%-7d %-8d %16s %16s %7s\n", batch, sessions,
-                  h ? absl::StrFormat("%.0f", h->samples_per_s).c_str() : "-",
-                  n ? absl::StrFormat("%.0f", n->samples_per_s).c_str() : "-",
-                  h && n ? Ratio(h->samples_per_s, n->samples_per_s).c_str() : "-");
+      const double h = MedianRate(results, "hotfire", mode, sessions, batch);
+      const double n = MedianRate(results, "noop", mode, sessions, batch);
+      std::printf("%-7d %-8d %16.0f %16.0f %7s\n", batch, sessions, h, n, Ratio(h, n).c_str());
     }
   } else if (mode == "paced") {
     std::printf("\n%-8s %-8s %9s %9s %9s %9s %11s %8s %10s %10s %9s %5s\n", "target", "sessions", "p50 ms", "p99 ms",
@@ -702,6 +724,7 @@ int Main() {
                     static_cast<long long>(r.unacked), static_cast<long long>(r.alarm_send.count),
                     r.held ? "held" : "NOT HELD");
       }
+      std::printf(" cpu_us/sample server=%.3f client=%.3f", r.server_cpu_us_per_sample, r.client_cpu_us_per_sample);
       if (r.rss_before > 0) {
         std::printf(" rss=%s->%s->%s MiB", Mib(r.rss_before).c_str(), Mib(r.rss_created).c_str(), Mib(r.rss_end).c_str());
       }
@@ -713,11 +736,18 @@ int Main() {
     std::map<std::string, int> largest_held;
     std::map<std::string, bool> failed;
     if (mode == "throughput") {
+      // Repeats alternate which server goes first, so that a slow spell of the shared machine
+      // does not always fall on the same one.
+      const int repeats = std::max(1, absl::GetFlag(FLAGS_repeat));
       for (int batch : batches) {
         for (int n : sessions) {
-          for (Target& target : runner.targets()) {
-            results.push_back(runner.Run(target, mode, n, batch, 0));
-            report(results.back());
+          for (int k = 0; k < repeats; ++k) {
+            for (size_t j = 0; j < runner.targets().size(); ++j) {
+              Target& target = runner.targets()[k % 2 == 0 ? j : runner.targets().size() - 1 - j];
+              results.push_back(runner.Run(target, mode, n, batch, 0));
+              results.back().repeat = k;
+              report(results.back());
+            }
           }
         }
       }
@@ -763,6 +793,24 @@ int Main() {
       f["seconds"] = Number(absl::GetFlag(FLAGS_seconds));
       f["warmup_s"] = Number(absl::GetFlag(FLAGS_warmup_s));
       f["window"] = Number(absl::GetFlag(FLAGS_window));
+      f["repeat"] = Number(absl::GetFlag(FLAGS_repeat));
+      if (mode == "throughput") {
+        auto& medians = *f["throughput_medians"].mutable_list_value();
+        for (int batch : batches) {
+          for (int n : sessions) {
+            google::protobuf::Value m;
+            auto& mf = *m.mutable_struct_value()->mutable_fields();
+            mf["batch"] = Number(batch);
+            mf["sessions"] = Number(n);
+            const double h = MedianRate(results, "hotfire", mode, n, batch);
+            const double o = MedianRate(results, "noop", mode, n, batch);
+            mf["hotfire_samples_per_s"] = Number(h);
+            mf["noop_samples_per_s"] = Number(o);
+            mf["ratio"] = Number(o > 0 ? h / o : NAN);
+            *medians.add_values() = m;
+          }
+        }
+      }
       f["rate_hz"] = Number(absl::GetFlag(FLAGS_rate_hz));
       f["detectors"] = Text(absl::StrCat(workload->config().detectors(0).name(), ",",
                                          workload->config().detectors(1).name()));
@@ -810,5 +858,8 @@ int main(int argc, char** argv) {
       "[--json=FILE]\nStarts hotfired and hotfire_noop_server on loopback and measures Hotfire against the "
       "transport's ceiling.");
   absl::ParseCommandLine(argc, argv);
+  // Debian builds Abseil without NDEBUG, so every Mutex::Lock also runs the deadlock detector
+  // (GraphCycles) unless it is switched off.
+  absl::SetMutexDeadlockDetectionMode(absl::OnDeadlockCycle::kIgnore);
   return hotfire::bench::Main();
 }

@@ -273,6 +273,9 @@ int main(int argc, char** argv) {
       "Answers hotfire.v1 StreamSamples batches with outputs of hotfired's size, without detecting: the "
       "transport's ceiling for hotfire_loadgen.");
   absl::ParseCommandLine(argc, argv);
+  // Debian builds Abseil without NDEBUG, so every Mutex::Lock also runs the deadlock detector
+  // (GraphCycles) unless it is switched off.
+  absl::SetMutexDeadlockDetectionMode(absl::OnDeadlockCycle::kIgnore);
 
   sigset_t signals;
   sigemptyset(&signals);

@@ -17,13 +17,15 @@
 #include <cerrno>
 #include <cstdio>
 #include <fstream>
+#include <iterator>
+#include <memory>
 #include <string>
 #include <vector>
 
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
 #include "absl/strings/str_cat.h"
-#include "absl/strings/str_join.h"
+#include "absl/strings/str_split.h"
 #include "absl/time/clock.h"
 #include "absl/time/time.h"
 
@@ -37,6 +39,19 @@ inline void KillAllChildren() {
     const pid_t pid = child.load();
     if (pid > 0) ::kill(pid, SIGKILL);
   }
+}
+
+// User plus system CPU time of a process (0: this one), seconds, from /proc/<pid>/stat.
+inline double ProcessCpuSeconds(pid_t pid) {
+  std::ifstream in(pid == 0 ? std::string("/proc/self/stat") : absl::StrCat("/proc/", pid, "/stat"));
+  std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  const size_t paren = text.rfind(')');  // the command name may hold spaces
+  if (paren == std::string::npos) return -1;
+  std::vector<std::string> fields = absl::StrSplit(text.substr(paren + 2), ' ');
+  if (fields.size() < 13) return -1;
+  // Fields 14 and 15 of stat (utime, stime), counted from the state field (3).
+  const double ticks = static_cast<double>(::sysconf(_SC_CLK_TCK));
+  return (std::stod(fields[11]) + std::stod(fields[12])) / ticks;
 }
 
 class ServerProcess {
@@ -125,6 +140,9 @@ class ServerProcess {
     }
     return -1;
   }
+
+  // User plus system CPU time the process has used, seconds (-1 if unreadable).
+  double CpuSeconds() const { return ProcessCpuSeconds(pid_); }
 
   const std::string& name() const { return name_; }
   pid_t pid() const { return pid_; }
