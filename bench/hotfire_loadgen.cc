@@ -285,7 +285,6 @@ class Runner {
     r.batch = batch;
     r.tenants = TenantsFor(target, sessions, /*few=*/mode != "throughput");
     r.seconds = absl::GetFlag(FLAGS_seconds);
-    const bool is_hotfire = target.name == "hotfire";
     r.rss_before = target.process->RssBytes();
 
     // Sessions.
@@ -371,9 +370,10 @@ class Runner {
     WaitDrained(streams, absl::Seconds(5));
     r.rss_end = target.process->RssBytes();
     for (auto& s : streams) s->Close();
-    if (!group.WaitDone(sessions, absl::Seconds(20))) {
+    bool all_done = group.WaitDone(sessions, absl::Seconds(20));
+    if (!all_done) {
       for (auto& s : streams) s->Cancel();
-      group.WaitDone(sessions, absl::Seconds(20));
+      all_done = group.WaitDone(sessions, absl::Seconds(20));
     }
     if (group.errors() > r.errors) {
       r.errors = group.errors();
@@ -405,9 +405,15 @@ class Runner {
       r.held = r.errors == 0 && r.unacked == 0 && r.rejected == 0 && r.output_mismatch == 0 &&
                r.rtt.p99_ms <= absl::GetFlag(FLAGS_p99_limit_ms);
     }
-    streams.clear();
+    if (all_done) {
+      streams.clear();
+    } else {
+      // A reactor gRPC has not finished with must not be destroyed: leak it, and say so.
+      for (auto& s : streams) (void)s.release();
+      r.errors = std::max(r.errors, 1);
+      if (r.first_error.empty()) r.first_error = "streams did not finish within 40 s of closing";
+    }
     CloseSessions(target, *control, ids, r.tenants);
-    (void)is_hotfire;
     return r;
   }
 
