@@ -26,9 +26,11 @@
 // client and server on one machine achieve, which is a lower bound of the server alone.
 #include <signal.h>
 #include <sys/resource.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <algorithm>
+#include <cerrno>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
@@ -702,6 +704,9 @@ int Main() {
     }
     work_dir = pattern;
     remove_work_dir = true;
+  } else if (::mkdir(work_dir.c_str(), 0755) != 0 && errno != EEXIST) {
+    std::fprintf(stderr, "hotfire_loadgen: cannot create --work_dir %s\n", work_dir.c_str());
+    return 1;
   }
   ::signal(SIGINT, OnSignal);
   ::signal(SIGTERM, OnSignal);
