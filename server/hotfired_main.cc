@@ -52,11 +52,14 @@ ABSL_FLAG(int32_t, max_batch_samples, 10'000, "samples in one batch");
 ABSL_FLAG(int32_t, max_channels, 64, "channels in one run");
 ABSL_FLAG(int32_t, max_detectors, 32, "detectors in one run (a tenant's quota may lower it)");
 ABSL_FLAG(int64_t, max_theta_samples, 200'000, "any detector window, samples (bounds memory per detector)");
-ABSL_FLAG(int64_t, replay_buffer_samples, 30'000, "per session: samples of outputs kept for resume and watch");
+ABSL_FLAG(int64_t, replay_buffer_samples, 10'000,
+          "per session: samples of outputs kept for resume and watch (about 180 bytes each with 2 detectors)");
 ABSL_FLAG(int64_t, max_events_per_session, 100'000, "alarm events kept per session");
 ABSL_FLAG(int32_t, max_watchers_per_session, 8, "watchers of one session");
 ABSL_FLAG(int32_t, max_watchers, 1'000, "watchers over all sessions");
 ABSL_FLAG(int32_t, max_sessions, 10'000, "open sessions over all tenants");
+ABSL_FLAG(double, max_tenant_samples_per_second, 2'000'000,
+          "cap on a tenant's samples per second (its quota, summed over its open sessions)");
 ABSL_FLAG(int32_t, max_page_size, 500, "largest ListSessions page");
 ABSL_FLAG(int32_t, max_stream_queue, 64, "responses queued to a bench stream before the server stops reading it");
 ABSL_FLAG(absl::Duration, idle_timeout, absl::Minutes(30), "an open session with no activity this long is closed");
@@ -110,6 +113,10 @@ int main(int argc, char** argv) {
       "hotfired --tenants FILE [--listen 127.0.0.1:50051] [--tls_cert C --tls_key K [--tls_client_ca CA]]\n"
       "The Hotfire service: detector sessions for test runs over gRPC (advisory: never the interlock).");
   absl::ParseCommandLine(argc, argv);
+  // Debian's Abseil is built without NDEBUG, so every Mutex::Lock would also run the deadlock
+  // detector's graph bookkeeping (4-6 % of the service's instructions under load). The lock order
+  // is documented and tested instead.
+  absl::SetMutexDeadlockDetectionMode(absl::OnDeadlockCycle::kIgnore);
 
   // Signals are taken by one thread with sigwait: blocked here, before any thread starts.
   sigset_t signals;
@@ -130,6 +137,7 @@ int main(int argc, char** argv) {
   hotfire::server::QuotaDefaults quota_defaults;
   quota_defaults.max_detectors_per_session = absl::GetFlag(FLAGS_max_detectors);
   quota_defaults.max_open_sessions = absl::GetFlag(FLAGS_max_sessions);
+  quota_defaults.max_samples_per_second = absl::GetFlag(FLAGS_max_tenant_samples_per_second);
   hotfire::server::TenantRegistry tenants(quota_defaults);
   if (absl::Status s = tenants.Load(tenants_path); !s.ok()) {
     std::fprintf(stderr, "hotfired: %s\n", std::string(s.message()).c_str());

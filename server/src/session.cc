@@ -1346,6 +1346,11 @@ absl::Time Session::close_time() const {
 
 int Session::detector_count() const { return state_->detectors; }
 
+double Session::sample_rate_hz() const {
+  // The core configuration is const after creation, like the request.
+  return state_->config.sample_rate_hz;
+}
+
 size_t Session::ApproximateBytes() const {
   absl::MutexLock lock(&mu_);
   return state_->ApproximateBytes();

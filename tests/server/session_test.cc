@@ -532,7 +532,9 @@ TEST_P(ResumeTest, ReplaysExactlyTheOutputsAndEventsAfterWhatTheClientHas) {
   const Recording& recording = Ref().recording;
   const Offline& offline = ReferenceOffline();
   std::mt19937 rng(GetParam());
-  std::unique_ptr<Session> session = NewSession();  // ring of 30 000 samples
+  SessionLimits limits;
+  limits.replay_buffer_samples = 30'000;  // resume points reach up to 20 000 samples back
+  std::unique_ptr<Session> session = NewSession(limits);
   auto stream = std::make_unique<FakeStream>();
   uint64_t attachment = MustAttach(*session, AttachFresh(), stream.get());
   std::vector<v1::AlarmEvent> all_events;

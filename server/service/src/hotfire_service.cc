@@ -128,8 +128,7 @@ grpc::ServerUnaryReactor* HotfireService::CreateSession(grpc::CallbackServerCont
     if (s->tenant() != who.tenant) return;
     if (s->run_id() == request->run_id()) exists = true;
     if (!s->open() || s->run_id() == request->run_id()) return;
-    const v1::Session snapshot = s->Snapshot();
-    open_rate += snapshot.config().has_sample_rate_hz() ? snapshot.config().sample_rate_hz() : 1000.0;
+    open_rate += s->sample_rate_hz();
   });
   if (!exists && open_rate + declared > who.quotas.max_samples_per_second) {
     return Finish(context, absl::ResourceExhaustedError(absl::StrFormat(

@@ -127,6 +127,7 @@ class Session {
   absl::Time last_activity() const;  // create, attach, batch or control
   absl::Time close_time() const;     // InfiniteFuture while open
   int detector_count() const;
+  double sample_rate_hz() const;  // the configuration's declared (nominal) rate, Hz
   // Memory held now (monitor, buffers), for the memory-per-session figure; approximate.
   size_t ApproximateBytes() const;
 

@@ -20,7 +20,9 @@ struct SessionLimits {
   int32_t max_description_length = 4096;     // descriptions, notes
   int32_t max_run_id_length = 128;
   int32_t max_arming_commands = 1'000;       // in the configuration
-  int64_t replay_buffer_samples = 30'000;    // per session: outputs and inputs kept for resume/watch
+  // Per session: outputs and inputs kept for resume and watch history. About 180 bytes a sample
+  // with 2 detectors (docs/service-performance.md): 10 s at 1 kHz is about 2 MiB a session.
+  int64_t replay_buffer_samples = 10'000;
   int64_t max_events_per_session = 100'000;  // alarm events kept (and replayable)
   // Arms and acknowledgements from the stream, kept for the export. With max_arming_commands it
   // stays within RunMonitor::kMaxArmingCommands (10 000), so an exported effective
