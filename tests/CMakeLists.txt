@@ -23,6 +23,7 @@ hotfire_add_tests(sim hotfire::sim hotfire::core)
 hotfire_add_tests(eval hotfire::eval hotfire::core)
 hotfire_add_tests(formats hotfire::formats hotfire::core hotfire::proto)
 hotfire_add_tests(server hotfire::server hotfire::formats hotfire::core hotfire::proto)
+hotfire_add_tests(client hotfire::client hotfire::formats hotfire::core hotfire::grpc_service)
 hotfire_add_tests(cli hotfire::formats hotfire::core hotfire::eval)
 
 # The Python tools (figures, reports) under Debian's /usr/bin/python3, which has numpy and
