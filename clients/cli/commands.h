@@ -1,5 +1,6 @@
 // The subcommands of the `hotfire` command-line tool. Each returns the process exit code:
-// 0 on success, 1 on a failure it has reported on stderr, 2 on a usage error.
+// 0 on success, 1 on a failure it has reported on stderr, 2 on a usage error (the client commands
+// add 3 and 4: client_flags.h).
 //
 // main() has already parsed the flags (absl::ParseCommandLine); `args` are the positional
 // arguments that follow the subcommand's name.
@@ -14,6 +15,9 @@ namespace hotfire::cli {
 int SimulateCommand(const std::vector<std::string>& args);  // simulate_command.cc
 int DetectCommand(const std::vector<std::string>& args);    // detect_command.cc
 int EvaluateCommand(const std::vector<std::string>& args);  // evaluate_command.cc
+int ReplayCommand(const std::vector<std::string>& args);    // replay_command.cc
+int SessionsCommand(const std::vector<std::string>& args);  // sessions_command.cc
+int WatchCommand(const std::vector<std::string>& args);     // watch_command.cc
 
 }  // namespace hotfire::cli
 

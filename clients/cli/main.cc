@@ -1,4 +1,5 @@
-// hotfire: the offline tool. `hotfire <command> [flags]`; `hotfire help` lists the commands.
+// hotfire: the offline tool and the bench-side client of hotfired. `hotfire <command> [flags]`;
+// `hotfire help` lists the commands.
 #include <cstdio>
 #include <cstring>
 #include <string>
@@ -17,15 +18,22 @@ struct Command {
   const char* summary;
   int (*run)(const std::vector<std::string>&);
   const char* source;  // the file defining the command's own flags, for --help
+  bool client;         // talks to hotfired: --help also lists client_flags.cc's flags
 };
 
 constexpr Command kCommands[] = {
     {"simulate", "simulate a run of the water-cooling circuit: CSV recording + labels",
-     hotfire::cli::SimulateCommand, "simulate_command.cc"},
+     hotfire::cli::SimulateCommand, "simulate_command.cc", false},
     {"detect", "run a configuration's detectors over a recording: per-sample outputs + episodes",
-     hotfire::cli::DetectCommand, "detect_command.cc"},
+     hotfire::cli::DetectCommand, "detect_command.cc", false},
     {"evaluate", "score alarm episodes against labels (detection, delay, F1, FAR/MAR, NAB)",
-     hotfire::cli::EvaluateCommand, "evaluate_command.cc"},
+     hotfire::cli::EvaluateCommand, "evaluate_command.cc", false},
+    {"replay", "stream a recording to hotfired (real time, Nx or flat out); alarms live, summary, detect's files",
+     hotfire::cli::ReplayCommand, "replay_command.cc", true},
+    {"sessions", "list|get|close the sessions of your tenant on hotfired", hotfire::cli::SessionsCommand,
+     "sessions_command.cc", true},
+    {"watch", "follow a live session's flags and alarm events on hotfired", hotfire::cli::WatchCommand,
+     "watch_command.cc", true},
 };
 
 void PrintCommands(FILE* out) {
@@ -47,9 +55,11 @@ int main(int argc, char** argv) {
     // --help lists the flags defined in the command's own file and the shared ones (Abseil's
     // default matches files named after the program, which a subcommand tool does not have).
     static const char* command_source = c.source;
+    static bool command_is_client = c.client;
     absl::FlagsUsageConfig usage;
     usage.contains_help_flags = [](absl::string_view path) {
-      return absl::EndsWith(path, command_source) || absl::EndsWith(path, "cli_flags.cc");
+      return absl::EndsWith(path, command_source) || absl::EndsWith(path, "/cli_flags.cc") ||
+             (command_is_client && absl::EndsWith(path, "client_flags.cc"));
     };
     usage.contains_helpshort_flags = usage.contains_help_flags;
     absl::SetFlagsUsageConfig(usage);

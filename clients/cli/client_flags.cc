@@ -1,0 +1,95 @@
+#include "client_flags.h"
+
+#include <cmath>
+#include <cstdlib>
+
+#include "absl/flags/flag.h"
+#include "absl/strings/str_cat.h"
+#include "absl/strings/strip.h"
+#include "absl/strings/ascii.h"
+#include "hotfire/formats/text_file.h"
+
+ABSL_FLAG(std::string, server, "127.0.0.1:50051", "hotfired's address, host:port");
+ABSL_FLAG(std::string, token, "",
+          "bearer token (prefer --token_file or the environment variable HOTFIRE_TOKEN: a flag shows in `ps`)");
+ABSL_FLAG(std::string, token_file, "", "file holding the bearer token (surrounding whitespace ignored)");
+ABSL_FLAG(std::string, tls_ca, "",
+          "PEM CA file: connect with TLS and verify the server against it (plaintext without it: the server "
+          "accepts tokens over plaintext from loopback only)");
+ABSL_FLAG(std::string, tls_cert, "", "PEM client certificate (with --tls_key and --tls_ca), for servers verifying clients");
+ABSL_FLAG(std::string, tls_key, "", "PEM private key of --tls_cert");
+ABSL_FLAG(std::string, tls_server_name, "", "name to check the server's certificate against, if not the host of --server");
+ABSL_FLAG(double, keepalive_s, 10,
+          "seconds between the client's keepalive pings on an open stream; at least the server's minimum ping "
+          "interval, or the server closes the connection");
+ABSL_FLAG(double, call_timeout_s, 10, "deadline of each unary call, s");
+ABSL_FLAG(std::string, session, "", "session id (from `hotfire sessions list` or replay's output)");
+
+namespace hotfire::cli {
+
+absl::StatusOr<client::ConnectionOptions> ConnectionOptionsFromFlags() {
+  client::ConnectionOptions options;
+  options.target = absl::GetFlag(FLAGS_server);
+  if (options.target.empty()) return absl::InvalidArgumentError("--server: must not be empty");
+  options.token = absl::GetFlag(FLAGS_token);
+  const std::string token_file = absl::GetFlag(FLAGS_token_file);
+  if (options.token.empty() && !token_file.empty()) {
+    absl::StatusOr<std::string> text = formats::ReadTextFile(token_file);
+    if (!text.ok()) return absl::Status(text.status().code(), absl::StrCat("--token_file: ", text.status().message()));
+    options.token = std::string(absl::StripAsciiWhitespace(*text));
+    if (options.token.empty()) return absl::InvalidArgumentError(absl::StrCat("--token_file: ", token_file, " is empty"));
+  }
+  if (options.token.empty()) {
+    if (const char* env = std::getenv("HOTFIRE_TOKEN"); env != nullptr) options.token = std::string(absl::StripAsciiWhitespace(env));
+  }
+  options.tls_ca_file = absl::GetFlag(FLAGS_tls_ca);
+  options.tls_cert_file = absl::GetFlag(FLAGS_tls_cert);
+  options.tls_key_file = absl::GetFlag(FLAGS_tls_key);
+  options.tls_server_name = absl::GetFlag(FLAGS_tls_server_name);
+  const double keepalive = absl::GetFlag(FLAGS_keepalive_s);
+  if (!std::isfinite(keepalive) || keepalive <= 0) {
+    return absl::InvalidArgumentError(absl::StrCat("--keepalive_s: must be > 0, got ", keepalive));
+  }
+  options.keepalive_time = absl::Seconds(keepalive);
+  const double timeout = absl::GetFlag(FLAGS_call_timeout_s);
+  if (!std::isfinite(timeout) || timeout <= 0) {
+    return absl::InvalidArgumentError(absl::StrCat("--call_timeout_s: must be > 0, got ", timeout));
+  }
+  options.call_timeout = absl::Seconds(timeout);
+  return options;
+}
+
+int ExitCodeFor(const absl::Status& status) {
+  switch (status.code()) {
+    case absl::StatusCode::kOk:
+      return kExitOk;
+    case absl::StatusCode::kAborted:
+      return kExitTakenOver;
+    case absl::StatusCode::kUnavailable:
+    case absl::StatusCode::kDeadlineExceeded:
+      return kExitUnreachable;
+    default:
+      return kExitError;
+  }
+}
+
+std::string DescribeError(const absl::Status& status, const std::string& what) {
+  std::string line = absl::StrCat(what, ": ", absl::StatusCodeToString(status.code()), ": ", status.message());
+  switch (status.code()) {
+    case absl::StatusCode::kUnavailable:
+      absl::StrAppend(&line, " (is hotfired running at ", absl::GetFlag(FLAGS_server), "? --server)");
+      break;
+    case absl::StatusCode::kUnauthenticated:
+      absl::StrAppend(&line, " (check the token: --token_file, --token or HOTFIRE_TOKEN; over plaintext the "
+                             "server accepts tokens from loopback only: --tls_ca)");
+      break;
+    case absl::StatusCode::kPermissionDenied:
+      absl::StrAppend(&line, " (the token's role does not allow this call)");
+      break;
+    default:
+      break;
+  }
+  return line;
+}
+
+}  // namespace hotfire::cli

@@ -1,0 +1,432 @@
+// hotfire replay: streams a CSV recording to hotfired as a bench would, in real time (--speed 1),
+// N times faster, or as fast as the server takes it (--speed 0).
+//
+// Creates (or finds again: idempotent on --run_id) the run's session with the JSON
+// configuration, streams the recording in batches through a SampleStreamer (which reconnects
+// and resumes by itself), prints alarm episodes as they arrive, closes the session (--close)
+// and prints its summary. With --out_dir it writes outputs.csv and episodes.csv through the same
+// writers as `hotfire detect`, so the files are byte for byte detect's on the same recording and
+// configuration. Nothing partial is written when the run fails.
+#include <unistd.h>
+
+#include <atomic>
+#include <cstdio>
+#include <filesystem>
+#include <optional>
+#include <span>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "absl/flags/flag.h"
+#include "absl/status/status.h"
+#include "absl/status/statusor.h"
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
+#include "absl/synchronization/mutex.h"
+#include "absl/time/clock.h"
+#include "cli_flags.h"
+#include "client_flags.h"
+#include "commands.h"
+#include "hotfire/client/episodes_from_events.h"
+#include "hotfire/client/recording_batcher.h"
+#include "hotfire/client/replay_pacer.h"
+#include "hotfire/client/sample_streamer.h"
+#include "hotfire/client/session_client.h"
+#include "hotfire/formats/episodes_csv.h"
+#include "hotfire/formats/outputs_csv.h"
+#include "hotfire/formats/outputs_proto.h"
+#include "hotfire/formats/recording_csv.h"
+#include "hotfire/formats/run_config_json.h"
+#include "hotfire/formats/run_config_proto.h"
+#include "session_printing.h"
+
+ABSL_FLAG(std::string, run_id, "",
+          "the run's id, the session's idempotency key (default: the configuration's run_id, else the recording's "
+          "file name without extension)");
+ABSL_FLAG(double, speed, 1.0,
+          "1: real time from the recording's timestamps; N: N times faster; 0: as fast as the server takes it");
+ABSL_FLAG(int64_t, batch_samples, 50, "samples per batch");
+ABSL_FLAG(std::string, mode, "every_sample",
+          "what the server sends back: every_sample (every sample's outputs: needed for outputs.csv) or changes "
+          "(flag changes, events and acknowledgements only)");
+ABSL_FLAG(std::string, progress, "auto", "progress bar on stderr: auto (when stderr is a terminal), always, never");
+ABSL_FLAG(bool, close, true, "close the session at the end (its open episodes end) and print the run's summary");
+ABSL_FLAG(std::string, bench, "", "RunRecord.bench, e.g. mascotte");
+ABSL_FLAG(std::string, operator_name, "", "RunRecord.operator: who runs the test");
+ABSL_FLAG(int64_t, max_unacked_samples, 20'000, "samples sent and not yet acknowledged before replay waits");
+ABSL_FLAG(double, give_up_s, 300, "stop reconnecting after the stream has been down this long, s");
+
+namespace hotfire::cli {
+namespace {
+
+constexpr char kCommand[] = "hotfire replay";
+
+// Progress bar and event lines share the terminal: an event line first wipes the bar.
+class Terminal {
+ public:
+  explicit Terminal(bool progress) : progress_(progress) {}
+
+  void Line(std::FILE* out, const std::string& text) {
+    absl::MutexLock lock(&mu_);
+    if (bar_shown_) std::fputs("\r\033[K", stderr);
+    std::fprintf(out, "%s\n", text.c_str());
+    std::fflush(out);
+    if (bar_shown_) DrawLocked();
+  }
+
+  void Progress(int64_t sent, int64_t acked, int64_t total, double elapsed_s) {
+    if (!progress_) return;
+    absl::MutexLock lock(&mu_);
+    const absl::Time now = absl::Now();
+    if (bar_shown_ && now - last_draw_ < absl::Milliseconds(100) && sent < total) return;
+    last_draw_ = now;
+    sent_ = sent;
+    acked_ = acked;
+    total_ = total;
+    elapsed_s_ = elapsed_s;
+    DrawLocked();
+    bar_shown_ = true;
+  }
+
+  void EndProgress() {
+    absl::MutexLock lock(&mu_);
+    if (bar_shown_) std::fputs("\n", stderr);
+    bar_shown_ = false;
+  }
+
+ private:
+  void DrawLocked() ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) {
+    constexpr int kWidth = 30;
+    const double fraction = total_ > 0 ? static_cast<double>(acked_) / static_cast<double>(total_) : 1.0;
+    const int filled = static_cast<int>(fraction * kWidth);
+    std::string bar(filled, '#');
+    bar.resize(kWidth, '.');
+    std::fprintf(stderr, "\r[%s] %3d%%  %lld/%lld samples acknowledged, %lld sent  %.1f s", bar.c_str(),
+                 static_cast<int>(100 * fraction), static_cast<long long>(acked_), static_cast<long long>(total_),
+                 static_cast<long long>(sent_), elapsed_s_);
+    std::fflush(stderr);
+  }
+
+  const bool progress_;
+  absl::Mutex mu_;
+  bool bar_shown_ ABSL_GUARDED_BY(mu_) = false;
+  absl::Time last_draw_ ABSL_GUARDED_BY(mu_) = absl::InfinitePast();
+  int64_t sent_ ABSL_GUARDED_BY(mu_) = 0;
+  int64_t acked_ ABSL_GUARDED_BY(mu_) = 0;
+  int64_t total_ ABSL_GUARDED_BY(mu_) = 0;
+  double elapsed_s_ ABSL_GUARDED_BY(mu_) = 0;
+};
+
+// What the stream delivers, for replay: outputs into the CSV writer, events printed and kept.
+class ReplayHandler final : public client::StreamHandler {
+ public:
+  ReplayHandler(int detectors, formats::OutputsCsvWriter* writer, int64_t t0_ns, Terminal* terminal)
+      : detectors_(detectors), writer_(writer), t0_ns_(t0_ns), terminal_(terminal) {}
+
+  void OnAttached(const v1::Attached& attached) override {
+    if (attached_once_) {
+      terminal_->Line(stderr, absl::StrCat("replay: stream resumed at sequence ", attached.next_sequence(),
+                                           "; the server re-sends outputs from ", attached.replayed_outputs_from(),
+                                           " and ", attached.replayed_events(), " events"));
+    }
+    attached_once_ = true;
+  }
+
+  void OnOutputs(const v1::Outputs& outputs) override {
+    if (writer_ == nullptr || !error_.ok()) return;
+    absl::StatusOr<std::vector<DetectorOutput>> rows = formats::OutputsFromProto(outputs, detectors_);
+    if (!rows.ok()) {
+      error_ = absl::InternalError(absl::StrCat("outputs from sequence ", outputs.first_sequence(), ": ",
+                                                rows.status().message()));
+      return;
+    }
+    const std::span<const DetectorOutput> all(*rows);
+    for (int i = 0; i < outputs.t_ns_size(); ++i) {
+      writer_->Append(outputs.t_ns(i), all.subspan(static_cast<size_t>(i) * detectors_, detectors_));
+    }
+    rows_ += outputs.t_ns_size();
+  }
+
+  void OnEvent(const v1::AlarmEvent& event) override {
+    events_.push_back(event);
+    if (event.kind() != v1::AlarmEvent::KIND_ACKNOWLEDGED) terminal_->Line(stdout, EventLine(event, t0_ns_));
+  }
+
+  void OnAcknowledgement(const v1::Acknowledgement& ack) override { processed_through_ = ack.processed_through(); }
+
+  void OnRejected(const v1::BatchRejected& r) override {
+    terminal_->Line(stderr, absl::StrCat("replay: the server rejected the batch at sequence ", r.first_sequence(), " (",
+                                         r.samples(), " samples, ", v1::BatchRejected::Reason_Name(r.reason()),
+                                         "): ", r.message(), r.consumed() ? "; its samples are lost" : ""));
+  }
+
+  void OnNotice(const v1::Notice& notice) override {
+    terminal_->Line(stderr, absl::StrCat("replay: server notice ", v1::Notice::Kind_Name(notice.kind()), ": ",
+                                         notice.message()));
+  }
+
+  void OnDisconnected(const absl::Status& why, absl::Duration retry_in) override {
+    terminal_->Line(stderr, absl::StrCat("replay: the stream broke (", absl::StatusCodeToString(why.code()), ": ",
+                                         why.message(), "); reconnecting in ", absl::FormatDuration(retry_in)));
+  }
+
+  const std::vector<v1::AlarmEvent>& events() const { return events_; }
+  const absl::Status& error() const { return error_; }
+  int64_t rows() const { return rows_; }
+  int64_t processed_through() const { return processed_through_.load(); }
+
+ private:
+  const int detectors_;
+  formats::OutputsCsvWriter* const writer_;
+  const int64_t t0_ns_;
+  Terminal* const terminal_;
+  bool attached_once_ = false;
+  std::vector<v1::AlarmEvent> events_;
+  absl::Status error_;
+  int64_t rows_ = 0;
+  std::atomic<int64_t> processed_through_{-1};
+};
+
+struct ReplayFlags {
+  std::string recording;
+  std::string config;
+  std::string out_dir;
+  std::string run_id;
+  double speed = 1;
+  int64_t batch_samples = 50;
+  v1::OutputMode mode = v1::OUTPUT_MODE_EVERY_SAMPLE;
+  bool progress = false;
+  bool close = true;
+  bool quiet = false;
+};
+
+// Usage errors: a message and exit code 2.
+absl::StatusOr<ReplayFlags> ReadFlags() {
+  ReplayFlags f;
+  f.recording = absl::GetFlag(FLAGS_recording);
+  f.config = absl::GetFlag(FLAGS_config);
+  if (f.recording.empty() || f.config.empty()) return absl::InvalidArgumentError("--recording and --config are required");
+  f.out_dir = absl::GetFlag(FLAGS_out_dir);
+  f.run_id = absl::GetFlag(FLAGS_run_id);
+  f.speed = absl::GetFlag(FLAGS_speed);
+  if (!(f.speed >= 0) || f.speed > 1e9) {
+    return absl::InvalidArgumentError(absl::StrCat("--speed: must be >= 0 (0: as fast as possible), got ", f.speed));
+  }
+  f.batch_samples = absl::GetFlag(FLAGS_batch_samples);
+  if (f.batch_samples < 1) return absl::InvalidArgumentError(absl::StrCat("--batch_samples: must be >= 1, got ", f.batch_samples));
+  const std::string mode = absl::GetFlag(FLAGS_mode);
+  if (mode == "every_sample") {
+    f.mode = v1::OUTPUT_MODE_EVERY_SAMPLE;
+  } else if (mode == "changes") {
+    f.mode = v1::OUTPUT_MODE_CHANGES;
+  } else {
+    return absl::InvalidArgumentError(absl::StrCat("--mode: every_sample or changes, got '", mode, "'"));
+  }
+  f.quiet = absl::GetFlag(FLAGS_quiet);
+  const std::string progress = absl::GetFlag(FLAGS_progress);
+  if (progress == "auto") {
+    f.progress = !f.quiet && ::isatty(STDERR_FILENO) == 1;
+  } else if (progress == "always") {
+    f.progress = true;
+  } else if (progress == "never") {
+    f.progress = false;
+  } else {
+    return absl::InvalidArgumentError(absl::StrCat("--progress: auto, always or never, got '", progress, "'"));
+  }
+  f.close = absl::GetFlag(FLAGS_close);
+  if (absl::GetFlag(FLAGS_max_unacked_samples) < 1) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("--max_unacked_samples: must be >= 1, got ", absl::GetFlag(FLAGS_max_unacked_samples)));
+  }
+  if (!(absl::GetFlag(FLAGS_give_up_s) >= 0)) {
+    return absl::InvalidArgumentError(absl::StrCat("--give_up_s: must be >= 0, got ", absl::GetFlag(FLAGS_give_up_s)));
+  }
+  return f;
+}
+
+int Fail(const std::string& message, int code = kExitError) {
+  std::fprintf(stderr, "%s: %s\n", kCommand, message.c_str());
+  return code;
+}
+
+int FailStatus(const absl::Status& status, const std::string& what) {
+  return Fail(DescribeError(status, what), ExitCodeFor(status));
+}
+
+}  // namespace
+
+int ReplayCommand(const std::vector<std::string>& args) {
+  if (!args.empty()) return Fail(absl::StrCat("unexpected argument '", args[0], "'"), kExitUsage);
+  absl::StatusOr<ReplayFlags> flags = ReadFlags();
+  if (!flags.ok()) return Fail(std::string(flags.status().message()), kExitUsage);
+  absl::StatusOr<client::ConnectionOptions> connection = ConnectionOptionsFromFlags();
+  if (!connection.ok()) {
+    return Fail(std::string(connection.status().message()),
+                connection.status().code() == absl::StatusCode::kInvalidArgument ? kExitUsage : kExitError);
+  }
+
+  // Everything local first: a bad file is reported before anything is created on the server.
+  absl::StatusOr<RunConfig> config = formats::ReadRunConfigJson(flags->config);
+  if (!config.ok()) return Fail(std::string(config.status().message()));
+  if (!flags->quiet) std::fprintf(stderr, "reading %s\n", flags->recording.c_str());
+  absl::StatusOr<Recording> recording = formats::ReadRecordingCsv(flags->recording);
+  if (!recording.ok()) return Fail(std::string(recording.status().message()));
+  if (recording->size() == 0) return Fail(absl::StrCat(flags->recording, ": no samples"));
+  absl::StatusOr<client::RecordingBatcher> batcher =
+      client::RecordingBatcher::Create(*recording, *config, flags->batch_samples);
+  if (!batcher.ok()) return Fail(absl::StrCat(flags->recording, ": ", batcher.status().message()));
+  std::string run_id = flags->run_id;
+  if (run_id.empty()) run_id = config->run_id;
+  if (run_id.empty()) run_id = std::filesystem::path(flags->recording).stem().string();
+  if (!flags->out_dir.empty()) {
+    std::error_code error;
+    std::filesystem::create_directories(flags->out_dir, error);
+    if (error) return Fail(absl::StrCat("cannot create --out_dir '", flags->out_dir, "': ", error.message()));
+  }
+
+  absl::StatusOr<client::SessionClient> sessions = client::SessionClient::Connect(*connection);
+  if (!sessions.ok()) return Fail(std::string(sessions.status().message()), kExitUsage);
+  absl::StatusOr<v1::ServerInfo> info = sessions->GetServerInfo();
+  if (!info.ok()) return FailStatus(info.status(), absl::StrCat("GetServerInfo on ", connection->target));
+  const int32_t max_batch = info->limits().max_batch_samples();
+  if (max_batch > 0 && flags->batch_samples > max_batch) {
+    return Fail(absl::StrCat("--batch_samples: ", flags->batch_samples, " exceeds the server's limit of ", max_batch),
+                kExitUsage);
+  }
+
+  v1::CreateSessionRequest create;
+  create.set_run_id(run_id);
+  *create.mutable_config() = formats::RunConfigToProto(*config);
+  create.mutable_config()->set_run_id(run_id);
+  create.mutable_record()->set_t0_ns(recording->time_ns[0]);
+  create.mutable_record()->set_bench(absl::GetFlag(FLAGS_bench));
+  create.mutable_record()->set_operator_(absl::GetFlag(FLAGS_operator_name));
+  create.mutable_record()->set_description(absl::StrCat("replay of ", std::filesystem::path(flags->recording).filename().string()));
+  absl::StatusOr<v1::CreateSessionResponse> created = sessions->CreateSession(create);
+  if (!created.ok()) return FailStatus(created.status(), absl::StrCat("CreateSession for run '", run_id, "'"));
+  const v1::Session& session = created->session();
+  if (session.state() != v1::SESSION_STATE_OPEN) {
+    return Fail(absl::StrCat("run '", run_id, "' already has session ", session.session_id(), ", which is ",
+                             SessionStateName(session.state()), "; replay with another --run_id"));
+  }
+  if (session.next_sequence() > 0) {
+    return Fail(absl::StrCat("run '", run_id, "' already has session ", session.session_id(), " with ",
+                             session.next_sequence(),
+                             " samples streamed (a replay before this one); replay with another --run_id, or close it "
+                             "with `hotfire sessions close --session ",
+                             session.session_id(), "`"));
+  }
+  if (!flags->quiet) {
+    std::fprintf(stderr, "session %s for run %s %s on %s (%s)\n", session.session_id().c_str(), run_id.c_str(),
+                 created->created() ? "created" : "found again", connection->target.c_str(), info->version().c_str());
+  }
+
+  // outputs.csv needs every sample's outputs; its columns are the server's detectors.
+  std::optional<formats::OutputsCsvWriter> writer;
+  const std::string outputs_path = flags->out_dir.empty() ? "" : flags->out_dir + "/outputs.csv";
+  const std::string episodes_path = flags->out_dir.empty() ? "" : flags->out_dir + "/episodes.csv";
+  if (!flags->out_dir.empty() && flags->mode == v1::OUTPUT_MODE_EVERY_SAMPLE) {
+    formats::OutputColumnsSpec spec;
+    for (const v1::DetectorInfo& d : session.detectors()) {
+      spec.detector_names.push_back(d.name());
+      spec.flag_names.emplace_back(d.s1_flag(), d.s2_flag());
+    }
+    absl::StatusOr<formats::OutputsCsvWriter> opened = formats::OutputsCsvWriter::Open(outputs_path, spec);
+    if (!opened.ok()) return Fail(std::string(opened.status().message()));
+    writer.emplace(*std::move(opened));
+  } else if (!flags->out_dir.empty() && !flags->quiet) {
+    std::fprintf(stderr, "--mode changes: no per-sample outputs come back, so only %s is written\n",
+                 episodes_path.c_str());
+  }
+
+  Terminal terminal(flags->progress);
+  ReplayHandler handler(session.detectors_size(), writer ? &*writer : nullptr, session.record().t0_ns(), &terminal);
+  client::StreamerOptions options;
+  options.mode = flags->mode;
+  options.client = "hotfire-replay/0.1";
+  options.max_unacked_samples = absl::GetFlag(FLAGS_max_unacked_samples);
+  options.max_batch_samples = max_batch;
+  options.backoff.give_up_after = absl::Seconds(absl::GetFlag(FLAGS_give_up_s));
+  absl::StatusOr<std::unique_ptr<client::SampleStreamer>> streamer =
+      client::SampleStreamer::Start(sessions->channel(), *connection, session.session_id(), &handler, options);
+  if (!streamer.ok()) return FailStatus(streamer.status(), "StreamSamples");
+
+  client::SystemClock clock;
+  absl::StatusOr<client::ReplayPacer> pacer = client::ReplayPacer::Create(flags->speed, recording->time_ns[0], &clock);
+  if (!pacer.ok()) return Fail(std::string(pacer.status().message()), kExitUsage);
+  const absl::Time start = absl::Now();
+  const int64_t total = recording->size();
+  absl::Status stream_status;
+  int64_t sent = 0;
+  for (int64_t b = 0; b < batcher->batch_count(); ++b) {
+    pacer->WaitFor(batcher->last_time_ns(b));
+    absl::StatusOr<int64_t> sequence = (*streamer)->Send(batcher->Batch(b));
+    if (!sequence.ok()) {
+      stream_status = sequence.status();
+      break;
+    }
+    sent += batcher->size(b);
+    terminal.Progress(sent, handler.processed_through() + 1, total, absl::ToDoubleSeconds(absl::Now() - start));
+  }
+  if (stream_status.ok()) stream_status = (*streamer)->Finish();
+  (*streamer)->Stop();
+  const client::StreamerStats stats = (*streamer)->stats();
+  terminal.Progress(sent, stats.processed_through + 1, total, absl::ToDoubleSeconds(absl::Now() - start));
+  terminal.EndProgress();
+  if (!stream_status.ok()) {
+    return FailStatus(stream_status, absl::StrCat("streaming run '", run_id, "' (", stats.processed_through + 1, " of ",
+                                                  total, " samples acknowledged; nothing written)"));
+  }
+  if (!handler.error().ok()) return Fail(std::string(handler.error().message()));
+
+  // The run's events: all of them from the summary when closing (closing ends open episodes),
+  // else those the stream delivered.
+  std::vector<v1::AlarmEvent> events = handler.events();
+  std::optional<v1::RunSummary> summary;
+  if (flags->close) {
+    absl::StatusOr<v1::RunSummary> closed = sessions->CloseSession(session.session_id(), "replay finished");
+    if (!closed.ok()) return FailStatus(closed.status(), absl::StrCat("CloseSession ", session.session_id()));
+    const uint64_t seen = events.empty() ? 0 : events.back().id();
+    for (const v1::AlarmEvent& e : closed->alarms()) {
+      if (e.id() > seen && e.kind() != v1::AlarmEvent::KIND_ACKNOWLEDGED) {
+        terminal.Line(stdout, EventLine(e, session.record().t0_ns()));
+      }
+    }
+    events.assign(closed->alarms().begin(), closed->alarms().end());
+    summary = *std::move(closed);
+  }
+
+  if (writer) {
+    if (absl::Status s = writer->Commit(); !s.ok()) return Fail(std::string(s.message()));
+  }
+  const std::vector<formats::AlarmEpisode> episodes = client::EpisodesFromEvents(events);
+  if (!episodes_path.empty()) {
+    if (absl::Status s = formats::WriteEpisodesCsv(episodes, episodes_path); !s.ok()) {
+      if (writer) std::remove(outputs_path.c_str());  // the two files go together
+      return Fail(std::string(s.message()));
+    }
+  }
+
+  if (summary) {
+    PrintSummary(stdout, *summary);
+  } else {
+    std::printf("session %s (run %s) left open (--close=false): %lld samples acknowledged\n",
+                session.session_id().c_str(), run_id.c_str(), static_cast<long long>(stats.processed_through + 1));
+  }
+  std::printf("stream: %lld attaches, %lld reconnects, %lld batches written (%lld re-sent), %lld samples rejected\n",
+              static_cast<long long>(stats.attaches), static_cast<long long>(stats.reconnects),
+              static_cast<long long>(stats.batches_written), static_cast<long long>(stats.batches_resent),
+              static_cast<long long>(stats.samples_rejected));
+  if (writer) {
+    std::printf("wrote %s and %s (%zu episodes)\n", outputs_path.c_str(), episodes_path.c_str(), episodes.size());
+  } else if (!episodes_path.empty()) {
+    std::printf("wrote %s (%zu episodes)\n", episodes_path.c_str(), episodes.size());
+  }
+  if (!flags->close && !episodes_path.empty()) {
+    std::printf("(episodes still open at the end are not in %s until the session is closed)\n", episodes_path.c_str());
+  }
+  return kExitOk;
+}
+
+}  // namespace hotfire::cli

@@ -1,0 +1,83 @@
+// hotfire sessions list|get|close: the caller's tenant's sessions on hotfired.
+//   list   a table of the sessions, newest first (--include_closed: the kept summaries too)
+//   get    one session (--session or the first argument) as a readable block, or --format json
+//   close  closes a session (--reason) and prints the run's summary
+#include <cstdio>
+#include <string>
+#include <vector>
+
+#include "absl/flags/flag.h"
+#include "absl/strings/str_cat.h"
+#include "client_flags.h"
+#include "commands.h"
+#include "hotfire/client/session_client.h"
+#include "session_printing.h"
+
+ABSL_FLAG(bool, include_closed, false, "sessions list: also the closed and expired sessions still kept");
+ABSL_FLAG(std::string, format, "text", "sessions get: text (a readable block) or json (the Session message)");
+ABSL_FLAG(std::string, reason, "closed with hotfire sessions close", "sessions close: the reason recorded");
+
+namespace hotfire::cli {
+namespace {
+
+constexpr char kUsage[] = "usage: hotfire sessions list|get|close [--session ID] [--flags]";
+
+int Fail(const std::string& message, int code) {
+  std::fprintf(stderr, "hotfire sessions: %s\n", message.c_str());
+  return code;
+}
+
+}  // namespace
+
+int SessionsCommand(const std::vector<std::string>& args) {
+  if (args.empty()) return Fail(std::string("a subcommand is required\n") + kUsage, kExitUsage);
+  const std::string& verb = args[0];
+  if (verb != "list" && verb != "get" && verb != "close") {
+    return Fail(absl::StrCat("unknown subcommand '", verb, "'\n", kUsage), kExitUsage);
+  }
+  std::string session_id = absl::GetFlag(FLAGS_session);
+  if (args.size() >= 2 && session_id.empty() && verb != "list") session_id = args[1];
+  if (args.size() > (verb == "list" ? 1u : 2u)) return Fail(absl::StrCat("unexpected argument '", args.back(), "'"), kExitUsage);
+  if (verb != "list" && session_id.empty()) return Fail(absl::StrCat(verb, ": --session is required"), kExitUsage);
+  const std::string format = absl::GetFlag(FLAGS_format);
+  if (format != "text" && format != "json") return Fail(absl::StrCat("--format: text or json, got '", format, "'"), kExitUsage);
+
+  absl::StatusOr<client::ConnectionOptions> connection = ConnectionOptionsFromFlags();
+  if (!connection.ok()) {
+    return Fail(std::string(connection.status().message()),
+                connection.status().code() == absl::StatusCode::kInvalidArgument ? kExitUsage : kExitError);
+  }
+  absl::StatusOr<client::SessionClient> client = client::SessionClient::Connect(*connection);
+  if (!client.ok()) return Fail(std::string(client.status().message()), kExitUsage);
+
+  if (verb == "list") {
+    absl::StatusOr<std::vector<v1::Session>> sessions = client->ListAll(absl::GetFlag(FLAGS_include_closed));
+    if (!sessions.ok()) return Fail(DescribeError(sessions.status(), "ListSessions"), ExitCodeFor(sessions.status()));
+    PrintSessionTable(stdout, *sessions);
+    return kExitOk;
+  }
+  if (verb == "get") {
+    absl::StatusOr<v1::Session> session = client->GetSession(session_id);
+    if (!session.ok()) {
+      return Fail(DescribeError(session.status(), absl::StrCat("GetSession ", session_id)), ExitCodeFor(session.status()));
+    }
+    if (format == "json") {
+      std::fputs(SessionJson(*session).c_str(), stdout);
+      std::fputs("\n", stdout);
+    } else {
+      PrintSessionBlock(stdout, *session);
+    }
+    return kExitOk;
+  }
+  absl::StatusOr<v1::RunSummary> summary = client->CloseSession(session_id, absl::GetFlag(FLAGS_reason));
+  if (!summary.ok()) {
+    return Fail(DescribeError(summary.status(), absl::StrCat("CloseSession ", session_id)), ExitCodeFor(summary.status()));
+  }
+  PrintSummary(stdout, *summary);
+  for (const v1::AlarmEvent& e : summary->alarms()) {
+    std::printf("%s\n", EventLine(e, summary->session().record().t0_ns()).c_str());
+  }
+  return kExitOk;
+}
+
+}  // namespace hotfire::cli
