@@ -1,0 +1,403 @@
+// End-to-end tests of `hotfire replay` and `hotfire sessions`: a real hotfired process on a
+// loopback port (the example tenants of deploy/), the real `hotfire` program, the reference run.
+// The replay's outputs.csv and episodes.csv must be `hotfire detect`'s byte for byte, at any
+// batch size, and still after the connection is cut mid-run (a TCP proxy in this process that
+// closes its connections after given byte counts).
+#include <arpa/inet.h>
+#include <fcntl.h>
+#include <netinet/in.h>
+#include <poll.h>
+#include <signal.h>
+#include <sys/socket.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <chrono>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <memory>
+#include <mutex>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+namespace {
+
+namespace fs = std::filesystem;
+using ::testing::HasSubstr;
+
+const std::string kCli = HOTFIRE_CLI_PATH;
+const std::string kSource = HOTFIRE_SOURCE_DIR;
+const std::string kRecording = kSource + "/tests/data/reference_run/recording.csv";
+const std::string kConfig = kSource + "/configs/reference_run.json";
+const std::string kTenants = kSource + "/deploy/tenants.example.json";
+const std::string kTokens = kSource + "/deploy/tenants.example.tokens.txt";
+
+// hotfired is built beside `hotfire` (build/server/hotfired next to build/clients/cli/hotfire).
+std::string HotfiredPath() { return (fs::path(kCli).parent_path().parent_path().parent_path() / "server" / "hotfired").string(); }
+
+std::string ReadFile(const fs::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+// The example tenants' demo writer token ("demo writer <token>" in the tokens file).
+std::string TokenOf(const std::string& tenant, const std::string& role) {
+  std::istringstream lines(ReadFile(kTokens));
+  std::string t, r, token;
+  while (lines >> t >> r >> token) {
+    if (t == tenant && r == role) return token;
+  }
+  return "";
+}
+
+struct Result {
+  int exit_code;
+  std::string out;
+  std::string err;
+};
+
+// hotfired as a child process on a free loopback port.
+class Hotfired {
+ public:
+  explicit Hotfired(const fs::path& dir) {
+    const fs::path port_file = dir / "hotfired.port";
+    log_ = dir / "hotfired.log";
+    pid_ = ::fork();
+    if (pid_ == 0) {
+      const int fd = ::open(log_.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+      ::dup2(fd, 1);
+      ::dup2(fd, 2);
+      const std::string path = HotfiredPath();
+      const std::string port_arg = "--port_file=" + port_file.string();
+      const std::string tenants_arg = "--tenants=" + kTenants;
+      ::execl(path.c_str(), path.c_str(), "--listen=127.0.0.1:0", port_arg.c_str(), tenants_arg.c_str(),
+              "--drain_timeout=1s", static_cast<char*>(nullptr));
+      ::_exit(127);
+    }
+    for (int i = 0; i < 600 && port_ == 0; ++i) {  // up to 60 s (sanitizer builds start slowly)
+      std::this_thread::sleep_for(std::chrono::milliseconds(100));
+      std::ifstream in(port_file);
+      int port = 0;
+      if (in >> port && port > 0) port_ = port;
+      int status;
+      if (::waitpid(pid_, &status, WNOHANG) == pid_) {
+        pid_ = -1;
+        break;
+      }
+    }
+  }
+  ~Hotfired() {
+    if (pid_ > 0) {
+      ::kill(pid_, SIGTERM);
+      int status;
+      for (int i = 0; i < 100; ++i) {
+        if (::waitpid(pid_, &status, WNOHANG) == pid_) return;
+        std::this_thread::sleep_for(std::chrono::milliseconds(50));
+      }
+      ::kill(pid_, SIGKILL);
+      ::waitpid(pid_, &status, 0);
+    }
+  }
+  int port() const { return port_; }
+  std::string log() const { return ReadFile(log_); }
+
+ private:
+  pid_t pid_ = -1;
+  int port_ = 0;
+  fs::path log_;
+};
+
+// A TCP proxy on a loopback port to `upstream_port`. Each connection is cut (both sockets shut
+// down) once the bytes it has carried from the server reach the next of `cut_after_bytes`
+// (counted over all connections), which breaks the gRPC stream mid-run like a pulled cable
+// with a reset would.
+class CuttingProxy {
+ public:
+  CuttingProxy(int upstream_port, std::vector<int64_t> cut_after_bytes)
+      : upstream_port_(upstream_port), cuts_(std::move(cut_after_bytes)) {
+    listen_fd_ = ::socket(AF_INET, SOCK_STREAM, 0);
+    const int one = 1;
+    ::setsockopt(listen_fd_, SOL_SOCKET, SO_REUSEADDR, &one, sizeof one);
+    sockaddr_in addr{};
+    addr.sin_family = AF_INET;
+    addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    addr.sin_port = 0;
+    ::bind(listen_fd_, reinterpret_cast<sockaddr*>(&addr), sizeof addr);
+    ::listen(listen_fd_, 16);
+    socklen_t len = sizeof addr;
+    ::getsockname(listen_fd_, reinterpret_cast<sockaddr*>(&addr), &len);
+    port_ = ntohs(addr.sin_port);
+    accept_thread_ = std::thread([this] { AcceptLoop(); });
+  }
+  ~CuttingProxy() {
+    stop_ = true;
+    ::shutdown(listen_fd_, SHUT_RDWR);
+    ::close(listen_fd_);
+    accept_thread_.join();
+    std::lock_guard<std::mutex> lock(mu_);
+    for (std::thread& t : pumps_) t.join();
+  }
+  int port() const { return port_; }
+  int cuts_done() const { return cuts_done_.load(); }
+
+ private:
+  void AcceptLoop() {
+    while (!stop_) {
+      const int client = ::accept(listen_fd_, nullptr, nullptr);
+      if (client < 0) return;
+      const int server = ::socket(AF_INET, SOCK_STREAM, 0);
+      sockaddr_in addr{};
+      addr.sin_family = AF_INET;
+      addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+      addr.sin_port = htons(static_cast<uint16_t>(upstream_port_));
+      if (::connect(server, reinterpret_cast<sockaddr*>(&addr), sizeof addr) != 0) {
+        ::close(client);
+        ::close(server);
+        continue;
+      }
+      std::lock_guard<std::mutex> lock(mu_);
+      pumps_.emplace_back([this, client, server] { Pump(client, server); });
+    }
+  }
+
+  void Pump(int client, int server) {
+    char buffer[16384];
+    pollfd fds[2] = {{client, POLLIN, 0}, {server, POLLIN, 0}};
+    while (!stop_) {
+      if (::poll(fds, 2, 100) < 0) break;
+      bool done = false;
+      for (int i = 0; i < 2 && !done; ++i) {
+        if ((fds[i].revents & (POLLIN | POLLHUP | POLLERR)) == 0) continue;
+        const ssize_t n = ::read(fds[i].fd, buffer, sizeof buffer);
+        if (n <= 0) {
+          done = true;
+          break;
+        }
+        const int to = i == 0 ? server : client;
+        if (::send(to, buffer, n, MSG_NOSIGNAL) != n) done = true;
+        if (i == 1) {
+          const int64_t total = downstream_bytes_.fetch_add(n) + n;
+          const size_t next = static_cast<size_t>(cuts_done_.load());
+          if (next < cuts_.size() && total >= cuts_[next]) {
+            ++cuts_done_;
+            done = true;  // cut this connection
+          }
+        }
+      }
+      if (done) break;
+    }
+    ::shutdown(client, SHUT_RDWR);
+    ::shutdown(server, SHUT_RDWR);
+    ::close(client);
+    ::close(server);
+  }
+
+  const int upstream_port_;
+  const std::vector<int64_t> cuts_;
+  int listen_fd_ = -1;
+  int port_ = 0;
+  std::atomic<bool> stop_{false};
+  std::atomic<int64_t> downstream_bytes_{0};
+  std::atomic<int> cuts_done_{0};
+  std::thread accept_thread_;
+  std::mutex mu_;
+  std::vector<std::thread> pumps_;
+};
+
+class ReplayTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    suite_dir_ = new fs::path(fs::temp_directory_path() / ("hotfire_replay_" + std::to_string(::getpid())));
+    fs::remove_all(*suite_dir_);
+    fs::create_directories(*suite_dir_);
+    server_ = new Hotfired(*suite_dir_);
+    // The reference: the offline tool on the same recording and configuration.
+    const std::string command = kCli + " detect --quiet --recording " + kRecording + " --config " + kConfig +
+                                " --out_dir " + (*suite_dir_ / "detect").string() + " >/dev/null 2>&1";
+    detect_ok_ = std::system(command.c_str()) == 0;
+  }
+  static void TearDownTestSuite() {
+    delete server_;
+    server_ = nullptr;
+    fs::remove_all(*suite_dir_);
+    delete suite_dir_;
+  }
+
+  void SetUp() override {
+    ASSERT_TRUE(fs::exists(HotfiredPath())) << "hotfired is not built at " << HotfiredPath();
+    ASSERT_GT(server_->port(), 0) << "hotfired did not start:\n" << server_->log();
+    ASSERT_TRUE(detect_ok_);
+    token_ = TokenOf("demo", "writer");
+    ASSERT_FALSE(token_.empty());
+    const std::string name = ::testing::UnitTest::GetInstance()->current_test_info()->name();
+    dir_ = *suite_dir_ / name;
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+  }
+
+  // Runs `hotfire <args>` with the demo writer's token in the environment.
+  Result Run(const std::string& args) const {
+    const fs::path out = dir_ / "stdout.txt", err = dir_ / "stderr.txt";
+    const std::string command = "HOTFIRE_TOKEN=" + token_ + " " + kCli + " " + args + " >" + out.string() + " 2>" +
+                                err.string();
+    const int status = std::system(command.c_str());
+    return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, ReadFile(out), ReadFile(err)};
+  }
+
+  std::string Server(int port) const { return "--server 127.0.0.1:" + std::to_string(port); }
+  std::string ReplayArgs(const std::string& run_id, int port, const std::string& out_dir, int batch) const {
+    return "replay --speed 0 --progress never --recording " + kRecording + " --config " + kConfig + " --run_id " +
+           run_id + " --batch_samples " + std::to_string(batch) + " --out_dir " + out_dir + " " + Server(port);
+  }
+
+  void ExpectSameFilesAsDetect(const fs::path& out) const {
+    const std::string detect_outputs = ReadFile(*suite_dir_ / "detect" / "outputs.csv");
+    const std::string replay_outputs = ReadFile(out / "outputs.csv");
+    EXPECT_GT(detect_outputs.size(), 1'000'000u);
+    EXPECT_EQ(replay_outputs.size(), detect_outputs.size());
+    EXPECT_TRUE(replay_outputs == detect_outputs) << "outputs.csv differs from detect's";
+    EXPECT_EQ(ReadFile(out / "episodes.csv"), ReadFile(*suite_dir_ / "detect" / "episodes.csv"));
+  }
+
+  static fs::path* suite_dir_;
+  static Hotfired* server_;
+  static bool detect_ok_;
+  fs::path dir_;
+  std::string token_;
+};
+
+fs::path* ReplayTest::suite_dir_ = nullptr;
+Hotfired* ReplayTest::server_ = nullptr;
+bool ReplayTest::detect_ok_ = false;
+
+class ReplayBatchTest : public ReplayTest, public ::testing::WithParamInterface<int> {};
+
+TEST_P(ReplayBatchTest, OutputsAndEpisodesAreDetectsByteForByte) {
+  const int batch = GetParam();
+  const std::string run_id = "batch_" + std::to_string(batch);
+  const Result r = Run(ReplayArgs(run_id, server_->port(), (dir_ / "out").string(), batch));
+  ASSERT_EQ(r.exit_code, 0) << r.err << "\nserver log:\n" << server_->log();
+  ExpectSameFilesAsDetect(dir_ / "out");
+  EXPECT_THAT(r.out, HasSubstr("samples: 60000 processed"));
+  EXPECT_THAT(r.out, HasSubstr("0 rejected"));
+  EXPECT_THAT(r.out, HasSubstr("closed"));
+  EXPECT_THAT(r.out, HasSubstr("1 attaches, 0 reconnects"));
+  EXPECT_EQ(r.err.find(token_), std::string::npos) << "the token must never be printed";
+  EXPECT_EQ(r.out.find(token_), std::string::npos);
+}
+
+INSTANTIATE_TEST_SUITE_P(BatchSizes, ReplayBatchTest, ::testing::Values(7, 50, 1000, 10'000));
+
+// The connection is cut after these many bytes from the server: mid-run, several times.
+class ReplayResumeTest : public ReplayTest, public ::testing::WithParamInterface<std::vector<int64_t>> {};
+
+TEST_P(ReplayResumeTest, FilesAreStillDetectsAfterTheConnectionIsCutMidRun) {
+  const std::vector<int64_t> cuts = GetParam();
+  CuttingProxy proxy(server_->port(), cuts);
+  const std::string run_id = "resume_" + std::to_string(cuts.front());
+  const Result r = Run(ReplayArgs(run_id, proxy.port(), (dir_ / "out").string(), 50));
+  ASSERT_EQ(r.exit_code, 0) << r.err << "\nserver log:\n" << server_->log();
+  EXPECT_EQ(proxy.cuts_done(), static_cast<int>(cuts.size())) << "the proxy did not cut as often as asked";
+  EXPECT_THAT(r.err, HasSubstr("reconnecting"));
+  EXPECT_THAT(r.err, HasSubstr("stream resumed"));
+  ExpectSameFilesAsDetect(dir_ / "out");
+  EXPECT_THAT(r.out, HasSubstr("samples: 60000 processed"));
+}
+
+INSTANTIATE_TEST_SUITE_P(Cuts, ReplayResumeTest,
+                         ::testing::Values(std::vector<int64_t>{200'000}, std::vector<int64_t>{1'000'000, 3'000'000},
+                                           std::vector<int64_t>{500'000, 2'500'000, 6'000'000}));
+
+TEST_F(ReplayTest, ReplayingARunAlreadyStreamedIsRefusedWithTheSessionNamed) {
+  Result first = Run(ReplayArgs("twice", server_->port(), (dir_ / "a").string(), 1000) + " --close=false");
+  ASSERT_EQ(first.exit_code, 0) << first.err;
+  EXPECT_THAT(first.out, HasSubstr("left open"));
+  const Result second = Run(ReplayArgs("twice", server_->port(), (dir_ / "b").string(), 1000));
+  EXPECT_EQ(second.exit_code, 1);
+  EXPECT_THAT(second.err, HasSubstr("already has session"));
+  EXPECT_THAT(second.err, HasSubstr("60000 samples streamed"));
+  EXPECT_FALSE(fs::exists(dir_ / "b" / "outputs.csv"));
+}
+
+TEST_F(ReplayTest, SessionsListGetAndCloseShowTheRun) {
+  ASSERT_EQ(Run(ReplayArgs("listed", server_->port(), (dir_ / "out").string(), 1000) + " --close=false").exit_code, 0);
+  const Result list = Run("sessions list " + Server(server_->port()));
+  ASSERT_EQ(list.exit_code, 0) << list.err;
+  EXPECT_THAT(list.out, HasSubstr("listed"));
+  // The session id is the first column of the row of run "listed".
+  std::istringstream rows(list.out);
+  std::string line, session_id;
+  while (std::getline(rows, line)) {
+    std::istringstream fields(line);
+    std::string id, run;
+    fields >> id >> run;
+    if (run == "listed") session_id = id;
+  }
+  ASSERT_FALSE(session_id.empty()) << list.out;
+  const Result get = Run("sessions get --session " + session_id + " " + Server(server_->port()));
+  ASSERT_EQ(get.exit_code, 0) << get.err;
+  EXPECT_THAT(get.out, HasSubstr("60000 processed"));
+  EXPECT_THAT(get.out, HasSubstr("state       open"));
+  const Result json = Run("sessions get --format json " + session_id + " " + Server(server_->port()));
+  ASSERT_EQ(json.exit_code, 0) << json.err;
+  EXPECT_THAT(json.out, HasSubstr("\"run_id\": \"listed\""));
+  const Result close = Run("sessions close --session " + session_id + " " + Server(server_->port()));
+  ASSERT_EQ(close.exit_code, 0) << close.err;
+  EXPECT_THAT(close.out, HasSubstr("closed"));
+  EXPECT_THAT(close.out, HasSubstr("samples: 60000 processed"));
+  const Result missing = Run("sessions get --session no-such-session " + Server(server_->port()));
+  EXPECT_EQ(missing.exit_code, 1);
+  EXPECT_THAT(missing.err, HasSubstr("NOT_FOUND"));
+}
+
+TEST_F(ReplayTest, AWrongTokenIsUnauthenticatedAndSaysWhatToCheck) {
+  const fs::path out = dir_ / "stdout.txt", err = dir_ / "stderr.txt";
+  const std::string command = "HOTFIRE_TOKEN=not-a-token " + kCli + " sessions list " + Server(server_->port()) + " >" +
+                              out.string() + " 2>" + err.string();
+  const int status = std::system(command.c_str());
+  ASSERT_TRUE(WIFEXITED(status));
+  EXPECT_EQ(WEXITSTATUS(status), 1);
+  EXPECT_THAT(ReadFile(err), HasSubstr("UNAUTHENTICATED"));
+  EXPECT_THAT(ReadFile(err), HasSubstr("check the token"));
+  EXPECT_EQ(ReadFile(err).find("not-a-token"), std::string::npos) << "the token must never be printed";
+}
+
+TEST_F(ReplayTest, AnUnreachableServerExitsWithFour) {
+  const Result r = Run(ReplayArgs("nowhere", 1, (dir_ / "out").string(), 50) + " --call_timeout_s 2");
+  EXPECT_EQ(r.exit_code, 4) << r.err;
+  EXPECT_THAT(r.err, HasSubstr("UNAVAILABLE"));
+  EXPECT_FALSE(fs::exists(dir_ / "out" / "outputs.csv"));
+}
+
+TEST_F(ReplayTest, BadFlagsAreUsageErrorsNamingTheFlag) {
+  Result r = Run(ReplayArgs("bad", server_->port(), (dir_ / "out").string(), 50) + " --mode sometimes");
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_THAT(r.err, HasSubstr("--mode: every_sample or changes, got 'sometimes'"));
+  r = Run(ReplayArgs("bad", server_->port(), (dir_ / "out").string(), 0));
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_THAT(r.err, HasSubstr("--batch_samples: must be >= 1, got 0"));
+  r = Run(ReplayArgs("bad", server_->port(), (dir_ / "out").string(), 50) + " --speed -2");
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_THAT(r.err, HasSubstr("--speed: must be >= 0"));
+  r = Run(ReplayArgs("bad", server_->port(), (dir_ / "out").string(), 20'000));
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_THAT(r.err, HasSubstr("exceeds the server's limit of 10000"));
+}
+
+TEST_F(ReplayTest, ChangesModeWritesDetectsEpisodesWithoutOutputs) {
+  const Result r = Run(ReplayArgs("changes", server_->port(), (dir_ / "out").string(), 500) + " --mode changes");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_FALSE(fs::exists(dir_ / "out" / "outputs.csv"));
+  EXPECT_EQ(ReadFile(dir_ / "out" / "episodes.csv"), ReadFile(*suite_dir_ / "detect" / "episodes.csv"));
+}
+
+}  // namespace
