@@ -310,7 +310,11 @@ TEST_P(ReplayResumeTest, FilesAreStillDetectsAfterTheConnectionIsCutMidRun) {
   EXPECT_THAT(r.err, HasSubstr("reconnecting"));
   EXPECT_THAT(r.err, HasSubstr("stream resumed"));
   ExpectSameFilesAsDetect(dir_ / "out");
+  // Every sample processed once: none skipped as a duplicate means nothing was sent twice that
+  // the server had processed, and 60000 processed means nothing was lost.
   EXPECT_THAT(r.out, HasSubstr("samples: 60000 processed"));
+  EXPECT_THAT(r.out, HasSubstr("0 duplicates skipped"));
+  EXPECT_THAT(r.out, HasSubstr(std::to_string(cuts.size() + 1) + " attaches")) << r.out;
 }
 
 INSTANTIATE_TEST_SUITE_P(Cuts, ReplayResumeTest,

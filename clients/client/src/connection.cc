@@ -63,7 +63,9 @@ absl::StatusOr<std::shared_ptr<grpc::Channel>> MakeChannel(const ConnectionOptio
   // A stream that sends nothing for a while (a paused replay) must still be pinged.
   args.SetInt(GRPC_ARG_HTTP2_MAX_PINGS_WITHOUT_DATA, 0);
   args.SetInt(GRPC_ARG_INITIAL_RECONNECT_BACKOFF_MS, Milliseconds(options.reconnect_backoff_initial));
-  args.SetInt(GRPC_ARG_MIN_RECONNECT_BACKOFF_MS, Milliseconds(options.reconnect_backoff_initial));
+  // Not GRPC_ARG_MIN_RECONNECT_BACKOFF_MS: gRPC core uses it as the minimum time a connection
+  // attempt is given (default 20 s), and a small value cancels handshakes on a loaded machine
+  // ("tcp handshaker shutdown").
   args.SetInt(GRPC_ARG_MAX_RECONNECT_BACKOFF_MS, Milliseconds(options.reconnect_backoff_max));
   args.SetMaxReceiveMessageSize(options.max_message_bytes);
   // Each streamer reconnects by itself; gRPC's transparent retries would hide nothing useful.
