@@ -226,6 +226,11 @@ void SampleStreamer::Run() {
       terminal_ = absl::CancelledError(absl::StrCat("session ", session_id_, ": the streamer was stopped"));
       break;
     }
+    // A take-over is reported even when nothing was left to send: another client has the run.
+    if (status.code() == absl::StatusCode::kAborted) {
+      terminal_ = Annotate(status, session_id_);
+      break;
+    }
     // Everything acknowledged and Finish asked for: however the stream ended, nothing is lost.
     if (finish_requested_ && AllDone()) {
       terminal_ = absl::OkStatus();
