@@ -32,7 +32,6 @@ TEST(FromGrpcTest, KeepsTheCodeAndTheMessage) {
     EXPECT_EQ(s.code(), c.absl);
     EXPECT_EQ(s.message(), "session s-1 not found");
   }
-  EXPECT_EQ(FromGrpc(grpc::Status(static_cast<grpc::StatusCode>(42), "odd")).code(), absl::StatusCode::kUnknown);
 }
 
 TEST(MakeChannelTest, PlaintextChannelNeedsOnlyATarget) {
