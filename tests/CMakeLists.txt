@@ -14,6 +14,10 @@ function(hotfire_add_tests dir)
       target_compile_definitions(${target} PRIVATE HOTFIRE_CLI_PATH="$<TARGET_FILE:hotfire>")
       add_dependencies(${target} hotfire)
     endif()
+    if(dir STREQUAL "cli" OR dir STREQUAL "client")  # replay and streamer tests start hotfired
+      target_compile_definitions(${target} PRIVATE HOTFIRE_HOTFIRED_PATH="$<TARGET_FILE:hotfired>")
+      add_dependencies(${target} hotfired)
+    endif()
     if(dir STREQUAL "service")  # the process tests run the real hotfired and its health probe
       target_compile_definitions(${target} PRIVATE HOTFIRE_HOTFIRED_PATH="$<TARGET_FILE:hotfired>"
                                  HOTFIRE_HEALTH_PROBE_PATH="$<TARGET_FILE:hotfire-health-probe>")

@@ -39,8 +39,8 @@ const std::string kConfig = kSource + "/configs/reference_run.json";
 const std::string kTenants = kSource + "/deploy/tenants.example.json";
 const std::string kTokens = kSource + "/deploy/tenants.example.tokens.txt";
 
-// hotfired is built beside `hotfire` (build/server/hotfired next to build/clients/cli/hotfire).
-std::string HotfiredPath() { return (fs::path(kCli).parent_path().parent_path().parent_path() / "server" / "hotfired").string(); }
+// The hotfired of this build (CMake passes its path and builds it first).
+std::string HotfiredPath() { return HOTFIRE_HOTFIRED_PATH; }
 
 std::string ReadFile(const fs::path& path) {
   std::ifstream in(path, std::ios::binary);

@@ -38,8 +38,8 @@ std::string ReadFile(const fs::path& path) {
   return s.str();
 }
 
-// build/tests/client_streamer_test -> build/server/hotfired
-fs::path HotfiredPath() { return fs::read_symlink("/proc/self/exe").parent_path().parent_path() / "server" / "hotfired"; }
+// The hotfired of this build (CMake passes its path and builds it first).
+fs::path HotfiredPath() { return HOTFIRE_HOTFIRED_PATH; }
 
 std::string DemoWriterToken() {
   std::istringstream lines(ReadFile(kSource + "/deploy/tenants.example.tokens.txt"));
