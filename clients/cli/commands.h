@@ -18,6 +18,7 @@ int EvaluateCommand(const std::vector<std::string>& args);  // evaluate_command.
 int ReplayCommand(const std::vector<std::string>& args);    // replay_command.cc
 int SessionsCommand(const std::vector<std::string>& args);  // sessions_command.cc
 int WatchCommand(const std::vector<std::string>& args);     // watch_command.cc
+int TenantsCommand(const std::vector<std::string>& args);   // tenants_command.cc
 
 }  // namespace hotfire::cli
 

@@ -30,10 +30,12 @@ constexpr Command kCommands[] = {
      hotfire::cli::EvaluateCommand, "evaluate_command.cc", false},
     {"replay", "stream a recording to hotfired (real time, Nx or flat out); alarms live, summary, detect's files",
      hotfire::cli::ReplayCommand, "replay_command.cc", true},
-    {"sessions", "list|get|close the sessions of your tenant on hotfired", hotfire::cli::SessionsCommand,
+    {"sessions", "list|get|close|export the sessions of your tenant on hotfired", hotfire::cli::SessionsCommand,
      "sessions_command.cc", true},
     {"watch", "follow a live session's flags and alarm events on hotfired", hotfire::cli::WatchCommand,
      "watch_command.cc", true},
+    {"tenants", "hash-token: the SHA-256 a tenants file stores for a token (read from stdin)",
+     hotfire::cli::TenantsCommand, "tenants_command.cc", true},
 };
 
 void PrintCommands(FILE* out) {

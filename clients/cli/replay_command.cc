@@ -10,6 +10,7 @@
 #include <unistd.h>
 
 #include <atomic>
+#include <algorithm>
 #include <cstdio>
 #include <filesystem>
 #include <optional>
@@ -54,7 +55,8 @@ ABSL_FLAG(std::string, progress, "auto", "progress bar on stderr: auto (when std
 ABSL_FLAG(bool, close, true, "close the session at the end (its open episodes end) and print the run's summary");
 ABSL_FLAG(std::string, bench, "", "RunRecord.bench, e.g. mascotte");
 ABSL_FLAG(std::string, operator_name, "", "RunRecord.operator: who runs the test");
-ABSL_FLAG(int64_t, max_unacked_samples, 20'000, "samples sent and not yet acknowledged before replay waits");
+ABSL_FLAG(int64_t, max_unacked_samples, 20'000,
+          "samples sent and not yet acknowledged before replay waits (at most half the server's replay buffer)");
 ABSL_FLAG(double, give_up_s, 300, "stop reconnecting after the stream has been down this long, s");
 
 namespace hotfire::cli {
@@ -345,7 +347,12 @@ int ReplayCommand(const std::vector<std::string>& args) {
   client::StreamerOptions options;
   options.mode = flags->mode;
   options.client = "hotfire-replay/0.1";
+  // What is in flight when a stream breaks is what the server must re-send from its replay
+  // buffer on resume: keep it within half that buffer, so a resume never falls off its end.
   options.max_unacked_samples = absl::GetFlag(FLAGS_max_unacked_samples);
+  if (const int64_t held = info->limits().replay_buffer_samples(); held > 1) {
+    options.max_unacked_samples = std::min<int64_t>(options.max_unacked_samples, held / 2);
+  }
   options.max_batch_samples = max_batch;
   options.backoff.give_up_after = absl::Seconds(absl::GetFlag(FLAGS_give_up_s));
   absl::StatusOr<std::unique_ptr<client::SampleStreamer>> streamer =

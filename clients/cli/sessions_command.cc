@@ -1,14 +1,22 @@
-// hotfire sessions list|get|close: the caller's tenant's sessions on hotfired.
+// hotfire sessions list|get|close|export: the caller's tenant's sessions on hotfired.
 //   list   a table of the sessions, newest first (--include_closed: the kept summaries too)
 //   get    one session (--session or the first argument) as a readable block, or --format json
 //   close  closes a session (--reason) and prints the run's summary
+//   export the post-test bundle into --out_dir: export.json (the RunExport: summary, build,
+//          configuration hash, alarms with acknowledgements, controls) and
+//          effective_config.json, which `hotfire detect --config` runs on the recording to
+//          reproduce the session's outputs and episodes
 #include <cstdio>
+#include <filesystem>
 #include <string>
 #include <vector>
 
 #include "absl/flags/flag.h"
 #include "absl/strings/str_cat.h"
+#include "cli_flags.h"
 #include "client_flags.h"
+#include "google/protobuf/util/json_util.h"
+#include "hotfire/formats/text_file.h"
 #include "commands.h"
 #include "hotfire/client/session_client.h"
 #include "session_printing.h"
@@ -20,11 +28,43 @@ ABSL_FLAG(std::string, reason, "closed with hotfire sessions close", "sessions c
 namespace hotfire::cli {
 namespace {
 
-constexpr char kUsage[] = "usage: hotfire sessions list|get|close [--session ID] [--flags]";
+constexpr char kUsage[] = "usage: hotfire sessions list|get|close|export [--session ID] [--flags]";
 
 int Fail(const std::string& message, int code) {
   std::fprintf(stderr, "hotfire sessions: %s\n", message.c_str());
   return code;
+}
+
+std::string ToJson(const google::protobuf::Message& message) {
+  google::protobuf::util::JsonPrintOptions options;
+  options.add_whitespace = true;
+  options.preserve_proto_field_names = true;
+  std::string json;
+  (void)google::protobuf::util::MessageToJsonString(message, &json, options);
+  return json;
+}
+
+int ExportBundle(client::SessionClient& client, const std::string& session_id) {
+  const std::string out_dir = absl::GetFlag(FLAGS_out_dir);
+  if (out_dir.empty()) return Fail("export: --out_dir is required", kExitUsage);
+  std::error_code error;
+  std::filesystem::create_directories(out_dir, error);
+  if (error) return Fail(absl::StrCat("export: cannot create ", out_dir, ": ", error.message()), kExitError);
+  absl::StatusOr<v1::RunExport> bundle = client.ExportSession(session_id);
+  if (!bundle.ok()) {
+    return Fail(DescribeError(bundle.status(), absl::StrCat("ExportSession ", session_id)), ExitCodeFor(bundle.status()));
+  }
+  for (const auto& [name, text] : {std::pair<std::string, std::string>{"export.json", ToJson(*bundle)},
+                                   {"effective_config.json", ToJson(bundle->effective_config())}}) {
+    const std::string path = absl::StrCat(out_dir, "/", name);
+    if (absl::Status s = formats::WriteTextFileAtomically(path, text); !s.ok()) {
+      return Fail(std::string(s.message()), kExitError);
+    }
+  }
+  std::printf("wrote %s/export.json and %s/effective_config.json (configuration sha256 %s, %d alarm events)\n",
+              out_dir.c_str(), out_dir.c_str(), bundle->effective_config_sha256().c_str(),
+              bundle->summary().alarms_size());
+  return kExitOk;
 }
 
 }  // namespace
@@ -32,7 +72,7 @@ int Fail(const std::string& message, int code) {
 int SessionsCommand(const std::vector<std::string>& args) {
   if (args.empty()) return Fail(std::string("a subcommand is required\n") + kUsage, kExitUsage);
   const std::string& verb = args[0];
-  if (verb != "list" && verb != "get" && verb != "close") {
+  if (verb != "list" && verb != "get" && verb != "close" && verb != "export") {
     return Fail(absl::StrCat("unknown subcommand '", verb, "'\n", kUsage), kExitUsage);
   }
   std::string session_id = absl::GetFlag(FLAGS_session);
@@ -69,6 +109,7 @@ int SessionsCommand(const std::vector<std::string>& args) {
     }
     return kExitOk;
   }
+  if (verb == "export") return ExportBundle(*client, session_id);
   absl::StatusOr<v1::RunSummary> summary = client->CloseSession(session_id, absl::GetFlag(FLAGS_reason));
   if (!summary.ok()) {
     return Fail(DescribeError(summary.status(), absl::StrCat("CloseSession ", session_id)), ExitCodeFor(summary.status()));

@@ -404,4 +404,41 @@ TEST_F(ReplayTest, ChangesModeWritesDetectsEpisodesWithoutOutputs) {
   EXPECT_EQ(ReadFile(dir_ / "out" / "episodes.csv"), ReadFile(*suite_dir_ / "detect" / "episodes.csv"));
 }
 
+TEST_F(ReplayTest, TheExportedEffectiveConfigurationMakesDetectReproduceTheSession) {
+  // Streamed with a live disarm/arm would need a scripted client; the reference run's own
+  // arming schedule is in the configuration, so the export must carry it through unchanged.
+  const Result replay = Run(ReplayArgs("exported", server_->port(), (dir_ / "live").string(), 500));
+  ASSERT_EQ(replay.exit_code, 0) << replay.err;
+  const std::string marker = "session ";
+  const size_t at = replay.err.find(marker);
+  ASSERT_NE(at, std::string::npos) << replay.err;
+  const std::string session_id = replay.err.substr(at + marker.size(), replay.err.find(' ', at + marker.size()) - at - marker.size());
+  const Result exported = Run("sessions export --session " + session_id + " --out_dir " + (dir_ / "bundle").string() +
+                              " " + Server(server_->port()));
+  ASSERT_EQ(exported.exit_code, 0) << exported.err;
+  EXPECT_THAT(exported.out, HasSubstr("effective_config.json"));
+  const std::string bundle = ReadFile(dir_ / "bundle" / "export.json");
+  EXPECT_THAT(bundle, HasSubstr("\"build_version\""));
+  EXPECT_THAT(bundle, HasSubstr("\"config_sha256\""));
+  const std::string detect = kCli + " detect --quiet --recording " + kRecording + " --config " +
+                             (dir_ / "bundle" / "effective_config.json").string() + " --out_dir " +
+                             (dir_ / "offline").string() + " >/dev/null 2>&1";
+  ASSERT_EQ(std::system(detect.c_str()), 0);
+  EXPECT_EQ(ReadFile(dir_ / "offline" / "episodes.csv"), ReadFile(dir_ / "live" / "episodes.csv"));
+  EXPECT_TRUE(ReadFile(dir_ / "offline" / "outputs.csv") == ReadFile(dir_ / "live" / "outputs.csv"));
+}
+
+TEST_F(ReplayTest, HashTokenPrintsTheSha256OfTheTokenReadFromStdin) {
+  // FIPS 180-2's example: SHA-256("abc").
+  const std::string command = "printf abc | " + kCli + " tenants hash-token";
+  FILE* pipe = ::popen(command.c_str(), "r");
+  ASSERT_NE(pipe, nullptr);
+  char line[128] = {};
+  ASSERT_NE(std::fgets(line, sizeof line, pipe), nullptr);
+  EXPECT_EQ(::pclose(pipe), 0);
+  EXPECT_EQ(std::string(line), "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad\n");
+  const std::string empty = "printf '' | " + kCli + " tenants hash-token 2>/dev/null";
+  EXPECT_EQ(WEXITSTATUS(std::system(empty.c_str())), 2);
+}
+
 }  // namespace
