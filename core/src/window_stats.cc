@@ -1,6 +1,7 @@
 #include "hotfire/window_stats.h"
 
 #include <cstdint>
+#include <limits>
 
 #include "absl/status/status.h"
 #include "absl/strings/str_cat.h"
@@ -21,18 +22,24 @@ absl::Status ValidateWindow(int64_t window) {
 template <bool kWithVariance>
 void BasicRollingMean<kWithVariance>::Rebase() {
   // The new shift only needs to be close to the mean (so that x - shift_ is small); the running
-  // estimate is that. The sums are then recomputed exactly from the ring: O(window) once every
-  // window pushes.
-  shift_ = shift_ + SumOfDeviations() / static_cast<double>(count_);
-  sums_ = Sums();
+  // estimate is that. The sums are then recomputed from the ring, compensated, so that the
+  // rounding error the plain per-push updates gathered since the last re-base is dropped:
+  // O(window) once every window pushes.
+  shift_ = shift_ + sum_ * inverse_count_;
   const double* const ring = ring_.data();
-  for (int64_t i = 0; i < count_; ++i) {
-    const double d = ring[i] - shift_;
-    if constexpr (kWithVariance) {
-      sums_.Add(window_stats_internal::DoublePair{d, d * d});
-    } else {
-      sums_.Add(d);
+  if constexpr (kWithVariance) {
+    window_stats_internal::CompensatedPairSum sums;
+    for (int64_t i = 0; i < count_; ++i) {
+      const double d = ring[i] - shift_;
+      sums.Add(window_stats_internal::DoublePair{d, d * d});
     }
+    const window_stats_internal::DoublePair value = sums.value();
+    sum_ = value[0];
+    sum_squares_ = value[1];
+  } else {
+    window_stats_internal::CompensatedSum sum;
+    for (int64_t i = 0; i < count_; ++i) sum.Add(ring[i] - shift_);
+    sum_ = sum.value();
   }
 }
 
@@ -40,10 +47,13 @@ template <bool kWithVariance>
 void BasicRollingMean<kWithVariance>::Clear() {
   next_ = 0;
   count_ = 0;
-  equal_run_ = 0;
+  pushed_ = 0;
+  run_start_ = 0;
+  last_ = std::numeric_limits<double>::quiet_NaN();
+  inverse_count_ = 0.0;
   shift_ = 0.0;
-  last_ = 0.0;
-  sums_ = Sums();
+  sum_ = 0.0;
+  sum_squares_ = 0.0;
 }
 
 template class BasicRollingMean<true>;

@@ -19,7 +19,6 @@
 #include <cmath>
 #include <cstdint>
 #include <limits>
-#include <type_traits>
 #include <vector>
 
 #include "absl/status/status.h"
@@ -29,7 +28,8 @@ namespace hotfire {
 
 namespace window_stats_internal {
 
-// Neumaier's compensated sum: value() carries about twice the precision of a plain sum.
+// Neumaier's compensated sum: value() carries about twice the precision of a plain sum. Used by
+// the re-base of the rolling means, which recomputes their sums from the ring buffer.
 // Neumaier adds the rounding error of each addition, (sum - t) + x or (x - t) + sum depending on
 // which operand is larger in magnitude; both are exact, so that error is the exact error of the
 // addition (+0 when there is none). Knuth's TwoSum computes the same exact error, hence the same
@@ -71,10 +71,12 @@ absl::Status ValidateWindow(int64_t window);
 //
 // O(1) per Push whatever the window: running sums of (x - shift), where shift is re-based to the
 // current mean every `window` pushes by an exact recomputation from the ring buffer (amortised
-// O(1)), so rounding error cannot accumulate and a 6e6 offset with 50 of noise keeps full
-// precision. The running sums are compensated (Neumaier) so that the error of the sums stays at
-// one rounding of their value however many values entered and left the window since the last
-// re-base; x - shift is exact when x and shift are within a factor 2 of each other (Sterbenz).
+// O(1); compensated summation there), so rounding error cannot accumulate beyond one window of
+// updates and a 6e6 offset with 50 of noise keeps full precision. Between re-bases the sums are
+// plain: each Push adds the change the entering and the leaving value make together,
+// (x - x_old) to the sum of deviations and (x - x_old)(d + d_old) = d^2 - d_old^2 to the sum of
+// squares (d = x - shift, d_old = x_old - shift), one rounding each. The window's 1/count is kept
+// (computed while the window fills, constant afterwards) and multiplied, not divided by.
 //
 // Variance is clamped >= 0, and is exactly 0 (with Mean() exactly the value) when every value in
 // the window is the same double: the run of equal trailing values is tracked for that.
@@ -92,32 +94,26 @@ class BasicRollingMean {
   }
 
   void Push(double x) {
-    if (count_ == 0) shift_ = x;  // keeps x - shift_ small (and exact) from the first value on
-    const bool equal_to_last = count_ > 0 && x == last_;
     double* const slot = &ring_[static_cast<size_t>(next_)];
-    if (count_ == window_) {
-      // The oldest value leaves: remove exactly the terms it contributed (same shift_, same
-      // rounding), so its own rounding error leaves with it.
-      const double d_old = *slot - shift_;
+    if (count_ == window_) [[likely]] {
+      // The oldest value leaves as the new one enters: one update of each sum.
+      const double old = *slot;
+      const double change = x - old;
+      sum_ += change;
       if constexpr (kWithVariance) {
-        sums_.Add(window_stats_internal::DoublePair{-d_old, -(d_old * d_old)});
-      } else {
-        sums_.Add(-d_old);
+        sum_squares_ += change * ((x - shift_) + (old - shift_));  // d^2 - d_old^2
       }
     } else {
-      ++count_;
-    }
-    const double d = x - shift_;
-    if constexpr (kWithVariance) {
-      sums_.Add(window_stats_internal::DoublePair{d, d * d});
-    } else {
-      sums_.Add(d);
+      Fill(x);
     }
     *slot = x;
+    // A new run of equal values starts at this push unless x repeats the last value (a NaN
+    // never does). last_ is NaN while the window is empty, so Mean() reads NaN then.
+    if (!(x == last_)) run_start_ = pushed_;
+    ++pushed_;
     last_ = x;
-    equal_run_ = equal_to_last ? (equal_run_ < window_ ? equal_run_ + 1 : window_) : 1;
     // Re-based every window pushes since Clear: exactly when the ring's cursor wraps.
-    if (++next_ == window_) {
+    if (++next_ == window_) [[unlikely]] {
       next_ = 0;
       Rebase();
     }
@@ -129,49 +125,48 @@ class BasicRollingMean {
 
   // Of the values in the window; NaN if empty.
   double Mean() const {
-    if (count_ == 0) return std::numeric_limits<double>::quiet_NaN();
-    if (equal_run_ >= count_) return last_;
-    return shift_ + SumOfDeviations() / static_cast<double>(count_);
+    if (EqualRun()) return last_;  // also the empty window: last_ is NaN then
+    return shift_ + sum_ * inverse_count_;
   }
 
   // Population: sum of squared deviations / count(); NaN if empty.
   double Variance() const
     requires kWithVariance
   {
-    if (count_ == 0) return std::numeric_limits<double>::quiet_NaN();
-    if (equal_run_ >= count_) return 0.0;
-    const double n = static_cast<double>(count_);
-    const window_stats_internal::DoublePair sums = sums_.value();
-    const double mean_d = sums[0] / n;
-    const double variance = sums[1] / n - mean_d * mean_d;
+    if (EqualRun()) return count_ == 0 ? std::numeric_limits<double>::quiet_NaN() : 0.0;
+    const double mean_d = sum_ * inverse_count_;
+    const double variance = sum_squares_ * inverse_count_ - mean_d * mean_d;
     return variance > 0.0 ? variance : 0.0;
   }
 
   void Clear();  // forget every value; the window length is kept
 
  private:
-  // With the variance: lanes {sum of (x - shift_), sum of (x - shift_)^2}; without, the first.
-  using Sums = std::conditional_t<kWithVariance, window_stats_internal::CompensatedPairSum,
-                                  window_stats_internal::CompensatedSum>;
-
   explicit BasicRollingMean(int64_t window) : window_(window), ring_(static_cast<size_t>(window), 0.0) {}
-  void Rebase();
-  double SumOfDeviations() const {
-    if constexpr (kWithVariance) {
-      return sums_.value()[0];
-    } else {
-      return sums_.value();
-    }
+  // While the window fills: the value only enters.
+  void Fill(double x) {
+    if (count_ == 0) shift_ = x;  // keeps x - shift_ small (and exact) from the first value on
+    ++count_;
+    inverse_count_ = 1.0 / static_cast<double>(count_);
+    const double d = x - shift_;
+    sum_ += d;
+    if constexpr (kWithVariance) sum_squares_ += d * d;
   }
+  void Rebase();
+  // Every value in the window is the last one (true for an empty window).
+  bool EqualRun() const { return pushed_ - run_start_ >= count_; }
 
   int64_t window_;
   std::vector<double> ring_;  // the last count_ values; ring_[next_] is the oldest when full
   int64_t next_ = 0;          // where the next value goes (also: pushes since the last re-base)
   int64_t count_ = 0;
-  int64_t equal_run_ = 0;     // how many trailing values equal the last one (capped at window_)
-  double last_ = 0.0;         // the last value pushed
+  int64_t pushed_ = 0;        // values pushed since Clear
+  int64_t run_start_ = 0;     // push index of the first of the trailing equal values
+  double last_ = std::numeric_limits<double>::quiet_NaN();  // the last value pushed
+  double inverse_count_ = 0.0;  // 1 / count_
   double shift_ = 0.0;
-  Sums sums_;  // of (x - shift_) (and of its square) over the window
+  double sum_ = 0.0;          // of (x - shift_) over the window
+  double sum_squares_ = 0.0;  // of (x - shift_)^2 over the window (kWithVariance only)
 };
 
 // Defined in window_stats.cc for these two only.
