@@ -1,5 +1,6 @@
 #include "hotfire/window_stats.h"
 
+#include <algorithm>
 #include <cstdint>
 #include <limits>
 
@@ -64,12 +65,26 @@ absl::StatusOr<RollingMaxAbs> RollingMaxAbs::Create(int64_t window) {
   return RollingMaxAbs(window);
 }
 
-RollingMaxAbs::RollingMaxAbs(int64_t window)
-    : window_(window), deque_(static_cast<size_t>(window), Entry{0, 0.0}) {}
+RollingMaxAbs::RollingMaxAbs(int64_t window) : window_(window), block_(static_cast<size_t>(window), 0.0) {}
+
+void RollingMaxAbs::CompleteBlock() {
+  // block_[j] = max(|x_j|, ..., |x_{window-1}|) of the block just completed: the part of it that
+  // the window ending at offset j - 1 of the next block still covers (block_[0]: the window that
+  // is this block).
+  double* const block = block_.data();
+  double suffix = block[window_ - 1];
+  for (int64_t j = window_ - 2; j >= 0; --j) {
+    suffix = block[j] > suffix ? block[j] : suffix;
+    block[j] = suffix;
+  }
+  offset_ = 0;
+  head_max_ = 0.0;
+}
 
 void RollingMaxAbs::Clear() {
-  head_ = 0;
-  size_ = 0;
+  std::fill(block_.begin(), block_.end(), 0.0);
+  offset_ = 0;
+  head_max_ = 0.0;
   pushed_ = 0;
 }
 

@@ -176,35 +176,30 @@ extern template class BasicRollingMean<false>;
 using RollingMeanVariance = BasicRollingMean<true>;  // Mean and Variance (the std delta, Eq. 8)
 using RollingMean = BasicRollingMean<false>;         // Mean only (a residual's reference)
 
-// Max |x| over the last `window` values pushed: a monotonic deque (indices with non-increasing
-// |x|) stored in a fixed ring of `window` slots, so no allocation after Create; amortised O(1)
-// per Push (each value enters and leaves the deque once).
+// Max |x| over the last `window` values pushed, by van Herk / Gil-Werman blocks: the pushes are
+// cut into blocks of `window`; the window ending at a push is the tail of the previous block
+// (from the current offset on) plus the head of the current block (up to the offset). So
+// MaxAbs = max(suffix maximum of the previous block at the offset, running maximum of the current
+// block). One ring of `window` slots holds both: slots before the offset hold the current
+// block's |x|, slots from the offset on the previous block's suffix maxima, which are computed in
+// place when a block completes (O(window) once every window pushes, amortised O(1); no
+// data-dependent branch per push). The maximum is exact (no rounding), so the result is the
+// same double as a naive scan.
+//
+// A NaN pushed counts as +infinity while it is in the window (MaxAbs is then +inf), like an
+// infinity pushed: a non-finite value makes the maximum non-finite while it is in the window.
 class RollingMaxAbs {
  public:
   // window >= 1; InvalidArgumentError "window: must be >= 1, got N" otherwise.
   static absl::StatusOr<RollingMaxAbs> Create(int64_t window);
 
   void Push(double x) {
-    const int64_t index = pushed_;
-    Entry* const deque = deque_.data();
-    // At most one entry expires per push: indices in the deque are distinct and increasing.
-    if (size_ > 0 && deque[head_].index <= index - window_) {
-      head_ = head_ + 1 == window_ ? 0 : head_ + 1;
-      --size_;
-    }
-    const double a = std::fabs(x);
-    // Entries no larger than the new value can never be the maximum again.
-    while (size_ > 0) {
-      int64_t back = head_ + size_ - 1;
-      if (back >= window_) back -= window_;
-      if (deque[back].abs > a) break;
-      --size_;
-    }
-    int64_t slot = head_ + size_;
-    if (slot >= window_) slot -= window_;
-    deque[slot] = Entry{index, a};
-    ++size_;
+    double a = std::fabs(x);
+    a = a == a ? a : std::numeric_limits<double>::infinity();  // NaN counts as +inf
+    block_[static_cast<size_t>(offset_)] = a;
+    head_max_ = a > head_max_ ? a : head_max_;
     ++pushed_;
+    if (++offset_ == window_) [[unlikely]] CompleteBlock();
   }
 
   int64_t count() const { return pushed_ < window_ ? pushed_ : window_; }
@@ -212,23 +207,22 @@ class RollingMaxAbs {
   int64_t window() const { return window_; }
 
   double MaxAbs() const {  // NaN if empty
-    return size_ == 0 ? std::numeric_limits<double>::quiet_NaN() : deque_[static_cast<size_t>(head_)].abs;
+    if (pushed_ == 0) return std::numeric_limits<double>::quiet_NaN();
+    // Before the first block completes the slots from offset_ on are 0: the max is head_max_.
+    const double tail_max = block_[static_cast<size_t>(offset_)];
+    return tail_max > head_max_ ? tail_max : head_max_;
   }
 
   void Clear();  // forget every value; the window length is kept
 
  private:
-  struct Entry {
-    int64_t index;  // position of the value in the push sequence since Clear
-    double abs;
-  };
-
   explicit RollingMaxAbs(int64_t window);
+  void CompleteBlock();  // suffix maxima of the completed block, in place; a new block starts
 
   int64_t window_;
-  std::vector<Entry> deque_;  // ring of window_ slots; front at head_, size_ entries
-  int64_t head_ = 0;
-  int64_t size_ = 0;
+  std::vector<double> block_;  // [0, offset_): this block's |x|; [offset_, window_): suffix maxima
+  int64_t offset_ = 0;         // position of the next push in the current block
+  double head_max_ = 0.0;      // max of block_[0, offset_), 0 for an empty head
   int64_t pushed_ = 0;
 };
 
