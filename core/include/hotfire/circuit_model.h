@@ -123,48 +123,66 @@ struct Eq6StepRow {
 };
 Eq6StepRow DiscreteEq6StepRow(double p2, double d, double p1, double q, double b, double h, int substeps);
 
+namespace circuit_model_internal {
+
+// The first row of one backward-Euler sub-step's Jacobians (DiscreteEq6Step's comment).
+struct SubStepRow {
+  double dx_dp2, dx_dd, dx_dp1, dx_dq;
+};
+
+// One backward-Euler sub-step of Eq. (6) from *x (updated in place). tau_bq = tau b q,
+// tau_k = tau d q^0.125, dk_dq = 0.125 d q^-0.875.
+inline SubStepRow BackwardEulerSubStep(double* x, double p1, double b, double tau, double tau_bq, double tau_k,
+                                       double q_eighth, double dk_dq) {
+  // w^2 + tau k w - A = 0, w = sqrt(P1 - P2_next) >= 0.
+  const double a = (p1 - *x) + tau_bq;
+  if (a > 0.0) [[likely]] {
+    const double s = std::sqrt(tau_k * tau_k + 4.0 * a);
+    // w = (s - tau k) / 2 written without the cancellation when A << (tau k)^2; s + tau k > 0.
+    // 2/s is divided in parallel with w (not 2w/s after it): a shorter chain to the Jacobian.
+    const double w = 2.0 * a / (s + tau_k);
+    const double two_over_s = 2.0 / s;
+    *x = p1 - w * w;
+    // Implicit differentiation of w^2 + tau k w - A = 0: dw/dA = 1/s, dw/dk = -tau w / s.
+    const double two_w_over_s = two_over_s * w;
+    return SubStepRow{
+        two_w_over_s,                          // dA/dP2 = -1
+        two_w_over_s * tau * w * q_eighth,     // dk/dd = q^0.125
+        1.0 - two_w_over_s,                    // dA/dP1 = +1
+        -two_w_over_s * tau * (b - dk_dq * w)  // dA/dq = tau b
+    };
+  }
+  // No inflow: P2_next = P2 - tau b q (>= P1).
+  *x = *x - tau_bq;
+  return SubStepRow{1.0, 0.0, 0.0, -tau * b};
+}
+
+}  // namespace circuit_model_internal
+
 // Defined here, inline, because the filter calls it on every sample.
 inline Eq6StepRow DiscreteEq6StepRow(double p2, double d, double p1, double q, double b, double h,
                                      int substeps) {
-  const double tau = h / substeps;
+  const double tau = substeps == 1 ? h : h / substeps;
   const double q_eighth = EighthRoot(q);
-  const double k = d * q_eighth;             // inflow gain of Eq. (6)
-  const double dk_dq = 0.125 * d * q_eighth / q;  // d(d q^0.125)/dq = 0.125 d q^-0.875
+  const double k = d * q_eighth;                      // inflow gain of Eq. (6)
+  const double dk_dq = 0.125 * d * (q_eighth / q);    // d(d q^0.125)/dq = 0.125 d q^-0.875
   const double tau_k = tau * k;
+  const double tau_bq = tau * b * q;
 
-  // The Jacobians start as identity (state) and zero (input); only their first rows change.
-  Eq6StepRow out{p2, 1.0, 0.0, 0.0, 0.0};
+  // The first sub-step's Jacobian is the map's so far (they start as identity and zero); only
+  // their first rows change.
   double x = p2;
-  for (int i = 0; i < substeps; ++i) {
-    // Backward Euler on Eq. (6): w^2 + tau k w - A = 0, w = sqrt(P1 - P2_next) >= 0.
-    const double a = p1 - x + tau * b * q;
-    double dx_dp2, dx_dd, dx_dp1, dx_dq;
-    if (a > 0.0) {
-      const double s = std::sqrt(tau_k * tau_k + 4.0 * a);
-      // w = (s - tau k) / 2 written without the cancellation when A << (tau k)^2; s + tau k > 0.
-      const double w = 2.0 * a / (s + tau_k);
-      x = p1 - w * w;
-      // Implicit differentiation of w^2 + tau k w - A = 0: dw/dA = 1/s, dw/dk = -tau w / s.
-      const double two_w_over_s = 2.0 * w / s;
-      dx_dp2 = two_w_over_s;                            // dA/dP2 = -1
-      dx_dd = two_w_over_s * tau * w * q_eighth;        // dk/dd = q^0.125
-      dx_dp1 = 1.0 - two_w_over_s;                      // dA/dP1 = +1
-      dx_dq = -two_w_over_s * tau * (b - dk_dq * w);    // dA/dq = tau b
-    } else {
-      // No inflow: P2_next = P2 - tau b q (>= P1).
-      x = x - tau * b * q;
-      dx_dp2 = 1.0;
-      dx_dd = 0.0;
-      dx_dp1 = 0.0;
-      dx_dq = -tau * b;
-    }
+  const circuit_model_internal::SubStepRow first =
+      circuit_model_internal::BackwardEulerSubStep(&x, p1, b, tau, tau_bq, tau_k, q_eighth, dk_dq);
+  Eq6StepRow out{0.0, first.dx_dp2, first.dx_dd, first.dx_dp1, first.dx_dq};
+  for (int i = 1; i < substeps; ++i) {
+    const circuit_model_internal::SubStepRow r =
+        circuit_model_internal::BackwardEulerSubStep(&x, p1, b, tau, tau_bq, tau_k, q_eighth, dk_dq);
     // Chain rule: the sub-step's Jacobian wrt (P2, d) is [[dx_dp2, dx_dd], [0, 1]].
-    const double j_p2 = out.dp2_dp2;
-    const double j_d = out.dp2_dd;
-    out.dp2_dp2 = dx_dp2 * j_p2;
-    out.dp2_dd = dx_dp2 * j_d + dx_dd;
-    out.dp2_dp1 = dx_dp2 * out.dp2_dp1 + dx_dp1;
-    out.dp2_dq = dx_dp2 * out.dp2_dq + dx_dq;
+    out.dp2_dd = r.dx_dp2 * out.dp2_dd + r.dx_dd;
+    out.dp2_dp2 = r.dx_dp2 * out.dp2_dp2;
+    out.dp2_dp1 = r.dx_dp2 * out.dp2_dp1 + r.dx_dp1;
+    out.dp2_dq = r.dx_dp2 * out.dp2_dq + r.dx_dq;
   }
   out.p2_next = x;
   return out;

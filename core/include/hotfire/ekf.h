@@ -29,10 +29,12 @@
 #define HOTFIRE_EKF_H_
 
 #include <cstdint>
+#include <limits>
 
 #include <Eigen/Core>
 
 #include "absl/status/statusor.h"
+#include "hotfire/circuit_model.h"
 #include "hotfire/detector_output.h"
 #include "hotfire/run_config.h"
 
@@ -73,8 +75,19 @@ class OutletPressureEkf {
   // d0 would come from sensor noise, and d's random walk, relative to d0, with it).
   // P(0) = diag(initial_p2_std_pa^2, (initial_d_relative_std d0)^2).
   // Then: predict with DiscreteEq6Step, P^- = F P F^T + Q (see above); update with H = [1 0],
-  // R = sigma_P2^2, K = P^- H^T / S, Joseph form P = (I-KH) P^- (I-KH)^T + K R K^T, symmetrised.
-  EkfStep Step(double p1, double q, double p2_measured, double h);
+  // R = sigma_P2^2, K = P^- H^T / S, Joseph form P = (I-KH) P^- (I-KH)^T + K R K^T, computed
+  // as its upper triangle (P^- is symmetric by construction, so P is too).
+  // Inline: an initialised filter and a valid sample take Predict/Update here; faults and
+  // initialisation go out of line (StepOther).
+  EkfStep Step(double p1, double q, double p2_measured, double h) {
+    constexpr double kMax = std::numeric_limits<double>::max();
+    // Sufficient for a valid sample: P1 - P2 in [0, max] needs both finite and P1 >= P2.
+    const double drop = p1 - p2_measured;
+    if (initialized_ && drop >= 0.0 && drop <= kMax && q > 0.0 && q <= kMax && h > 0.0 && h <= kMax) [[likely]] {
+      return PredictUpdate(p1, q, p2_measured, h);
+    }
+    return StepOther(p1, q, p2_measured, h);
+  }
 
   bool initialized() const { return initialized_; }
   const Eigen::Vector2d& state() const { return x_; }       // [P2 Pa, d]; meaningful once initialized
@@ -83,13 +96,18 @@ class OutletPressureEkf {
  private:
   explicit OutletPressureEkf(const EkfResidualConfig& config);
   EkfStep Held(InputFault fault) const;
+  // Any sample Step does not handle inline: classifies it, holds or initialises, or predicts.
+  EkfStep StepOther(double p1, double q, double z, double h);
+  // Predict over the time since the last valid sample and update with z (a valid sample).
+  EkfStep PredictUpdate(double p1, double q, double z, double h);
 
   double b_;
   double initial_d_;
   double min_regressor_;  // with initial_d_ == 0: the excitation d0 waits for
   double initial_p2_variance_;
   double initial_d_relative_std_;
-  Eigen::Matrix2d input_noise_;  // diag(sigma_P1^2, sigma_q^2)
+  double p1_noise_variance_;  // sigma_P1^2
+  double q_noise_variance_;   // sigma_q^2
   double measurement_variance_;  // R
   double p2_process_variance_;
   double d_relative_random_walk_;
@@ -102,6 +120,65 @@ class OutletPressureEkf {
   double held_time_s_ = 0.0;         // time of the held samples since the last valid one
   int64_t held_samples_ = 0;
 };
+
+inline EkfStep OutletPressureEkf::PredictUpdate(double p1, double q, double z, double h) {
+  // Predict over the time since the last valid sample.
+  const double span_s = held_time_s_ + h;
+  const double samples_spanned = static_cast<double>(held_samples_ + 1);
+  held_time_s_ = 0.0;
+  held_samples_ = 0;
+  const Eq6StepRow step = DiscreteEq6StepRow(x_(0), x_(1), p1, q, b_, span_s, substeps_);
+  // F = [[f0, f1], [0, 1]] and G = [[g0, g1], [0, 0]] (their second rows: d_next = d).
+  const double f0 = step.dp2_dp2, f1 = step.dp2_dd, g0 = step.dp2_dp1, g1 = step.dp2_dq;
+  const double p00 = p_(0, 0), p01 = p_(0, 1), p11 = p_(1, 1);
+  // P^- = F P F^T + G diag(sigma_P1^2, sigma_q^2) G^T + Q, its upper triangle.
+  const double fp0 = f0 * p00 + f1 * p01;  // (F P)(0, 0)
+  const double fp1 = f0 * p01 + f1 * p11;  // (F P)(0, 1) = (F P F^T)(0, 1)
+  const double input_term = g0 * p1_noise_variance_ * g0 + g1 * q_noise_variance_ * g1;
+  const double prior00 = (fp0 * f0 + fp1 * f1) + input_term + samples_spanned * p2_process_variance_;
+  const double prior01 = fp1;
+  const double prior11 = p11 + samples_spanned * d_process_variance_;
+  const double x_prior0 = step.p2_next;
+
+  // Update with H = [1 0]: S is scalar, no inverse; one reciprocal for both gains.
+  const double innovation = z - x_prior0;
+  const double r = measurement_variance_;
+  const double s = prior00 + r;
+  const double inverse_s = 1.0 / s;
+  const double k0 = prior00 * inverse_s;
+  const double k1 = prior01 * inverse_s;
+  x_(0) = x_prior0 + k0 * innovation;
+  x_(1) = x_(1) + k1 * innovation;
+  // Joseph form (I - K H) P^- (I - K H)^T + R K K^T with I - K H = [[a, 0], [-k1, 1]], a = 1 - k0:
+  // (I - K H) P^- = [[a prior00, a prior01], [c, e]], c = prior01 - k1 prior00,
+  // e = prior11 - k1 prior01; times (I - K H)^T its (0,0), (0,1) = (1,0) and (1,1) entries are
+  // a^2 prior00, a c and e - k1 c. Each entry is one expression, so P stays exactly symmetric;
+  // P(0,0) is a sum of two non-negative terms.
+  const double a = 1.0 - k0;
+  const double c = prior01 - k1 * prior00;
+  const double e = prior11 - k1 * prior01;
+  const double rk0 = r * k0;
+  const double post00 = a * (a * prior00) + rk0 * k0;
+  const double post01 = a * c + rk0 * k1;
+  const double post11 = (e - k1 * c) + r * k1 * k1;
+  p_(0, 0) = post00;
+  p_(0, 1) = post01;
+  p_(1, 0) = post01;
+  p_(1, 1) = post11;
+
+  return EkfStep{
+      .initialized = true,
+      .fault = InputFault::kNone,
+      .predicted_p2 = x_prior0,
+      .innovation = innovation,
+      .innovation_variance = s,
+      .nis = innovation * innovation * inverse_s,
+      .p2_estimate = x_(0),
+      .d_estimate = x_(1),
+      .d_variance = post11,
+      .p2_variance = post00,
+  };
+}
 
 }  // namespace hotfire
 
