@@ -99,7 +99,7 @@ int64_t AdaptiveDelta::warmup_samples() const {
   return config_.theta_samples + config_.guard_samples - 1;
 }
 
-DeltaStep AdaptiveDelta::StepExtended(double r, bool flag_up_on_previous_sample) {
+void AdaptiveDelta::StepExtended(double r, bool flag_up_on_previous_sample, DeltaStep* out) {
   ++steps_;
 
   // Freeze while flagged (section 7.2): held on a sample after a flagged one, and for
@@ -129,11 +129,17 @@ DeltaStep AdaptiveDelta::StepExtended(double r, bool flag_up_on_previous_sample)
   switch (config_.method) {
     case DeltaMethod::kStandardDeviation:
       if (enters) mean_variance_->Push(entering);
-      if (!mean_variance_->full()) return DeltaStep{kNaN, false, false, false};
+      if (!mean_variance_->full()) {
+        *out = DeltaStep{kNaN, false, false, false};
+        return;
+      }
       break;
     case DeltaMethod::kMaxAbs:
       if (enters) max_abs_->Push(entering);
-      if (!max_abs_->full()) return DeltaStep{kNaN, false, false, false};
+      if (!max_abs_->full()) {
+        *out = DeltaStep{kNaN, false, false, false};
+        return;
+      }
       break;
     case DeltaMethod::kFixed:
       break;
@@ -156,7 +162,7 @@ DeltaStep AdaptiveDelta::StepExtended(double r, bool flag_up_on_previous_sample)
   }
 
   const bool at_floor = config_.floor > 0.0 && filtered_ < config_.floor;
-  return DeltaStep{at_floor ? config_.floor : filtered_, true, calibrating, at_floor};
+  *out = DeltaStep{at_floor ? config_.floor : filtered_, true, calibrating, at_floor};
 }
 
 }  // namespace hotfire

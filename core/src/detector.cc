@@ -121,19 +121,7 @@ DetectorOutput Detector::StepRedline(const Redline& redline, const SampleView& s
 
 static_assert(std::variant_size_v<GeneratorVariant> == 5 &&
                   std::is_same_v<std::variant_alternative_t<4, GeneratorVariant>, Redline>,
-              "StepGenerator steps alternatives 0..3; the redline is the last one");
-
-ResidualSample Detector::StepGenerator(const SampleView& sample) {
-  // A switch on the alternative rather than std::visit: one predictable jump, and the signal
-  // and passthrough steps (inline) are inlined here.
-  switch (generator_.index()) {
-    case 0: return std::get_if<0>(&generator_)->Step(sample);
-    case 1: return std::get_if<1>(&generator_)->Step(sample);
-    case 2: return std::get_if<2>(&generator_)->Step(sample);
-    case 3: return std::get_if<3>(&generator_)->Step(sample);
-    default: return {};  // a redline is stepped by StepRedline
-  }
-}
+              "StepInto steps alternatives 0..3 through StepWith; the redline is the last one");
 
 DetectorOutput Detector::Step(const SampleView& sample, std::vector<AlarmEvent>* events) {
   DetectorOutput out;
@@ -141,48 +129,70 @@ DetectorOutput Detector::Step(const SampleView& sample, std::vector<AlarmEvent>*
   return out;
 }
 
-[[gnu::flatten]] void Detector::StepInto(const SampleView& sample, std::vector<AlarmEvent>* events, DetectorOutput* output) {
+template <typename ResidualGenerator>
+[[gnu::flatten, gnu::noinline]] void Detector::StepWith(ResidualGenerator& generator, const SampleView& sample,
+                                                        std::vector<AlarmEvent>* events, DetectorOutput* output) {
+  const ResidualSample r = generator.Step(sample);
+  if (r.fault != InputFault::kNone) [[unlikely]] {
+    *output = HeldOutput(r.fault);
+    output->estimate = r.estimate;
+    return;
+  }
   DetectorOutput out;
-  if (const Redline* redline = std::get_if<Redline>(&generator_)) {
-    out = StepRedline(*redline, sample);
-    if (out.state == DetectorState::kInputInvalid) {
-      *output = out;
-      return;
-    }
-  } else {
-    const ResidualSample r = StepGenerator(sample);
-    out.estimate = r.estimate;
-    if (r.fault != InputFault::kNone) {
-      *output = HeldOutput(r.fault);
-      output->estimate = r.estimate;
-      return;
-    }
-    out.nis = r.nis;
-    out.covariance = r.covariance;
-    out.residual = r.residual;
-    if (r.available) {
-      const DeltaStep d = delta_->Step(r.residual, flagged_previous_);
-      if (d.ready) {
-        out.delta = d.delta;
-        out.delta_at_floor = d.at_floor;
-        last_delta_ = d.delta;
-        if (d.calibrating || !armed_) {
-          out.state = d.calibrating ? DetectorState::kCalibrating : DetectorState::kDisarmed;
-          cusum_->Reset();
-        } else {
-          const CusumStep c = cusum_->Step(r.residual, d.delta);
-          out.state = DetectorState::kMonitoring;
-          out.s1 = c.s1;
-          out.s2 = c.s2;
-          out.flag_s1 = c.flag_s1;
-          out.flag_s2 = c.flag_s2;
-        }
+  out.estimate = r.estimate;
+  out.nis = r.nis;
+  out.covariance = r.covariance;
+  out.residual = r.residual;
+  if (r.available) {
+    const DeltaStep d = delta_->Step(r.residual, flagged_previous_);
+    if (d.ready) {
+      out.delta = d.delta;
+      out.delta_at_floor = d.at_floor;
+      last_delta_ = d.delta;
+      if (d.calibrating || !armed_) [[unlikely]] {
+        out.state = d.calibrating ? DetectorState::kCalibrating : DetectorState::kDisarmed;
+        cusum_->Reset();
+      } else {
+        const CusumStep c = cusum_->Step(r.residual, d.delta);
+        out.state = DetectorState::kMonitoring;
+        out.s1 = c.s1;
+        out.s2 = c.s2;
+        out.flag_s1 = c.flag_s1;
+        out.flag_s2 = c.flag_s2;
       }
     }
   }
+  FinishStep(sample.t_ns, out, events, output);
+}
+
+// A switch on the alternative rather than std::visit: one predictable jump to a function that
+// holds one generator's whole sample, so each kind's residual stays in registers (no merge of
+// the generators' results) and each kind's path has its own register allocation.
+void Detector::StepInto(const SampleView& sample, std::vector<AlarmEvent>* events, DetectorOutput* output) {
+  switch (generator_.index()) {
+    case 0: return StepWith(*std::get_if<0>(&generator_), sample, events, output);
+    case 1: return StepWith(*std::get_if<1>(&generator_), sample, events, output);
+    case 2: return StepWith(*std::get_if<2>(&generator_), sample, events, output);
+    case 3: return StepWith(*std::get_if<3>(&generator_), sample, events, output);
+    default: return StepRedlineInto(*std::get_if<Redline>(&generator_), sample, events, output);
+  }
+}
+
+void Detector::StepRedlineInto(const Redline& redline, const SampleView& sample, std::vector<AlarmEvent>* events,
+                               DetectorOutput* output) {
+  const DetectorOutput out = StepRedline(redline, sample);
+  if (out.state == DetectorState::kInputInvalid) {
+    *output = out;
+    return;
+  }
+  FinishStep(sample.t_ns, out, events, output);
+}
+
+void Detector::FinishStep(int64_t t_ns, const DetectorOutput& out, std::vector<AlarmEvent>* events,
+                          DetectorOutput* output) {
   flagged_previous_ = out.flag_s1 || out.flag_s2;
-  s1_episodes_.Step(sample.t_ns, out.flag_s1, events);
-  s2_episodes_.Step(sample.t_ns, out.flag_s2, events);
+  s1_episodes_.Step(t_ns, out.flag_s1, events);
+  s2_episodes_.Step(t_ns, out.flag_s2, events);
   *output = out;
 }
 

@@ -78,8 +78,9 @@ class AdaptiveDelta {
  private:
   explicit AdaptiveDelta(const DeltaConfig& config);
   double RawDelta() const;
-  // Step in general: guard gap, freeze while flagged, calibration, kFixed.
-  DeltaStep StepExtended(double r, bool flag_up_on_previous_sample);
+  // Step in general: guard gap, freeze while flagged, calibration, kFixed. Writes *out rather
+  // than returning the struct: the inline caller then merges plain fields, not a packed return.
+  void StepExtended(double r, bool flag_up_on_previous_sample, DeltaStep* out);
 
   DeltaConfig config_;
   double one_minus_alpha_;  // 1 - alpha of Eq. (9)/(11), computed once
@@ -111,7 +112,11 @@ inline double AdaptiveDelta::RawDelta() const {
 }
 
 inline DeltaStep AdaptiveDelta::Step(double r, bool flag_up_on_previous_sample) {
-  if (!plain_) return StepExtended(r, flag_up_on_previous_sample);
+  if (!plain_) [[unlikely]] {
+    DeltaStep out;
+    StepExtended(r, flag_up_on_previous_sample, &out);
+    return out;
+  }
   // The paper's Eq. (8)-(11) with none of the extensions (a floor aside): what StepExtended
   // computes in that case, without its bookkeeping.
   if (config_.method == DeltaMethod::kStandardDeviation) {
@@ -125,7 +130,8 @@ inline DeltaStep AdaptiveDelta::Step(double r, bool flag_up_on_previous_sample) 
   // Eq. (9) / (11); the filter starts at the first raw value.
   filtered_ = have_filtered_ ? config_.alpha * filtered_ + one_minus_alpha_ * raw : raw;
   have_filtered_ = true;
-  const bool at_floor = config_.floor > 0.0 && filtered_ < config_.floor;
+  // The floor is >= 0 and the filtered delta is never < 0, so a floor of 0 is never reached.
+  const bool at_floor = filtered_ < config_.floor;
   return DeltaStep{at_floor ? config_.floor : filtered_, true, false, at_floor};
 }
 

@@ -38,7 +38,10 @@ class Cusum {
 
   // Eq. (7) with the decision rule; see the conventions above. Inline: the per-sample path.
   CusumStep Step(double r, double delta) {
-    if (!std::isfinite(r) || !std::isfinite(delta)) return CusumStep{s1_, s2_, false, false};
+    // r + delta is finite only if both are (or if it overflowed: the exact test decides then).
+    if (!std::isfinite(r + delta)) [[unlikely]] {
+      if (!std::isfinite(r) || !std::isfinite(delta)) return CusumStep{s1_, s2_, false, false};
+    }
     // Eq. (7) of the paper.
     const double up = s1_ + r - delta;
     const double down = s2_ - r - delta;
@@ -47,9 +50,12 @@ class Cusum {
     const double threshold = config_.lambda * delta;
     const bool flag_s1 = s1 > threshold;
     const bool flag_s2 = s2 > threshold;
-    const bool restart = config_.restart_after_detection;
-    s1_ = restart && flag_s1 ? 0.0 : s1;
-    s2_ = restart && flag_s2 ? 0.0 : s2;
+    s1_ = s1;
+    s2_ = s2;
+    if ((flag_s1 || flag_s2) && config_.restart_after_detection) [[unlikely]] {
+      if (flag_s1) s1_ = 0.0;
+      if (flag_s2) s2_ = 0.0;
+    }
     return CusumStep{s1, s2, flag_s1, flag_s2};
   }
 

@@ -71,7 +71,14 @@ class Detector {
   Detector(std::string name, Generator generator, std::optional<AdaptiveDelta> delta, std::optional<Cusum> cusum,
            int index, int64_t merge_gap_ns);
   DetectorOutput StepRedline(const Redline& redline, const SampleView& sample);
-  ResidualSample StepGenerator(const SampleView& sample);  // any generator but a redline
+  // StepInto for one residual generator (any but a redline), and for a redline.
+  template <typename ResidualGenerator>
+  void StepWith(ResidualGenerator& generator, const SampleView& sample, std::vector<AlarmEvent>* events,
+                DetectorOutput* output);
+  void StepRedlineInto(const Redline& redline, const SampleView& sample, std::vector<AlarmEvent>* events,
+                       DetectorOutput* output);
+  // The episodes and the flag of a decided sample; writes out to *output.
+  void FinishStep(int64_t t_ns, const DetectorOutput& out, std::vector<AlarmEvent>* events, DetectorOutput* output);
   DetectorOutput HeldOutput(InputFault fault);
 
   std::string name_;
