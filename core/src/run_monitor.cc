@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <utility>
 
 #include "absl/status/status.h"
@@ -66,7 +67,9 @@ RunMonitor::RunMonitor(RunConfig config, RunChannels channels, std::vector<Detec
       detectors_(std::move(detectors)),
       schedule_(std::move(schedule)),
       si_(channels_.size(), 0.0),
-      raw_(channels_.size(), 0.0) {}
+      raw_(channels_.size(), 0.0) {
+  next_arming_t_ns_ = NextArmingTime();
+}
 
 void RunMonitor::SetArmed(int detector, bool armed) {
   if (detector == -1) {
@@ -83,16 +86,16 @@ void RunMonitor::Step(int64_t t_ns, std::span<const double> raw, std::span<Detec
     for (int d = 0; d < detector_count(); ++d) outputs[d] = detectors_[d].Refuse(InputFault::kTimeNotIncreasing);
     return;
   }
-  if (next_arming_ < schedule_.size()) ApplyArming(t_ns);
+  if (t_ns >= next_arming_t_ns_) [[unlikely]] ApplyArming(t_ns);
   channels_.ToSi(raw, si_);
   SampleView sample;
   sample.t_ns = t_ns;
   sample.dt_s = first ? 1.0 / config_.sample_rate_hz : static_cast<double>(t_ns - last_t_ns_) * 1e-9;
   sample.si = si_;
-  Detector* const detectors = detectors_.data();
-  const size_t count = detectors_.size();
-  DetectorOutput* const out = outputs.data();
-  for (size_t d = 0; d < count; ++d) detectors[d].StepInto(sample, events, &out[d]);
+  // Range-for over the detectors: begin and end pointers, no division of their byte distance
+  // by sizeof(Detector) for the count.
+  DetectorOutput* out = outputs.data();
+  for (Detector& detector : detectors_) detector.StepInto(sample, events, out++);
   last_t_ns_ = t_ns;
   ++samples_;
 }
@@ -102,6 +105,11 @@ void RunMonitor::ApplyArming(int64_t t_ns) {
     SetArmed(schedule_[next_arming_].detector, schedule_[next_arming_].armed);
     ++next_arming_;
   }
+  next_arming_t_ns_ = NextArmingTime();
+}
+
+int64_t RunMonitor::NextArmingTime() const {
+  return next_arming_ < schedule_.size() ? schedule_[next_arming_].t_ns : std::numeric_limits<int64_t>::max();
 }
 
 void RunMonitor::StepBatch(std::span<const int64_t> t_ns, std::span<const std::span<const double>> columns,

@@ -40,6 +40,7 @@
 #include <vector>
 
 #include "absl/status/statusor.h"
+#include "hotfire/ieee_sqrt.h"
 #include "hotfire/run_config.h"
 #include "hotfire/window_stats.h"
 
@@ -102,7 +103,7 @@ class AdaptiveDelta {
 inline double AdaptiveDelta::RawDelta() const {
   switch (config_.method) {
     case DeltaMethod::kStandardDeviation:
-      return config_.t_det * std::sqrt(mean_variance_->Variance());  // Eq. (8)
+      return config_.t_det * IeeeSqrt(mean_variance_->Variance());  // Eq. (8)
     case DeltaMethod::kMaxAbs:
       return config_.t_det * max_abs_->MaxAbs();  // Eq. (10)
     case DeltaMethod::kFixed:

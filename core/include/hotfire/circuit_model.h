@@ -11,7 +11,7 @@
 // face measured data check their inputs first (CoefficientRls, OutletPressureEkf).
 //
 // q^0.125 is computed as sqrt(sqrt(sqrt(q))), not std::pow: IEEE sqrt is correctly rounded, so
-// results are the same bit for bit on every machine.
+// results are the same bit for bit on every machine (IeeeSqrt, ieee_sqrt.h, on the inline paths).
 //
 // Free functions on plain values: pure, thread-safe, no allocation.
 #ifndef HOTFIRE_CIRCUIT_MODEL_H_
@@ -22,6 +22,7 @@
 #include <Eigen/Core>
 
 #include "absl/status/status.h"
+#include "hotfire/ieee_sqrt.h"
 
 namespace hotfire {
 
@@ -41,7 +42,7 @@ struct CircuitGeometry {
 absl::Status ValidateCircuitGeometry(const CircuitGeometry& g);
 
 // q^0.125, bit-reproducible (three square roots). NaN for q < 0.
-inline double EighthRoot(double q) { return std::sqrt(std::sqrt(std::sqrt(q))); }
+inline double EighthRoot(double q) { return IeeeSqrt(IeeeSqrt(IeeeSqrt(q))); }
 
 // Eq. (2): Blasius pressure-drop coefficient k_p = 0.3164 Re^-0.25 L / D_h / 2, with the
 // Reynolds number Re = q / (pi D_h / 4 mu). Non-dimensional. Needs q > 0.
@@ -64,7 +65,7 @@ double CavityPressureRate(const CircuitGeometry& g, double p1, double p2, double
 double Eq6PressureRate(double p2, double d, double p1, double q, double b);
 
 // Eq. (5): the regressor phi = q^0.125 sqrt(P1 - P2) of q = c phi. NaN for q < 0 or P1 < P2.
-inline double Regressor(double q, double p1, double p2) { return EighthRoot(q) * std::sqrt(p1 - p2); }
+inline double Regressor(double q, double p1, double p2) { return EighthRoot(q) * IeeeSqrt(p1 - p2); }
 
 // Eq. (5) solved for q: q^0.875 = c sqrt(P1 - P2), so q = (c sqrt(P1 - P2))^(8/7), in kg/s.
 // Needs c >= 0 and P1 >= P2 (NaN otherwise).
@@ -137,7 +138,7 @@ inline SubStepRow BackwardEulerSubStep(double* x, double p1, double b, double ta
   // w^2 + tau k w - A = 0, w = sqrt(P1 - P2_next) >= 0.
   const double a = (p1 - *x) + tau_bq;
   if (a > 0.0) [[likely]] {
-    const double s = std::sqrt(tau_k * tau_k + 4.0 * a);
+    const double s = IeeeSqrt(tau_k * tau_k + 4.0 * a);
     // w = (s - tau k) / 2 written without the cancellation when A << (tau k)^2; s + tau k > 0.
     // 2/s is divided in parallel with w (not 2w/s after it): a shorter chain to the Jacobian.
     const double w = 2.0 * a / (s + tau_k);

@@ -16,6 +16,7 @@
 
 #include "absl/status/statusor.h"
 #include "hotfire/ekf.h"
+#include "hotfire/ieee_sqrt.h"
 #include "hotfire/reference_mean.h"
 #include "hotfire/residual_generator.h"
 #include "hotfire/run_channels.h"
@@ -42,7 +43,7 @@ class EkfResidual {
         out.residual = prediction_minus_measurement;
         break;
       case EkfResidualKind::kNormalizedInnovation:
-        out.residual = prediction_minus_measurement / std::sqrt(step.innovation_variance);
+        out.residual = prediction_minus_measurement / IeeeSqrt(step.innovation_variance);
         break;
       case EkfResidualKind::kParameterDeviation: {
         const double reference = reference_.Step(step.d_estimate);

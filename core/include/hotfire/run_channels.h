@@ -41,11 +41,9 @@ class RunChannels {
   // Converts one sample of raw values (in channel units, channel order) to SI, gauge pressures
   // made absolute. `si` must have size() elements. Inline: once per sample.
   void ToSi(std::span<const double> raw, std::span<double> si) const {
-    const UnitConversion* const conversions = conversions_.data();
-    const size_t n = conversions_.size();
-    const double* const in = raw.data();
-    double* const out = si.data();
-    for (size_t i = 0; i < n; ++i) out[i] = conversions[i].ToSi(in[i]);
+    const double* in = raw.data();
+    double* out = si.data();
+    for (const UnitConversion& conversion : conversions_) *out++ = conversion.ToSi(*in++);
   }
 
  private:

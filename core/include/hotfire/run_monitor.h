@@ -70,12 +70,14 @@ class RunMonitor {
   RunMonitor(RunConfig config, RunChannels channels, std::vector<Detector> detectors,
              std::vector<ScheduledArming> schedule);
   void ApplyArming(int64_t t_ns);  // the scheduled commands due at t_ns
+  int64_t NextArmingTime() const;  // of schedule_[next_arming_]; INT64_MAX when none is left
 
   RunConfig config_;
   RunChannels channels_;
   std::vector<Detector> detectors_;
   std::vector<ScheduledArming> schedule_;  // sorted by time, stable
   size_t next_arming_ = 0;
+  int64_t next_arming_t_ns_ = 0;  // NextArmingTime(), kept so that Step compares one number
   std::vector<double> si_;   // this sample in SI, reused
   std::vector<double> raw_;  // this sample's raw values (StepBatch), reused
   int64_t samples_ = 0;
