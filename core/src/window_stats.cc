@@ -25,7 +25,7 @@ void BasicRollingMean<kWithVariance>::Rebase() {
   // The new shift only needs to be close to the mean (so that x - shift_ is small); the running
   // estimate is that. The sums are then recomputed from the ring, compensated, so that the
   // rounding error the plain per-push updates gathered since the last re-base is dropped:
-  // O(window) once every window pushes.
+  // O(window) once every rebase_period_ (>= window) pushes.
   shift_ = shift_ + sum_ * inverse_count_;
   const double* const ring = ring_.data();
   if constexpr (kWithVariance) {
@@ -46,6 +46,7 @@ void BasicRollingMean<kWithVariance>::Rebase() {
 
 template <bool kWithVariance>
 void BasicRollingMean<kWithVariance>::Clear() {
+  next_rebase_ = rebase_period_;
   next_ = 0;
   count_ = 0;
   pushed_ = 0;
@@ -65,7 +66,8 @@ absl::StatusOr<RollingMaxAbs> RollingMaxAbs::Create(int64_t window) {
   return RollingMaxAbs(window);
 }
 
-RollingMaxAbs::RollingMaxAbs(int64_t window) : window_(window), block_(static_cast<size_t>(window), 0.0) {}
+RollingMaxAbs::RollingMaxAbs(int64_t window)
+    : window_(window), block_(static_cast<size_t>(window <= kScanWindow ? kScanWindow : window), 0.0) {}
 
 void RollingMaxAbs::CompleteBlock() {
   // block_[j] = max(|x_j|, ..., |x_{window-1}|) of the block just completed: the part of it that
@@ -85,6 +87,7 @@ void RollingMaxAbs::Clear() {
   std::fill(block_.begin(), block_.end(), 0.0);
   offset_ = 0;
   head_max_ = 0.0;
+  max_ = 0.0;
   pushed_ = 0;
 }
 

@@ -70,9 +70,11 @@ absl::Status ValidateWindow(int64_t window);
 // Mean (and, with kWithVariance, population variance) of the last `window` values pushed.
 //
 // O(1) per Push whatever the window: running sums of (x - shift), where shift is re-based to the
-// current mean every `window` pushes by an exact recomputation from the ring buffer (amortised
-// O(1); compensated summation there), so rounding error cannot accumulate beyond one window of
-// updates and a 6e6 offset with 50 of noise keeps full precision. Between re-bases the sums are
+// current mean by an exact recomputation from the ring buffer (compensated summation there) every
+// rebase_period() pushes: the window, or for windows below kMinRebasePeriod the smallest multiple
+// of the window that reaches it (so that a small window does not pay a call and a periodic branch
+// every few pushes). Amortised O(1); rounding error cannot accumulate beyond one period of
+// updates, and a 6e6 offset with 50 of noise keeps full precision. Between re-bases the sums are
 // plain: each Push adds the change the entering and the leaving value make together,
 // (x - x_old) to the sum of deviations and (x - x_old)(d + d_old) = d^2 - d_old^2 to the sum of
 // squares (d = x - shift, d_old = x_old - shift), one rounding each. The window's 1/count is kept
@@ -87,6 +89,8 @@ absl::Status ValidateWindow(int64_t window);
 template <bool kWithVariance>
 class BasicRollingMean {
  public:
+  static constexpr int64_t kMinRebasePeriod = 64;
+
   // window >= 1; InvalidArgumentError "window: must be >= 1, got N" otherwise.
   static absl::StatusOr<BasicRollingMean> Create(int64_t window) {
     if (absl::Status status = window_stats_internal::ValidateWindow(window); !status.ok()) return status;
@@ -112,9 +116,11 @@ class BasicRollingMean {
     if (!(x == last_)) run_start_ = pushed_;
     ++pushed_;
     last_ = x;
-    // Re-based every window pushes since Clear: exactly when the ring's cursor wraps.
-    if (++next_ == window_) [[unlikely]] {
-      next_ = 0;
+    const int64_t next = next_ + 1;
+    next_ = next == window_ ? 0 : next;
+    // The window is full at every re-base: the period is a multiple of the window.
+    if (pushed_ == next_rebase_) [[unlikely]] {
+      next_rebase_ += rebase_period_;
       Rebase();
     }
   }
@@ -122,6 +128,7 @@ class BasicRollingMean {
   int64_t count() const { return count_; }  // min(values pushed since Clear, window)
   bool full() const { return count_ == window_; }
   int64_t window() const { return window_; }
+  int64_t rebase_period() const { return rebase_period_; }
 
   // Of the values in the window; NaN if empty.
   double Mean() const {
@@ -142,7 +149,12 @@ class BasicRollingMean {
   void Clear();  // forget every value; the window length is kept
 
  private:
-  explicit BasicRollingMean(int64_t window) : window_(window), ring_(static_cast<size_t>(window), 0.0) {}
+  explicit BasicRollingMean(int64_t window)
+      : window_(window),
+        rebase_period_(window >= kMinRebasePeriod ? window
+                                                  : window * ((kMinRebasePeriod + window - 1) / window)),
+        next_rebase_(rebase_period_),
+        ring_(static_cast<size_t>(window), 0.0) {}
   // While the window fills: the value only enters.
   void Fill(double x) {
     if (count_ == 0) shift_ = x;  // keeps x - shift_ small (and exact) from the first value on
@@ -157,8 +169,10 @@ class BasicRollingMean {
   bool EqualRun() const { return pushed_ - run_start_ >= count_; }
 
   int64_t window_;
+  int64_t rebase_period_;     // a multiple of window_, >= min(window_, kMinRebasePeriod)
+  int64_t next_rebase_;       // pushed_ at which the next re-base happens
   std::vector<double> ring_;  // the last count_ values; ring_[next_] is the oldest when full
-  int64_t next_ = 0;          // where the next value goes (also: pushes since the last re-base)
+  int64_t next_ = 0;          // where the next value goes
   int64_t count_ = 0;
   int64_t pushed_ = 0;        // values pushed since Clear
   int64_t run_start_ = 0;     // push index of the first of the trailing equal values
@@ -183,22 +197,40 @@ using RollingMean = BasicRollingMean<false>;         // Mean only (a residual's 
 // block). One ring of `window` slots holds both: slots before the offset hold the current
 // block's |x|, slots from the offset on the previous block's suffix maxima, which are computed in
 // place when a block completes (O(window) once every window pushes, amortised O(1); no
-// data-dependent branch per push). The maximum is exact (no rounding), so the result is the
-// same double as a naive scan.
+// data-dependent branch per push).
+// Windows up to kScanWindow instead keep, between pushes, the window's values that the next push
+// keeps (the newest window - 1) in a ring of kScanWindow slots, every other slot 0. A push scans
+// the ring (a fixed cost, and independent of the value pushed, so its loads and maxima run ahead
+// of it), takes the max with the new |x|, stores it and zeroes the slot of the value that leaves
+// on the next push: a block completing every few pushes would cost a call and a short-period
+// branch, and a scan after storing the new value would wait for the store.
+// The maximum is exact (no rounding), so either way the result is the same double as a naive scan.
 //
 // A NaN pushed counts as +infinity while it is in the window (MaxAbs is then +inf), like an
 // infinity pushed: a non-finite value makes the maximum non-finite while it is in the window.
 class RollingMaxAbs {
  public:
+  static constexpr int64_t kScanWindow = 16;
+
   // window >= 1; InvalidArgumentError "window: must be >= 1, got N" otherwise.
   static absl::StatusOr<RollingMaxAbs> Create(int64_t window);
 
   void Push(double x) {
     double a = std::fabs(x);
     a = a == a ? a : std::numeric_limits<double>::infinity();  // NaN counts as +inf
+    ++pushed_;
+    if (window_ <= kScanWindow) {
+      const double others = ScanMax();  // of the values that stay in the window
+      max_ = a > others ? a : others;
+      double* const ring = block_.data();
+      ring[offset_] = a;
+      const int64_t next = offset_ + 1;
+      offset_ = next == window_ ? 0 : next;
+      ring[offset_] = 0.0;  // the oldest value: it leaves on the next push
+      return;
+    }
     block_[static_cast<size_t>(offset_)] = a;
     head_max_ = a > head_max_ ? a : head_max_;
-    ++pushed_;
     if (++offset_ == window_) [[unlikely]] CompleteBlock();
   }
 
@@ -208,6 +240,7 @@ class RollingMaxAbs {
 
   double MaxAbs() const {  // NaN if empty
     if (pushed_ == 0) return std::numeric_limits<double>::quiet_NaN();
+    if (window_ <= kScanWindow) return max_;
     // Before the first block completes the slots from offset_ on are 0: the max is head_max_.
     const double tail_max = block_[static_cast<size_t>(offset_)];
     return tail_max > head_max_ ? tail_max : head_max_;
@@ -218,11 +251,23 @@ class RollingMaxAbs {
  private:
   explicit RollingMaxAbs(int64_t window);
   void CompleteBlock();  // suffix maxima of the completed block, in place; a new block starts
+  // Max of the kScanWindow slots as a tree (no NaN in the slots). Scalar loads: a 16-byte load
+  // of a slot just written by Push would not be forwarded from the 8-byte store and would stall.
+  double ScanMax() const {
+    static_assert(kScanWindow == 16, "ScanMax is written out for 16 slots");
+    const double* const b = block_.data();
+    const auto max = [](double x, double y) { return x > y ? x : y; };
+    const auto max4 = [b, max](int i) { return max(max(b[i], b[i + 1]), max(b[i + 2], b[i + 3])); };
+    return max(max(max4(0), max4(4)), max(max4(8), max4(12)));
+  }
 
   int64_t window_;
-  std::vector<double> block_;  // [0, offset_): this block's |x|; [offset_, window_): suffix maxima
-  int64_t offset_ = 0;         // position of the next push in the current block
-  double head_max_ = 0.0;      // max of block_[0, offset_), 0 for an empty head
+  // Blocks: [0, offset_) this block's |x|, [offset_, window_) suffix maxima. Scan: the ring of
+  // the newest window_ - 1 |x| (kScanWindow slots, the others 0), offset_ its cursor.
+  std::vector<double> block_;
+  int64_t offset_ = 0;         // position of the next push in the current block (or the ring)
+  double head_max_ = 0.0;      // blocks: max of block_[0, offset_), 0 for an empty head
+  double max_ = 0.0;           // scan: MaxAbs() once a value was pushed
   int64_t pushed_ = 0;
 };
 
