@@ -20,10 +20,28 @@
 
 #include <cmath>
 
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
+
 #include "absl/status/statusor.h"
 #include "hotfire/run_config.h"
 
 namespace hotfire {
+
+namespace cusum_internal {
+
+// x > 0 ? x : +0.0 (so -0 and NaN give +0), as one maxsd: GCC compiles the conditional to a
+// branch, which mispredicts whenever a sum hovers about 0 (short windows, small delta).
+inline double PositivePart(double x) {
+#if defined(__SSE2__)
+  return _mm_cvtsd_f64(_mm_max_sd(_mm_set_sd(x), _mm_setzero_pd()));  // x > 0 ? x : 0
+#else
+  return x > 0.0 ? x : 0.0;
+#endif
+}
+
+}  // namespace cusum_internal
 
 struct CusumStep {
   double s1, s2;
@@ -45,8 +63,8 @@ class Cusum {
     // Eq. (7) of the paper.
     const double up = s1_ + r - delta;
     const double down = s2_ - r - delta;
-    const double s1 = up > 0.0 ? up : 0.0;
-    const double s2 = down > 0.0 ? down : 0.0;
+    const double s1 = cusum_internal::PositivePart(up);
+    const double s2 = cusum_internal::PositivePart(down);
     const double threshold = config_.lambda * delta;
     const bool flag_s1 = s1 > threshold;
     const bool flag_s2 = s2 > threshold;
