@@ -12,7 +12,7 @@
 // non-finite value makes the statistics non-finite while it is in the window.
 //
 // Push and the accessors are defined in this header so that the per-sample path of a detector
-// inlines them; only the O(window) re-base is out of line.
+// inlines them; only the O(window) re-base and block completion are out of line.
 #ifndef HOTFIRE_WINDOW_STATS_H_
 #define HOTFIRE_WINDOW_STATS_H_
 
