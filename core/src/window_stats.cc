@@ -1,6 +1,8 @@
 #include "hotfire/window_stats.h"
 
+#include <algorithm>
 #include <cstdint>
+#include <limits>
 
 #include "absl/status/status.h"
 #include "absl/strings/str_cat.h"
@@ -21,29 +23,39 @@ absl::Status ValidateWindow(int64_t window) {
 template <bool kWithVariance>
 void BasicRollingMean<kWithVariance>::Rebase() {
   // The new shift only needs to be close to the mean (so that x - shift_ is small); the running
-  // estimate is that. The sums are then recomputed exactly from the ring: O(window) once every
-  // window pushes.
-  shift_ = shift_ + SumOfDeviations() / static_cast<double>(count_);
-  sums_ = Sums();
+  // estimate is that. The sums are then recomputed from the ring, compensated, so that the
+  // rounding error the plain per-push updates gathered since the last re-base is dropped:
+  // O(window) once every rebase_period_ (>= window) pushes.
+  shift_ = shift_ + sum_ * inverse_count_;
   const double* const ring = ring_.data();
-  for (int64_t i = 0; i < count_; ++i) {
-    const double d = ring[i] - shift_;
-    if constexpr (kWithVariance) {
-      sums_.Add(window_stats_internal::DoublePair{d, d * d});
-    } else {
-      sums_.Add(d);
+  if constexpr (kWithVariance) {
+    window_stats_internal::CompensatedPairSum sums;
+    for (int64_t i = 0; i < count_; ++i) {
+      const double d = ring[i] - shift_;
+      sums.Add(window_stats_internal::DoublePair{d, d * d});
     }
+    const window_stats_internal::DoublePair value = sums.value();
+    sum_ = value[0];
+    sum_squares_ = value[1];
+  } else {
+    window_stats_internal::CompensatedSum sum;
+    for (int64_t i = 0; i < count_; ++i) sum.Add(ring[i] - shift_);
+    sum_ = sum.value();
   }
 }
 
 template <bool kWithVariance>
 void BasicRollingMean<kWithVariance>::Clear() {
+  next_rebase_ = rebase_period_;
   next_ = 0;
   count_ = 0;
-  equal_run_ = 0;
+  pushed_ = 0;
+  run_start_ = 0;
+  last_ = std::numeric_limits<double>::quiet_NaN();
+  inverse_count_ = 0.0;
   shift_ = 0.0;
-  last_ = 0.0;
-  sums_ = Sums();
+  sum_ = 0.0;
+  sum_squares_ = 0.0;
 }
 
 template class BasicRollingMean<true>;
@@ -55,11 +67,27 @@ absl::StatusOr<RollingMaxAbs> RollingMaxAbs::Create(int64_t window) {
 }
 
 RollingMaxAbs::RollingMaxAbs(int64_t window)
-    : window_(window), deque_(static_cast<size_t>(window), Entry{0, 0.0}) {}
+    : window_(window), block_(static_cast<size_t>(window <= kScanWindow ? kScanWindow : window), 0.0) {}
+
+void RollingMaxAbs::CompleteBlock() {
+  // block_[j] = max(|x_j|, ..., |x_{window-1}|) of the block just completed: the part of it that
+  // the window ending at offset j - 1 of the next block still covers (block_[0]: the window that
+  // is this block).
+  double* const block = block_.data();
+  double suffix = block[window_ - 1];
+  for (int64_t j = window_ - 2; j >= 0; --j) {
+    suffix = block[j] > suffix ? block[j] : suffix;
+    block[j] = suffix;
+  }
+  offset_ = 0;
+  head_max_ = 0.0;
+}
 
 void RollingMaxAbs::Clear() {
-  head_ = 0;
-  size_ = 0;
+  std::fill(block_.begin(), block_.end(), 0.0);
+  offset_ = 0;
+  head_max_ = 0.0;
+  max_ = 0.0;
   pushed_ = 0;
 }
 
