@@ -2,18 +2,9 @@
 
 #include <algorithm>
 
+#include "erase_front.h"
+
 namespace hotfire::client {
-namespace {
-
-template <typename T>
-void EraseFront(google::protobuf::RepeatedField<T>* field, int64_t count) {
-  const int n = static_cast<int>(std::min<int64_t>(count, field->size()));
-  if (n <= 0) return;
-  google::protobuf::RepeatedField<T> rest(field->begin() + n, field->end());
-  field->Swap(&rest);
-}
-
-}  // namespace
 
 void DeliveryCursor::TrimFront(v1::Outputs* outputs, int64_t count) {
   if (count <= 0) return;

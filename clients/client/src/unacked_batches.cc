@@ -4,17 +4,10 @@
 #include <utility>
 
 #include "absl/strings/str_cat.h"
+#include "erase_front.h"
 
 namespace hotfire::client {
 namespace {
-
-template <typename T>
-void EraseFront(google::protobuf::RepeatedField<T>* field, int64_t count) {
-  const int n = static_cast<int>(std::min<int64_t>(count, field->size()));
-  if (n <= 0) return;
-  google::protobuf::RepeatedField<T> rest(field->begin() + n, field->end());
-  field->Swap(&rest);
-}
 
 int64_t Size(const v1::SampleBatch& batch) { return batch.t_ns_size(); }
 
