@@ -269,10 +269,11 @@ std::string_view RoleName(Role role) {
 std::string HashToken(std::string_view token) {
   unsigned char digest[EVP_MAX_MD_SIZE];
   unsigned int digest_length = 0;
-  // One-shot digest; with SHA-256 from the default provider this cannot fail short of memory
-  // exhaustion, and then an all-zero digest matches no stored hash (files hold real hashes).
-  if (EVP_Digest(token.data(), token.size(), digest, &digest_length, EVP_sha256(), nullptr) != 1) {
-    return std::string(kSha256HexLength, '0');
+  // One-shot digest. With SHA-256 from the default provider it fails only when memory runs out;
+  // then the result is empty, which no stored hash equals (never a fixed digest a file could hold).
+  if (EVP_Digest(token.data(), token.size(), digest, &digest_length, EVP_sha256(), nullptr) != 1 ||
+      digest_length * 2 != kSha256HexLength) {
+    return std::string();
   }
   return absl::BytesToHexString(
       absl::string_view(reinterpret_cast<const char*>(digest), digest_length));  // lowercase
@@ -347,6 +348,7 @@ absl::StatusOr<Principal> TenantRegistry::Authenticate(std::string_view token) c
   // Hashing first: the lookup below then depends only on the digest, whose timing tells a caller
   // nothing about how close a guess came to a real token.
   const std::string hash = HashToken(token);
+  if (hash.size() != kSha256HexLength) return absl::InternalError("cannot hash the token");
   std::shared_ptr<const Table> table;
   {
     absl::MutexLock lock(&mu_);
