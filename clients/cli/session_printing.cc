@@ -97,12 +97,12 @@ void PrintSessionBlock(std::FILE* out, const v1::Session& s) {
   }
 }
 
-std::string SessionJson(const v1::Session& session) {
+std::string MessageJson(const google::protobuf::Message& message) {
   google::protobuf::util::JsonPrintOptions options;
   options.add_whitespace = true;
   options.preserve_proto_field_names = true;
   std::string json;
-  if (!google::protobuf::util::MessageToJsonString(session, &json, options).ok()) return "{}\n";
+  if (!google::protobuf::util::MessageToJsonString(message, &json, options).ok()) return "{}\n";
   return json;
 }
 

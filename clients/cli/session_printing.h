@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "google/protobuf/message.h"
 #include "hotfire/v1/session_service.pb.h"
 
 namespace hotfire::cli {
@@ -21,8 +22,8 @@ std::string EventLine(const v1::AlarmEvent& event, int64_t t0_ns);
 
 void PrintSessionTable(std::FILE* out, const std::vector<v1::Session>& sessions);
 void PrintSessionBlock(std::FILE* out, const v1::Session& session);
-// The session as protobuf JSON (field names as in the .proto), pretty-printed.
-std::string SessionJson(const v1::Session& session);
+// A message (a session, an export) as protobuf JSON, field names as in the .proto, pretty-printed.
+std::string MessageJson(const google::protobuf::Message& message);
 // Counts and episodes of a run, one line each, then an episode table per detector.
 void PrintSummary(std::FILE* out, const v1::RunSummary& summary);
 

@@ -15,7 +15,6 @@
 #include "absl/strings/str_cat.h"
 #include "cli_flags.h"
 #include "client_flags.h"
-#include "google/protobuf/util/json_util.h"
 #include "hotfire/formats/text_file.h"
 #include "commands.h"
 #include "hotfire/client/session_client.h"
@@ -35,15 +34,6 @@ int Fail(const std::string& message, int code) {
   return code;
 }
 
-std::string ToJson(const google::protobuf::Message& message) {
-  google::protobuf::util::JsonPrintOptions options;
-  options.add_whitespace = true;
-  options.preserve_proto_field_names = true;
-  std::string json;
-  (void)google::protobuf::util::MessageToJsonString(message, &json, options);
-  return json;
-}
-
 int ExportBundle(client::SessionClient& client, const std::string& session_id) {
   const std::string out_dir = absl::GetFlag(FLAGS_out_dir);
   if (out_dir.empty()) return Fail("export: --out_dir is required", kExitUsage);
@@ -54,8 +44,8 @@ int ExportBundle(client::SessionClient& client, const std::string& session_id) {
   if (!bundle.ok()) {
     return Fail(DescribeError(bundle.status(), absl::StrCat("ExportSession ", session_id)), ExitCodeFor(bundle.status()));
   }
-  for (const auto& [name, text] : {std::pair<std::string, std::string>{"export.json", ToJson(*bundle)},
-                                   {"effective_config.json", ToJson(bundle->effective_config())}}) {
+  for (const auto& [name, text] : {std::pair<std::string, std::string>{"export.json", MessageJson(*bundle)},
+                                   {"effective_config.json", MessageJson(bundle->effective_config())}}) {
     const std::string path = absl::StrCat(out_dir, "/", name);
     if (absl::Status s = formats::WriteTextFileAtomically(path, text); !s.ok()) {
       return Fail(std::string(s.message()), kExitError);
@@ -102,7 +92,7 @@ int SessionsCommand(const std::vector<std::string>& args) {
       return Fail(DescribeError(session.status(), absl::StrCat("GetSession ", session_id)), ExitCodeFor(session.status()));
     }
     if (format == "json") {
-      std::fputs(SessionJson(*session).c_str(), stdout);
+      std::fputs(MessageJson(*session).c_str(), stdout);
       std::fputs("\n", stdout);
     } else {
       PrintSessionBlock(stdout, *session);
