@@ -17,7 +17,11 @@ void ReplayBuffer::Append(int64_t sequence, int64_t t_ns, std::span<const double
     return;
   }
   if (size_ < capacity_) {
-    // Still growing: the ring is the vectors in order (head_ stays 0).
+    // Still growing: the ring is the vectors in order (head_ stays 0). The vectors are reserved
+    // at their full size on the first sample, so they never reallocate (no copy of what is held,
+    // no slack past the capacity); the pages are only touched, so only resident, as samples
+    // arrive.
+    if (size_ == 0) Reserve();
     sequences_.push_back(sequence);
     times_.push_back(t_ns);
     inputs_.insert(inputs_.end(), inputs.begin(), inputs.end());
@@ -37,6 +41,14 @@ void ReplayBuffer::Append(int64_t sequence, int64_t t_ns, std::span<const double
   std::copy(inputs.begin(), inputs.end(), inputs_.begin() + slot * channels_);
   std::copy(outputs.begin(), outputs.end(), outputs_.begin() + slot * detectors_);
   head_ = head_ + 1 == capacity_ ? 0 : head_ + 1;
+}
+
+void ReplayBuffer::Reserve() {
+  const auto slots = static_cast<size_t>(capacity_);
+  sequences_.reserve(slots);
+  times_.reserve(slots);
+  inputs_.reserve(slots * static_cast<size_t>(channels_));
+  outputs_.reserve(slots * static_cast<size_t>(detectors_));
 }
 
 int64_t ReplayBuffer::LowerBound(int64_t sequence) const {
@@ -66,9 +78,9 @@ void ReplayBuffer::Release() {
 }
 
 size_t ReplayBuffer::ApproximateBytes() const {
-  return sequences_.capacity() * sizeof(int64_t) + times_.capacity() * sizeof(int64_t) +
-         inputs_.capacity() * sizeof(double) +
-         (outputs_.capacity() + last_dropped_outputs_.capacity()) * sizeof(DetectorOutput);
+  // What is resident: the slots written so far (the reserved rest is address space only).
+  return sequences_.size() * sizeof(int64_t) + times_.size() * sizeof(int64_t) + inputs_.size() * sizeof(double) +
+         (outputs_.size() + last_dropped_outputs_.capacity()) * sizeof(DetectorOutput);
 }
 
 }  // namespace hotfire::server

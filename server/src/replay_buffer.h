@@ -8,7 +8,8 @@
 // last sample it dropped, so that changes can be computed for its oldest sample too.
 //
 // Memory grows with the samples held, up to capacity * (16 + 8 * channels + sizeof(DetectorOutput)
-// * detectors) bytes; it is not allocated up front (a session that never fills it never pays).
+// * detectors) bytes: the full capacity is reserved on the first sample (address space), and pages
+// become resident as they are written, so a session that never fills it never pays for the rest.
 // Not thread-safe (the session's mutex guards it).
 #ifndef HOTFIRE_SERVER_SRC_REPLAY_BUFFER_H_
 #define HOTFIRE_SERVER_SRC_REPLAY_BUFFER_H_
@@ -55,6 +56,7 @@ class ReplayBuffer {
   size_t ApproximateBytes() const;
 
  private:
+  void Reserve();
   int64_t Physical(int64_t i) const {
     const int64_t p = head_ + i;
     return p >= capacity_ ? p - capacity_ : p;
