@@ -10,7 +10,6 @@
 #include <optional>
 #include <span>
 #include <string>
-#include "absl/strings/string_view.h"
 #include <tuple>
 #include <utility>
 #include <variant>
@@ -20,6 +19,7 @@
 #include "absl/status/status.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
+#include "absl/strings/string_view.h"
 #include "change_tracker.h"
 #include "decimator.h"
 #include "google/protobuf/io/coded_stream.h"
@@ -27,6 +27,7 @@
 #include "hotfire/formats/outputs_proto.h"
 #include "hotfire/formats/run_config_proto.h"
 #include "hotfire/run_monitor.h"
+#include "hotfire/server/proto_time.h"
 #include "hotfire/units.h"
 #include "replay_buffer.h"
 
@@ -59,14 +60,6 @@ std::string Sha256Hex(absl::string_view bytes) {
   hex.reserve(2 * length);
   for (unsigned int i = 0; i < length; ++i) absl::StrAppendFormat(&hex, "%02x", digest[i]);
   return hex;
-}
-
-google::protobuf::Timestamp ToProto(absl::Time time) {
-  google::protobuf::Timestamp proto;
-  const int64_t seconds = absl::ToUnixSeconds(time);
-  proto.set_seconds(seconds);
-  proto.set_nanos(static_cast<int32_t>((time - absl::FromUnixSeconds(seconds)) / absl::Nanoseconds(1)));
-  return proto;
 }
 
 bool RunIdChar(char c) {
@@ -273,15 +266,15 @@ struct Session::State {
     *s.mutable_record() = request.record();
     *s.mutable_config() = request.config();
     s.set_config_sha256(config_sha256);
-    *s.mutable_create_time() = ToProto(create_time);
-    if (state != v1::SESSION_STATE_OPEN) *s.mutable_close_time() = ToProto(close_time);
+    *s.mutable_create_time() = TimestampFromTime(create_time);
+    if (state != v1::SESSION_STATE_OPEN) *s.mutable_close_time() = TimestampFromTime(close_time);
     for (const v1::DetectorInfo& info : detector_infos) *s.add_detectors() = info;
     s.set_next_sequence(next_sequence);
     s.set_attached(sink != nullptr);
     *s.mutable_counts() = counts;
     s.set_open_alarms(static_cast<int32_t>(counts.alarms_raised() - alarms_cleared));
     s.set_watchers(static_cast<int32_t>(watchers.size()));
-    if (any_processed) *s.mutable_last_sample_time() = ToProto(last_sample_time);
+    if (any_processed) *s.mutable_last_sample_time() = TimestampFromTime(last_sample_time);
     return s;
   }
 
@@ -377,7 +370,7 @@ struct Session::State {
     event.set_end_ns(e.end_ns);
     event.set_decided_ns(e.decided_ns);
     event.set_decided_sequence(decided_sequence);
-    *event.mutable_time() = ToProto(now);
+    *event.mutable_time() = TimestampFromTime(now);
     uint64_t& raised = open_raised[e.detector][e.direction == FlagDirection::kS1 ? 0 : 1];
     if (e.kind == AlarmEvent::Kind::kRaised) {
       event.set_kind(v1::AlarmEvent::KIND_RAISED);
@@ -662,7 +655,7 @@ struct Session::State {
       v1::ControlRecord& record = controls.emplace_back();
       record.set_applied_from_sequence(next_sequence);
       *record.mutable_arm() = arm;
-      *record.mutable_time() = ToProto(now);
+      *record.mutable_time() = TimestampFromTime(now);
       live_arms.push_back(LiveArm{arm.detector(), arm.armed(), false, 0});
     }
     SendToStream(std::move(response));
@@ -746,12 +739,12 @@ struct Session::State {
     event.set_episode_event_id(id);
     event.set_acknowledged_by(ack.by());
     event.set_note(ack.note());
-    *event.mutable_time() = ToProto(now);
+    *event.mutable_time() = TimestampFromTime(now);
     counts.set_alarms_acknowledged(counts.alarms_acknowledged() + 1);
     v1::ControlRecord& record = controls.emplace_back();
     record.set_applied_from_sequence(next_sequence);
     *record.mutable_acknowledge() = ack;
-    *record.mutable_time() = ToProto(now);
+    *record.mutable_time() = TimestampFromTime(now);
     (void)caller;  // who (tenant, token label) is the reactor's log line; `by` is the record
     StoreEvent(event);
     return event;
@@ -1060,7 +1053,7 @@ struct Session::State {
     v1::StreamResponse notice;
     notice.mutable_notice()->set_kind(v1::Notice::KIND_DRAINING);
     notice.mutable_notice()->set_message(message);
-    *notice.mutable_notice()->mutable_deadline() = ToProto(deadline);
+    *notice.mutable_notice()->mutable_deadline() = TimestampFromTime(deadline);
     SendToStream(std::move(notice));
     v1::WatchResponse watch;
     watch.mutable_notice()->set_kind(v1::WatchNotice::KIND_DRAINING);

@@ -10,7 +10,7 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "absl/time/clock.h"
-#include "google/protobuf/util/time_util.h"
+#include "hotfire/server/proto_time.h"
 #include "hotfire/service/sample_stream_reactor.h"
 #include "hotfire/service/watch_reactor.h"
 
@@ -52,10 +52,6 @@ grpc::ServerUnaryReactor* Finish(grpc::CallbackServerContext* context, const abs
   grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
   reactor->Finish(ToGrpc(status));
   return reactor;
-}
-
-google::protobuf::Timestamp ToProto(absl::Time t) {
-  return google::protobuf::util::TimeUtil::NanosecondsToTimestamp(absl::ToUnixNanos(t));
 }
 
 }  // namespace
@@ -268,7 +264,7 @@ grpc::ServerUnaryReactor* HotfireService::GetServerInfo(grpc::CallbackServerCont
   response->set_tenant(call->principal.tenant);
   response->set_role(std::string(server::RoleName(call->principal.role)));
   response->set_draining(draining());
-  *response->mutable_start_time() = ToProto(start_time_);
+  *response->mutable_start_time() = server::TimestampFromTime(start_time_);
   v1::Limits& limits = *response->mutable_limits();
   limits.set_max_message_bytes(options_.max_message_bytes);
   limits.set_max_batch_samples(l.max_batch_samples);
