@@ -244,11 +244,13 @@ class ReplayTest : public ::testing::Test {
     fs::create_directories(dir_);
   }
 
-  // Runs `hotfire <args>` with the demo writer's token in the environment.
-  Result Run(const std::string& args) const {
-    const fs::path out = dir_ / "stdout.txt", err = dir_ / "stderr.txt";
-    const std::string command = "HOTFIRE_TOKEN=" + token_ + " " + kCli + " " + args + " >" + out.string() + " 2>" +
-                                err.string();
+  // Runs `hotfire <args>` with the demo writer's token (or `token`) in the environment; its
+  // output goes to <name>.stdout.txt / <name>.stderr.txt in the test's directory, so that
+  // commands running at the same time keep theirs apart.
+  Result Run(const std::string& args, const std::string& token = "", const std::string& name = "cmd") const {
+    const fs::path out = dir_ / (name + ".stdout.txt"), err = dir_ / (name + ".stderr.txt");
+    const std::string command = "HOTFIRE_TOKEN=" + (token.empty() ? token_ : token) + " " + kCli + " " + args + " >" +
+                                out.string() + " 2>" + err.string();
     const int status = std::system(command.c_str());
     return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, ReadFile(out), ReadFile(err)};
   }
@@ -426,6 +428,62 @@ TEST_F(ReplayTest, TheExportedEffectiveConfigurationMakesDetectReproduceTheSessi
   ASSERT_EQ(std::system(detect.c_str()), 0);
   EXPECT_EQ(ReadFile(dir_ / "offline" / "episodes.csv"), ReadFile(dir_ / "live" / "episodes.csv"));
   EXPECT_TRUE(ReadFile(dir_ / "offline" / "outputs.csv") == ReadFile(dir_ / "live" / "outputs.csv"));
+}
+
+// `hotfire watch` with a viewer's token follows a run streamed at 4x real time by another
+// process: it must print every alarm episode `detect` finds, each raised and cleared with the
+// episode's times, the flag changes, and end by itself when the replay closes the session.
+TEST_F(ReplayTest, WatchPrintsEveryEpisodeOfALiveRunAndEndsWhenItCloses) {
+  const std::string writer = TokenOf("mascotte", "writer"), viewer = TokenOf("mascotte", "viewer");
+  ASSERT_FALSE(writer.empty());
+  ASSERT_FALSE(viewer.empty());
+  Result replay{};
+  std::thread replayer([&] {
+    replay = Run("replay --speed 4 --progress never --recording " + kRecording + " --config " + kConfig +
+                     " --run_id watched --batch_samples 50 --out_dir " + (dir_ / "live").string() + " " +
+                     Server(server_->port()),
+                 writer, "replay");
+  });
+  // The replay names its session on stderr as soon as it is created.
+  std::string session_id;
+  for (int i = 0; i < 300 && session_id.empty(); ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    const std::string err = ReadFile(dir_ / "replay.stderr.txt");
+    const size_t at = err.find("session ");
+    if (at != std::string::npos && err.find(' ', at + 8) != std::string::npos) {
+      session_id = err.substr(at + 8, err.find(' ', at + 8) - at - 8);
+    }
+  }
+  ASSERT_FALSE(session_id.empty()) << "the replay did not report its session";
+  // Start 30 s of sample time back, so a slow start of the watch cannot miss anything: the
+  // labelled leak and its episodes begin 37 s into the run, ~9 s of wall time at 4x.
+  const Result watch = Run("watch --session " + session_id + " --history_s 30 --status_s 0 " + Server(server_->port()),
+                           viewer, "watch");
+  replayer.join();
+  ASSERT_EQ(replay.exit_code, 0) << replay.err;
+  ASSERT_EQ(watch.exit_code, 0) << watch.err;
+  EXPECT_THAT(watch.out, HasSubstr("watching session " + session_id + " (run watched"));
+  EXPECT_THAT(watch.out, HasSubstr("session " + session_id + " is now closed"));
+  // Every episode of the offline run, cleared with its start and end (the run's T0 is 0).
+  std::istringstream episodes(ReadFile(*suite_dir_ / "detect" / "episodes.csv"));
+  std::string row;
+  std::getline(episodes, row);  // header: detector,direction,flag,start_ns,end_ns
+  int checked = 0;
+  while (std::getline(episodes, row)) {
+    std::vector<std::string> f;
+    std::istringstream fields(row);
+    for (std::string v; std::getline(fields, v, ',');) f.push_back(v);
+    ASSERT_EQ(f.size(), 5u) << row;
+    char times[64];
+    std::snprintf(times, sizeof times, "%.3f-%.3f s", std::stoll(f[3]) * 1e-9, std::stoll(f[4]) * 1e-9);
+    const std::string who = f[0] + " " + f[2] + " (" + f[1] + ")";
+    EXPECT_THAT(watch.out, HasSubstr("RAISED   " + who)) << row;
+    EXPECT_THAT(watch.out, HasSubstr("CLEARED  " + who + "  episode " + times)) << row;
+    ++checked;
+  }
+  EXPECT_EQ(checked, 16);  // `hotfire detect` finds 16 episodes on the reference run
+  // Flag changes are exact in a decimated watch: the first episode's flag going up is printed.
+  EXPECT_THAT(watch.out, HasSubstr("p_out_cusum          flags: p_out_below_reference"));
 }
 
 TEST_F(ReplayTest, HashTokenPrintsTheSha256OfTheTokenReadFromStdin) {
