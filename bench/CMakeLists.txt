@@ -11,7 +11,7 @@ endforeach()
 # docs/service-performance.md.
 add_executable(hotfire_noop_server hotfire_noop_server.cc)
 hotfire_configure_target(hotfire_noop_server)
-target_link_libraries(hotfire_noop_server PRIVATE hotfire::grpc_service hotfire::formats hotfire::core gRPC::grpc++
+target_link_libraries(hotfire_noop_server PRIVATE hotfire::service hotfire::grpc_service hotfire::formats hotfire::core gRPC::grpc++
                       absl::flags absl::flags_parse absl::flags_usage absl::strings absl::synchronization)
 
 add_executable(hotfire_loadgen hotfire_loadgen.cc)

@@ -17,7 +17,6 @@
 #include <atomic>
 #include <cmath>
 #include <cstdio>
-#include <deque>
 #include <fstream>
 #include <memory>
 #include <span>
@@ -32,6 +31,7 @@
 #include "grpcpp/grpcpp.h"
 #include "hotfire/detector_output.h"
 #include "hotfire/formats/outputs_proto.h"
+#include "hotfire/service/write_queue.h"
 #include "hotfire/v1/session_service.grpc.pb.h"
 
 ABSL_FLAG(std::string, listen, "127.0.0.1:0", "address:port to serve on (port 0: any free port)");
@@ -112,26 +112,20 @@ class NoopStream final : public grpc::ServerBidiReactor<v1::StreamRequest, v1::S
   }
 
   void OnWriteDone(bool ok) override {
-    bool start = false, finish = false, resume = false;
+    hotfire::service::WriteQueue<v1::StreamResponse>::AfterWrite next;
+    v1::StreamResponse* start = nullptr;
+    bool resume = false;
     {
       absl::MutexLock lock(&mu_);
-      writing_ = false;
-      if (!ok) {
-        queue_.clear();
-        finish_requested_ = true;
-      } else if (!queue_.empty()) {
-        in_flight_ = std::move(queue_.front());
-        queue_.pop_front();
-        writing_ = start = true;
-      }
-      if (finish_requested_ && !writing_ && !finish_called_) finish_called_ = finish = true;
-      if (read_paused_ && !finish_requested_ && queue_.size() <= options_->max_stream_queue / 2) {
+      next = writes_.WriteDone(ok, grpc::Status::OK);
+      if (next.start_write) start = writes_.in_flight();
+      if (read_paused_ && !writes_.finish_requested() && writes_.queued() <= options_->max_stream_queue / 2) {
         read_paused_ = false;
         reading_ = resume = true;
       }
     }
-    if (start) StartWrite(&in_flight_);
-    if (finish) Finish(grpc::Status::OK);
+    if (start != nullptr) StartWrite(start);
+    if (next.finish) Finish(next.status);
     if (resume) StartRead(&request_);
   }
 
@@ -172,18 +166,12 @@ class NoopStream final : public grpc::ServerBidiReactor<v1::StreamRequest, v1::S
   }
 
   void Send(v1::StreamResponse response) {
-    bool start = false;
+    v1::StreamResponse* start = nullptr;
     {
       absl::MutexLock lock(&mu_);
-      if (finish_requested_) return;
-      if (!writing_) {
-        in_flight_ = std::move(response);
-        writing_ = start = true;
-      } else {
-        queue_.push_back(std::move(response));
-      }
+      if (writes_.Push(std::move(response))) start = writes_.in_flight();
     }
-    if (start) StartWrite(&in_flight_);
+    if (start != nullptr) StartWrite(start);
   }
 
   // The next read, unless the response queue is full (OnWriteDone resumes it): backpressure as
@@ -192,8 +180,8 @@ class NoopStream final : public grpc::ServerBidiReactor<v1::StreamRequest, v1::S
     {
       absl::MutexLock lock(&mu_);
       reading_ = false;
-      if (finish_requested_) return;
-      if (queue_.size() >= options_->max_stream_queue) {
+      if (writes_.finish_requested()) return;
+      if (writes_.queued() >= options_->max_stream_queue) {
         read_paused_ = true;
         return;
       }
@@ -206,8 +194,7 @@ class NoopStream final : public grpc::ServerBidiReactor<v1::StreamRequest, v1::S
     bool finish = false;
     {
       absl::MutexLock lock(&mu_);
-      finish_requested_ = true;
-      if (!writing_ && !finish_called_) finish_called_ = finish = true;
+      finish = writes_.RequestFinish(status, hotfire::service::WriteQueue<v1::StreamResponse>::kKeepAll);
     }
     if (finish) Finish(status);
   }
@@ -218,13 +205,9 @@ class NoopStream final : public grpc::ServerBidiReactor<v1::StreamRequest, v1::S
   int64_t next_sequence_ = 0;
   int64_t samples_processed_ = 0;
   absl::Mutex mu_;
-  v1::StreamResponse in_flight_ ABSL_GUARDED_BY(mu_);
-  std::deque<v1::StreamResponse> queue_ ABSL_GUARDED_BY(mu_);
-  bool writing_ ABSL_GUARDED_BY(mu_) = false;
+  hotfire::service::WriteQueue<v1::StreamResponse> writes_ ABSL_GUARDED_BY(mu_);
   bool reading_ ABSL_GUARDED_BY(mu_) = false;
   bool read_paused_ ABSL_GUARDED_BY(mu_) = false;
-  bool finish_requested_ ABSL_GUARDED_BY(mu_) = false;
-  bool finish_called_ ABSL_GUARDED_BY(mu_) = false;
 };
 
 class NoopService final : public v1::SessionService::CallbackService {

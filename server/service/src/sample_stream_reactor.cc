@@ -52,19 +52,13 @@ SampleStreamReactor::~SampleStreamReactor() = default;
 
 void SampleStreamReactor::Send(v1::StreamResponse response) {
   LogResponse(response);
-  bool start = false;
+  // Once the stream is ending, Push drops the message: the session's buffer keeps it for a resume.
+  v1::StreamResponse* start = nullptr;
   {
     absl::MutexLock lock(&mu_);
-    if (finish_requested_) return;  // the stream is ending; the session's buffer keeps it for a resume
-    if (!writing_) {
-      in_flight_ = std::move(response);
-      writing_ = true;
-      start = true;
-    } else {
-      queue_.push_back(std::move(response));
-    }
+    if (writes_.Push(std::move(response))) start = writes_.in_flight();
   }
-  if (start) StartWrite(&in_flight_);
+  if (start != nullptr) StartWrite(start);
 }
 
 void SampleStreamReactor::End(absl::Status status) {
@@ -80,11 +74,7 @@ void SampleStreamReactor::RequestFinish(const grpc::Status& status, bool drop_qu
   bool finish_now = false;
   {
     absl::MutexLock lock(&mu_);
-    if (finish_requested_) return;
-    finish_requested_ = true;
-    finish_status_ = status;
-    if (drop_queue) queue_.clear();
-    if (!writing_ && !finish_called_) finish_called_ = finish_now = true;
+    finish_now = writes_.RequestFinish(status, drop_queue ? 0 : WriteQueue<v1::StreamResponse>::kKeepAll);
   }
   if (finish_now) Finish(status);
 }
@@ -93,7 +83,7 @@ void SampleStreamReactor::OnReadDone(bool ok) {
   {
     absl::MutexLock lock(&mu_);
     reading_ = false;
-    if (finish_requested_) return;
+    if (writes_.finish_requested()) return;
   }
   if (!ok) {  // the client closed its side, or the connection broke
     if (session_ != nullptr) session_->Detach(attachment_);
@@ -188,8 +178,8 @@ void SampleStreamReactor::HandleAttach(const v1::Attach& attach) {
 void SampleStreamReactor::ScheduleNextRead(absl::Duration wait) {
   {
     absl::MutexLock lock(&mu_);
-    if (finish_requested_ || reading_ || timer_pending_) return;
-    if (queue_.size() >= static_cast<size_t>(service_->options().max_stream_queue)) {
+    if (writes_.finish_requested() || reading_ || timer_pending_) return;
+    if (writes_.queued() >= static_cast<size_t>(service_->options().max_stream_queue)) {
       read_paused_ = true;  // OnWriteDone resumes
       return;
     }
@@ -217,34 +207,22 @@ void SampleStreamReactor::ScheduleNextRead(absl::Duration wait) {
 }
 
 void SampleStreamReactor::OnWriteDone(bool ok) {
-  bool start = false, finish = false, resume = false;
-  grpc::Status status;
+  WriteQueue<v1::StreamResponse>::AfterWrite next;
+  v1::StreamResponse* start = nullptr;
+  bool resume = false;
   {
     absl::MutexLock lock(&mu_);
-    writing_ = false;
-    if (!ok) {  // the stream broke: nothing more will be written
-      queue_.clear();
-      if (!finish_requested_) {
-        finish_requested_ = true;
-        finish_status_ = grpc::Status(grpc::StatusCode::UNAVAILABLE, "write failed: the stream broke");
-      }
-    } else if (!queue_.empty()) {
-      in_flight_ = std::move(queue_.front());
-      queue_.pop_front();
-      writing_ = start = true;
-    }
-    if (finish_requested_ && !writing_ && !finish_called_) {
-      finish_called_ = finish = true;
-      status = finish_status_;
-    }
-    if (read_paused_ && !finish_requested_ &&
-        queue_.size() <= static_cast<size_t>(service_->options().max_stream_queue) / 2) {
+    // A failed write means the stream broke: nothing more will be written.
+    next = writes_.WriteDone(ok, grpc::Status(grpc::StatusCode::UNAVAILABLE, "write failed: the stream broke"));
+    if (next.start_write) start = writes_.in_flight();
+    if (read_paused_ && !writes_.finish_requested() &&
+        writes_.queued() <= static_cast<size_t>(service_->options().max_stream_queue) / 2) {
       read_paused_ = false;
       resume = true;
     }
   }
-  if (start) StartWrite(&in_flight_);
-  if (finish) Finish(status);
+  if (start != nullptr) StartWrite(start);
+  if (next.finish) Finish(next.status);
   if (resume) ScheduleNextRead(bucket_ ? bucket_->Wait(absl::Now()) : absl::ZeroDuration());
 }
 
@@ -263,7 +241,7 @@ void SampleStreamReactor::OnDone() {
     grpc::Status status;
     {
       absl::MutexLock lock(&mu_);
-      status = finish_status_;
+      status = writes_.finish_status();
     }
     service_->log()->Info("stream_ended", {{"request_id", call_->request_id},
                                            {"session", session_id_},

@@ -45,19 +45,13 @@ WatchReactor::WatchReactor(HotfireService* service, grpc::CallbackServerContext*
 }
 
 void WatchReactor::Send(v1::WatchResponse response) {
-  bool start = false;
+  v1::WatchResponse* start = nullptr;
   {
     absl::MutexLock lock(&mu_);
-    if (finish_requested_) return;
-    if (!writing_) {
-      in_flight_ = std::move(response);
-      writing_ = start = true;
-    } else {
-      queue_.push_back(std::move(response));
-      queued_.store(queue_.size());
-    }
+    if (writes_.Push(std::move(response))) start = writes_.in_flight();
+    queued_.store(writes_.queued());
   }
-  if (start) StartWrite(&in_flight_);
+  if (start != nullptr) StartWrite(start);
 }
 
 void WatchReactor::End(absl::Status status) {
@@ -68,44 +62,24 @@ void WatchReactor::RequestFinish(const grpc::Status& status, bool drop_queue) {
   bool finish_now = false;
   {
     absl::MutexLock lock(&mu_);
-    if (finish_requested_) return;
-    finish_requested_ = true;
-    finish_status_ = status;
-    if (drop_queue) {
-      // Keep the last message (the notice saying why) so the dashboard learns it was dropped.
-      while (queue_.size() > 1) queue_.pop_front();
-      queued_.store(queue_.size());
-    }
-    if (!writing_ && !finish_called_) finish_called_ = finish_now = true;
+    // Dropping, keep the last message (the notice saying why) so the dashboard learns it.
+    finish_now = writes_.RequestFinish(status, drop_queue ? 1 : WriteQueue<v1::WatchResponse>::kKeepAll);
+    queued_.store(writes_.queued());
   }
   if (finish_now) Finish(status);
 }
 
 void WatchReactor::OnWriteDone(bool ok) {
-  bool start = false, finish = false;
-  grpc::Status status;
+  WriteQueue<v1::WatchResponse>::AfterWrite next;
+  v1::WatchResponse* start = nullptr;
   {
     absl::MutexLock lock(&mu_);
-    writing_ = false;
-    if (!ok) {
-      queue_.clear();
-      if (!finish_requested_) {
-        finish_requested_ = true;
-        finish_status_ = grpc::Status(grpc::StatusCode::UNAVAILABLE, "write failed: the watch broke");
-      }
-    } else if (!queue_.empty()) {
-      in_flight_ = std::move(queue_.front());
-      queue_.pop_front();
-      writing_ = start = true;
-    }
-    queued_.store(queue_.size());
-    if (finish_requested_ && !writing_ && !finish_called_) {
-      finish_called_ = finish = true;
-      status = finish_status_;
-    }
+    next = writes_.WriteDone(ok, grpc::Status(grpc::StatusCode::UNAVAILABLE, "write failed: the watch broke"));
+    if (next.start_write) start = writes_.in_flight();
+    queued_.store(writes_.queued());
   }
-  if (start) StartWrite(&in_flight_);
-  if (finish) Finish(status);
+  if (start != nullptr) StartWrite(start);
+  if (next.finish) Finish(next.status);
 }
 
 void WatchReactor::OnCancel() {

@@ -14,7 +14,6 @@
 #define HOTFIRE_SERVICE_SAMPLE_STREAM_REACTOR_H_
 
 #include <cstdint>
-#include <deque>
 #include <memory>
 #include <optional>
 #include <string>
@@ -24,6 +23,7 @@
 #include "hotfire/server/session.h"
 #include "hotfire/server/token_bucket.h"
 #include "hotfire/service/hotfire_service.h"
+#include "hotfire/service/write_queue.h"
 
 namespace hotfire::service {
 
@@ -66,14 +66,9 @@ class SampleStreamReactor final : public grpc::ServerBidiReactor<v1::StreamReque
   absl::Time last_throttle_notice_ = absl::InfinitePast();  // reaction thread only
 
   absl::Mutex mu_;
-  std::deque<v1::StreamResponse> queue_ ABSL_GUARDED_BY(mu_);
-  v1::StreamResponse in_flight_ ABSL_GUARDED_BY(mu_);
-  bool writing_ ABSL_GUARDED_BY(mu_) = false;
+  WriteQueue<v1::StreamResponse> writes_ ABSL_GUARDED_BY(mu_);
   bool reading_ ABSL_GUARDED_BY(mu_) = false;
   bool read_paused_ ABSL_GUARDED_BY(mu_) = false;  // queue full: resume in OnWriteDone
-  bool finish_requested_ ABSL_GUARDED_BY(mu_) = false;
-  bool finish_called_ ABSL_GUARDED_BY(mu_) = false;
-  grpc::Status finish_status_ ABSL_GUARDED_BY(mu_);
   bool timer_pending_ ABSL_GUARDED_BY(mu_) = false;
   std::string session_id_;  // for the log; set before the attach registers this sink
 

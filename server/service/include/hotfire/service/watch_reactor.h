@@ -8,7 +8,6 @@
 
 #include <atomic>
 #include <cstdint>
-#include <deque>
 #include <memory>
 #include <string>
 
@@ -16,6 +15,7 @@
 #include "grpcpp/grpcpp.h"
 #include "hotfire/server/session.h"
 #include "hotfire/service/hotfire_service.h"
+#include "hotfire/service/write_queue.h"
 
 namespace hotfire::service {
 
@@ -43,13 +43,8 @@ class WatchReactor final : public grpc::ServerWriteReactor<v1::WatchResponse>, p
   std::string session_id_;
 
   absl::Mutex mu_;
-  std::deque<v1::WatchResponse> queue_ ABSL_GUARDED_BY(mu_);
-  std::atomic<size_t> queued_{0};
-  v1::WatchResponse in_flight_ ABSL_GUARDED_BY(mu_);
-  bool writing_ ABSL_GUARDED_BY(mu_) = false;
-  bool finish_requested_ ABSL_GUARDED_BY(mu_) = false;
-  bool finish_called_ ABSL_GUARDED_BY(mu_) = false;
-  grpc::Status finish_status_ ABSL_GUARDED_BY(mu_);
+  WriteQueue<v1::WatchResponse> writes_ ABSL_GUARDED_BY(mu_);
+  std::atomic<size_t> queued_{0};  // writes_.queued(), readable without the mutex
 };
 
 }  // namespace hotfire::service
