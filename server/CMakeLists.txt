@@ -6,6 +6,7 @@ target_link_libraries(hotfire_server
          absl::synchronization absl::time absl::flat_hash_map
   PRIVATE absl::str_format OpenSSL::Crypto)
 add_subdirectory(service)
+add_subdirectory(metrics)
 
 # The build's version: the project version and, in a git checkout, the commit.
 execute_process(COMMAND git describe --always --dirty --match "v*"
@@ -19,7 +20,7 @@ endif()
 add_executable(hotfired hotfired_main.cc)
 hotfire_configure_target(hotfired)
 target_compile_definitions(hotfired PRIVATE HOTFIRE_VERSION="${HOTFIRE_VERSION}")
-target_link_libraries(hotfired PRIVATE hotfire::service gRPC::grpc++_reflection absl::flags absl::flags_parse
+target_link_libraries(hotfired PRIVATE hotfire::service hotfire::metrics prometheus-cpp::pull gRPC::grpc++_reflection absl::flags absl::flags_parse
                       absl::flags_usage absl::synchronization absl::time)
 
 # hotfire-health-probe: grpc.health.v1 Check as an exit code, for HEALTHCHECK and people.

@@ -32,8 +32,14 @@
 #include "grpcpp/security/server_credentials.h"
 #include "grpcpp/security/tls_certificate_provider.h"
 #include "grpcpp/security/tls_credentials_options.h"
+#include "hotfire/metrics/build_info.h"
+#include "hotfire/metrics/grpc_metrics_interceptor.h"
+#include "hotfire/metrics/process_collector.h"
+#include "hotfire/metrics/service_metrics.h"
+#include "hotfire/metrics/stream_activity_collector.h"
 #include "hotfire/server/session_registry.h"
 #include "hotfire/server/tenants.h"
+#include "prometheus/exposer.h"
 #include "hotfire/service/hotfire_service.h"
 #include "hotfire/service/structured_log.h"
 
@@ -73,6 +79,16 @@ ABSL_FLAG(absl::Duration, max_connection_age_grace, absl::Hours(2),
           "after max_connection_age, open streams get this long to end (longer than a firing)");
 ABSL_FLAG(absl::Duration, drain_timeout, absl::Minutes(15), "on SIGTERM, how long open runs may go on");
 ABSL_FLAG(std::string, log_level, "info", "debug, info, warning or error");
+ABSL_FLAG(std::string, metrics_listen, "127.0.0.1:9464",
+          "address:port of the Prometheus /metrics endpoint (port 0: any free port; empty: no metrics)");
+ABSL_FLAG(std::string, metrics_port_file, "", "if set, the metrics port is written to this file once listening");
+ABSL_FLAG(absl::Duration, metrics_stall_after, absl::Seconds(10),
+          "an attached stream that sent nothing this long counts as stalled (hotfire_streams_stalled)");
+ABSL_FLAG(double, metrics_rate_tolerance, 0.05,
+          "relative difference of observed and declared sample rate counted as off rate (hotfire_sessions_off_rate)");
+ABSL_FLAG(int64_t, metrics_nis_window, 1000, "samples of the EKF NIS window mean (docs/metrics.md)");
+ABSL_FLAG(double, metrics_nis_tolerance, 10,
+          "factor widening the NIS window mean's 99.9 % chi-square bounds for model error (>= 1)");
 
 namespace {
 
@@ -152,7 +168,28 @@ int main(int argc, char** argv) {
   limits.replay_buffer_samples = absl::GetFlag(FLAGS_replay_buffer_samples);
   limits.max_events_per_session = absl::GetFlag(FLAGS_max_events_per_session);
   limits.max_watchers_per_session = absl::GetFlag(FLAGS_max_watchers_per_session);
+  // Metrics: families created here, before any session exists.
+  const std::string metrics_listen = absl::GetFlag(FLAGS_metrics_listen);
+  std::unique_ptr<hotfire::metrics::ServiceMetrics> metrics;
+  if (!metrics_listen.empty()) {
+    hotfire::metrics::MetricsOptions metrics_options;
+    metrics_options.nis_window_samples = absl::GetFlag(FLAGS_metrics_nis_window);
+    metrics_options.nis_tolerance = absl::GetFlag(FLAGS_metrics_nis_tolerance);
+    if (metrics_options.nis_window_samples < 1 || metrics_options.nis_window_samples > 10'000'000) {
+      std::fprintf(stderr, "hotfired: --metrics_nis_window must be in [1, 10000000], got %lld\n",
+                   static_cast<long long>(metrics_options.nis_window_samples));
+      return 2;
+    }
+    if (!(metrics_options.nis_tolerance >= 1)) {
+      std::fprintf(stderr, "hotfired: --metrics_nis_tolerance must be >= 1, got %g\n", metrics_options.nis_tolerance);
+      return 2;
+    }
+    metrics = std::make_unique<hotfire::metrics::ServiceMetrics>(metrics_options);
+    hotfire::metrics::RegisterBuildInfo(*metrics->registry(), Version());
+  }
+
   hotfire::server::RegistryOptions registry_options;
+  registry_options.observers = metrics.get();
   registry_options.idle_timeout = absl::GetFlag(FLAGS_idle_timeout);
   registry_options.closed_retention = absl::GetFlag(FLAGS_closed_retention);
   registry_options.max_sessions_total = absl::GetFlag(FLAGS_max_sessions);
@@ -197,12 +234,41 @@ int main(int argc, char** argv) {
     credentials = grpc::InsecureServerCredentials();
   }
 
+  // The /metrics endpoint (civetweb inside prometheus-cpp's Exposer), on its own port.
+  std::unique_ptr<prometheus::Exposer> exposer;
+  std::shared_ptr<hotfire::metrics::ProcessCollector> process_collector;
+  std::shared_ptr<hotfire::metrics::StreamActivityCollector> activity_collector;
+  int metrics_port = 0;
+  if (metrics != nullptr) {
+    try {
+      exposer = std::make_unique<prometheus::Exposer>(metrics_listen, 1);
+    } catch (const std::exception& e) {
+      std::fprintf(stderr, "hotfired: cannot serve metrics on %s: %s\n", metrics_listen.c_str(), e.what());
+      return 1;
+    }
+    hotfire::metrics::StreamActivityOptions activity_options;
+    activity_options.stall_after = absl::GetFlag(FLAGS_metrics_stall_after);
+    activity_options.rate_tolerance = absl::GetFlag(FLAGS_metrics_rate_tolerance);
+    process_collector = std::make_shared<hotfire::metrics::ProcessCollector>();
+    activity_collector = std::make_shared<hotfire::metrics::StreamActivityCollector>(&registry, activity_options);
+    exposer->RegisterCollectable(metrics->registry());
+    exposer->RegisterCollectable(process_collector);
+    exposer->RegisterCollectable(activity_collector);
+    const std::vector<int> ports = exposer->GetListeningPorts();
+    metrics_port = ports.empty() ? 0 : ports.front();
+  }
+
   grpc::EnableDefaultHealthCheckService(true);
   grpc::reflection::InitProtoReflectionServerBuilderPlugin();
   grpc::ServerBuilder builder;
   int port = 0;
   builder.AddListeningPort(absl::GetFlag(FLAGS_listen), credentials, &port);
   builder.RegisterService(&service);
+  if (metrics != nullptr) {
+    std::vector<std::unique_ptr<grpc::experimental::ServerInterceptorFactoryInterface>> interceptors;
+    interceptors.push_back(std::make_unique<hotfire::metrics::GrpcMetricsInterceptorFactory>(metrics.get()));
+    builder.experimental().SetInterceptorCreators(std::move(interceptors));
+  }
   builder.SetMaxReceiveMessageSize(static_cast<int>(service_options.max_message_bytes));
   builder.SetMaxSendMessageSize(64 << 20);
   builder.AddChannelArgument(GRPC_ARG_KEEPALIVE_TIME_MS, ToMs(absl::GetFlag(FLAGS_keepalive_time)));
@@ -229,9 +295,14 @@ int main(int argc, char** argv) {
                          {"version", Version()},
                          {"tls", !cert.empty()},
                          {"client_certificates", !client_ca.empty()},
-                         {"tenants", tenants.tenant_count()}});
+                         {"tenants", tenants.tenant_count()},
+                         {"metrics_port", metrics_port}});
   if (const std::string port_file = absl::GetFlag(FLAGS_port_file); !port_file.empty()) {
     std::ofstream(port_file + ".tmp") << port << "\n";
+    std::rename((port_file + ".tmp").c_str(), port_file.c_str());
+  }
+  if (const std::string port_file = absl::GetFlag(FLAGS_metrics_port_file); !port_file.empty() && metrics_port > 0) {
+    std::ofstream(port_file + ".tmp") << metrics_port << "\n";
     std::rename((port_file + ".tmp").c_str(), port_file.c_str());
   }
 

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <array>
+#include <chrono>
 #include <cmath>
 #include <cstdint>
 #include <deque>
@@ -428,6 +429,7 @@ struct Session::State {
 
   void Reject(const v1::SampleBatch& batch, v1::BatchRejected::Reason reason, std::string message, bool consumed) {
     counts.set_batches_rejected(counts.batches_rejected() + 1);
+    if (observer) observer->OnBatchRejected(reason, batch.t_ns_size());
     v1::StreamResponse response;
     v1::BatchRejected& rejected = *response.mutable_rejected();
     rejected.set_first_sequence(batch.first_sequence());
@@ -590,6 +592,7 @@ struct Session::State {
       }
     }
     EmitEngineEvents(t, first_new, now);
+    if (observer) ObserveBatch(m, skip);
     SendAck();
   }
 
@@ -605,6 +608,53 @@ struct Session::State {
                              rows.subspan(begin * detectors, count * detectors), detectors,
                              response.mutable_outputs());
       SendToStream(std::move(response));
+    }
+  }
+
+  // ------------------------------------------------------------------------------------------
+  // Monitoring: one observation per batch, from the outputs of Step (kept apart from Step so
+  // that its per-sample path stays as it is; this is one more pass over the batch's outputs).
+
+  void ObserveBatch(int64_t m, int64_t skip) {
+    batch_observed = true;
+    observation.samples_accepted = m;
+    observation.duplicate_samples = skip;
+    for (int d = 0; d < detectors; ++d) {
+      DetectorBatchObservation& o = observed[d];
+      o = DetectorBatchObservation{};
+      bool delta_seen = false;
+      // Backwards for the "last sample" fields, so the scan of those stops early.
+      for (int64_t i = m - 1; i >= 0; --i) {
+        const DetectorOutput& out = outputs[static_cast<size_t>(i * detectors + d)];
+        if (out.state == DetectorState::kInputInvalid) ++o.invalid_inputs[static_cast<size_t>(out.input_fault)];
+        if (!delta_seen && !std::isnan(out.delta)) {
+          delta_seen = true;
+          o.delta_at_floor = out.delta_at_floor;
+          o.delta_zero = out.delta == 0;
+        }
+        if (is_ekf[d] && out.state == DetectorState::kMonitoring && std::isfinite(out.nis)) {
+          o.nis_sum += out.nis;
+          ++o.nis_samples;
+        }
+      }
+      o.invalid_inputs[0] = 0;
+      const DetectorOutput& last = outputs[static_cast<size_t>((m - 1) * detectors + d)];
+      o.last_state = last.state;
+      o.covariance_at_bound = !std::isnan(max_covariance[d]) && last.covariance >= max_covariance[d];
+    }
+    for (const AlarmEvent& e : engine_events) observed[e.detector].alarms_raised += e.kind == AlarmEvent::Kind::kRaised;
+    observation.detectors = observed;
+  }
+
+  void SetObserver(std::unique_ptr<SessionObserver> new_observer) {
+    observer = std::move(new_observer);
+    observed.assign(detectors, {});
+    is_ekf.assign(detectors, 0);
+    max_covariance.assign(detectors, std::nan(""));
+    for (int d = 0; d < detectors; ++d) {
+      const DetectorConfig& detector = config.detectors[d];
+      is_ekf[d] = std::holds_alternative<EkfResidualConfig>(detector.kind);
+      if (const auto* rls = std::get_if<RlsResidualConfig>(&detector.kind)) max_covariance[d] = rls->max_covariance;
     }
   }
 
@@ -895,6 +945,7 @@ struct Session::State {
     had_stream = true;
     last_activity = now;
     counts.set_attaches(counts.attaches() + 1);
+    if (observer) observer->OnAttach(resumed);
 
     int32_t replayed_events = 0;
     for (const v1::AlarmEvent& event : events) replayed_events += event.id() > received_event;
@@ -1019,6 +1070,10 @@ struct Session::State {
     close_time = now;
     if (static_cast<int64_t>(reason.size()) > limits.max_string_length) reason.resize(limits.max_string_length);
     close_reason = std::move(reason);
+    if (observer) {
+      observer->OnClose(state);
+      observer.reset();
+    }
     const std::string message =
         absl::StrCat("session ", session_id, " ", v1::SessionState_Name(state),
                      close_reason.empty() ? "" : ": ", close_reason);
@@ -1142,6 +1197,14 @@ struct Session::State {
   std::vector<int> column_of_channel;
   std::vector<std::span<const double>> columns;
   std::vector<double> row_inputs;
+
+  // Monitoring (ObserveBatch); empty without an observer.
+  std::unique_ptr<SessionObserver> observer;
+  std::vector<DetectorBatchObservation> observed;
+  BatchObservation observation;
+  bool batch_observed = false;  // this ProcessBatch stepped the detectors
+  std::vector<uint8_t> is_ekf;
+  std::vector<double> max_covariance;  // RLS detectors' bound, NaN for the others
 };
 
 // ---------------------------------------------------------------------------------------------
@@ -1242,7 +1305,16 @@ void Session::Detach(uint64_t attachment) {
 
 absl::Status Session::ProcessBatch(uint64_t attachment, const v1::SampleBatch& batch, absl::Time now) {
   absl::MutexLock lock(&mu_);
-  return state_->ProcessBatch(attachment, batch, now);
+  State& s = *state_;
+  if (!s.observer) return s.ProcessBatch(attachment, batch, now);
+  const auto start = std::chrono::steady_clock::now();
+  s.batch_observed = false;
+  absl::Status status = s.ProcessBatch(attachment, batch, now);
+  if (s.batch_observed && s.observer) {
+    s.observation.processing_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    s.observer->OnBatch(s.observation);
+  }
+  return status;
 }
 
 absl::Status Session::ApplyArm(uint64_t attachment, const v1::Arm& arm, const Caller& caller, absl::Time now) {
@@ -1349,6 +1421,32 @@ int Session::detector_count() const { return state_->detectors; }
 double Session::sample_rate_hz() const {
   // The core configuration is const after creation, like the request.
   return state_->config.sample_rate_hz;
+}
+
+void Session::SetObserver(std::unique_ptr<SessionObserver> observer) {
+  absl::MutexLock lock(&mu_);
+  state_->SetObserver(std::move(observer));
+}
+
+std::vector<std::string> Session::detector_kinds() const {
+  // The detector infos are fixed at creation, like the request.
+  std::vector<std::string> kinds;
+  for (const v1::DetectorInfo& info : state_->detector_infos) kinds.push_back(info.kind());
+  return kinds;
+}
+
+Session::StreamActivity Session::Activity() const {
+  absl::MutexLock lock(&mu_);
+  const State& s = *state_;
+  StreamActivity activity;
+  activity.open = s.state == v1::SESSION_STATE_OPEN;
+  activity.attached = s.sink != nullptr;
+  activity.last_activity = s.last_activity;
+  activity.samples_processed = s.counts.samples_processed();
+  activity.first_t_ns = s.first_t_ns;
+  activity.last_t_ns = s.last_t_ns;
+  activity.declared_rate_hz = s.config.sample_rate_hz;
+  return activity;
 }
 
 size_t Session::ApproximateBytes() const {

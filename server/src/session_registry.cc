@@ -84,6 +84,9 @@ absl::StatusOr<SessionRegistry::CreateResult> SessionRegistry::Create(const std:
   absl::StatusOr<std::unique_ptr<Session>> created = Session::Create(id, tenant, request, limits, now);
   if (!created.ok()) return created.status();
   std::shared_ptr<Session> session = *std::move(created);
+  if (options_.observers != nullptr) {
+    session->SetObserver(options_.observers->ForSession(tenant, session->detector_kinds()));
+  }
   by_id_[id] = session;
   by_tenant_run_[TenantRunKey(tenant, request.run_id())] = id;
   order_.push_back(session);

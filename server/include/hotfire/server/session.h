@@ -26,6 +26,7 @@
 #include "absl/synchronization/mutex.h"
 #include "absl/time/time.h"
 #include "hotfire/server/session_limits.h"
+#include "hotfire/server/session_observer.h"
 #include "hotfire/v1/session_service.pb.h"
 
 namespace hotfire::server {
@@ -130,6 +131,22 @@ class Session {
   double sample_rate_hz() const;  // the configuration's declared (nominal) rate, Hz
   // Memory held now (monitor, buffers), for the memory-per-session figure; approximate.
   size_t ApproximateBytes() const;
+
+  // Monitoring. The observer (set once, by the registry, before the session is shared) hears of
+  // every batch, rejection, attach and the close (session_observer.h); it is released at close.
+  void SetObserver(std::unique_ptr<SessionObserver> observer);
+  std::vector<std::string> detector_kinds() const;  // "signal", "rls", "ekf", ... per detector
+  // What a periodic collector needs to judge the stream, without a Snapshot's copies.
+  struct StreamActivity {
+    bool open = false;
+    bool attached = false;
+    absl::Time last_activity;      // create, attach, batch or control
+    int64_t samples_processed = 0;
+    int64_t first_t_ns = 0;        // first and last processed sample (samples_processed > 0)
+    int64_t last_t_ns = 0;
+    double declared_rate_hz = 0;   // the configuration's sample_rate_hz
+  };
+  StreamActivity Activity() const;
 
   ~Session();
   Session(const Session&) = delete;

@@ -19,6 +19,7 @@
 #include "absl/time/time.h"
 #include "hotfire/server/session.h"
 #include "hotfire/server/session_limits.h"
+#include "hotfire/server/session_observer.h"
 #include "hotfire/v1/session_service.pb.h"
 
 namespace hotfire::server {
@@ -29,6 +30,9 @@ struct RegistryOptions {
   int32_t max_sessions_total = 10'000;                  // open sessions, all tenants
   int32_t max_page_size = 500;
   int32_t default_page_size = 50;
+  // Monitoring: every new session gets an observer from here (null: none). Not owned; outlives
+  // the registry.
+  SessionObserverFactory* observers = nullptr;
 };
 
 // What a tenant may have open now (from its quotas, capped by the server's limits).
