@@ -50,3 +50,17 @@ foreach(test_file ${HOTFIRE_PYTHON_TESTS})
   set_tests_properties(python.${name} PROPERTIES TIMEOUT 600
                        ENVIRONMENT "HOTFIRE_SOURCE_DIR=${PROJECT_SOURCE_DIR};HOTFIRE_CLI_PATH=$<TARGET_FILE:hotfire>")
 endforeach()
+
+# Metrics: in-process tests of hotfire::metrics, and the end-to-end test against a real
+# Prometheus server (/usr/bin/prometheus) scraping the real hotfired while `hotfire replay` runs.
+hotfire_add_tests(metrics hotfire::metrics hotfire::server hotfire::formats hotfire::core hotfire::proto)
+foreach(target metrics_prometheus_test)
+  target_compile_definitions(${target} PRIVATE HOTFIRE_HOTFIRED_PATH="$<TARGET_FILE:hotfired>"
+                             HOTFIRE_CLI_PATH="$<TARGET_FILE:hotfire>")
+  add_dependencies(${target} hotfired hotfire)
+endforeach()
+# The deploy's Prometheus files: configuration and rules parse, and the rules' unit tests pass.
+add_test(NAME metrics.promtool
+         COMMAND /bin/sh -c "promtool check config prometheus.yml && promtool check rules hotfire_rules.yml && promtool test rules hotfire_rules_test.yaml"
+         WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}/deploy/prometheus)
+set_tests_properties(metrics.promtool PROPERTIES TIMEOUT 120)

@@ -502,6 +502,7 @@ struct Session::State {
     }
     if (first + n <= next_sequence) {  // all sent before: processed (or consumed) already
       counts.set_duplicate_samples(counts.duplicate_samples() + n);
+      if (observer) ObserveDuplicates(n);
       SendAck();
       return absl::OkStatus();
     }
@@ -644,6 +645,14 @@ struct Session::State {
     }
     for (const AlarmEvent& e : engine_events) observed[e.detector].alarms_raised += e.kind == AlarmEvent::Kind::kRaised;
     observation.detectors = observed;
+  }
+
+  // A batch sent before in full (a resume): nothing stepped.
+  void ObserveDuplicates(int64_t n) {
+    batch_observed = true;
+    observation.samples_accepted = 0;
+    observation.duplicate_samples = n;
+    observation.detectors = {};
   }
 
   void SetObserver(std::unique_ptr<SessionObserver> new_observer) {

@@ -49,8 +49,9 @@ class SessionMetrics final : public server::SessionObserver {
   }
 
   void OnBatch(const server::BatchObservation& batch) override {
-    children_->samples_accepted->Increment(static_cast<double>(batch.samples_accepted));
     if (batch.duplicate_samples > 0) children_->samples_duplicate->Increment(static_cast<double>(batch.duplicate_samples));
+    if (batch.samples_accepted == 0) return;  // all resent: nothing was processed
+    children_->samples_accepted->Increment(static_cast<double>(batch.samples_accepted));
     children_->batches_processed->Increment();
     children_->batch_seconds->Observe(batch.processing_seconds);
     const size_t n = std::min(batch.detectors.size(), detectors_.size());

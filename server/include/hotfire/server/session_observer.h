@@ -43,7 +43,8 @@ struct BatchObservation {
   int64_t samples_accepted = 0;   // new samples the detectors processed
   int64_t duplicate_samples = 0;  // resent samples skipped (a resume)
   double processing_seconds = 0;  // wall time of Session::ProcessBatch, s
-  std::span<const DetectorBatchObservation> detectors;  // in the configuration's order
+  // In the configuration's order; empty when the whole batch was resent (samples_accepted 0).
+  std::span<const DetectorBatchObservation> detectors;
 };
 
 class SessionObserver {

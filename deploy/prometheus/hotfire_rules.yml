@@ -1,0 +1,77 @@
+# Alerting rules for hotfired (docs/metrics.md).
+#
+# These alerts serve operations, NOT the firing. A detector's fault flag reaches the bench through
+# the gRPC stream within milliseconds of the deciding sample; an alert here comes after a scrape
+# (every 5 s), a rule evaluation and a `for` wait: tens of seconds later. Never wire these to the
+# test sequence or an abort.
+groups:
+  - name: hotfire
+    rules:
+      - alert: HotfireAlarmRaised
+        expr: sum by (job, tenant, detector_kind) (increase(hotfire_alarms_raised_total[1m])) > 0
+        labels:
+          severity: info
+        annotations:
+          summary: "{{ $labels.tenant }}: a {{ $labels.detector_kind }} detector raised an alarm"
+          description: >-
+            For the record and the post-test review only: the bench got the flag through its
+            stream when it was decided, tens of seconds before this alert.
+
+      - alert: HotfireDetectorDiverging
+        expr: sum by (job, tenant, detector_kind) (hotfire_detectors_nis_out_of_bounds{bound="high"}) > 0
+        for: 30s
+        labels:
+          severity: warning
+        annotations:
+          summary: "{{ $labels.tenant }}: {{ $value }} Kalman filter(s) diverging"
+          description: >-
+            The EKF's windowed mean NIS is above its widened chi-square bound: the model (b,
+            noise settings) does not fit the bench, and its residual's flags mean little. Check
+            the run's configuration.
+
+      - alert: HotfireStreamStalled
+        expr: sum by (job, tenant) (hotfire_streams_stalled) > 0
+        for: 30s
+        labels:
+          severity: warning
+        annotations:
+          summary: "{{ $labels.tenant }}: {{ $value }} bench stream(s) attached but silent"
+          description: >-
+            An attached stream has sent no batch for longer than hotfired's --metrics_stall_after:
+            the acquisition or its network stopped, and the detectors are not watching.
+
+      - alert: HotfireInputsRejected
+        expr: sum by (job, tenant, reason) (rate(hotfire_samples_rejected_total[5m])) > 0
+        for: 1m
+        labels:
+          severity: warning
+        annotations:
+          summary: "{{ $labels.tenant }}: samples rejected ({{ $labels.reason }})"
+          description: >-
+            Batches are being refused (BatchRejected); their samples never reach the detectors.
+
+      - alert: HotfireRlsWindup
+        expr: sum by (job, tenant) (hotfire_detectors_covariance_at_bound) > 0
+        for: 5m
+        labels:
+          severity: info
+        annotations:
+          summary: "{{ $labels.tenant }}: an RLS covariance sits at its bound"
+
+      - alert: HotfireDown
+        expr: up{job="hotfired"} == 0
+        for: 1m
+        labels:
+          severity: critical
+        annotations:
+          summary: "hotfired {{ $labels.instance }} does not answer scrapes"
+          description: >-
+            The service (or its metrics endpoint) is down: no detector session is being served.
+
+      - alert: HotfireAbsent
+        expr: absent(up{job="hotfired"})
+        for: 5m
+        labels:
+          severity: critical
+        annotations:
+          summary: "no hotfired target is being scraped"
