@@ -9,6 +9,7 @@ packages=(
   libgtest-dev libgmock-dev libbenchmark-dev
   libgrpc++-dev protobuf-compiler-grpc libssl-dev
   python3-matplotlib python3-numpy
+  prometheus-cpp-dev prometheus
 )
 
 missing=()
