@@ -226,7 +226,8 @@ class Runner {
         }
         const std::string tenants_path = absl::StrCat(work_dir_, "/tenants.json");
         std::ofstream(tenants_path) << json;
-        argv = {absl::GetFlag(FLAGS_hotfired), "--listen=127.0.0.1:0", absl::StrCat("--port_file=", port_file),
+        argv = {absl::GetFlag(FLAGS_hotfired), "--listen=127.0.0.1:0", "--metrics_listen=127.0.0.1:0",
+                absl::StrCat("--port_file=", port_file),
                 absl::StrCat("--tenants=", tenants_path), "--max_sessions=100000", "--idle_timeout=1h",
                 "--closed_retention=1s", "--drain_timeout=1s"};
         for (absl::string_view extra : absl::StrSplit(absl::GetFlag(FLAGS_server_args), ' ', absl::SkipEmpty())) {

@@ -98,7 +98,7 @@ class StreamerTest : public ::testing::Test {
       const std::string path = HotfiredPath().string();
       const std::string port_arg = "--port_file=" + port_file.string();
       const std::string tenants_arg = "--tenants=" + kSource + "/deploy/tenants.example.json";
-      ::execl(path.c_str(), path.c_str(), "--listen=127.0.0.1:0", port_arg.c_str(), tenants_arg.c_str(),
+      ::execl(path.c_str(), path.c_str(), "--listen=127.0.0.1:0", "--metrics_listen=127.0.0.1:0", port_arg.c_str(), tenants_arg.c_str(),
               "--drain_timeout=1s", static_cast<char*>(nullptr));
       ::_exit(127);
     }

@@ -184,7 +184,7 @@ class Hotfired {
     host_ = host;
     std::remove(port_path_.c_str());
     std::vector<std::string> argv = {HOTFIRE_HOTFIRED_PATH, "--listen=" + host + ":0", "--port_file=" + port_path_,
-                                     "--tenants=" + tenants_path_};
+                                     "--tenants=" + tenants_path_, "--metrics_listen=127.0.0.1:0"};
     argv.insert(argv.end(), flags.begin(), flags.end());
     absl::StatusOr<std::unique_ptr<ChildProcess>> child = ChildProcess::Start(argv, "", log_path_);
     EXPECT_TRUE(child.ok()) << child.status();
