@@ -50,3 +50,18 @@ foreach(test_file ${HOTFIRE_PYTHON_TESTS})
   set_tests_properties(python.${name} PROPERTIES TIMEOUT 600
                        ENVIRONMENT "HOTFIRE_SOURCE_DIR=${PROJECT_SOURCE_DIR};HOTFIRE_CLI_PATH=$<TARGET_FILE:hotfire>")
 endforeach()
+
+# The Python client (clients/python) against a real hotfired, under Debian's /usr/bin/python3
+# (python3-grpcio, python3-protobuf, numpy, pandas). Each tests/python_client/test_*.py is one
+# ctest test; the stubs come from the hotfire_python_stubs target.
+if(TARGET hotfire_python_stubs)
+  file(GLOB HOTFIRE_PYTHON_CLIENT_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/python_client/test_*.py)
+  foreach(test_file ${HOTFIRE_PYTHON_CLIENT_TESTS})
+    get_filename_component(name ${test_file} NAME_WE)
+    add_test(NAME python_client.${name}
+             COMMAND /usr/bin/python3 -m unittest -v ${name}
+             WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/python_client)
+    set_tests_properties(python_client.${name} PROPERTIES TIMEOUT 900
+      ENVIRONMENT "HOTFIRE_SOURCE_DIR=${PROJECT_SOURCE_DIR};HOTFIRE_CLI_PATH=$<TARGET_FILE:hotfire>;HOTFIRE_HOTFIRED_PATH=$<TARGET_FILE:hotfired>;HOTFIRE_PYTHON_STUBS=${HOTFIRE_PYTHON_STUBS_DIR};PYTHONDONTWRITEBYTECODE=1")
+  endforeach()
+endif()

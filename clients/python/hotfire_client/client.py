@@ -1,0 +1,321 @@
+"""Client: a connection to hotfired, its unary calls, and sessions as context managers.
+
+    with Client("127.0.0.1:50051", token=TOKEN) as client:
+        with client.create_session("run-42", "configs/reference_run.json") as session:
+            result = session.stream(t_ns, {"p_in": p_in, ...})   # closes the session on exit
+        df = result.to_dataframe()
+
+Every call carries `authorization: Bearer <token>`. Plaintext unless `tls` is given
+(TlsOptions: root certificates, optionally a client certificate and key, a server name override);
+hotfired accepts a token over plaintext only from loopback. Unary calls have a deadline
+(call_timeout_s); streams have none, and the channel pings an open stream every keepalive_s
+(at least hotfired's --min_ping_interval, 5 s by default). Failed calls raise HotfireError with
+the gRPC code and the server's message.
+
+A Client (its grpc.Channel) is thread-safe and shared by any number of sessions and streamers.
+"""
+
+import dataclasses
+import datetime
+import os
+from typing import List, Optional, Union
+
+import grpc
+
+from ._stubs import session_service_pb2 as pb
+from ._stubs import session_service_pb2_grpc as pb_grpc
+from .errors import HotfireError, invalid_argument
+from .events import AlarmEvent, episodes_from_events
+from .files import load_config
+from .streamer import Streamer
+
+_STATES = {pb.SESSION_STATE_OPEN: "open", pb.SESSION_STATE_CLOSED: "closed",
+           pb.SESSION_STATE_EXPIRED: "expired", pb.SESSION_STATE_ABANDONED: "abandoned"}
+
+
+def _pem(value, what):
+    if value is None:
+        return None
+    if isinstance(value, bytes):
+        return value
+    try:
+        with open(value, "rb") as f:
+            data = f.read()
+    except OSError as e:
+        raise HotfireError(grpc.StatusCode.NOT_FOUND, "%s: cannot read %s (%s)" % (what, value, e.strerror)) from None
+    if not data:
+        raise invalid_argument("%s: %s is empty" % (what, value))
+    return data
+
+
+@dataclasses.dataclass
+class TlsOptions:
+    """TLS to hotfired. Each PEM is bytes or a path to a file.
+    root_certificates: the CA the server's certificate is checked against (None: the system's);
+    certificate_chain + private_key: the client's certificate, for a server that verifies clients;
+    server_name_override: the name checked in the server's certificate when it is not the
+    address's host (tests, an address by IP)."""
+    root_certificates: Union[bytes, str, None] = None
+    certificate_chain: Union[bytes, str, None] = None
+    private_key: Union[bytes, str, None] = None
+    server_name_override: Optional[str] = None
+
+
+@dataclasses.dataclass(frozen=True)
+class DetectorInfo:
+    name: str
+    kind: str           # "signal", "passthrough", "rls", "ekf", "redline"
+    s1_flag: str        # physical name of flag_s1
+    s2_flag: str
+    residual_unit: str
+
+
+@dataclasses.dataclass
+class RunSummary:
+    """CloseSession's answer: the session as closed and every event of the run (id order)."""
+    session: object       # hotfire.v1.Session
+    events: List[AlarmEvent]
+    first_t_ns: int
+    last_t_ns: int
+    close_reason: str
+
+    @property
+    def episodes(self):
+        return episodes_from_events(self.events)
+
+    @classmethod
+    def from_proto(cls, summary):
+        return cls(summary.session, [AlarmEvent.from_proto(e) for e in summary.alarms], summary.first_t_ns,
+                   summary.last_t_ns, summary.close_reason)
+
+
+class Client:
+    def __init__(self, address="127.0.0.1:50051", token=None, *, tls=None, call_timeout_s=10.0,
+                 keepalive_s=10.0, max_message_bytes=64 << 20, channel_options=()):
+        if not address:
+            raise invalid_argument("address: must not be empty")
+        if not call_timeout_s > 0:
+            raise invalid_argument("call_timeout_s: must be > 0, got %r" % call_timeout_s)
+        if not keepalive_s > 0:
+            raise invalid_argument("keepalive_s: must be > 0, got %r" % keepalive_s)
+        if token is None:
+            token = os.environ.get("HOTFIRE_TOKEN")
+        self.address = address
+        self.call_timeout_s = call_timeout_s
+        self._metadata = (("authorization", "Bearer " + token),) if token else ()
+        options = [
+            ("grpc.keepalive_time_ms", int(keepalive_s * 1000)),
+            ("grpc.keepalive_timeout_ms", 10000),
+            ("grpc.keepalive_permit_without_calls", 0),
+            ("grpc.http2.max_pings_without_data", 0),
+            ("grpc.initial_reconnect_backoff_ms", 100),
+            ("grpc.max_reconnect_backoff_ms", 2000),
+            ("grpc.max_receive_message_length", max_message_bytes),
+            ("grpc.enable_retries", 0),
+        ]
+        if tls is None:
+            self._channel = grpc.insecure_channel(address, options=options + list(channel_options))
+        else:
+            if (tls.certificate_chain is None) != (tls.private_key is None):
+                raise invalid_argument("tls: give certificate_chain and private_key together, or neither")
+            credentials = grpc.ssl_channel_credentials(
+                root_certificates=_pem(tls.root_certificates, "tls.root_certificates"),
+                private_key=_pem(tls.private_key, "tls.private_key"),
+                certificate_chain=_pem(tls.certificate_chain, "tls.certificate_chain"))
+            if tls.server_name_override:
+                options.append(("grpc.ssl_target_name_override", tls.server_name_override))
+            self._channel = grpc.secure_channel(address, credentials, options=options + list(channel_options))
+        self._stub = pb_grpc.SessionServiceStub(self._channel)
+
+    def close(self):
+        self._channel.close()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+        return False
+
+    def _unary(self, method, request, what):
+        try:
+            return getattr(self._stub, method)(request, timeout=self.call_timeout_s, metadata=self._metadata)
+        except grpc.RpcError as e:
+            raise HotfireError.from_rpc_error(e, what) from None
+
+    # -- sessions -------------------------------------------------------------------------------
+
+    def server_info(self):
+        """hotfire.v1.ServerInfo: version, the caller's tenant and role, the limits."""
+        return self._unary("GetServerInfo", pb.GetServerInfoRequest(), "GetServerInfo")
+
+    def create_session(self, run_id, config, *, bench="", description="", operator="", t0_ns=None,
+                       t0_utc=None, close_on_exit=True):
+        """Opens (or, same run_id and request, finds again) the session of a run. `config`: a
+        RunConfig, a dict, JSON text or a path. The returned Session closes on leaving a `with`
+        block unless close_on_exit is False (or session.keep_open() was called)."""
+        request = pb.CreateSessionRequest(run_id=run_id, config=load_config(config))
+        record = request.record
+        record.bench, record.description, record.operator = bench, description, operator
+        if t0_ns is not None:
+            record.t0_ns = int(t0_ns)
+        if t0_utc is not None:
+            record.t0_utc.FromDatetime(t0_utc.astimezone(datetime.timezone.utc).replace(tzinfo=None))
+        response = self._unary("CreateSession", request, "CreateSession run_id %s" % run_id)
+        session = Session(self, response.session, close_on_exit=close_on_exit)
+        session.created = response.created
+        return session
+
+    def get_session(self, session_id, *, close_on_exit=False):
+        """The Session of an id (its own tenant's only); by default not closed on exit."""
+        return Session(self, self._get(session_id), close_on_exit=close_on_exit)
+
+    def _get(self, session_id):
+        return self._unary("GetSession", pb.GetSessionRequest(session_id=session_id), "GetSession %s" % session_id)
+
+    def list_sessions(self, include_closed=False, page_size=0):
+        """Every session of the caller's tenant (all pages), newest first, as hotfire.v1.Session."""
+        sessions, token = [], ""
+        while True:
+            response = self._unary("ListSessions", pb.ListSessionsRequest(
+                page_size=page_size, page_token=token, include_closed=include_closed), "ListSessions")
+            sessions.extend(response.sessions)
+            token = response.next_page_token
+            if not token:
+                return sessions
+
+    def close_session(self, session_id, reason=""):
+        """Ends the run (open episodes end) and returns its RunSummary; again: the same summary."""
+        response = self._unary("CloseSession", pb.CloseSessionRequest(session_id=session_id, reason=reason),
+                               "CloseSession %s" % session_id)
+        return RunSummary.from_proto(response.summary)
+
+    def export_session(self, session_id):
+        """hotfire.v1.RunExport: the post-test bundle (effective configuration, controls, alarms)."""
+        return self._unary("ExportSession", pb.ExportSessionRequest(session_id=session_id),
+                           "ExportSession %s" % session_id)
+
+    def acknowledge(self, session_id, event_id, by, note=""):
+        """Acknowledges an alarm out of band (an operator's token); returns the ACKNOWLEDGED event."""
+        if not by:
+            raise invalid_argument("by: must not be empty (who acknowledges the alarm)")
+        request = pb.AcknowledgeAlarmRequest(session_id=session_id,
+                                             acknowledge=pb.Acknowledge(event_id=event_id, by=by, note=note))
+        return AlarmEvent.from_proto(self._unary("AcknowledgeAlarm", request,
+                                                 "AcknowledgeAlarm %s event %d" % (session_id, event_id)))
+
+    def watch(self, session_id, max_points_per_second=2.0, history_s=0.0, include_inputs=False):
+        """A Watch of a live session (any role): iterate it for (kind, value) pairs."""
+        return Watch(self, pb.WatchRequest(session_id=session_id, max_points_per_second=max_points_per_second,
+                                           history_s=history_s, include_inputs=include_inputs))
+
+
+class Watch:
+    """WatchSession as an iterator of (kind, value): ("session", hotfire.v1.Session),
+    ("outputs", hotfire.v1.DecimatedOutputs), ("changes", hotfire.v1.DetectorChanges),
+    ("event", AlarmEvent), ("notice", hotfire.v1.WatchNotice). Ends when the server ends the
+    watch (the session closed, the watcher dropped) or on cancel(); a failed watch raises
+    HotfireError. A context manager that cancels on exit."""
+
+    def __init__(self, client, request):
+        self._call = client._stub.WatchSession(request, metadata=client._metadata)
+        self._session_id = request.session_id
+
+    def __iter__(self):
+        try:
+            for response in self._call:
+                kind = response.WhichOneof("message")
+                if kind == "event":
+                    yield kind, AlarmEvent.from_proto(response.event)
+                elif kind is not None:
+                    yield kind, getattr(response, kind)
+        except grpc.RpcError as e:
+            if e.code() == grpc.StatusCode.CANCELLED and self._call.cancelled():
+                return
+            raise HotfireError.from_rpc_error(e, "WatchSession %s" % self._session_id) from None
+
+    def cancel(self):
+        self._call.cancel()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.cancel()
+        return False
+
+
+class Session:
+    """One session of a run. `info` is the latest hotfire.v1.Session (refresh() asks again).
+    As a context manager it closes the session on exit unless close_on_exit is False."""
+
+    def __init__(self, client, info, close_on_exit=True):
+        self.client = client
+        self.info = info
+        self.close_on_exit = close_on_exit
+        self.created = False
+        self.summary = None
+
+    @property
+    def id(self):
+        return self.info.session_id
+
+    @property
+    def run_id(self):
+        return self.info.run_id
+
+    @property
+    def state(self):
+        return _STATES.get(self.info.state, "unknown")
+
+    @property
+    def channels(self):
+        return [c.name for c in self.info.config.channels]
+
+    @property
+    def detectors(self):
+        return [DetectorInfo(d.name, d.kind, d.s1_flag, d.s2_flag, d.residual_unit) for d in self.info.detectors]
+
+    def refresh(self):
+        self.info = self.client._get(self.id)
+        return self
+
+    def keep_open(self):
+        """Leaving the `with` block will not close the session."""
+        self.close_on_exit = False
+        return self
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, exc_type, exc, tb):
+        if self.close_on_exit and self.summary is None:
+            self.close("closed by the Python client" if exc_type is None
+                       else "closed by the Python client after %s" % exc_type.__name__)
+        return False
+
+    def close(self, reason=""):
+        self.summary = self.client.close_session(self.id, reason)
+        self.info = self.summary.session
+        return self.summary
+
+    def export(self):
+        return self.client.export_session(self.id)
+
+    def acknowledge(self, event_id, by, note=""):
+        return self.client.acknowledge(self.id, event_id, by, note)
+
+    def watch(self, max_points_per_second=2.0, history_s=0.0, include_inputs=False):
+        return self.client.watch(self.id, max_points_per_second, history_s, include_inputs)
+
+    def streamer(self, **options):
+        """A started Streamer on this session (Streamer's keyword options). A context manager:
+        finish() on a normal exit, stop() on an exception."""
+        return Streamer(self.client, self.id, **options).start()
+
+    def stream(self, t_ns, columns, batch_samples=500, **options):
+        """Streams whole arrays (t_ns and {channel: values}) in batches and returns the
+        StreamResult once every sample is processed: outputs, events, stats."""
+        with self.streamer(**options) as streamer:
+            streamer.send_all(t_ns, columns, batch_samples)
+        return streamer.result()

@@ -1,0 +1,134 @@
+"""The Python client against a real hotfired: the reference run streamed from numpy arrays
+gives `hotfire detect`'s outputs bit for bit and its episodes; sessions as context managers;
+errors carry the gRPC code; acknowledgements and watching."""
+
+import json
+import tempfile
+import unittest
+
+import grpc
+import harness
+import numpy as np
+
+import hotfire_client as hc
+
+
+class PythonClientTest(unittest.TestCase):
+    @classmethod
+    def setUpClass(cls):
+        cls.dir = tempfile.mkdtemp(prefix="hotfire_pyclient_")
+        cls.server = harness.Hotfired(cls.dir)
+        cls.writer = hc.Client(cls.server.address, harness.token("mascotte", "writer"))
+        cls.t_ns, cls.columns = hc.read_recording(harness.RECORDING)
+        cls.header, cls.table, cls.episodes = harness.offline()
+
+    @classmethod
+    def tearDownClass(cls):
+        cls.writer.close()
+        cls.server.stop()
+
+    def test_streamed_reference_run_equals_offline_detect_bit_for_bit(self):
+        with self.writer.create_session("py_reference", harness.CONFIG) as session:
+            self.assertTrue(session.created)
+            result = session.stream(self.t_ns, self.columns, batch_samples=777)
+        self.assertEqual(session.state, "closed")
+        self.assertEqual(harness.dataframe_mismatches(result.to_dataframe(), self.header, self.table), [])
+        # The numpy view holds the same bits as the table.
+        rls = result.outputs["rls_c"]
+        self.assertTrue(harness.same_bits(rls.residual, self.table["rls_c.residual"]))
+        self.assertTrue(np.array_equal(result.outputs.t_ns, self.table["time_ns"]))
+        got = [(e.detector, e.direction, e.flag, e.start_ns, e.end_ns) for e in session.summary.episodes]
+        self.assertEqual(got, self.episodes)
+        self.assertGreater(len(got), 0)
+        self.assertEqual(result.stats.attaches, 1)
+        self.assertEqual(result.stats.unacked_samples, 0)
+
+    def test_a_session_left_open_on_request_stays_open_and_closes_later(self):
+        with self.writer.create_session("py_keep", harness.CONFIG, close_on_exit=False) as session:
+            session.stream(self.t_ns[:1000], {k: v[:1000] for k, v in self.columns.items()})
+        again = self.writer.get_session(session.id)
+        self.assertEqual(again.state, "open")
+        self.assertEqual(again.info.counts.samples_processed, 1000)
+        self.assertIn(session.id, [s.session_id for s in self.writer.list_sessions()])
+        summary = self.writer.close_session(session.id, "done")
+        self.assertEqual(summary.close_reason, "done")
+        self.assertEqual(self.writer.get_session(session.id).state, "closed")
+
+    def test_an_exception_in_the_block_still_closes_the_session(self):
+        with self.assertRaises(ZeroDivisionError):
+            with self.writer.create_session("py_raise", harness.CONFIG) as session:
+                1 / 0
+        self.assertEqual(self.writer.get_session(session.id).state, "closed")
+        self.assertIn("ZeroDivisionError", session.summary.close_reason)
+
+    def test_a_wrong_token_is_unauthenticated(self):
+        with hc.Client(self.server.address, "not-a-token") as client:
+            with self.assertRaises(hc.HotfireError) as caught:
+                client.list_sessions()
+        self.assertEqual(caught.exception.code, grpc.StatusCode.UNAUTHENTICATED)
+
+    def test_another_tenants_session_does_not_exist(self):
+        session = self.writer.create_session("py_tenant", harness.CONFIG)
+        with hc.Client(self.server.address, harness.token("demo", "writer")) as other:
+            with self.assertRaises(hc.HotfireError) as caught:
+                other.get_session(session.id)
+        self.assertEqual(caught.exception.code, grpc.StatusCode.NOT_FOUND)
+        self.assertIn(session.id, caught.exception.message)
+        session.close()
+
+    def test_a_viewer_may_not_create_sessions(self):
+        with hc.Client(self.server.address, harness.token("mascotte", "viewer")) as viewer:
+            with self.assertRaises(hc.HotfireError) as caught:
+                viewer.create_session("py_viewer", harness.CONFIG)
+        self.assertEqual(caught.exception.code, grpc.StatusCode.PERMISSION_DENIED)
+
+    def test_an_invalid_configuration_is_invalid_argument_naming_the_field(self):
+        with open(harness.CONFIG) as f:
+            config = json.load(f)
+        config["detectors"][0]["delta"]["theta"] = {"samples": 1}
+        with self.assertRaises(hc.HotfireError) as caught:
+            self.writer.create_session("py_bad_config", config)
+        self.assertEqual(caught.exception.code, grpc.StatusCode.INVALID_ARGUMENT)
+        self.assertIn("detectors[0].delta.theta", caught.exception.message)
+
+    def test_a_batch_missing_a_channel_is_refused_before_sending(self):
+        with self.writer.create_session("py_bad_batch", harness.CONFIG) as session:
+            with session.streamer() as streamer:
+                columns = {k: v[:10] for k, v in self.columns.items() if k != "q"}
+                with self.assertRaises(hc.HotfireError) as caught:
+                    streamer.send(self.t_ns[:10], columns)
+                self.assertEqual(caught.exception.code, grpc.StatusCode.INVALID_ARGUMENT)
+                self.assertIn("'q'", caught.exception.message)
+                self.assertEqual(streamer.send(self.t_ns[:10], {k: v[:10] for k, v in self.columns.items()}), 0)
+
+    def test_alarms_are_acknowledged_and_recorded_with_who(self):
+        with self.writer.create_session("py_ack", harness.CONFIG) as session:
+            result = session.stream(self.t_ns, self.columns, batch_samples=2000)
+            raised = [e for e in result.events if e.kind == "raised"]
+            self.assertGreater(len(raised), 0)
+            with hc.Client(self.server.address, harness.token("mascotte", "operator")) as operator:
+                ack = operator.acknowledge(session.id, raised[0].id, "conductor", "seen on the bench")
+        self.assertEqual(ack.kind, "acknowledged")
+        self.assertEqual(ack.episode_event_id, raised[0].id)
+        self.assertEqual(ack.acknowledged_by, "conductor")
+        episode = [e for e in session.summary.episodes if e.raised_event_id == raised[0].id]
+        self.assertEqual(len(episode), 1)
+        self.assertEqual(episode[0].acknowledged_by, ("conductor",))
+
+    def test_a_watcher_sees_the_session_its_events_and_its_close(self):
+        session = self.writer.create_session("py_watch", harness.CONFIG)
+        with hc.Client(self.server.address, harness.token("mascotte", "viewer")) as viewer:
+            watch = viewer.watch(session.id, max_points_per_second=1)
+            items = iter(watch)
+            kind, first = next(items)  # the session first: the watcher is registered
+            self.assertEqual((kind, first.session_id), ("session", session.id))
+            result = session.stream(self.t_ns, self.columns, batch_samples=5000)
+            session.close()
+            seen = list(items)
+        events = [v.id for k, v in seen if k == "event"]
+        self.assertEqual(events[:len(result.events)], [e.id for e in result.events])
+        self.assertEqual(seen[-1][0], "notice")
+
+
+if __name__ == "__main__":
+    unittest.main()
