@@ -40,7 +40,8 @@ class ResumeScenarioTest(unittest.TestCase):
             session = self.direct.create_session("py_resume_" + scenario["name"], harness.CONFIG)
             with hc.Client("127.0.0.1:%d" % proxy.port, self.token) as proxied:
                 streamer = hc.Streamer(proxied, session.id, give_up_after_s=120,
-                                       max_unacked_samples=scenario.get("max_unacked_samples", 20000))
+                                       max_unacked_samples=scenario.get("max_unacked_samples",
+                                                                        self.max_unacked_samples))
                 streamer.start()
                 streamer.send_all(self.t_ns, self.columns, scenario["batch_samples"])
                 result = streamer.finish()
@@ -73,13 +74,16 @@ class ResumeScenarioTest(unittest.TestCase):
         return result
 
 
-def _load_scenarios():
+def _load_file():
     with open(harness.SCENARIOS) as f:
-        return json.load(f)["scenarios"]
+        return json.load(f)
+
+
+ResumeScenarioTest.max_unacked_samples = _load_file()["max_unacked_samples"]
 
 
 # One test per scenario of the file, named after it.
-for _scenario in _load_scenarios():
+for _scenario in _load_file()["scenarios"]:
     def _test(self, scenario=_scenario):
         self.check(scenario)
     _test.__doc__ = _scenario["what"]

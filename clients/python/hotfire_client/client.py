@@ -152,9 +152,16 @@ class Client:
     def create_session(self, run_id, config, *, bench="", description="", operator="", t0_ns=None,
                        t0_utc=None, close_on_exit=True):
         """Opens (or, same run_id and request, finds again) the session of a run. `config`: a
-        RunConfig, a dict, JSON text or a path. The returned Session closes on leaving a `with`
-        block unless close_on_exit is False (or session.keep_open() was called)."""
-        request = pb.CreateSessionRequest(run_id=run_id, config=load_config(config))
+        RunConfig, a dict, JSON text or a path; the session's copy gets run_id as its run_id
+        (the server wants them equal); run_id None takes the configuration's. The returned
+        Session closes on leaving a `with` block unless close_on_exit is False (or
+        session.keep_open() was called)."""
+        request = pb.CreateSessionRequest()
+        request.config.CopyFrom(load_config(config))
+        if run_id is None:
+            run_id = request.config.run_id
+        request.run_id = run_id
+        request.config.run_id = run_id
         record = request.record
         record.bench, record.description, record.operator = bench, description, operator
         if t0_ns is not None:

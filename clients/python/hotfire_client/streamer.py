@@ -123,14 +123,14 @@ class Streamer:
     """See the module's documentation. Made by Session.streamer(); a context manager that
     finish()es on a normal exit and stop()s on an exception."""
 
-    def __init__(self, client, session_id, *, mode="every_sample", max_unacked_samples=20000,
+    def __init__(self, client, session_id, *, mode="every_sample", max_unacked_samples=None,
                  max_batch_samples=0, received_outputs_through=-1, received_event_id=0,
                  client_name="hotfire-python/0.1", give_up_after_s=300.0, finish_timeout_s=30.0,
                  backoff_initial_s=0.1, backoff_max_s=5.0, on_outputs=None, on_changes=None,
                  on_event=None, on_disconnected=None, collect=True):
         if mode not in MODES:
             raise invalid_argument("mode: %r is not one of %s" % (mode, ", ".join(MODES)))
-        if max_unacked_samples < 1:
+        if max_unacked_samples is not None and max_unacked_samples < 1:
             raise invalid_argument("max_unacked_samples: must be >= 1, got %d" % max_unacked_samples)
         if max_batch_samples < 0:
             raise invalid_argument("max_batch_samples: must be >= 0, got %d" % max_batch_samples)
@@ -177,7 +177,13 @@ class Streamer:
     # -- lifecycle ------------------------------------------------------------------------------
 
     def start(self):
-        """Attaches (retrying while the server is unavailable); raises what stopped it."""
+        """Attaches (retrying while the server is unavailable); raises what stopped it.
+        max_unacked_samples None: half the server's replay buffer (GetServerInfo), at most
+        20 000, as `hotfire replay` does, so that what this client has not read yet when a
+        connection dies is still held by the server when it resumes."""
+        if self._max_unacked is None:
+            buffer = self._client.server_info().limits.replay_buffer_samples
+            self._max_unacked = min(20000, max(1, buffer // 2)) if buffer > 0 else 20000
         self._worker.start()
         with self._cond:
             self._cond.wait_for(lambda: self._ever_attached or self._stopped)

@@ -1,0 +1,555 @@
+// SampleStreamer's resume under the scenarios of tests/data/resume_scenarios.json, which the
+// Python client's test (tests/python_client/test_resume.py) runs too: the whole reference run
+// streamed to a real hotfired through a proxy that breaks the connection where the scenario
+// says (counting gRPC messages in the HTTP/2 DATA frames), then checked against the offline
+// engine: every sample's outputs once, in order, bit for bit; every event once, ids 1..N; the
+// episodes of `hotfire detect`.
+#include <arpa/inet.h>
+#include <fcntl.h>
+#include <netinet/in.h>
+#include <poll.h>
+#include <signal.h>
+#include <sys/socket.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <atomic>
+#include <bit>
+#include <chrono>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <mutex>
+#include <optional>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include <google/protobuf/struct.pb.h>
+#include <google/protobuf/util/json_util.h>
+#include <gtest/gtest.h>
+
+#include "absl/synchronization/mutex.h"
+#include "hotfire/client/episodes_from_events.h"
+#include "hotfire/client/recording_batcher.h"
+#include "hotfire/client/sample_streamer.h"
+#include "hotfire/client/session_client.h"
+#include "hotfire/formats/outputs_proto.h"
+#include "hotfire/formats/recording_csv.h"
+#include "hotfire/formats/run_config_json.h"
+#include "hotfire/formats/run_config_proto.h"
+#include "hotfire/run_monitor.h"
+
+namespace hotfire::client {
+namespace {
+
+namespace fs = std::filesystem;
+const std::string kSource = HOTFIRE_SOURCE_DIR;
+
+std::string ReadFile(const fs::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+std::string DemoWriterToken() {
+  std::istringstream lines(ReadFile(kSource + "/deploy/tenants.example.tokens.txt"));
+  std::string tenant, role, token;
+  while (lines >> tenant >> role >> token) {
+    if (tenant == "demo" && role == "writer") return token;
+  }
+  return "";
+}
+
+// ---------------------------------------------------------------------------------------------
+// The scenarios file.
+
+struct Cut {
+  bool client_side = true;  // "client" or "server"
+  int64_t message = 0;      // 1-based, per connection
+  bool at_middle = false;   // "middle" or "end"
+};
+
+struct ConnectionRule {
+  int64_t hold_server_after = 0;  // 0: never hold
+  std::optional<Cut> cut;
+};
+
+struct Scenario {
+  std::string name;
+  int64_t batch_samples = 0;
+  int64_t max_unacked_samples = 0;  // the file's default unless the scenario sets it
+  std::vector<ConnectionRule> connections;
+};
+
+std::vector<Scenario> LoadScenarios() {
+  google::protobuf::Struct file;
+  const std::string text = ReadFile(kSource + "/tests/data/resume_scenarios.json");
+  if (!google::protobuf::util::JsonStringToMessage(text, &file).ok()) return {};
+  std::vector<Scenario> scenarios;
+  const int64_t default_unacked = static_cast<int64_t>(file.fields().at("max_unacked_samples").number_value());
+  for (const google::protobuf::Value& v : file.fields().at("scenarios").list_value().values()) {
+    const auto& f = v.struct_value().fields();
+    Scenario s;
+    s.name = f.at("name").string_value();
+    s.max_unacked_samples = default_unacked;
+    s.batch_samples = static_cast<int64_t>(f.at("batch_samples").number_value());
+    if (f.contains("max_unacked_samples")) {
+      s.max_unacked_samples = static_cast<int64_t>(f.at("max_unacked_samples").number_value());
+    }
+    for (const google::protobuf::Value& c : f.at("connections").list_value().values()) {
+      const auto& cf = c.struct_value().fields();
+      ConnectionRule rule;
+      if (cf.contains("hold_server_after")) {
+        rule.hold_server_after = static_cast<int64_t>(cf.at("hold_server_after").number_value());
+      }
+      if (cf.contains("cut")) {
+        const auto& cut = cf.at("cut").struct_value().fields();
+        rule.cut = Cut{cut.at("side").string_value() == "client",
+                       static_cast<int64_t>(cut.at("message").number_value()),
+                       cut.at("at").string_value() == "middle"};
+      }
+      s.connections.push_back(rule);
+    }
+    scenarios.push_back(std::move(s));
+  }
+  return scenarios;
+}
+
+// ---------------------------------------------------------------------------------------------
+// The cutting proxy (the same rules as tests/python_client/cutting_proxy.py).
+
+constexpr char kPreface[] = "PRI * HTTP/2.0\r\n\r\nSM\r\n\r\n";
+
+// Counts the gRPC messages (5-byte prefix, then the body) carried by the DATA frames of one
+// direction of an HTTP/2 connection, and reports where each reaches its middle and its end.
+class MessageCounter {
+ public:
+  struct Point {
+    size_t offset;  // bytes of the chunk up to and including the point
+    int64_t message;
+    bool middle;
+  };
+  explicit MessageCounter(bool client) : preface_(client ? sizeof kPreface - 1 : 0) {}
+
+  std::vector<Point> Feed(const unsigned char* data, size_t n) {
+    std::vector<Point> points;
+    size_t i = 0;
+    while (i < n) {
+      if (preface_ > 0) {
+        const size_t take = std::min(preface_, n - i);
+        preface_ -= take;
+        i += take;
+      } else if (payload_ == 0) {
+        while (header_.size() < 9 && i < n) header_.push_back(data[i++]);
+        if (header_.size() == 9) {
+          payload_ = (size_t{header_[0]} << 16) | (size_t{header_[1]} << 8) | header_[2];
+          is_data_ = header_[3] == 0;
+          pad_pending_ = is_data_ && (header_[4] & 0x8) != 0 && payload_ > 0;
+          padding_ = 0;
+          header_.clear();
+        }
+      } else if (!is_data_) {
+        const size_t take = std::min(payload_, n - i);
+        payload_ -= take;
+        i += take;
+      } else if (pad_pending_) {
+        padding_ = data[i++];
+        pad_pending_ = false;
+        --payload_;
+      } else if (payload_ == padding_) {
+        const size_t take = std::min(payload_, n - i);
+        payload_ -= take;
+        padding_ -= take;
+        i += take;
+      } else {
+        const size_t avail = std::min(payload_ - padding_, n - i);
+        if (body_ == 0 && prefix_.size() < 5) {
+          const size_t take = std::min(5 - prefix_.size(), avail);
+          prefix_.insert(prefix_.end(), data + i, data + i + take);
+          i += take;
+          payload_ -= take;
+          if (prefix_.size() == 5) {
+            body_len_ = (size_t{prefix_[1]} << 24) | (size_t{prefix_[2]} << 16) | (size_t{prefix_[3]} << 8) |
+                        prefix_[4];
+            body_ = body_len_;
+            ++messages_;
+            if (body_len_ == 0) {
+              prefix_.clear();
+              points.push_back({i, messages_, true});
+              points.push_back({i, messages_, false});
+            }
+          }
+          continue;
+        }
+        const size_t take = std::min(body_, avail);
+        const int64_t middle_left =
+            static_cast<int64_t>(body_) - static_cast<int64_t>(body_len_ - body_len_ / 2);
+        if (middle_left > 0 && static_cast<size_t>(middle_left) <= take) {
+          points.push_back({i + static_cast<size_t>(middle_left), messages_, true});
+        }
+        body_ -= take;
+        payload_ -= take;
+        i += take;
+        if (body_ == 0) {
+          prefix_.clear();
+          points.push_back({i, messages_, false});
+        }
+      }
+    }
+    return points;
+  }
+
+ private:
+  size_t preface_;
+  std::vector<unsigned char> header_;
+  size_t payload_ = 0;
+  bool is_data_ = false;
+  bool pad_pending_ = false;
+  size_t padding_ = 0;
+  std::vector<unsigned char> prefix_;
+  size_t body_ = 0;
+  size_t body_len_ = 0;
+  int64_t messages_ = 0;
+};
+
+// A loopback proxy to `upstream_port` applying rules[k] to the k-th connection it accepts.
+class CuttingProxy {
+ public:
+  CuttingProxy(int upstream_port, std::vector<ConnectionRule> rules)
+      : upstream_port_(upstream_port), rules_(std::move(rules)) {
+    listen_fd_ = ::socket(AF_INET, SOCK_STREAM, 0);
+    const int one = 1;
+    ::setsockopt(listen_fd_, SOL_SOCKET, SO_REUSEADDR, &one, sizeof one);
+    sockaddr_in addr{};
+    addr.sin_family = AF_INET;
+    addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    ::bind(listen_fd_, reinterpret_cast<sockaddr*>(&addr), sizeof addr);
+    ::listen(listen_fd_, 16);
+    socklen_t len = sizeof addr;
+    ::getsockname(listen_fd_, reinterpret_cast<sockaddr*>(&addr), &len);
+    port_ = ntohs(addr.sin_port);
+    accept_thread_ = std::thread([this] { AcceptLoop(); });
+  }
+  ~CuttingProxy() {
+    stop_ = true;
+    ::shutdown(listen_fd_, SHUT_RDWR);
+    ::close(listen_fd_);
+    accept_thread_.join();
+    std::lock_guard<std::mutex> lock(mu_);
+    for (std::thread& t : pumps_) t.join();
+  }
+  int port() const { return port_; }
+  int cuts() const { return cuts_.load(); }
+
+ private:
+  void AcceptLoop() {
+    while (!stop_) {
+      const int client = ::accept(listen_fd_, nullptr, nullptr);
+      if (client < 0) return;
+      const int server = ::socket(AF_INET, SOCK_STREAM, 0);
+      sockaddr_in addr{};
+      addr.sin_family = AF_INET;
+      addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+      addr.sin_port = htons(static_cast<uint16_t>(upstream_port_));
+      if (::connect(server, reinterpret_cast<sockaddr*>(&addr), sizeof addr) != 0) {
+        ::close(client);
+        ::close(server);
+        continue;
+      }
+      std::lock_guard<std::mutex> lock(mu_);
+      const size_t index = connections_++;
+      const ConnectionRule rule = index < rules_.size() ? rules_[index] : ConnectionRule{};
+      pumps_.emplace_back([this, client, server, rule] { Pump(client, server, rule); });
+    }
+  }
+
+  static bool SendAll(int fd, const unsigned char* data, size_t n) {
+    while (n > 0) {
+      const ssize_t sent = ::send(fd, data, n, MSG_NOSIGNAL);
+      if (sent <= 0) return false;
+      data += sent;
+      n -= static_cast<size_t>(sent);
+    }
+    return true;
+  }
+
+  void Pump(int client, int server, ConnectionRule rule) {
+    MessageCounter counters[2] = {MessageCounter(true), MessageCounter(false)};
+    unsigned char buffer[65536];
+    pollfd fds[2] = {{client, POLLIN, 0}, {server, POLLIN, 0}};
+    bool held = false;
+    bool done = false;
+    while (!done && !stop_) {
+      if (::poll(fds, 2, 100) < 0) break;
+      for (int side = 0; side < 2 && !done; ++side) {  // 0: client, 1: server
+        if ((fds[side].revents & (POLLIN | POLLHUP | POLLERR)) == 0) continue;
+        const ssize_t got = ::read(fds[side].fd, buffer, sizeof buffer);
+        if (got <= 0) {
+          done = true;
+          break;
+        }
+        const size_t n = static_cast<size_t>(got);
+        size_t forward = n;
+        std::optional<size_t> hold_from;
+        bool cut_here = false;
+        for (const MessageCounter::Point& p : counters[side].Feed(buffer, n)) {
+          if (side == 1 && rule.hold_server_after > 0 && !held && !hold_from && !p.middle &&
+              p.message == rule.hold_server_after) {
+            hold_from = p.offset;
+          }
+          if (rule.cut && rule.cut->client_side == (side == 0) && rule.cut->message == p.message &&
+              rule.cut->at_middle == p.middle) {
+            forward = p.offset;
+            cut_here = true;
+            break;
+          }
+        }
+        if (side == 1 && held) {
+          forward = 0;
+        } else if (hold_from) {
+          forward = std::min(forward, *hold_from);
+          held = true;
+        }
+        if (forward > 0 && !SendAll(side == 0 ? server : client, buffer, forward)) done = true;
+        if (cut_here) {
+          ++cuts_;
+          done = true;
+        }
+      }
+    }
+    ::shutdown(client, SHUT_RDWR);
+    ::shutdown(server, SHUT_RDWR);
+    ::close(client);
+    ::close(server);
+  }
+
+  const int upstream_port_;
+  const std::vector<ConnectionRule> rules_;
+  int listen_fd_ = -1;
+  int port_ = 0;
+  std::atomic<bool> stop_{false};
+  std::atomic<int> cuts_{0};
+  std::thread accept_thread_;
+  std::mutex mu_;
+  size_t connections_ = 0;
+  std::vector<std::thread> pumps_;
+};
+
+// ---------------------------------------------------------------------------------------------
+
+// Everything a stream delivers, in order.
+class CollectingHandler final : public StreamHandler {
+ public:
+  explicit CollectingHandler(int detectors) : detectors_(detectors) {}
+  void OnOutputs(const v1::Outputs& outputs) override {
+    absl::MutexLock lock(&mu_);
+    for (int i = 0; i < outputs.t_ns_size(); ++i) sequences_.push_back(outputs.first_sequence() + i);
+    t_ns_.insert(t_ns_.end(), outputs.t_ns().begin(), outputs.t_ns().end());
+    absl::StatusOr<std::vector<DetectorOutput>> rows = formats::OutputsFromProto(outputs, detectors_);
+    if (!rows.ok()) {
+      ++bad_messages_;
+      return;
+    }
+    rows_.insert(rows_.end(), rows->begin(), rows->end());
+  }
+  void OnEvent(const v1::AlarmEvent& event) override {
+    absl::MutexLock lock(&mu_);
+    events_.push_back(event);
+  }
+
+  const int detectors_;
+  mutable absl::Mutex mu_;
+  std::vector<int64_t> sequences_;
+  std::vector<int64_t> t_ns_;
+  std::vector<DetectorOutput> rows_;  // row-major, detectors_ per sample
+  std::vector<v1::AlarmEvent> events_;
+  int bad_messages_ = 0;
+};
+
+bool SameBits(double a, double b) { return std::bit_cast<uint64_t>(a) == std::bit_cast<uint64_t>(b); }
+
+// The first difference between two output rows, or "".
+std::string Difference(const DetectorOutput& a, const DetectorOutput& b) {
+  if (!SameBits(a.residual, b.residual)) return "residual";
+  if (!SameBits(a.delta, b.delta)) return "delta";
+  if (!SameBits(a.s1, b.s1)) return "s1";
+  if (!SameBits(a.s2, b.s2)) return "s2";
+  if (a.flag_s1 != b.flag_s1 || a.flag_s2 != b.flag_s2 || a.delta_at_floor != b.delta_at_floor) return "flags";
+  if (a.state != b.state) return "state";
+  if (a.input_fault != b.input_fault) return "input_fault";
+  if (!SameBits(a.estimate, b.estimate)) return "estimate";
+  if (!SameBits(a.nis, b.nis)) return "nis";
+  if (!SameBits(a.covariance, b.covariance)) return "covariance";
+  return "";
+}
+
+class ResumeScenarioTest : public ::testing::TestWithParam<Scenario> {
+ protected:
+  static void SetUpTestSuite() {
+    dir_ = new fs::path(fs::temp_directory_path() / ("hotfire_resume_" + std::to_string(::getpid())));
+    fs::create_directories(*dir_);
+    const fs::path port_file = *dir_ / "port";
+    pid_ = ::fork();
+    if (pid_ == 0) {
+      const int fd = ::open((*dir_ / "hotfired.log").c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+      ::dup2(fd, 1);
+      ::dup2(fd, 2);
+      const std::string path = HOTFIRE_HOTFIRED_PATH;
+      const std::string port_arg = "--port_file=" + port_file.string();
+      const std::string tenants_arg = "--tenants=" + kSource + "/deploy/tenants.example.json";
+      ::execl(path.c_str(), path.c_str(), "--listen=127.0.0.1:0", port_arg.c_str(), tenants_arg.c_str(),
+              "--drain_timeout=1s", static_cast<char*>(nullptr));
+      ::_exit(127);
+    }
+    for (int i = 0; i < 600 && port_ == 0; ++i) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(100));
+      std::ifstream in(port_file);
+      if (int port = 0; in >> port && port > 0) port_ = port;
+    }
+    auto recording = formats::ReadRecordingCsv(kSource + "/tests/data/reference_run/recording.csv");
+    auto config = formats::ReadRunConfigJson(kSource + "/configs/reference_run.json");
+    if (!recording.ok() || !config.ok()) return;
+    recording_ = new Recording(*std::move(recording));
+    config_ = new RunConfig(*std::move(config));
+    // The offline truth, as `hotfire detect` computes it: every sample through RunMonitor::Step.
+    absl::StatusOr<RunMonitor> monitor = RunMonitor::Create(*config_);
+    if (!monitor.ok()) return;
+    detectors_ = monitor->detector_count();
+    offline_ = new std::vector<DetectorOutput>();
+    std::vector<AlarmEvent> events;
+    std::vector<double> raw(config_->channels.size());
+    std::vector<DetectorOutput> row(detectors_);
+    for (int64_t i = 0; i < recording_->size(); ++i) {
+      for (size_t c = 0; c < raw.size(); ++c) {
+        raw[c] = recording_->columns[recording_->ChannelIndex(config_->channels[c].name)][i];
+      }
+      monitor->Step(recording_->time_ns[i], raw, row, &events);
+      offline_->insert(offline_->end(), row.begin(), row.end());
+    }
+    monitor->Finish(&events);
+    offline_episodes_ = new std::vector<formats::AlarmEpisode>();
+    for (const AlarmEvent& e : events) {
+      if (e.kind != AlarmEvent::Kind::kCleared) continue;
+      const Detector& d = monitor->detector(e.detector);
+      offline_episodes_->push_back({d.name(), e.direction,
+                                    e.direction == FlagDirection::kS1 ? d.flag_names().s1 : d.flag_names().s2,
+                                    e.start_ns, e.end_ns});
+    }
+    std::stable_sort(offline_episodes_->begin(), offline_episodes_->end(),
+                     [](const formats::AlarmEpisode& a, const formats::AlarmEpisode& b) { return a.start_ns < b.start_ns; });
+  }
+  static void TearDownTestSuite() {
+    if (pid_ > 0) {
+      ::kill(pid_, SIGTERM);
+      ::kill(pid_, SIGTERM);  // the second skips the drain
+      int status;
+      ::waitpid(pid_, &status, 0);
+    }
+    fs::remove_all(*dir_);
+    delete dir_;
+    delete recording_;
+    delete config_;
+    delete offline_;
+    delete offline_episodes_;
+  }
+
+  static fs::path* dir_;
+  static pid_t pid_;
+  static int port_;
+  static int detectors_;
+  static Recording* recording_;
+  static RunConfig* config_;
+  static std::vector<DetectorOutput>* offline_;
+  static std::vector<formats::AlarmEpisode>* offline_episodes_;
+};
+
+fs::path* ResumeScenarioTest::dir_ = nullptr;
+pid_t ResumeScenarioTest::pid_ = -1;
+int ResumeScenarioTest::port_ = 0;
+int ResumeScenarioTest::detectors_ = 0;
+Recording* ResumeScenarioTest::recording_ = nullptr;
+RunConfig* ResumeScenarioTest::config_ = nullptr;
+std::vector<DetectorOutput>* ResumeScenarioTest::offline_ = nullptr;
+std::vector<formats::AlarmEpisode>* ResumeScenarioTest::offline_episodes_ = nullptr;
+
+TEST_P(ResumeScenarioTest, LosesAndDoublesNothing) {
+  const Scenario& scenario = GetParam();
+  ASSERT_GT(port_, 0) << ReadFile(*dir_ / "hotfired.log");
+  ASSERT_NE(offline_, nullptr);
+
+  // Unary calls go direct; only the stream goes through the proxy.
+  ConnectionOptions direct;
+  direct.target = "127.0.0.1:" + std::to_string(port_);
+  direct.token = DemoWriterToken();
+  absl::StatusOr<SessionClient> client = SessionClient::Connect(direct);
+  ASSERT_TRUE(client.ok()) << client.status();
+  v1::CreateSessionRequest request;
+  request.set_run_id("cc_resume_" + scenario.name);
+  *request.mutable_config() = formats::RunConfigToProto(*config_);
+  request.mutable_config()->set_run_id(request.run_id());
+  absl::StatusOr<v1::CreateSessionResponse> created = client->CreateSession(request);
+  ASSERT_TRUE(created.ok()) << created.status();
+  const std::string session = created->session().session_id();
+
+  CollectingHandler handler(detectors_);
+  StreamerStats stats;
+  int cuts = 0;
+  {
+    CuttingProxy proxy(port_, scenario.connections);
+    ConnectionOptions proxied = direct;
+    proxied.target = "127.0.0.1:" + std::to_string(proxy.port());
+    absl::StatusOr<std::shared_ptr<grpc::Channel>> channel = MakeChannel(proxied);
+    ASSERT_TRUE(channel.ok()) << channel.status();
+    StreamerOptions options;
+    options.max_unacked_samples = scenario.max_unacked_samples;
+    options.backoff.give_up_after = absl::Seconds(120);
+    auto streamer = SampleStreamer::Start(*channel, proxied, session, &handler, options);
+    ASSERT_TRUE(streamer.ok()) << streamer.status();
+    absl::StatusOr<RecordingBatcher> batcher = RecordingBatcher::Create(*recording_, *config_, scenario.batch_samples);
+    ASSERT_TRUE(batcher.ok()) << batcher.status();
+    for (int64_t b = 0; b < batcher->batch_count(); ++b) {
+      ASSERT_TRUE((*streamer)->Send(batcher->Batch(b)).ok()) << "batch " << b;
+    }
+    const absl::Status finished = (*streamer)->Finish();
+    ASSERT_TRUE(finished.ok()) << finished;
+    stats = (*streamer)->stats();
+    cuts = proxy.cuts();
+  }
+  absl::StatusOr<v1::RunSummary> closed = client->CloseSession(session, "resume scenario done");
+  ASSERT_TRUE(closed.ok()) << closed.status();
+
+  EXPECT_EQ(cuts, static_cast<int>(scenario.connections.size()));
+  EXPECT_EQ(stats.attaches, static_cast<int64_t>(scenario.connections.size()) + 1);
+
+  absl::MutexLock lock(&handler.mu_);
+  const int64_t n = recording_->size();
+  EXPECT_EQ(handler.bad_messages_, 0);
+  ASSERT_EQ(static_cast<int64_t>(handler.sequences_.size()), n);
+  for (int64_t i = 0; i < n; ++i) {
+    ASSERT_EQ(handler.sequences_[i], i) << "outputs out of order or doubled";
+    ASSERT_EQ(handler.t_ns_[i], recording_->time_ns[i]);
+  }
+  for (int64_t k = 0; k < n * detectors_; ++k) {
+    ASSERT_EQ(Difference(handler.rows_[k], (*offline_)[k]), "")
+        << "sample " << k / detectors_ << ", detector " << k % detectors_;
+  }
+  // Events: those streamed are the first of the run's, once each, ids from 1.
+  const auto& all = closed->alarms();
+  for (int i = 0; i < all.size(); ++i) EXPECT_EQ(all[i].id(), static_cast<uint64_t>(i + 1));
+  ASSERT_LE(handler.events_.size(), static_cast<size_t>(all.size()));
+  for (size_t i = 0; i < handler.events_.size(); ++i) EXPECT_EQ(handler.events_[i].id(), i + 1);
+  const std::vector<v1::AlarmEvent> run_events(all.begin(), all.end());
+  EXPECT_EQ(EpisodesFromEvents(run_events), *offline_episodes_);
+  EXPECT_FALSE(offline_episodes_->empty());
+  EXPECT_EQ(closed->session().counts().samples_processed(), n);
+}
+
+INSTANTIATE_TEST_SUITE_P(File, ResumeScenarioTest, ::testing::ValuesIn(LoadScenarios()),
+                         [](const ::testing::TestParamInfo<Scenario>& info) { return info.param.name; });
+
+}  // namespace
+}  // namespace hotfire::client
