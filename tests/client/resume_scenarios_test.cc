@@ -83,6 +83,8 @@ struct Scenario {
   int64_t batch_samples = 0;
   int64_t max_unacked_samples = 0;  // the file's default unless the scenario sets it
   std::vector<ConnectionRule> connections;
+  bool expect_replayed_outputs = false;
+  bool expect_replayed_events = false;
 };
 
 std::vector<Scenario> LoadScenarios() {
@@ -113,6 +115,11 @@ std::vector<Scenario> LoadScenarios() {
                        cut.at("at").string_value() == "middle"};
       }
       s.connections.push_back(rule);
+    }
+    if (f.contains("expect")) {
+      const auto& e = f.at("expect").struct_value().fields();
+      s.expect_replayed_outputs = e.contains("replayed_outputs") && e.at("replayed_outputs").bool_value();
+      s.expect_replayed_events = e.contains("replayed_events") && e.at("replayed_events").bool_value();
     }
     scenarios.push_back(std::move(s));
   }
@@ -345,6 +352,10 @@ class CuttingProxy {
 class CollectingHandler final : public StreamHandler {
  public:
   explicit CollectingHandler(int detectors) : detectors_(detectors) {}
+  void OnAttached(const v1::Attached& attached) override {
+    absl::MutexLock lock(&mu_);
+    attached_.push_back(attached);
+  }
   void OnOutputs(const v1::Outputs& outputs) override {
     absl::MutexLock lock(&mu_);
     for (int i = 0; i < outputs.t_ns_size(); ++i) sequences_.push_back(outputs.first_sequence() + i);
@@ -367,6 +378,7 @@ class CollectingHandler final : public StreamHandler {
   std::vector<int64_t> t_ns_;
   std::vector<DetectorOutput> rows_;  // row-major, detectors_ per sample
   std::vector<v1::AlarmEvent> events_;
+  std::vector<v1::Attached> attached_;
   int bad_messages_ = 0;
 };
 
@@ -526,6 +538,17 @@ TEST_P(ResumeScenarioTest, LosesAndDoublesNothing) {
   EXPECT_EQ(stats.attaches, static_cast<int64_t>(scenario.connections.size()) + 1);
 
   absl::MutexLock lock(&handler.mu_);
+  bool replayed_outputs = false, replayed_events = false;
+  for (const v1::Attached& a : handler.attached_) {
+    replayed_outputs |= a.resumed() && a.replayed_outputs_from() < a.next_sequence();
+    replayed_events |= a.resumed() && a.replayed_events() > 0;
+  }
+  if (scenario.expect_replayed_outputs) {
+    EXPECT_TRUE(replayed_outputs) << "no re-attach was owed outputs";
+  }
+  if (scenario.expect_replayed_events) {
+    EXPECT_TRUE(replayed_events) << "no re-attach was owed events";
+  }
   const int64_t n = recording_->size();
   EXPECT_EQ(handler.bad_messages_, 0);
   ASSERT_EQ(static_cast<int64_t>(handler.sequences_.size()), n);

@@ -115,6 +115,15 @@ class PythonClientTest(unittest.TestCase):
         self.assertEqual(len(episode), 1)
         self.assertEqual(episode[0].acknowledged_by, ("conductor",))
 
+    def test_a_callback_that_raises_stops_the_stream_with_internal(self):
+        def fail(event):
+            raise RuntimeError("dashboard down")
+        with self.writer.create_session("py_callback", harness.CONFIG) as session:
+            with self.assertRaises(hc.HotfireError) as caught:
+                session.stream(self.t_ns, self.columns, batch_samples=5000, on_event=fail)
+        self.assertEqual(caught.exception.code, grpc.StatusCode.INTERNAL)
+        self.assertIn("dashboard down", caught.exception.message)
+
     def test_a_watcher_sees_the_session_its_events_and_its_close(self):
         session = self.writer.create_session("py_watch", harness.CONFIG)
         with hc.Client(self.server.address, harness.token("mascotte", "viewer")) as viewer:

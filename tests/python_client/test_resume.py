@@ -39,7 +39,8 @@ class ResumeScenarioTest(unittest.TestCase):
             # Unary calls go direct; only the stream goes through the proxy.
             session = self.direct.create_session("py_resume_" + scenario["name"], harness.CONFIG)
             with hc.Client("127.0.0.1:%d" % proxy.port, self.token) as proxied:
-                streamer = hc.Streamer(proxied, session.id, give_up_after_s=120,
+                attaches = []
+                streamer = hc.Streamer(proxied, session.id, give_up_after_s=120, on_attached=attaches.append,
                                        max_unacked_samples=scenario.get("max_unacked_samples",
                                                                         self.max_unacked_samples))
                 streamer.start()
@@ -48,11 +49,18 @@ class ResumeScenarioTest(unittest.TestCase):
             summary = session.close()
         finally:
             proxy.close()
-        return proxy, result, summary
+        return proxy, result, summary, attaches
 
     def check(self, scenario):
-        proxy, result, summary = self.run_scenario(scenario)
+        proxy, result, summary, attaches = self.run_scenario(scenario)
         name = scenario["name"]
+        expect = scenario.get("expect", {})
+        if expect.get("replayed_outputs"):
+            self.assertTrue(any(a.resumed and a.replayed_outputs_from < a.next_sequence for a in attaches),
+                            (name, "no re-attach was owed outputs"))
+        if expect.get("replayed_events"):
+            self.assertTrue(any(a.resumed and a.replayed_events > 0 for a in attaches),
+                            (name, "no re-attach was owed events"))
         self.assertEqual(proxy.cuts, len(scenario["connections"]), name)
         self.assertEqual(result.stats.attaches, len(scenario["connections"]) + 1, (name, result.stats))
         out = result.outputs

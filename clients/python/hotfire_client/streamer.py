@@ -126,8 +126,8 @@ class Streamer:
     def __init__(self, client, session_id, *, mode="every_sample", max_unacked_samples=None,
                  max_batch_samples=0, received_outputs_through=-1, received_event_id=0,
                  client_name="hotfire-python/0.1", give_up_after_s=300.0, finish_timeout_s=30.0,
-                 backoff_initial_s=0.1, backoff_max_s=5.0, on_outputs=None, on_changes=None,
-                 on_event=None, on_disconnected=None, collect=True):
+                 backoff_initial_s=0.1, backoff_max_s=5.0, on_attached=None, on_outputs=None,
+                 on_changes=None, on_event=None, on_disconnected=None, collect=True):
         if mode not in MODES:
             raise invalid_argument("mode: %r is not one of %s" % (mode, ", ".join(MODES)))
         if max_unacked_samples is not None and max_unacked_samples < 1:
@@ -145,7 +145,7 @@ class Streamer:
         self._max_batch = max_batch_samples
         self._client_name = client_name
         self._finish_timeout_s = finish_timeout_s
-        self._on_outputs, self._on_changes = on_outputs, on_changes
+        self._on_attached, self._on_outputs, self._on_changes = on_attached, on_outputs, on_changes
         self._on_event, self._on_disconnected = on_event, on_disconnected
         self._collect = collect
 
@@ -336,6 +336,16 @@ class Streamer:
         return HotfireError(code, "session %s: %s" % (self._session_id, message))
 
     def _run(self):
+        try:
+            self._run_loop()
+        except BaseException as e:  # a bug or a callback's exception: stop, never hang the caller
+            with self._cond:
+                self._terminal = self._error(grpc.StatusCode.INTERNAL, "the streamer failed: %r" % (e,))
+                self._stopped = True
+                self._cond.notify_all()
+            raise
+
+    def _run_loop(self):
         with self._cond:
             while True:
                 self._cond.release()
@@ -410,11 +420,13 @@ class Streamer:
                                               "instead of Attached" % first.WhichOneof("message"))
                     call.cancel()
                     return grpc.StatusCode.INTERNAL, "no Attached"
-                self._on_attached(first.attached)
+                self._apply_attached(first.attached)
                 if self._fatal is not None:
                     call.cancel()
                     return grpc.StatusCode.INTERNAL, "attach refused by the client"
                 self._cond.notify_all()
+            if self._on_attached is not None:
+                self._on_attached(first.attached)
             for response in call:
                 self._dispatch(response, call)
                 with self._cond:
@@ -426,6 +438,12 @@ class Streamer:
             return grpc.StatusCode.OK, ""
         except grpc.RpcError as error:
             return error.code(), error.details() or ""
+        except Exception as error:  # a callback raised: end the stream and report it
+            with self._cond:
+                if self._fatal is None:
+                    self._fatal = self._error(grpc.StatusCode.INTERNAL, "a callback raised %r" % (error,))
+            call.cancel()
+            return grpc.StatusCode.CANCELLED, "a callback raised"
         except StopIteration:
             return grpc.StatusCode.OK, "ended before Attached"
         finally:
@@ -436,7 +454,7 @@ class Streamer:
                 self._call = None
                 self._cond.notify_all()
 
-    def _on_attached(self, attached):
+    def _apply_attached(self, attached):
         nxt = attached.next_sequence
         if not self._ever_attached:
             self._channels = [c.name for c in attached.session.config.channels]
