@@ -22,6 +22,7 @@ import numpy as np  # noqa: E402
 HOTFIRED = os.environ.get("HOTFIRE_HOTFIRED_PATH", os.path.join(SOURCE, "build", "server", "hotfired"))
 CLI = os.environ.get("HOTFIRE_CLI_PATH", os.path.join(SOURCE, "build", "clients", "cli", "hotfire"))
 RECORDING = os.path.join(SOURCE, "tests", "data", "reference_run", "recording.csv")
+LABELS = os.path.join(SOURCE, "tests", "data", "reference_run", "labels.csv")
 CONFIG = os.path.join(SOURCE, "configs", "reference_run.json")
 TENANTS = os.path.join(SOURCE, "deploy", "tenants.example.json")
 TOKENS = os.path.join(SOURCE, "deploy", "tenants.example.tokens.txt")

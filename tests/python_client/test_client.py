@@ -3,6 +3,9 @@ gives `hotfire detect`'s outputs bit for bit and its episodes; sessions as conte
 errors carry the gRPC code; acknowledgements and watching."""
 
 import json
+import os
+import subprocess
+import sys
 import tempfile
 import unittest
 
@@ -137,6 +140,25 @@ class PythonClientTest(unittest.TestCase):
         events = [v.id for k, v in seen if k == "event"]
         self.assertEqual(events[:len(result.events)], [e.id for e in result.events])
         self.assertEqual(seen[-1][0], "notice")
+
+    def test_the_examples_run_against_a_server_and_write_their_figures(self):
+        out = tempfile.mkdtemp(prefix="hotfire_pyclient_examples_")
+        env = dict(os.environ, HOTFIRE_TOKEN=harness.token("mascotte", "writer"), MPLBACKEND="Agg")
+        examples = os.path.join(harness.SOURCE, "clients", "python", "examples")
+        subprocess.run([sys.executable, os.path.join(examples, "stream_recording.py"), "--server",
+                        self.server.address, "--recording", harness.RECORDING, "--config", harness.CONFIG,
+                        "--labels", harness.LABELS, "--out_dir", out], check=True, env=env,
+                       stdout=subprocess.DEVNULL)
+        for name in ("flags.png", "residual_rls_c.png", "cusum_rls_c.png", "residual_ekf_p_out.png"):
+            self.assertGreater(os.path.getsize(os.path.join(out, name)), 10000, name)
+        with open(os.path.join(out, "outputs_python.csv")) as f:
+            self.assertEqual(f.readline().rstrip("\n").split(","), self.header)
+        compared = subprocess.run([sys.executable, os.path.join(examples, "compare_configs.py"), "--server",
+                                   self.server.address, "--recording", harness.RECORDING, "--labels",
+                                   harness.LABELS, os.path.join(harness.SOURCE, "configs", "paper", "rls_std_tdet3.json"),
+                                   os.path.join(harness.SOURCE, "configs", "paper", "rls_max_theta10.json")],
+                                  check=True, env=env, capture_output=True, text=True).stdout
+        self.assertEqual(compared.count("leak: first alarm"), 2, compared)
 
 
 if __name__ == "__main__":

@@ -30,7 +30,6 @@ def read_labels(path):
 def run(client, recording, config_path, batch_samples):
     config = hc.load_config(config_path)
     run_id = os.path.splitext(os.path.basename(config_path))[0] + "-compare"
-    config.run_id = run_id
     t_ns, columns = recording
     with client.create_session(run_id, config) as session:
         result = session.stream(t_ns, columns, batch_samples=batch_samples)

@@ -5,7 +5,8 @@
     HOTFIRE_PYTHON_STUBS=build/clients/python/generated PYTHONPATH=clients/python \\
         /usr/bin/python3 clients/python/examples/stream_recording.py \\
         --server 127.0.0.1:50051 --recording tests/data/reference_run/recording.csv \\
-        --config configs/reference_run.json --out_dir out/python-figures
+        --config configs/reference_run.json --labels tests/data/reference_run/labels.csv \\
+        --out_dir out/python-figures
 
 Writes, for each detector, residual_<d>.png (r(t) with its +-delta band, as the paper's
 Fig. 4/7/10/12), cusum_<d>.png (S1, S2 of Eq. 7 against lambda*delta) and flags.png (the S1/S2
@@ -15,6 +16,7 @@ outputs_python.csv and prints the episodes. Time is seconds from the run's first
 """
 
 import argparse
+import csv
 import os
 import sys
 
@@ -43,12 +45,31 @@ def not_monitoring_spans(x, monitoring):
     return spans
 
 
+def shade_labels(ax, labels, t0_ns):
+    """Labelled intervals (labels.csv): faults red, commanded transients grey."""
+    for label in labels:
+        color = "tab:red" if label["kind"] == "fault" else "0.8"
+        ax.axvspan((int(label["start_ns"]) - t0_ns) / 1e9, (int(label["end_ns"]) - t0_ns) / 1e9,
+                   color=color, alpha=0.12, linewidth=0)
+
+
 def shade(ax, x, detector):
     for x0, x1 in not_monitoring_spans(x, detector.monitoring):
         ax.axvspan(x0, x1, facecolor="none", edgecolor="0.6", hatch="//", linewidth=0)
 
 
-def plot_run(outputs, episodes, lambdas, out_dir):
+def fit_ylim(ax, monitoring, *series):
+    """Limits from the monitored samples: start-up and stop transients (not decided on) would
+    otherwise flatten the part of the run that matters."""
+    values = np.concatenate([np.asarray(s)[monitoring] for s in series]) if monitoring.any() else np.zeros(0)
+    values = values[np.isfinite(values)]
+    if values.size:
+        lo, hi = values.min(), values.max()
+        pad = 0.1 * (hi - lo) if hi > lo else max(abs(hi), 1.0) * 0.1
+        ax.set_ylim(lo - pad, hi + pad)
+
+
+def plot_run(outputs, episodes, lambdas, out_dir, labels=()):
     os.makedirs(out_dir, exist_ok=True)
     x = (outputs.t_ns - outputs.t_ns[0]) / 1e9
     written = []
@@ -58,6 +79,8 @@ def plot_run(outputs, episodes, lambdas, out_dir):
         ax.plot(x, d.delta, ":", lw=0.8, color="tab:red", label="+delta")
         ax.plot(x, -d.delta, ":", lw=0.8, color="tab:red", label="-delta")
         shade(ax, x, d)
+        shade_labels(ax, labels, outputs.t_ns[0])
+        fit_ylim(ax, d.monitoring, d.residual, d.delta, -d.delta)
         ax.set_xlabel("time since the first sample (s)")
         ax.set_ylabel("%s (%s)" % (name, d.residual_unit or "1"))
         ax.set_title("%s: residual and its threshold band" % name)
@@ -74,6 +97,7 @@ def plot_run(outputs, episodes, lambdas, out_dir):
             ax.plot(x, d.s2, lw=0.7, color="tab:orange", label="S2")
             ax.plot(x, lambdas[name] * d.delta, "--", lw=0.8, color="tab:red", label="lambda * delta")
             shade(ax, x, d)
+            fit_ylim(ax, d.monitoring, d.s1, d.s2, lambdas[name] * d.delta)
             ax.set_xlabel("time since the first sample (s)")
             ax.set_ylabel("CUSUM (%s)" % (d.residual_unit or "1"))
             ax.set_title("%s: CUSUM sums of Eq. (7)" % name)
@@ -93,6 +117,7 @@ def plot_run(outputs, episodes, lambdas, out_dir):
         ax.fill_between(x, 0, -d.flag_s2.astype(float), step="mid", color="tab:orange", alpha=0.8,
                         label=d.s2_flag)
         shade(ax, x, d)
+        shade_labels(ax, labels, outputs.t_ns[0])
         for e in episodes:
             if e.detector == name:
                 ax.axvline((e.start_ns - outputs.t_ns[0]) / 1e9, color="tab:red", lw=0.6)
@@ -117,6 +142,7 @@ def main(argv=None):
     p.add_argument("--tls_ca", default=None, help="PEM CA: connect with TLS")
     p.add_argument("--recording", required=True)
     p.add_argument("--config", required=True)
+    p.add_argument("--labels", default=None, help="labels.csv: labelled intervals shaded")
     p.add_argument("--run_id", default=None, help="default: the configuration's run_id + '-python'")
     p.add_argument("--batch_samples", type=int, default=500)
     p.add_argument("--out_dir", default="out/python-figures")
@@ -126,7 +152,6 @@ def main(argv=None):
     t_ns, columns = hc.read_recording(args.recording)
     tls = hc.TlsOptions(root_certificates=args.tls_ca) if args.tls_ca else None
     run_id = args.run_id or (config.run_id or "run") + "-python"
-    config.run_id = run_id
     with hc.Client(args.server, args.token, tls=tls) as client:
         with client.create_session(run_id, config) as session:
             result = session.stream(t_ns, columns, batch_samples=args.batch_samples,
@@ -139,7 +164,11 @@ def main(argv=None):
                for d in config.detectors if d.WhichOneof("kind") != "redline"}
     os.makedirs(args.out_dir, exist_ok=True)
     result.to_dataframe().to_csv(os.path.join(args.out_dir, "outputs_python.csv"), index=False)
-    for path in plot_run(result.outputs, episodes, lambdas, args.out_dir):
+    labels = []
+    if args.labels:
+        with open(args.labels, newline="") as f:
+            labels = list(csv.DictReader(f))
+    for path in plot_run(result.outputs, episodes, lambdas, args.out_dir, labels):
         print(path)
     print("%d samples, %d episodes:" % (len(result.outputs), len(episodes)))
     for e in episodes:
