@@ -87,6 +87,9 @@ struct Scenario {
   bool expect_replayed_events = false;
 };
 
+// gtest prints a parameter with this (by name) instead of its bytes.
+void PrintTo(const Scenario& scenario, std::ostream* os) { *os << scenario.name; }
+
 std::vector<Scenario> LoadScenarios() {
   google::protobuf::Struct file;
   const std::string text = ReadFile(kSource + "/tests/data/resume_scenarios.json");
