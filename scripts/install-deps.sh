@@ -9,7 +9,7 @@ packages=(
   libgtest-dev libgmock-dev libbenchmark-dev
   libgrpc++-dev protobuf-compiler-grpc libssl-dev
   python3-matplotlib python3-numpy
-  python3-grpcio python3-protobuf python3-pandas
+  python3-grpcio python3-protobuf python3-pandas openssl
 )
 
 missing=()

@@ -162,6 +162,7 @@ class Streamer:
         self._call = None
         self._stream_id = 0          # which stream the request generator belongs to
         self._broken = True          # the current stream's reads have ended
+        self._attach_done = False    # the current stream's Attached has been applied
         self._session_closed = None  # Notice SESSION_CLOSED's message
         self._finish_requested = False
         self._stop_requested = False
