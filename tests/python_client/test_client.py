@@ -14,6 +14,7 @@ import harness
 import numpy as np
 
 import hotfire_client as hc
+from hotfire_client.outputs import STATE_NAMES
 
 
 class PythonClientTest(unittest.TestCase):
@@ -45,6 +46,28 @@ class PythonClientTest(unittest.TestCase):
         self.assertGreater(len(got), 0)
         self.assertEqual(result.stats.attaches, 1)
         self.assertEqual(result.stats.unacked_samples, 0)
+
+    def test_changes_mode_reports_exactly_the_flag_and_state_changes_of_detect(self):
+        with self.writer.create_session("py_changes", harness.CONFIG) as session:
+            result = session.stream(self.t_ns, self.columns, batch_samples=1000, mode="changes")
+        got = [(c.sequence, c.detector, c.flags, STATE_NAMES[c.state]) for c in result.changes]
+        # From detect's table: the samples where a detector's flag bits or state differ from the
+        # previous sample's (the first sample counts as a change for every detector).
+        want = []
+        names = session.detectors
+        columns = []
+        for info in names:
+            bits = (self.table["%s.%s" % (info.name, info.s1_flag)]
+                    | (self.table["%s.%s" % (info.name, info.s2_flag)] << 1)
+                    | (self.table[info.name + ".delta_at_floor"] << 2))
+            columns.append((bits, self.table[info.name + ".state"]))
+        for i in range(len(self.t_ns)):
+            for d, (bits, states) in enumerate(columns):
+                if i == 0 or bits[i] != bits[i - 1] or states[i] != states[i - 1]:
+                    want.append((i, d, int(bits[i]), states[i]))
+        self.assertEqual(sorted(got), sorted(want))
+        self.assertEqual(len(got), len(want))
+        self.assertEqual(len(result.outputs), 0)
 
     def test_a_session_left_open_on_request_stays_open_and_closes_later(self):
         with self.writer.create_session("py_keep", harness.CONFIG, close_on_exit=False) as session:
