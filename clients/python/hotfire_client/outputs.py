@@ -13,7 +13,7 @@ Not thread-safe; the streamer feeds a collector from its one dispatching thread.
 """
 
 import dataclasses
-from typing import Dict, List
+from typing import Dict
 
 import numpy as np
 
