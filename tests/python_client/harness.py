@@ -7,7 +7,9 @@ HOTFIRE_PYTHON_STUBS (the generated stubs); the package is imported from clients
 """
 
 import csv
+import ctypes
 import os
+import signal
 import subprocess
 import sys
 import tempfile
@@ -38,6 +40,12 @@ def token(tenant, role):
     raise KeyError("no %s %s token in %s" % (tenant, role, TOKENS))
 
 
+def _die_with_parent():
+    """In the child before exec: SIGTERM when the test process dies (a ctest timeout kills the
+    test, not its server), so that no hotfired outlives its test."""
+    ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
+
+
 class Hotfired:
     """hotfired as a child process; stop() ends it (SIGTERM, then SIGKILL)."""
 
@@ -47,7 +55,8 @@ class Hotfired:
         self._log = open(self.log_path, "wb")
         self._process = subprocess.Popen(
             [HOTFIRED, "--listen=127.0.0.1:0", "--port_file=" + port_file, "--tenants=" + TENANTS,
-             "--drain_timeout=1s", *extra_args], stdout=self._log, stderr=subprocess.STDOUT)
+             "--drain_timeout=1s", *extra_args], stdout=self._log, stderr=subprocess.STDOUT,
+            preexec_fn=_die_with_parent)
         self.port = 0
         for _ in range(600):  # up to 60 s: sanitizer builds start slowly
             if self._process.poll() is not None:
