@@ -10,6 +10,7 @@ packages=(
   libgrpc++-dev protobuf-compiler-grpc libssl-dev
   python3-matplotlib python3-numpy
   prometheus-cpp-dev prometheus
+  python3-grpcio python3-protobuf python3-pandas openssl
 )
 
 missing=()
