@@ -17,6 +17,7 @@ find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(Protobuf 3.21 REQUIRED)
 find_package(gRPC 1.51 REQUIRED CONFIG)
 find_package(OpenSSL REQUIRED)
+find_package(civetweb 1.15 REQUIRED CONFIG)  # the dashboard's HTTP server (libcivetweb-dev)
 
 add_subdirectory(proto)
 add_subdirectory(core)

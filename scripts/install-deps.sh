@@ -9,7 +9,10 @@ packages=(
   libgtest-dev libgmock-dev libbenchmark-dev
   libgrpc++-dev protobuf-compiler-grpc libssl-dev
   python3-matplotlib python3-numpy
+  libcivetweb-dev chromium
 )
+# npm for the dashboard's front-end packages: Debian's unless a node with npm is already there.
+command -v npm >/dev/null 2>&1 || packages+=(nodejs npm)
 
 missing=()
 for p in "${packages[@]}"; do
@@ -21,3 +24,14 @@ if ((${#missing[@]})); then
   $SUDO apt-get update -qq
   DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
 fi
+
+# The dashboard's page needs uPlot and its browser test playwright-core, both pinned by
+# package-lock.json files (npm ci: exactly the locked versions; node_modules is never committed).
+# Debian's nodejs/npm, or a newer node already on the machine, both do.
+here="$(cd "$(dirname "$0")/.." && pwd)"
+for dir in clients/dashboard/web tests/dashboard; do
+  if [[ ! -d $here/$dir/node_modules ]] || [[ $here/$dir/package-lock.json -nt $here/$dir/node_modules ]]; then
+    echo "install-deps: npm ci in $dir" >&2
+    (cd "$here/$dir" && npm ci --ignore-scripts --no-audit --no-fund >/dev/null)
+  fi
+done

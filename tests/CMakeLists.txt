@@ -38,6 +38,7 @@ hotfire_add_tests(server hotfire::server hotfire::formats hotfire::core hotfire:
 hotfire_add_tests(service hotfire::service hotfire::server hotfire::formats hotfire::core hotfire::proto)
 hotfire_add_tests(client hotfire::client hotfire::formats hotfire::core hotfire::grpc_service)
 hotfire_add_tests(cli hotfire::formats hotfire::core hotfire::eval)
+hotfire_add_tests(dashboard hotfire::dashboard hotfire::proto)
 
 # The Python tools (figures, reports) under Debian's /usr/bin/python3, which has numpy and
 # matplotlib. Each tests/python/test_*.py is one ctest test.
@@ -50,3 +51,17 @@ foreach(test_file ${HOTFIRE_PYTHON_TESTS})
   set_tests_properties(python.${name} PROPERTIES TIMEOUT 600
                        ENVIRONMENT "HOTFIRE_SOURCE_DIR=${PROJECT_SOURCE_DIR};HOTFIRE_CLI_PATH=$<TARGET_FILE:hotfire>")
 endforeach()
+
+# The dashboard in a real browser (tests/dashboard/dashboard_e2e.mjs): real hotfired, the
+# dashboard and Debian's chromium driven by playwright-core (`npm ci` in tests/dashboard, which
+# scripts/install-deps.sh runs). Screenshots land in tests/dashboard-artifacts/ of the build.
+find_program(HOTFIRE_NODE node)
+if(HOTFIRE_NODE)
+  add_test(NAME dashboard.browser_e2e
+           COMMAND ${HOTFIRE_NODE} ${CMAKE_CURRENT_SOURCE_DIR}/dashboard/dashboard_e2e.mjs ${PROJECT_SOURCE_DIR}
+                   ${CMAKE_CURRENT_BINARY_DIR}/dashboard-artifacts $<TARGET_FILE:hotfired> $<TARGET_FILE:hotfire>
+                   $<TARGET_FILE:hotfire-dashboard>)
+  set_tests_properties(dashboard.browser_e2e PROPERTIES TIMEOUT 400)
+else()
+  message(WARNING "node not found: the dashboard's browser test is not registered (scripts/install-deps.sh)")
+endif()

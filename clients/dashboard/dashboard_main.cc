@@ -1,0 +1,91 @@
+// hotfire-dashboard: the live web dashboard of hotfired sessions (docs/dashboard.md). Serves the
+// page on --listen (loopback by default), logs people in with their hotfired token and follows
+// sessions of every --hotfired for them. Stops on SIGINT/SIGTERM.
+#include <pthread.h>
+#include <signal.h>
+
+#include <cstdio>
+#include <fstream>
+#include <string>
+#include <vector>
+
+#include "absl/flags/flag.h"
+#include "absl/flags/parse.h"
+#include "absl/flags/usage.h"
+#include "absl/strings/str_split.h"
+#include "absl/strings/strip.h"
+#include "hotfire/dashboard/dashboard_server.h"
+
+ABSL_FLAG(std::string, listen, "127.0.0.1:8080", "host:port to serve the page on (port 0: any free port)");
+ABSL_FLAG(std::string, port_file, "", "if set, the chosen port is written to this file once listening");
+ABSL_FLAG(std::string, hotfired, "127.0.0.1:50051", "hotfired addresses, comma-separated; their sessions are merged");
+ABSL_FLAG(std::string, tls_cert, "", "PEM certificate chain; with --tls_key the page is served over HTTPS only");
+ABSL_FLAG(std::string, tls_key, "", "PEM private key of --tls_cert");
+ABSL_FLAG(std::string, hotfired_tls_ca, "", "PEM CA bundle to verify hotfired with (TLS towards hotfired)");
+ABSL_FLAG(std::string, web_root, HOTFIRE_DASHBOARD_WEB_DIR, "folder with index.html, app.js, style.css");
+ABSL_FLAG(std::string, uplot_dist, "", "uPlot's dist folder (default: <web_root>/node_modules/uplot/dist)");
+ABSL_FLAG(double, points_per_second, 50, "points per second of sample time asked of hotfired's watch (decimation)");
+ABSL_FLAG(double, history_s, 3600, "seconds of sample time a new view starts back (within hotfired's replay buffer)");
+ABSL_FLAG(int32_t, max_sse_clients, 32, "live views (SSE connections) served at once");
+ABSL_FLAG(int32_t, max_browser_sessions, 64, "logins held at once (the idlest is logged out for a new one)");
+ABSL_FLAG(int32_t, max_watches, 32, "hotfired watches held at once over all logins");
+
+int main(int argc, char** argv) {
+  absl::SetProgramUsageMessage("hotfire-dashboard --hotfired=HOST:PORT[,HOST:PORT...] [--listen=127.0.0.1:8080]");
+  absl::ParseCommandLine(argc, argv);
+  hotfire::dashboard::DashboardOptions options;
+  options.listen = absl::GetFlag(FLAGS_listen);
+  options.tls_cert_file = absl::GetFlag(FLAGS_tls_cert);
+  options.tls_key_file = absl::GetFlag(FLAGS_tls_key);
+  options.web_root = absl::GetFlag(FLAGS_web_root);
+  options.uplot_dist = absl::GetFlag(FLAGS_uplot_dist);
+  if (options.uplot_dist.empty()) options.uplot_dist = options.web_root + "/node_modules/uplot/dist";
+  for (absl::string_view a : absl::StrSplit(absl::GetFlag(FLAGS_hotfired), ',', absl::SkipWhitespace())) {
+    options.hotfired.emplace_back(absl::StripAsciiWhitespace(a));
+  }
+  options.connection.tls_ca_file = absl::GetFlag(FLAGS_hotfired_tls_ca);
+  const double points = absl::GetFlag(FLAGS_points_per_second);
+  const double history = absl::GetFlag(FLAGS_history_s);
+  if (!(points > 0 && points <= 10'000)) {
+    std::fprintf(stderr, "hotfire-dashboard: --points_per_second: must be in (0, 10000], got %g\n", points);
+    return 2;
+  }
+  if (!(history >= 0 && history <= 1e6)) {
+    std::fprintf(stderr, "hotfire-dashboard: --history_s: must be in [0, 1e6], got %g\n", history);
+    return 2;
+  }
+  options.watch.max_points_per_second = points;
+  options.watch.history_s = history;
+  options.max_sse_clients = absl::GetFlag(FLAGS_max_sse_clients);
+  options.max_browser_sessions = absl::GetFlag(FLAGS_max_browser_sessions);
+  options.max_watches = absl::GetFlag(FLAGS_max_watches);
+  if (options.max_sse_clients < 1 || options.max_sse_clients > 1000 || options.max_browser_sessions < 1 ||
+      options.max_watches < 1) {
+    std::fprintf(stderr, "hotfire-dashboard: --max_sse_clients (1..1000), --max_browser_sessions, --max_watches: >= 1\n");
+    return 2;
+  }
+
+  sigset_t signals;  // taken by sigwait below: blocked before any thread starts
+  sigemptyset(&signals);
+  sigaddset(&signals, SIGINT);
+  sigaddset(&signals, SIGTERM);
+  pthread_sigmask(SIG_BLOCK, &signals, nullptr);
+  signal(SIGPIPE, SIG_IGN);
+
+  hotfire::dashboard::DashboardServer server(options);
+  if (absl::Status s = server.Start(); !s.ok()) {
+    std::fprintf(stderr, "hotfire-dashboard: %s\n", std::string(s.message()).c_str());
+    return 1;
+  }
+  if (const std::string port_file = absl::GetFlag(FLAGS_port_file); !port_file.empty()) {
+    const std::string tmp = port_file + ".tmp";
+    std::ofstream(tmp) << server.port() << "\n";
+    std::rename(tmp.c_str(), port_file.c_str());
+  }
+  std::fprintf(stderr, "hotfire-dashboard: serving %s for %zu hotfired\n", server.url().c_str(), options.hotfired.size());
+  int signal_number = 0;
+  sigwait(&signals, &signal_number);
+  std::fprintf(stderr, "hotfire-dashboard: stopping\n");
+  server.Stop();
+  return 0;
+}

@@ -1,0 +1,320 @@
+#include "hotfire/dashboard/watch_json.h"
+
+#include "absl/time/time.h"
+
+namespace hotfire::dashboard {
+namespace {
+
+bool HasTime(const google::protobuf::Timestamp& t) { return t.seconds() != 0 || t.nanos() != 0; }
+
+std::string Rfc3339(const google::protobuf::Timestamp& t) {
+  const absl::Time time = absl::FromUnixSeconds(t.seconds()) + absl::Nanoseconds(t.nanos());
+  return absl::FormatTime("%Y-%m-%dT%H:%M:%E3SZ", time, absl::UTCTimeZone());
+}
+
+void WriteTime(JsonWriter& json, const char* key, const google::protobuf::Timestamp& t) {
+  json.Key(key);
+  if (HasTime(t)) {
+    json.String(Rfc3339(t));
+  } else {
+    json.Null();
+  }
+}
+
+void WriteEnvelope(JsonWriter& json, const char* key, const google::protobuf::RepeatedField<double>& values) {
+  json.Key(key).BeginArray();
+  for (double v : values) json.Double(v, 7);
+  json.EndArray();
+}
+
+std::string DirectionText(v1::AlarmEvent::Direction d) {
+  switch (d) {
+    case v1::AlarmEvent::DIRECTION_S1:
+      return "s1";
+    case v1::AlarmEvent::DIRECTION_S2:
+      return "s2";
+    default:
+      return "unknown";
+  }
+}
+
+std::string AlarmKindText(v1::AlarmEvent::Kind k) {
+  switch (k) {
+    case v1::AlarmEvent::KIND_RAISED:
+      return "raised";
+    case v1::AlarmEvent::KIND_CLEARED:
+      return "cleared";
+    case v1::AlarmEvent::KIND_ACKNOWLEDGED:
+      return "acknowledged";
+    default:
+      return "unknown";
+  }
+}
+
+std::string NoticeKindText(v1::WatchNotice::Kind k) {
+  switch (k) {
+    case v1::WatchNotice::KIND_DECIMATED:
+      return "decimated";
+    case v1::WatchNotice::KIND_DROPPED:
+      return "dropped";
+    case v1::WatchNotice::KIND_SESSION_CLOSED:
+      return "session_closed";
+    case v1::WatchNotice::KIND_DRAINING:
+      return "draining";
+    case v1::WatchNotice::KIND_HISTORY_TRUNCATED:
+      return "history_truncated";
+    default:
+      return "unknown";
+  }
+}
+
+void WriteOutputs(const v1::DecimatedOutputs& o, int64_t t0, JsonWriter& json) {
+  json.BeginObject().Key("first_sequence").Int(o.first_sequence());
+  json.Key("t_start").BeginArray();
+  for (int64_t t : o.t_start_ns()) json.Double(RelativeSeconds(t, t0));
+  json.EndArray().Key("t_end").BeginArray();
+  for (int64_t t : o.t_end_ns()) json.Double(RelativeSeconds(t, t0));
+  json.EndArray().Key("samples").BeginArray();
+  for (int32_t n : o.samples()) json.Int(n);
+  json.EndArray().Key("detectors").BeginArray();
+  for (const v1::DecimatedDetector& d : o.detectors()) {
+    json.BeginObject();
+    WriteEnvelope(json, "residual_min", d.residual().min());
+    WriteEnvelope(json, "residual_max", d.residual().max());
+    WriteEnvelope(json, "delta", d.delta().max());
+    WriteEnvelope(json, "s1", d.s1().max());
+    WriteEnvelope(json, "s2", d.s2().max());
+    json.Key("flags").BeginArray();
+    for (uint32_t f : d.flags()) json.Uint(f);
+    json.EndArray().Key("state").BeginArray();
+    for (int s : d.state()) json.String(DetectorStateName(s));
+    json.EndArray().EndObject();
+  }
+  json.EndArray().Key("inputs").BeginArray();
+  for (const v1::Envelope& e : o.inputs()) {
+    json.BeginObject();
+    WriteEnvelope(json, "min", e.min());
+    WriteEnvelope(json, "max", e.max());
+    json.EndObject();
+  }
+  json.EndArray().EndObject();
+}
+
+void WriteChanges(const v1::DetectorChanges& c, int64_t t0, JsonWriter& json) {
+  json.BeginObject().Key("first_sequence").Int(c.first_sequence()).Key("last_sequence").Int(c.last_sequence());
+  json.Key("changes").BeginArray();
+  for (const v1::DetectorChange& change : c.changes()) {
+    json.BeginObject()
+        .Key("sequence")
+        .Int(change.sequence())
+        .Key("t")
+        .Double(RelativeSeconds(change.t_ns(), t0))
+        .Key("detector")
+        .Int(change.detector())
+        .Key("flags")
+        .Uint(change.flags())
+        .Key("state")
+        .String(DetectorStateName(change.state()))
+        .EndObject();
+  }
+  json.EndArray().EndObject();
+}
+
+void WriteAlarm(const v1::AlarmEvent& e, int64_t t0, JsonWriter& json) {
+  json.BeginObject()
+      .Key("id")
+      .Uint(e.id())
+      .Key("kind")
+      .String(AlarmKindText(e.kind()))
+      .Key("detector")
+      .Int(e.detector())
+      .Key("detector_name")
+      .String(e.detector_name())
+      .Key("direction")
+      .String(DirectionText(e.direction()))
+      .Key("flag")
+      .String(e.flag())
+      .Key("start")
+      .Double(RelativeSeconds(e.start_ns(), t0))
+      .Key("end")
+      .Double(RelativeSeconds(e.end_ns(), t0))
+      .Key("decided")
+      .Double(RelativeSeconds(e.decided_ns(), t0))
+      .Key("episode_event_id")
+      .Uint(e.episode_event_id())
+      .Key("acknowledged_by")
+      .String(e.acknowledged_by())
+      .Key("note")
+      .String(e.note());
+  WriteTime(json, "time", e.time());
+  json.EndObject();
+}
+
+}  // namespace
+
+std::string DetectorStateName(int state) {
+  switch (state) {
+    case v1::DETECTOR_STATE_WARMING_UP:
+      return "warming_up";
+    case v1::DETECTOR_STATE_CALIBRATING:
+      return "calibrating";
+    case v1::DETECTOR_STATE_MONITORING:
+      return "monitoring";
+    case v1::DETECTOR_STATE_DISARMED:
+      return "disarmed";
+    case v1::DETECTOR_STATE_INPUT_INVALID:
+      return "input_invalid";
+    default:
+      return "unknown";
+  }
+}
+
+std::string SessionStateText(v1::SessionState state) {
+  switch (state) {
+    case v1::SESSION_STATE_OPEN:
+      return "open";
+    case v1::SESSION_STATE_CLOSED:
+      return "closed";
+    case v1::SESSION_STATE_EXPIRED:
+      return "expired";
+    case v1::SESSION_STATE_ABANDONED:
+      return "abandoned";
+    default:
+      return "unknown";
+  }
+}
+
+double RelativeSeconds(int64_t t_ns, int64_t t0_ns) {
+  // Whole seconds and the remainder separately: the difference of two epoch times fits int64 but
+  // its conversion to double must not round the nanoseconds away for short runs.
+  const int64_t d = t_ns - t0_ns;
+  return static_cast<double>(d / 1'000'000'000) + static_cast<double>(d % 1'000'000'000) / 1e9;
+}
+
+void WriteSessionJson(const v1::Session& s, int backend, bool details, JsonWriter& json) {
+  json.BeginObject()
+      .Key("backend")
+      .Int(backend)
+      .Key("session_id")
+      .String(s.session_id())
+      .Key("run_id")
+      .String(s.run_id())
+      .Key("tenant")
+      .String(s.tenant())
+      .Key("state")
+      .String(SessionStateText(s.state()))
+      .Key("bench")
+      .String(s.record().bench())
+      .Key("operator")
+      .String(s.record().operator_())
+      .Key("description")
+      .String(s.record().description());
+  WriteTime(json, "t0_utc", s.record().t0_utc());
+  json.Key("t0_utc_ms");
+  if (HasTime(s.record().t0_utc())) {
+    json.Double(static_cast<double>(s.record().t0_utc().seconds()) * 1e3 + s.record().t0_utc().nanos() / 1e6, 15);
+  } else {
+    json.Null();
+  }
+  WriteTime(json, "create_time", s.create_time());
+  WriteTime(json, "close_time", s.close_time());
+  WriteTime(json, "last_sample_time", s.last_sample_time());
+  json.Key("attached")
+      .Bool(s.attached())
+      .Key("watchers")
+      .Int(s.watchers())
+      .Key("samples_processed")
+      .Int(s.counts().samples_processed())
+      .Key("alarms_raised")
+      .Int(s.counts().alarms_raised())
+      .Key("alarms_acknowledged")
+      .Int(s.counts().alarms_acknowledged())
+      .Key("open_alarms")
+      .Int(s.open_alarms())
+      .Key("detector_count")
+      .Int(s.detectors_size());
+  if (details) {
+    json.Key("sample_rate_hz").Double(s.config().has_sample_rate_hz() ? s.config().sample_rate_hz() : 1000.0);
+    json.Key("channels").BeginArray();
+    for (const v1::Channel& c : s.config().channels()) {
+      json.BeginObject().Key("name").String(c.name()).Key("unit").String(c.unit()).EndObject();
+    }
+    json.EndArray().Key("detectors").BeginArray();
+    for (int i = 0; i < s.detectors_size(); ++i) {
+      const v1::DetectorInfo& d = s.detectors(i);
+      const bool redline = d.kind() == "redline";
+      json.BeginObject()
+          .Key("name")
+          .String(d.name())
+          .Key("kind")
+          .String(d.kind())
+          .Key("s1_flag")
+          .String(d.s1_flag())
+          .Key("s2_flag")
+          .String(d.s2_flag())
+          .Key("residual_unit")
+          .String(d.residual_unit());
+      json.Key("lambda");
+      if (redline) {
+        json.Null();  // a redline compares the value with fixed limits: no CUSUM
+      } else {
+        const bool configured = i < s.config().detectors_size() && s.config().detectors(i).has_cusum() &&
+                                s.config().detectors(i).cusum().has_lambda();
+        json.Double(configured ? s.config().detectors(i).cusum().lambda() : 2.0);  // proto default
+      }
+      json.EndObject();
+    }
+    json.EndArray();
+  }
+  json.EndObject();
+}
+
+std::string WatchEventType(const v1::WatchResponse& r) {
+  switch (r.message_case()) {
+    case v1::WatchResponse::kSession:
+      return "session";
+    case v1::WatchResponse::kOutputs:
+      return "outputs";
+    case v1::WatchResponse::kChanges:
+      return "changes";
+    case v1::WatchResponse::kEvent:
+      return "alarm";
+    case v1::WatchResponse::kNotice:
+      return "notice";
+    default:
+      return "";
+  }
+}
+
+std::string WatchResponseJson(const v1::WatchResponse& r, int backend, int64_t t0_ns) {
+  JsonWriter json;
+  switch (r.message_case()) {
+    case v1::WatchResponse::kSession:
+      WriteSessionJson(r.session(), backend, /*details=*/true, json);
+      break;
+    case v1::WatchResponse::kOutputs:
+      WriteOutputs(r.outputs(), t0_ns, json);
+      break;
+    case v1::WatchResponse::kChanges:
+      WriteChanges(r.changes(), t0_ns, json);
+      break;
+    case v1::WatchResponse::kEvent:
+      WriteAlarm(r.event(), t0_ns, json);
+      break;
+    case v1::WatchResponse::kNotice:
+      json.BeginObject()
+          .Key("kind")
+          .String(NoticeKindText(r.notice().kind()))
+          .Key("message")
+          .String(r.notice().message())
+          .Key("rate")
+          .Double(r.notice().rate())
+          .EndObject();
+      break;
+    default:
+      json.BeginObject().EndObject();
+  }
+  return json.str();
+}
+
+}  // namespace hotfire::dashboard
