@@ -111,7 +111,7 @@ async function main() {
   const replay = spawn(hotfireBin, ['replay', '--server', `127.0.0.1:${grpcPort}`, '--token', tokens.writer,
     '--recording', path.join(source, 'tests/data/reference_run/recording.csv'),
     '--config', path.join(source, 'configs/reference_run.json'), '--run_id', runId, '--speed', '10',
-    '--progress', 'never', '--bench', 'mascotte', '--operator_name', 'e2e test', '--out_dir', path.join(tmp, 'live')],
+    '--progress', 'never', '--close=false', '--bench', 'mascotte', '--operator_name', 'e2e test', '--out_dir', path.join(tmp, 'live')],
   { stdio: ['ignore', 'pipe', 'pipe'] });
   let replayOut = '';
   replay.stdout.on('data', (d) => { replayOut += d; });
@@ -133,7 +133,10 @@ async function main() {
 
   const code = await replayDone;
   check('the replay finished', code === 0, replayOut);
-  await page.waitForFunction(() => document.querySelector('#run-state').textContent === 'closed', null, { timeout: 30000 });
+  // The bench stopped streaming but did not close the run: the lanes must say so.
+  await page.waitForFunction(() => [...document.querySelectorAll('#status tr')].every((tr) => tr.dataset.status === 'stalled'),
+    null, { timeout: 30000 });
+  check('a run whose bench stopped streaming reads as stalled, not as all clear', true);
 
   const pageEpisodes = await page.evaluate(() => [...window.hotfireDashboard.run().episodes.values()]);
   check('the alarm list holds as many episodes as hotfire detect finds offline', pageEpisodes.length === episodes.length,
@@ -158,8 +161,6 @@ async function main() {
     check(`the alarm list shows ${det}'s leak alarm with its start time`,
       rows.some((t) => t >= fault.start - 0.01 && t <= fault.end), JSON.stringify(rows));
   }
-  const statusAfter = await page.$$eval('#status tr', (trs) => trs.map((tr) => tr.dataset.status));
-  check('after the run, no detector reads as monitoring (ended lanes)', statusAfter.every((s) => s === 'ended'), statusAfter);
   const disarmedBefore = await page.evaluate(() => {
     const run = window.hotfireDashboard.run();
     return run.changes[0].filter((c) => c.t < 5).map((c) => c.state);
@@ -192,6 +193,11 @@ async function main() {
   }, first.id, { timeout: 30000 });
   check('the operator\'s acknowledgement shows in the alarm list', true);
   const sessionId = await page.evaluate(() => window.hotfireDashboard.run().session.session_id);
+  execFileSync(hotfireBin, ['sessions', 'close', '--server', `127.0.0.1:${grpcPort}`, '--token', tokens.writer,
+    '--session', sessionId]);
+  await page.waitForFunction(() => document.querySelector('#run-state').textContent === 'closed', null, { timeout: 30000 });
+  const statusAfter = await page.$$eval('#status tr', (trs) => trs.map((tr) => tr.dataset.status));
+  check('after the run is closed, every lane reads as ended', statusAfter.every((s) => s === 'ended'), statusAfter);
   execFileSync(hotfireBin, ['sessions', 'export', '--server', `127.0.0.1:${grpcPort}`, '--token', tokens.viewer,
     '--session', sessionId, '--out_dir', path.join(tmp, 'export')]);
   const exported = fs.readFileSync(path.join(tmp, 'export/export.json'), 'utf8');

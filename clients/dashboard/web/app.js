@@ -60,7 +60,13 @@ function fmtSi(v, digits = 3) {
   const a = Math.abs(v);
   if (a === 0) return '0';
   const prefixes = [[1e9, 'G'], [1e6, 'M'], [1e3, 'k'], [1, ''], [1e-3, 'm'], [1e-6, 'µ'], [1e-9, 'n']];
-  for (const [f, p] of prefixes) if (a >= f * 0.9995) return (v / f).toPrecision(digits).replace(/\.?0+$/, '') + p;
+  for (const [f, p] of prefixes) {
+    if (a >= f * 0.9995) {
+      let t = (v / f).toPrecision(digits);
+      if (t.includes('.') && !t.includes('e')) t = t.replace(/0+$/, '').replace(/\.$/, '');
+      return t + p;
+    }
+  }
   return v.toExponential(2);
 }
 function fmtS(t) { return t == null ? '–' : `${t.toFixed(t < 100 ? 2 : 1)} s`; }
@@ -232,11 +238,12 @@ async function loadRecord(es) {
 function onSession(s) {
   if (!ui.run) {
     ui.run = newRun(s);
-    ui.run.det = s.detectors.map(() => ({ rmin: [], rmax: [], dpos: [], dneg: [], s1: [], s2: [], thr: [] }));
+    ui.run.det = s.detectors.map(() => ({ rmin: [], rmax: [], dpos: [], dneg: [], s1: [], s2: [], thr: [], mon: [] }));
     ui.run.inputs = s.channels.map(() => ({ min: [], max: [] }));
     ui.run.changes = s.detectors.map(() => []);
     buildCharts();
   }
+  if (ui.run.session.state !== s.state) refreshSessions();
   ui.run.session = s;
   ui.run.t0Ms = s.t0_utc_ms;
   ui.run.sampleRate = s.sample_rate_hz;
@@ -256,6 +263,7 @@ function onOutputs(o) {
       D.dpos.push(d.delta[i]); D.dneg.push(d.delta[i] == null ? null : -d.delta[i]);
       D.s1.push(d.s1[i]); D.s2.push(d.s2[i]);
       D.thr.push(lambda == null || d.delta[i] == null ? null : lambda * d.delta[i]);
+      D.mon.push(d.state[i] === 'monitoring');
     });
     o.inputs.forEach((e, c) => { if (run.inputs[c]) { run.inputs[c].min.push(e.min[i]); run.inputs[c].max.push(e.max[i]); } });
   }
@@ -337,7 +345,7 @@ function axisCommon(label) {
 }
 
 function xAxis() {
-  return { ...axisCommon('time since T0 [s]'), values: (u, splits) => splits.map((v) => v.toFixed(Math.abs(v) < 10 ? 1 : 0)) };
+  return { ...axisCommon('time since T0 [s]'), values: (u, splits) => splits.map((v) => String(+v.toFixed(3))) };
 }
 
 function yAxis(unit, title) {
@@ -365,7 +373,7 @@ function syncHooks() {
   };
 }
 
-function makeChart(container, title, note, series, bands, unit, yTitle, height) {
+function makeChart(container, title, note, series, bands, unit, yTitle, height, detector) {
   const box = el('div', { class: 'chart' });
   box.append(el('h4', { text: title }, el('span', { class: 'quiet', text: note ? `  ${note}` : '' })));
   container.append(box);
@@ -377,9 +385,9 @@ function makeChart(container, title, note, series, bands, unit, yTitle, height) 
     legend: { live: true },
     axes: [xAxis(), yAxis(unit, yTitle)],
     series: [{ label: 't', value: (u, v) => (v == null ? '–' : `T+${v.toFixed(3)} s`) },
-      ...series.map((s) => ({ value: (u, v) => `${fmtSi(v, 4)} ${unit || ''}`, width: 1.6, spanGaps: false, ...s }))],
+      ...series.map((s) => ({ value: (u, v) => fmtSi(v, 4), width: 1.6, spanGaps: false, ...s }))],
     bands,
-    hooks: syncHooks(),
+    hooks: { ...syncHooks(), ...(detector == null ? {} : { drawClear: [(u) => shadeNotMonitoring(u, detector)] }) },
   };
   const u = new uPlot(opts, [[], ...series.map(() => [])], box);
   attachPanZoom(u);
@@ -425,16 +433,18 @@ function buildCharts() {
       resSeries.push({ label: '−δ', stroke: css('--muted'), dash: [6, 4], width: lw });
       resBands.push({ series: [3, 4], fill: '#8b98a51a' });
     }
-    const ru = makeChart($('detectors'), `${d.name} · residual`, `${d.kind}${d.kind !== 'redline' ? ', band ±δ' : ''}`,
-      resSeries, resBands, d.residual_unit, 'residual', h);
+    const ru = makeChart($('detectors'), `${d.name} · residual ${unitLabel(d.residual_unit)}`, `${d.kind}${d.kind !== 'redline' ? ', band ±δ' : ''}`,
+      resSeries, resBands, d.residual_unit, 'residual', h, k);
+    ru._mon = D.mon;
     ru._feed = () => (d.kind !== 'redline' ? [run.t, D.rmax, D.rmin, D.dpos, D.dneg] : [run.t, D.rmax, D.rmin]);
     ui.charts.push(ru);
     if (d.lambda != null) {
-      const cu = makeChart($('detectors'), `${d.name} · CUSUM`, `S1 (up), S2 (down) against λ·δ, λ = ${d.lambda}`, [
+      const cu = makeChart($('detectors'), `${d.name} · CUSUM ${unitLabel(d.residual_unit)}`, `S1 (up), S2 (down) against λ·δ, λ = ${d.lambda}`, [
         { label: 'S1', stroke: css('--up'), width: lw },
         { label: 'S2', stroke: css('--down'), width: lw },
         { label: 'λ·δ', stroke: css('--text'), dash: [6, 4], width: lw },
-      ], [], d.residual_unit, 'CUSUM S', h);
+      ], [], d.residual_unit, 'CUSUM S', h, k);
+      cu._mon = D.mon;
       cu._feed = () => [run.t, D.s1, D.s2, D.thr];
       ui.charts.push(cu);
     }
@@ -464,14 +474,14 @@ function buildLanes() {
   const run = ui.run;
   const n = run.session.detectors.length;
   const box = $('lanes');
-  const rowPx = Math.round(fontPx() * 2.3);
+  const rowPx = Math.round(fontPx() * 2.6);
   const opts = {
     width: Math.max(300, box.clientWidth), height: n * rowPx + Math.round(fontPx() * 3.2),
     cursor: { sync: { key: 'hotfire-x', setSeries: false }, drag: { x: true, y: false, setScale: false }, y: false, points: { show: false } },
     select: { show: true },
     legend: { show: false },
     scales: { x: { time: false }, y: { range: [0, n] } },
-    axes: [xAxis(), { ...axisCommon(''), size: Math.round(fontPx() * 8.5), gap: 6,
+    axes: [xAxis(), { ...axisCommon(''), size: Math.round(fontPx() * 9.5), gap: 8,
       splits: () => run.session.detectors.map((d, k) => n - k - 0.5),
       values: () => run.session.detectors.map((d) => d.name), grid: { show: false }, ticks: { show: false } }],
     series: [{}, { stroke: 'transparent', points: { show: false } }],
@@ -522,6 +532,24 @@ function drawLanes(u) {
         if (left + width - x0 > 90 * pr) { ctx.fillStyle = css('--text'); ctx.fillText(status === 'stalled' ? 'stream stalled' : 'run ended', x0 + 5 * pr, y0 + h / 2); }
       }
     }
+  }
+  ctx.restore();
+}
+
+// On a detector's charts, the spans it was not monitoring are hatched as on its lane.
+function shadeNotMonitoring(u, k) {
+  const run = ui.run;
+  if (!run) return;
+  const { left, top, width, height } = u.bbox;
+  const ctx = u.ctx;
+  ctx.save();
+  ctx.globalAlpha = 0.35;
+  ctx.fillStyle = hatch(ctx, css('--off'));
+  const px = (t) => Math.min(left + width, Math.max(left, u.valToPos(t, 'x', true)));
+  for (const v of intervals(k)) {
+    if (v.state === 'monitoring') continue;
+    const x0 = px(v.start), x1 = px(v.end);
+    if (x1 > x0) ctx.fillRect(x0, top, x1 - x0, height);
   }
   ctx.restore();
 }
@@ -598,16 +626,21 @@ function draw() {
     ui.lanes.setData([run.t, run.t.map(() => null)], false);
     if (range) ui.lanes.setScale('x', range); else ui.lanes.redraw();
   }
+  renderHeader();
   renderStatus();
 }
 
+// The y range of what is in view; on a detector's charts, of the points where it was monitoring
+// (start-up and shut-down transients, disarmed, would otherwise flatten the part that matters).
 function yRangeInView(u, range) {
   let lo = Infinity, hi = -Infinity;
   const t = u.data[0];
+  const mon = u._mon && u._mon.some((m, i) => m && (!range || (t[i] >= range.min && t[i] <= range.max))) ? u._mon : null;
   for (let s = 1; s < u.data.length; s++) {
     const ys = u.data[s];
     for (let i = 0; i < t.length; i++) {
       if (range && (t[i] < range.min || t[i] > range.max)) continue;
+      if (mon && !mon[i]) continue;
       const v = ys[i];
       if (v == null) continue;
       if (v < lo) lo = v;
@@ -643,13 +676,14 @@ function renderHeader() {
   if (s.bench) fact('bench', s.bench);
   if (s.operator) fact('operator', s.operator);
   fact('T0', s.t0_utc ? s.t0_utc.replace('T', ' ').replace('Z', ' UTC') : 'not given');
-  fact('samples', s.samples_processed.toLocaleString());
+  const through = run.lastT != null ? run.lastT : null;
+  fact('data through', through == null ? '–' : `T+${through.toFixed(1)} s`);
   fact('rate', `${s.sample_rate_hz} Hz`);
   fact('open alarms', String([...run.episodes.values()].filter((e) => e.end == null).length));
   if (run.ended && run.ended.code !== 'OK') fact('watch', `ended: ${run.ended.message}`);
   if (run.closedRecord) fact('view', 'the run was closed before this page followed it: its alarms are shown; per-sample outputs are in its export');
   const last = run.notices[run.notices.length - 1];
-  if (last) fact('notice', `${last.kind}${last.message ? ': ' + last.message : ''}`);
+  if (last && s.state === 'open') fact('notice', `${last.kind}${last.message ? ': ' + last.message : ''}`);
 }
 
 function renderStatus() {
