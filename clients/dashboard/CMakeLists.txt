@@ -5,7 +5,7 @@ hotfire_add_library(dashboard)
 find_package(Threads REQUIRED)
 target_link_libraries(hotfire_dashboard
   PUBLIC hotfire::client hotfire::proto absl::status absl::statusor absl::synchronization absl::time
-  PRIVATE civetweb::civetweb OpenSSL::Crypto absl::strings absl::str_format Threads::Threads)
+  PRIVATE civetweb::civetweb OpenSSL::Crypto absl::strings absl::str_format Threads::Threads ${CMAKE_DL_LIBS})
 
 add_executable(hotfire-dashboard dashboard_main.cc)
 hotfire_configure_target(hotfire-dashboard)

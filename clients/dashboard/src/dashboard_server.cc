@@ -1,6 +1,7 @@
 #include "hotfire/dashboard/dashboard_server.h"
 
 #include <civetweb.h>
+#include <dlfcn.h>
 #include <google/protobuf/struct.pb.h>
 #include <google/protobuf/util/json_util.h>
 #include <sys/stat.h>
@@ -308,6 +309,24 @@ absl::Status DashboardServer::Impl::Start() {
     return 1;
   };
   if (tls_ && mg_check_feature(2) == 0) return absl::FailedPreconditionError("this civetweb has no TLS support");
+  if (tls_) {
+    // Debian 12's civetweb 1.15 loads libssl at run time and calls SSL_get_peer_certificate on
+    // every TLS connection; OpenSSL 3 exports that name no more (it is a macro now), so the
+    // call goes through a null pointer. Refuse at start rather than crash at the first browser.
+    void* ssl = dlopen("libssl.so", RTLD_LAZY | RTLD_LOCAL);
+    const bool usable = ssl != nullptr && dlsym(ssl, "SSL_get_peer_certificate") != nullptr;
+    if (ssl != nullptr) dlclose(ssl);
+    if (!usable) {
+      if (!tls_pem_dir_.empty()) {
+        std::remove(pem_path.c_str());
+        rmdir(tls_pem_dir_.c_str());
+      }
+      return absl::FailedPreconditionError(
+          "--tls_cert: this civetweb cannot serve TLS with the installed OpenSSL (its libssl.so exports no "
+          "SSL_get_peer_certificate, which civetweb 1.15 calls on every connection); serve plain HTTP on loopback "
+          "and terminate TLS in a proxy in front (docs/dashboard.md)");
+    }
+  }
   ctx_ = mg_start(&callbacks, this, civet.data());
   if (!tls_pem_dir_.empty()) {
     std::remove(pem_path.c_str());
