@@ -1,3 +1,4 @@
 add_subdirectory(client)
 add_subdirectory(cli)
 add_subdirectory(python)
+add_subdirectory(dashboard)

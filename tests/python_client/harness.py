@@ -54,7 +54,7 @@ class Hotfired:
         self.log_path = os.path.join(directory, "hotfired.log")
         self._log = open(self.log_path, "wb")
         self._process = subprocess.Popen(
-            [HOTFIRED, "--listen=127.0.0.1:0", "--port_file=" + port_file, "--tenants=" + TENANTS,
+            [HOTFIRED, "--listen=127.0.0.1:0", "--metrics_listen=127.0.0.1:0", "--port_file=" + port_file, "--tenants=" + TENANTS,
              "--drain_timeout=1s", *extra_args], stdout=self._log, stderr=subprocess.STDOUT,
             preexec_fn=_die_with_parent)
         self.port = 0
