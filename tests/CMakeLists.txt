@@ -91,6 +91,11 @@ if(HOTFIRE_NODE)
                    ${CMAKE_CURRENT_BINARY_DIR}/dashboard-artifacts $<TARGET_FILE:hotfired> $<TARGET_FILE:hotfire>
                    $<TARGET_FILE:hotfire-dashboard>)
   set_tests_properties(dashboard.browser_e2e PROPERTIES TIMEOUT 400)
+  # HTTPS with a certificate made by openssl, through a real TLS client (Node's https).
+  add_test(NAME dashboard.tls
+           COMMAND ${HOTFIRE_NODE} ${CMAKE_CURRENT_SOURCE_DIR}/dashboard/dashboard_tls.mjs ${PROJECT_SOURCE_DIR}
+                   $<TARGET_FILE:hotfired> $<TARGET_FILE:hotfire-dashboard>)
+  set_tests_properties(dashboard.tls PROPERTIES TIMEOUT 120)
 else()
   message(WARNING "node not found: the dashboard's browser test is not registered (scripts/install-deps.sh)")
 endif()

@@ -317,6 +317,9 @@ function detectorStatus(k) {
   const info = run.session.detectors[k];
   if (last.flags & FLAG_S1) return { status: 'alarm', text: `FLAG ▲ ${info.s1_flag || 'S1'}` };
   if (last.flags & FLAG_S2) return { status: 'alarm', text: `FLAG ▼ ${info.s2_flag || 'S2'}` };
+  // The flag can drop inside an episode's merge gap: the episode is still open, so say so.
+  const openEpisode = [...run.episodes.values()].find((e) => e.detector === k && e.end == null);
+  if (openEpisode) return { status: 'alarm', text: `ALARM OPEN — ${openEpisode.flag} since ${openEpisode.start.toFixed(2)} s (flag down now)` };
   return { status: 'ok', text: 'monitoring — no fault seen' };
 }
 

@@ -1,0 +1,108 @@
+// HTTPS end-to-end test of hotfire-dashboard (run by ctest as dashboard.tls): real hotfired and
+// the dashboard started with a certificate made here by openssl, a real TLS client (Node's
+// https, trusting only that certificate). It checks that the page is served over HTTPS (Debian
+// 12's civetweb crashed on the first HTTPS request before openssl3_compat/libssl.so), that a
+// login over HTTPS reaches hotfired and sets a Secure cookie, that plain HTTP on the same port
+// gets no page, and that the dashboard is still alive afterwards.
+//
+// Usage: node dashboard_tls.mjs <source dir> <hotfired> <hotfire-dashboard>
+import { spawn, execFileSync } from 'node:child_process';
+import fs from 'node:fs';
+import http from 'node:http';
+import https from 'node:https';
+import os from 'node:os';
+import path from 'node:path';
+
+const [source, hotfiredBin, dashboardBin] = process.argv.slice(2);
+if (!dashboardBin) { console.error('usage: node dashboard_tls.mjs SOURCE HOTFIRED DASHBOARD'); process.exit(2); }
+const tmp = fs.mkdtempSync(path.join(os.tmpdir(), 'hotfire-dashboard-tls-'));
+const children = [];
+let failures = 0;
+
+function check(name, ok, detail = '') {
+  console.log(`${ok ? 'ok' : 'not ok'} - ${name}${ok ? '' : ` ${detail}`}`);
+  if (!ok) failures++;
+  return ok;
+}
+
+function start(bin, args, name) {
+  const log = fs.openSync(path.join(tmp, `${name}.log`), 'w');
+  const child = spawn(bin, args, { stdio: ['ignore', log, log] });
+  children.push(child);
+  return child;
+}
+
+async function waitForFile(file, child, name) {
+  for (let i = 0; i < 600; i++) {
+    if (fs.existsSync(file) && fs.readFileSync(file, 'utf8').trim()) return fs.readFileSync(file, 'utf8').trim();
+    if (child.exitCode !== null) break;
+    await new Promise((r) => setTimeout(r, 100));
+  }
+  throw new Error(`${name} did not start:\n${fs.readFileSync(path.join(tmp, `${name}.log`), 'utf8')}`);
+}
+
+function request(mod, options, body) {
+  return new Promise((resolve, reject) => {
+    const req = mod.request({ timeout: 10000, ...options }, (res) => {
+      let data = '';
+      res.on('data', (d) => { data += d; });
+      res.on('end', () => resolve({ status: res.statusCode, headers: res.headers, body: data }));
+    });
+    req.on('error', reject);
+    req.on('timeout', () => req.destroy(new Error('timed out')));
+    if (body) req.write(body);
+    req.end();
+  });
+}
+
+async function main() {
+  const cert = path.join(tmp, 'cert.pem'), key = path.join(tmp, 'key.pem');
+  execFileSync('openssl', ['req', '-x509', '-newkey', 'rsa:2048', '-nodes', '-days', '2', '-subj', '/CN=localhost',
+    '-addext', 'subjectAltName=IP:127.0.0.1,DNS:localhost', '-keyout', key, '-out', cert], { stdio: 'ignore' });
+  const hotfired = start(hotfiredBin, ['--listen=127.0.0.1:0', '--metrics_listen=', `--port_file=${tmp}/hotfired.port`,
+    `--tenants=${path.join(source, 'deploy/tenants.example.json')}`], 'hotfired');
+  const hotfiredPort = await waitForFile(`${tmp}/hotfired.port`, hotfired, 'hotfired');
+  const dashboard = start(dashboardBin, ['--listen=127.0.0.1:0', `--port_file=${tmp}/dashboard.port`,
+    `--hotfired=127.0.0.1:${hotfiredPort}`, `--tls_cert=${cert}`, `--tls_key=${key}`], 'dashboard');
+  const port = Number(await waitForFile(`${tmp}/dashboard.port`, dashboard, 'dashboard'));
+  const ca = fs.readFileSync(cert);
+
+  const page = await request(https, { host: '127.0.0.1', port, path: '/', ca });
+  check('the page is served over HTTPS', page.status === 200 && page.body.includes('<html'), `status ${page.status}`);
+
+  const token = fs.readFileSync(path.join(source, 'deploy/tenants.example.tokens.txt'), 'utf8').split('\n')
+    .map((l) => l.split(/\s+/)).find((f) => f[0] === 'mascotte' && f[1] === 'viewer')[2];
+  const body = JSON.stringify({ token });
+  const login = await request(https, { host: '127.0.0.1', port, path: '/api/login', method: 'POST', ca,
+    headers: { 'Content-Type': 'application/json', 'X-Hotfire-Dashboard': '1', 'Content-Length': Buffer.byteLength(body) } }, body);
+  const cookie = String(login.headers['set-cookie'] || '');
+  check('a login over HTTPS reaches hotfired', login.status === 200, `status ${login.status}: ${login.body}`);
+  check('the login cookie is Secure, HttpOnly and SameSite=Strict',
+    /;\s*Secure/i.test(cookie) && /HttpOnly/i.test(cookie) && /SameSite=Strict/i.test(cookie), cookie);
+  check('the token is not the cookie', !cookie.includes(token));
+
+  let plain = null;
+  try {
+    plain = await request(http, { host: '127.0.0.1', port, path: '/' });
+  } catch (e) {
+    plain = { status: 0, body: String(e) };
+  }
+  check('plain HTTP on the HTTPS port gets no page', !(plain.status === 200 && plain.body.includes('<html')), `status ${plain.status}`);
+
+  const again = await request(https, { host: '127.0.0.1', port, path: '/', ca });
+  check('the dashboard still serves after those requests', again.status === 200 && dashboard.exitCode === null);
+}
+
+try {
+  await main();
+} catch (e) {
+  failures++;
+  console.log(`not ok - ${e.stack || e}`);
+} finally {
+  for (const c of children) if (c.exitCode === null) c.kill('SIGTERM');
+  if (failures) for (const f of fs.readdirSync(tmp).filter((n) => n.endsWith('.log'))) {
+    console.log(`--- ${f}\n${fs.readFileSync(path.join(tmp, f), 'utf8')}`);
+  }
+  fs.rmSync(tmp, { recursive: true, force: true });
+  process.exit(failures ? 1 : 0);
+}
