@@ -96,6 +96,11 @@ if(HOTFIRE_NODE)
            COMMAND ${HOTFIRE_NODE} ${CMAKE_CURRENT_SOURCE_DIR}/dashboard/dashboard_tls.mjs ${PROJECT_SOURCE_DIR}
                    $<TARGET_FILE:hotfired> $<TARGET_FILE:hotfire-dashboard>)
   set_tests_properties(dashboard.tls PROPERTIES TIMEOUT 120)
+  # Two real hotfired behind one dashboard: every run listed on its instance, one dying.
+  add_test(NAME dashboard.multi_instance
+           COMMAND ${HOTFIRE_NODE} ${CMAKE_CURRENT_SOURCE_DIR}/dashboard/dashboard_multi.mjs ${PROJECT_SOURCE_DIR}
+                   $<TARGET_FILE:hotfired> $<TARGET_FILE:hotfire> $<TARGET_FILE:hotfire-dashboard>)
+  set_tests_properties(dashboard.multi_instance PROPERTIES TIMEOUT 300)
 else()
   message(WARNING "node not found: the dashboard's browser test is not registered (scripts/install-deps.sh)")
 endif()
