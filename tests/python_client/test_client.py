@@ -164,6 +164,46 @@ class PythonClientTest(unittest.TestCase):
         self.assertEqual(events[:len(result.events)], [e.id for e in result.events])
         self.assertEqual(seen[-1][0], "notice")
 
+    def test_decimated_watch_envelopes_hold_exactly_the_offline_extremes_of_their_samples(self):
+        session = self.writer.create_session("py_watch_series", harness.CONFIG)
+        with hc.Client(self.server.address, harness.token("mascotte", "viewer")) as viewer:
+            items = iter(viewer.watch(session.id, max_points_per_second=20))
+            kind, first = next(items)
+            self.assertEqual(kind, "session")
+            series = hc.DecimatedSeries.from_session(first)
+            session.stream(self.t_ns, self.columns, batch_samples=1000)
+            session.close()
+            for kind, value in items:
+                if kind == "outputs":
+                    series.add(value)
+        # 1 kHz at 20 points per second: buckets of 50 samples, every sample in exactly one.
+        self.assertEqual(int(series.samples.sum()), len(self.t_ns))
+        self.assertTrue(np.all(series.samples == 50))
+        # Each bucket's rows of detect's table, found by time (the buckets' spans are exact).
+        time_ns = self.table["time_ns"]
+        lo = np.searchsorted(time_ns, series.t_start_ns, side="left")
+        hi = np.searchsorted(time_ns, series.t_end_ns, side="right")
+        self.assertTrue(np.array_equal(hi - lo, series.samples))
+        checked = 0
+        for name in series.detector_names:
+            det = series.detector(name)
+            for series_name in ("residual", "delta", "s1", "s2"):
+                values = self.table["%s.%s" % (name, series_name)]
+                for b in range(len(series)):
+                    v = values[lo[b]:hi[b]]
+                    finite = v[~np.isnan(v)]
+                    got = [det[series_name + "_min"][b], det[series_name + "_max"][b]]
+                    if finite.size == 0:  # a bucket of NaN only (warm-up): a NaN envelope
+                        self.assertTrue(np.isnan(got).all(), "%s.%s bucket %d" % (name, series_name, b))
+                    else:  # the exact extremes, bit for bit
+                        self.assertTrue(harness.same_bits(got, [finite.min(), finite.max()]),
+                                        "%s.%s bucket %d: %s" % (name, series_name, b, got))
+                    checked += 1
+        self.assertEqual(checked, 4 * len(series.detector_names) * 1200)
+        frame = series.to_dataframe("rls_c")
+        self.assertEqual(len(frame), 1200)
+        self.assertIn("residual_max", frame.columns)
+
     def test_the_examples_run_against_a_server_and_write_their_figures(self):
         out = tempfile.mkdtemp(prefix="hotfire_pyclient_examples_")
         env = dict(os.environ, HOTFIRE_TOKEN=harness.token("mascotte", "writer"), MPLBACKEND="Agg")

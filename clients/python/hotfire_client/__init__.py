@@ -7,12 +7,13 @@ dataclasses). Errors are HotfireError(code, message). See clients/python/README.
 """
 
 from .client import Client, DetectorInfo, RunSummary, Session, TlsOptions, Watch
+from .decimated import DecimatedSeries
 from .errors import HotfireError
 from .events import AlarmEvent, Episode, episodes_from_events
 from .files import load_config, read_recording
 from .outputs import DetectorOutputs, OutputsCollector, RunOutputs
 from .streamer import StreamResult, StreamStats, Streamer
 
-__all__ = ["AlarmEvent", "Client", "DetectorInfo", "DetectorOutputs", "Episode", "HotfireError",
+__all__ = ["AlarmEvent", "Client", "DecimatedSeries", "DetectorInfo", "DetectorOutputs", "Episode", "HotfireError",
            "OutputsCollector", "RunOutputs", "RunSummary", "Session", "StreamResult", "StreamStats",
            "Streamer", "TlsOptions", "Watch", "episodes_from_events", "load_config", "read_recording"]
