@@ -11,6 +11,7 @@ packages=(
   python3-matplotlib python3-numpy
   prometheus-cpp-dev prometheus
   python3-grpcio python3-protobuf python3-pandas openssl
+  yamllint python3-yaml
   libcivetweb-dev chromium
 )
 # npm for the dashboard's front-end packages: Debian's unless a node with npm is already there.

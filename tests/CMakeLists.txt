@@ -104,3 +104,15 @@ if(HOTFIRE_NODE)
 else()
   message(WARNING "node not found: the dashboard's browser test is not registered (scripts/install-deps.sh)")
 endif()
+
+# The deployment files (tests/deploy/test_*.py under Debian's /usr/bin/python3 with python3-yaml):
+# yamllint, the manifests' consistency, and their hotfired flag file started for real.
+file(GLOB HOTFIRE_DEPLOY_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/deploy/test_*.py)
+foreach(test_file ${HOTFIRE_DEPLOY_TESTS})
+  get_filename_component(name ${test_file} NAME_WE)
+  add_test(NAME deploy.${name}
+           COMMAND /usr/bin/python3 -m unittest -v ${name}
+           WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/deploy)
+  set_tests_properties(deploy.${name} PROPERTIES TIMEOUT 300
+    ENVIRONMENT "HOTFIRE_SOURCE_DIR=${PROJECT_SOURCE_DIR};HOTFIRE_HOTFIRED_PATH=$<TARGET_FILE:hotfired>;PYTHONDONTWRITEBYTECODE=1")
+endforeach()

@@ -1,0 +1,24 @@
+# hotfired's flags, read with --flagfile (one --name=value per line; docs/operations.md lists
+# every flag). Inside the cluster hotfired speaks plaintext gRPC behind the TLS-terminating nginx
+# of deploy/nginx/ (issue 6), so tokens are accepted from non-loopback peers; the NetworkPolicy
+# in hotfired-networkpolicy.yaml lets only nginx and Prometheus reach the pods.
+apiVersion: v1
+kind: ConfigMap
+metadata:
+  name: hotfired-flags
+  labels:
+    app.kubernetes.io/name: hotfired
+    app.kubernetes.io/part-of: hotfire
+data:
+  hotfired.flags: |
+    --listen=0.0.0.0:50051
+    --metrics_listen=0.0.0.0:9464
+    --tenants=/etc/hotfire/tenants/tenants.json
+    --allow_plaintext_tokens_from_any_peer
+    --max_sessions=300
+    --replay_buffer_samples=10000
+    --idle_timeout=30m
+    --drain_timeout=30m
+    --keepalive_time=20s
+    --keepalive_timeout=10s
+    --max_connection_age_grace=2h
