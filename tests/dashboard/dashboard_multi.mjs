@@ -8,39 +8,16 @@
 // named as failing.
 //
 // Usage: node dashboard_multi.mjs <source dir> <hotfired> <hotfire> <hotfire-dashboard>
-import { spawn, execFileSync } from 'node:child_process';
+import { execFileSync } from 'node:child_process';
 import fs from 'node:fs';
 import http from 'node:http';
-import os from 'node:os';
 import path from 'node:path';
+
+import { makeHarness } from './harness.mjs';
 
 const [source, hotfiredBin, hotfireBin, dashboardBin] = process.argv.slice(2);
 if (!dashboardBin) { console.error('usage: node dashboard_multi.mjs SOURCE HOTFIRED HOTFIRE DASHBOARD'); process.exit(2); }
-const tmp = fs.mkdtempSync(path.join(os.tmpdir(), 'hotfire-dashboard-multi-'));
-const children = [];
-let failures = 0;
-
-function check(name, ok, detail = '') {
-  console.log(`${ok ? 'ok' : 'not ok'} - ${name}${ok ? '' : ` ${detail}`}`);
-  if (!ok) failures++;
-  return ok;
-}
-
-function start(bin, args, name) {
-  const log = fs.openSync(path.join(tmp, `${name}.log`), 'w');
-  const child = spawn(bin, args, { stdio: ['ignore', log, log] });
-  children.push(child);
-  return child;
-}
-
-async function waitForFile(file, child, name) {
-  for (let i = 0; i < 600; i++) {
-    if (fs.existsSync(file) && fs.readFileSync(file, 'utf8').trim()) return fs.readFileSync(file, 'utf8').trim();
-    if (child.exitCode !== null) break;
-    await new Promise((r) => setTimeout(r, 100));
-  }
-  throw new Error(`${name} did not start:\n${fs.readFileSync(path.join(tmp, `${name}.log`), 'utf8')}`);
-}
+const { tmp, check, start, waitForFile, run } = makeHarness('hotfire-dashboard-multi-');
 
 function request(options, body) {
   return new Promise((resolve, reject) => {
@@ -113,16 +90,4 @@ async function main() {
   check('the dashboard is still up', dashboard.exitCode === null);
 }
 
-try {
-  await main();
-} catch (e) {
-  failures++;
-  console.log(`not ok - ${e.stack || e}`);
-} finally {
-  for (const c of children) if (c.exitCode === null) c.kill('SIGTERM');
-  if (failures) for (const f of fs.readdirSync(tmp).filter((n) => n.endsWith('.log'))) {
-    console.log(`--- ${f}\n${fs.readFileSync(path.join(tmp, f), 'utf8')}`);
-  }
-  fs.rmSync(tmp, { recursive: true, force: true });
-  process.exit(failures ? 1 : 0);
-}
+await run(main);
