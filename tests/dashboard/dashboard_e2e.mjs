@@ -9,42 +9,20 @@
 // Saves screenshots under the build directory (argv[2]).
 //
 // Usage: node dashboard_e2e.mjs <source dir> <artifact dir> <hotfired> <hotfire> <hotfire-dashboard>
-import { spawn, execFileSync } from 'node:child_process';
+import { execFileSync, spawn } from 'node:child_process';
 import fs from 'node:fs';
-import os from 'node:os';
 import path from 'node:path';
 import { chromium } from 'playwright-core';
 
+import { makeHarness } from './harness.mjs';
+
 const [source, artifacts, hotfiredBin, hotfireBin, dashboardBin] = process.argv.slice(2);
 if (!dashboardBin) { console.error('usage: node dashboard_e2e.mjs SOURCE ARTIFACTS HOTFIRED HOTFIRE DASHBOARD'); process.exit(2); }
-const tmp = fs.mkdtempSync(path.join(os.tmpdir(), 'hotfire-dashboard-e2e-'));
+const { tmp, check, start, waitForFile, run } = makeHarness('hotfire-dashboard-e2e-');
 fs.mkdirSync(artifacts, { recursive: true });
-const children = [];
-let failures = 0, passes = 0;
 
 const tokens = Object.fromEntries(fs.readFileSync(path.join(source, 'deploy/tenants.example.tokens.txt'), 'utf8')
   .trim().split('\n').map((l) => l.split(/\s+/)).filter((f) => f[0] === 'mascotte').map((f) => [f[1], f[2]]));
-
-function check(name, ok, detail = '') {
-  if (ok) { passes++; console.log(`ok - ${name}`); } else { failures++; console.log(`not ok - ${name} ${detail}`); }
-  return ok;
-}
-
-function start(bin, args, name) {
-  const log = fs.openSync(path.join(tmp, `${name}.log`), 'w');
-  const child = spawn(bin, args, { stdio: ['ignore', log, log] });
-  children.push(child);
-  return child;
-}
-
-async function waitForFile(file, child, name) {
-  for (let i = 0; i < 600; i++) {
-    if (fs.existsSync(file) && fs.readFileSync(file, 'utf8').trim()) return fs.readFileSync(file, 'utf8').trim();
-    if (child.exitCode !== null) break;
-    await new Promise((r) => setTimeout(r, 100));
-  }
-  throw new Error(`${name} did not start:\n${fs.readFileSync(path.join(tmp, `${name}.log`), 'utf8')}`);
-}
 
 // The offline truth: `hotfire detect` on the same recording and configuration.
 function offlineEpisodes() {
@@ -212,27 +190,4 @@ async function main() {
   await context.close();
 }
 
-let exitCode = 0;
-const timer = setTimeout(() => { console.log('not ok - the test finished within 300 s'); cleanup(); process.exit(1); }, 300000);
-function cleanup() {
-  for (const c of children) if (c.exitCode === null) c.kill('SIGTERM');
-}
-try {
-  await main();
-} catch (e) {
-  failures++;
-  console.log(`not ok - ${e.stack || e}`);
-  for (const f of ['hotfired.log', 'dashboard.log']) {
-    const p = path.join(tmp, f);
-    if (fs.existsSync(p)) console.log(`# ${f}:\n${fs.readFileSync(p, 'utf8').split('\n').slice(-20).join('\n')}`);
-  }
-} finally {
-  clearTimeout(timer);
-  cleanup();
-  await Promise.all(children.map((c) => (c.exitCode === null ? new Promise((r) => c.on('exit', r)) : null)));
-  if (failures === 0) fs.rmSync(tmp, { recursive: true, force: true });
-  else console.log(`# kept ${tmp}`);
-}
-console.log(`${passes} passed, ${failures} failed`);
-exitCode = failures ? 1 : 0;
-process.exit(exitCode);
+await run(main, { timeoutMs: 300000 });

@@ -13,7 +13,7 @@ import fs from 'node:fs';
 import http from 'node:http';
 import path from 'node:path';
 
-import { makeHarness } from './harness.mjs';
+import { makeHarness, running } from './harness.mjs';
 
 const [source, hotfiredBin, hotfireBin, dashboardBin] = process.argv.slice(2);
 if (!dashboardBin) { console.error('usage: node dashboard_multi.mjs SOURCE HOTFIRED HOTFIRE DASHBOARD'); process.exit(2); }
@@ -87,7 +87,7 @@ async function main() {
     one.sessions.length === 1 && one.sessions[0].run_id === 'multi-run-a', JSON.stringify(one.sessions));
   check('the dead instance is named as failing', one.errors.length === 1 && one.errors[0].includes(addresses[1]),
     JSON.stringify(one.errors));
-  check('the dashboard is still up', dashboard.exitCode === null);
+  check('the dashboard is still up', running(dashboard));
 }
 
 await run(main);

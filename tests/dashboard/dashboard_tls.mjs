@@ -12,7 +12,7 @@ import http from 'node:http';
 import https from 'node:https';
 import path from 'node:path';
 
-import { makeHarness } from './harness.mjs';
+import { makeHarness, running } from './harness.mjs';
 
 const [source, hotfiredBin, dashboardBin] = process.argv.slice(2);
 if (!dashboardBin) { console.error('usage: node dashboard_tls.mjs SOURCE HOTFIRED DASHBOARD'); process.exit(2); }
@@ -67,7 +67,7 @@ async function main() {
   check('plain HTTP on the HTTPS port gets no page', !(plain.status === 200 && plain.body.includes('<html')), `status ${plain.status}`);
 
   const again = await request(https, { host: '127.0.0.1', port, path: '/', ca });
-  check('the dashboard still serves after those requests', again.status === 200 && dashboard.exitCode === null);
+  check('the dashboard still serves after those requests', again.status === 200 && running(dashboard));
 }
 
 await run(main);

@@ -1,19 +1,24 @@
 // What the dashboard's node tests share: a temporary folder, TAP-like checks, child processes
-// with their logs in that folder, waiting for a port file, and the cleanup that prints the logs
-// of a failed run.
+// with their logs in that folder, waiting for a port file, a time limit, and the cleanup that
+// waits for the children and prints their logs (and keeps the folder) after a failure.
 import { spawn } from 'node:child_process';
 import fs from 'node:fs';
 import os from 'node:os';
 import path from 'node:path';
 
+// Whether a child has not ended yet (one killed by a signal has exitCode null but a signalCode).
+export function running(child) {
+  return child.exitCode === null && child.signalCode === null;
+}
+
 export function makeHarness(prefix) {
   const tmp = fs.mkdtempSync(path.join(os.tmpdir(), prefix));
   const children = [];
-  let failures = 0;
+  let failures = 0, passes = 0;
 
   function check(name, ok, detail = '') {
     console.log(`${ok ? 'ok' : 'not ok'} - ${name}${ok ? '' : ` ${detail}`}`);
-    if (!ok) failures++;
+    if (ok) passes++; else failures++;
     return ok;
   }
 
@@ -30,28 +35,43 @@ export function makeHarness(prefix) {
   async function waitForFile(file, child, name) {
     for (let i = 0; i < 600; i++) {
       if (fs.existsSync(file) && fs.readFileSync(file, 'utf8').trim()) return fs.readFileSync(file, 'utf8').trim();
-      if (child.exitCode !== null) break;
+      if (!running(child)) break;
       await new Promise((r) => setTimeout(r, 100));
     }
     throw new Error(`${name} did not start:\n${fs.readFileSync(path.join(tmp, `${name}.log`), 'utf8')}`);
   }
 
-  // Runs `main`, then stops the children, prints their logs if anything failed, removes the
-  // folder and exits 0 or 1.
-  async function run(main) {
+  function stopChildren() {
+    for (const c of children) if (running(c)) c.kill('SIGTERM');
+  }
+
+  // Runs `main` (failing if it takes longer than timeoutMs), then stops the children and waits
+  // for them. On a failure it prints their logs and keeps the folder (named on the output);
+  // otherwise it removes it. Exits 0 or 1 after a count of the checks.
+  async function run(main, { timeoutMs = 300000 } = {}) {
+    const timer = setTimeout(() => {
+      console.log(`not ok - the test finished within ${timeoutMs / 1000} s (kept ${tmp})`);
+      stopChildren();
+      process.exit(1);
+    }, timeoutMs);
     try {
       await main();
     } catch (e) {
       failures++;
       console.log(`not ok - ${e.stack || e}`);
     } finally {
-      for (const c of children) if (c.exitCode === null) c.kill('SIGTERM');
+      clearTimeout(timer);
+      stopChildren();
+      await Promise.all(children.map((c) => (running(c) ? new Promise((r) => c.once('exit', r)) : null)));
       if (failures) {
         for (const f of fs.readdirSync(tmp).filter((n) => n.endsWith('.log'))) {
           console.log(`--- ${f}\n${fs.readFileSync(path.join(tmp, f), 'utf8')}`);
         }
+        console.log(`# kept ${tmp}`);
+      } else {
+        fs.rmSync(tmp, { recursive: true, force: true });
       }
-      fs.rmSync(tmp, { recursive: true, force: true });
+      console.log(`${passes} passed, ${failures} failed`);
       process.exit(failures ? 1 : 0);
     }
   }
