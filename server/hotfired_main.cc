@@ -7,6 +7,7 @@
 // are kept until their runs close or --drain_timeout passes; then what was still open is logged
 // as lost and the process exits. A second SIGTERM skips the wait.
 #include <signal.h>
+#include <unistd.h>
 
 #include <atomic>
 #include <cstdio>
@@ -19,7 +20,10 @@
 #include "absl/flags/flag.h"
 #include "absl/flags/parse.h"
 #include "absl/flags/usage.h"
+#include "absl/status/statusor.h"
+#include "absl/strings/ascii.h"
 #include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
 #include "absl/synchronization/mutex.h"
 #include "absl/synchronization/notification.h"
 #include "absl/time/clock.h"
@@ -53,6 +57,12 @@ ABSL_FLAG(int32_t, tls_refresh_s, 10, "how often the TLS files are re-read, seco
 ABSL_FLAG(bool, allow_plaintext_tokens_from_any_peer, false,
           "accept tokens over plaintext from non-loopback peers (only behind a TLS-terminating proxy on a "
           "private network)");
+ABSL_FLAG(std::string, instance_name, "",
+          "this instance's name, reported in every session and sent back by clients as x-hotfire-instance "
+          "(docs/scaling.md); [A-Za-z0-9_.-], at most 63 characters; empty: the host name");
+ABSL_FLAG(bool, require_routing_key, false,
+          "refuse CreateSession and StreamSamples without x-hotfire-run-id metadata (behind a proxy routing by "
+          "run, docs/scaling.md)");
 ABSL_FLAG(int64_t, max_message_bytes, 4 << 20, "largest request message accepted, bytes");
 ABSL_FLAG(int32_t, max_batch_samples, 10'000, "samples in one batch");
 ABSL_FLAG(int32_t, max_channels, 64, "channels in one run");
@@ -120,6 +130,25 @@ StructuredLog::Level ParseLevel(const std::string& s) {
   if (s == "warning") return StructuredLog::Level::kWarning;
   if (s == "error") return StructuredLog::Level::kError;
   return StructuredLog::Level::kInfo;
+}
+
+// --instance_name, or the host name when empty (a StatefulSet pod's host name is its stable name).
+absl::StatusOr<std::string> InstanceName(const std::string& flag) {
+  std::string name = flag;
+  if (name.empty()) {
+    char host[256] = {};
+    if (gethostname(host, sizeof(host) - 1) != 0) return absl::InternalError("gethostname failed; set --instance_name");
+    name = host;
+  }
+  if (name.empty() || name.size() > 63) {
+    return absl::InvalidArgumentError(absl::StrCat("'", name.substr(0, 80), "' must have 1 to 63 characters"));
+  }
+  for (char c : name) {
+    if (!absl::ascii_isalnum(static_cast<unsigned char>(c)) && c != '-' && c != '_' && c != '.') {
+      return absl::InvalidArgumentError(absl::StrCat("'", name, "' has a character outside [A-Za-z0-9_.-]"));
+    }
+  }
+  return name;
 }
 
 }  // namespace
@@ -194,6 +223,12 @@ int main(int argc, char** argv) {
   registry_options.closed_retention = absl::GetFlag(FLAGS_closed_retention);
   registry_options.max_sessions_total = absl::GetFlag(FLAGS_max_sessions);
   registry_options.max_page_size = absl::GetFlag(FLAGS_max_page_size);
+  absl::StatusOr<std::string> instance_name = InstanceName(absl::GetFlag(FLAGS_instance_name));
+  if (!instance_name.ok()) {
+    log.Error("bad_flag", {{"flag", "instance_name"}, {"reason", std::string(instance_name.status().message())}});
+    return 2;
+  }
+  registry_options.instance_name = *instance_name;
   hotfire::server::SessionRegistry registry(registry_options, limits);
 
   hotfire::service::ServiceOptions service_options;
@@ -202,6 +237,7 @@ int main(int argc, char** argv) {
   service_options.max_message_bytes = absl::GetFlag(FLAGS_max_message_bytes);
   service_options.max_watchers_total = absl::GetFlag(FLAGS_max_watchers);
   service_options.allow_insecure_tokens_from_any_peer = absl::GetFlag(FLAGS_allow_plaintext_tokens_from_any_peer);
+  service_options.require_routing_key = absl::GetFlag(FLAGS_require_routing_key);
   hotfire::service::HotfireService service(service_options, &registry, &tenants, &log);
 
   std::shared_ptr<grpc::ServerCredentials> credentials;
@@ -296,6 +332,8 @@ int main(int argc, char** argv) {
                          {"tls", !cert.empty()},
                          {"client_certificates", !client_ca.empty()},
                          {"tenants", tenants.tenant_count()},
+                         {"instance", registry.options().instance_name},
+                         {"boot_id", absl::StrFormat("%08x", registry.boot_id())},
                          {"metrics_port", metrics_port}});
   if (const std::string port_file = absl::GetFlag(FLAGS_port_file); !port_file.empty()) {
     std::ofstream(port_file + ".tmp") << port << "\n";

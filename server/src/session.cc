@@ -276,6 +276,7 @@ struct Session::State {
     s.set_open_alarms(static_cast<int32_t>(counts.alarms_raised() - alarms_cleared));
     s.set_watchers(static_cast<int32_t>(watchers.size()));
     if (any_processed) *s.mutable_last_sample_time() = TimestampFromTime(last_sample_time);
+    s.set_instance(instance);
     return s;
   }
 
@@ -1165,6 +1166,7 @@ struct Session::State {
   absl::Time close_time = absl::InfiniteFuture();
   absl::Time last_activity;
   absl::Time last_sample_time = absl::InfinitePast();
+  std::string instance;  // the server instance holding the session (Snapshot)
   std::string close_reason;
 
   int64_t next_sequence = 0;
@@ -1423,6 +1425,11 @@ int Session::detector_count() const { return state_->detectors; }
 double Session::sample_rate_hz() const {
   // The core configuration is const after creation, like the request.
   return state_->config.sample_rate_hz;
+}
+
+void Session::SetInstance(std::string instance) {
+  absl::MutexLock lock(&mu_);
+  state_->instance = std::move(instance);
 }
 
 void Session::SetObserver(std::unique_ptr<SessionObserver> observer) {

@@ -11,6 +11,7 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "absl/strings/strip.h"
+#include "hotfire/server/status_reason.h"
 
 namespace hotfire::server {
 namespace {
@@ -20,6 +21,13 @@ std::string TenantRunKey(const std::string& tenant, const std::string& run_id) {
 }
 
 std::string NotFound(const std::string& session_id) { return absl::StrCat("session ", session_id, " not found"); }
+
+uint32_t NonZeroRandom32() {
+  std::random_device device;
+  uint32_t bits = 0;
+  while (bits == 0) bits = device();
+  return bits;
+}
 
 // Page tokens: web-safe base64 of "p1:<creation number>", the creation number of the last
 // session listed; the next page starts just before it. Opaque to clients; anything that does not
@@ -40,7 +48,26 @@ uint64_t RandomBits() {
 }  // namespace
 
 SessionRegistry::SessionRegistry(RegistryOptions options, SessionLimits limits)
-    : options_(options), limits_(limits) {}
+    : options_(std::move(options)),
+      limits_(limits),
+      boot_id_(options_.boot_id != 0 ? options_.boot_id : NonZeroRandom32()) {}
+
+std::optional<uint32_t> SessionRegistry::BootIdOf(std::string_view session_id) {
+  // "s-" + 8 hex + "-" + 16 hex.
+  if (session_id.size() != 2 + 8 + 1 + 16 || session_id.substr(0, 2) != "s-" || session_id[10] != '-') {
+    return std::nullopt;
+  }
+  const auto hex = [](std::string_view digits) {
+    for (char c : digits) {
+      if (!((c >= '0' && c <= '9') || (c >= 'a' && c <= 'f'))) return false;
+    }
+    return true;
+  };
+  if (!hex(session_id.substr(2, 8)) || !hex(session_id.substr(11))) return std::nullopt;
+  uint32_t boot = 0;
+  if (!absl::SimpleHexAtoi(absl::string_view(session_id.data() + 2, 8), &boot)) return std::nullopt;
+  return boot;
+}
 
 absl::StatusOr<SessionRegistry::CreateResult> SessionRegistry::Create(const std::string& tenant,
                                                                        const TenantAllowance& allowance,
@@ -79,11 +106,12 @@ absl::StatusOr<SessionRegistry::CreateResult> SessionRegistry::Create(const std:
   // Unique, and not derivable from another tenant's ids (the tenant check is the boundary).
   std::string id;
   do {
-    id = absl::StrFormat("s-%016x", RandomBits());
+    id = absl::StrFormat("s-%08x-%016x", boot_id_, RandomBits());
   } while (by_id_.contains(id));
   absl::StatusOr<std::unique_ptr<Session>> created = Session::Create(id, tenant, request, limits, now);
   if (!created.ok()) return created.status();
   std::shared_ptr<Session> session = *std::move(created);
+  session->SetInstance(options_.instance_name);
   if (options_.observers != nullptr) {
     session->SetObserver(options_.observers->ForSession(tenant, session->detector_kinds()));
   }
@@ -98,9 +126,17 @@ absl::StatusOr<std::shared_ptr<Session>> SessionRegistry::Find(const std::string
                                                                const std::string& session_id) const {
   absl::MutexLock lock(&mu_);
   const auto it = by_id_.find(session_id);
-  // Another tenant's session answers exactly like a missing one.
-  if (it == by_id_.end() || it->second->tenant() != tenant) return absl::NotFoundError(NotFound(session_id));
-  return it->second;
+  if (it != by_id_.end() && it->second->tenant() == tenant) return it->second;
+  // Another tenant's session answers exactly like a missing one. An id of another instance's
+  // (or of this one's earlier life) cannot be another tenant's session here: it is lost.
+  const std::optional<uint32_t> boot = BootIdOf(session_id);
+  if (it == by_id_.end() && boot.has_value() && *boot != boot_id_) {
+    return SessionLostError(absl::StrFormat(
+        "session %s is lost: it was issued by server instance boot %08x, and this is instance '%s' boot %08x "
+        "(its instance died or restarted, or the call was routed elsewhere); start the run again as a new session",
+        session_id, *boot, options_.instance_name, boot_id_));
+  }
+  return absl::NotFoundError(NotFound(session_id));
 }
 
 absl::StatusOr<v1::ListSessionsResponse> SessionRegistry::List(const std::string& tenant,

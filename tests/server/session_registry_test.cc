@@ -1,6 +1,7 @@
 #include "hotfire/server/session_registry.h"
 
 #include <memory>
+#include <optional>
 #include <set>
 #include <string>
 #include <vector>
@@ -9,6 +10,7 @@
 #include "absl/strings/escaping.h"
 #include "absl/strings/str_cat.h"
 #include "absl/time/time.h"
+#include "hotfire/server/status_reason.h"
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
 
@@ -51,7 +53,7 @@ TEST(SessionRegistryTest, CreateIsIdempotentOnTheSameRequest) {
   SessionRegistry registry({}, {});
   const SessionRegistry::CreateResult first = MustCreate(registry, "acme", "run-1");
   EXPECT_TRUE(first.created);
-  EXPECT_THAT(first.session->session_id(), MatchesRegex("s-[0-9a-f]{16}"));
+  EXPECT_THAT(first.session->session_id(), MatchesRegex("s-[0-9a-f]{8}-[0-9a-f]{16}"));
   const SessionRegistry::CreateResult again = MustCreate(registry, "acme", "run-1");
   EXPECT_FALSE(again.created);
   EXPECT_EQ(again.session, first.session);
@@ -72,6 +74,70 @@ TEST(SessionRegistryTest, SameRunIdWithADifferentRequestIsAlreadyExists) {
   // Another tenant may use the same run id: a different session.
   const SessionRegistry::CreateResult theirs = MustCreate(registry, "globex", "run-1");
   EXPECT_TRUE(theirs.created);
+}
+
+TEST(SessionRegistryTest, SessionIdsCarryTheRegistrysBootIdAndSessionsItsInstanceName) {
+  RegistryOptions options;
+  options.boot_id = 0x1234abcd;
+  options.instance_name = "hotfired-0";
+  SessionRegistry registry(options, {});
+  EXPECT_EQ(registry.boot_id(), 0x1234abcdu);
+  const std::shared_ptr<Session> session = MustCreate(registry, "acme", "run-1").session;
+  EXPECT_THAT(session->session_id(), MatchesRegex("s-1234abcd-[0-9a-f]{16}"));
+  EXPECT_EQ(SessionRegistry::BootIdOf(session->session_id()), 0x1234abcdu);
+  EXPECT_EQ(session->Snapshot().instance(), "hotfired-0");
+  EXPECT_EQ(registry.Close("acme", session->session_id(), "done", kT0)->session().instance(), "hotfired-0");
+}
+
+TEST(SessionRegistryTest, WithoutAGivenBootIdEachRegistryDrawsItsOwn) {
+  // Two lives of an instance must not share a boot id; drawn from 2^32 - 1 values, a repeat
+  // among 20 registries has a probability of about 4e-8.
+  std::set<uint32_t> boots;
+  for (int i = 0; i < 20; ++i) {
+    SessionRegistry registry({}, {});
+    EXPECT_NE(registry.boot_id(), 0u);
+    boots.insert(registry.boot_id());
+    const std::string id = MustCreate(registry, "acme", "run").session->session_id();
+    EXPECT_EQ(SessionRegistry::BootIdOf(id), registry.boot_id());
+  }
+  EXPECT_EQ(boots.size(), 20u);
+}
+
+TEST(SessionRegistryTest, BootIdOfAcceptsOnlyTheSessionIdForm) {
+  EXPECT_EQ(SessionRegistry::BootIdOf("s-00000001-0123456789abcdef"), 1u);
+  EXPECT_EQ(SessionRegistry::BootIdOf("s-ffffffff-0000000000000000"), 0xffffffffu);
+  for (const char* bad : {"", "s-", "s-0000000000000000", "s-0000000A-0123456789abcdef", "x-00000001-0123456789abcdef",
+                          "s-00000001_0123456789abcdef", "s-00000001-0123456789abcde", "s-00000001-0123456789abcdef0",
+                          "s-+0000001-0123456789abcdef", "s-00000001-0123456789abcdeg"}) {
+    EXPECT_EQ(SessionRegistry::BootIdOf(bad), std::nullopt) << bad;
+  }
+}
+
+TEST(SessionRegistryTest, AnIdIssuedByAnotherBootIsSessionLostNotNotFound) {
+  RegistryOptions a_options, b_options;
+  a_options.boot_id = 0x0000000a;
+  b_options.boot_id = 0x0000000b;
+  b_options.instance_name = "hotfired-1";
+  SessionRegistry a(a_options, {}), b(b_options, {});
+  const std::string id = MustCreate(a, "acme", "run-1").session->session_id();
+  absl::StatusOr<std::shared_ptr<Session>> lost = b.Find("acme", id);
+  EXPECT_EQ(lost.status().code(), absl::StatusCode::kUnavailable);
+  EXPECT_TRUE(IsSessionLost(lost.status()));
+  EXPECT_THAT(lost.status().message(), HasSubstr(absl::StrCat("session ", id, " is lost")));
+  EXPECT_THAT(lost.status().message(), HasSubstr("boot 0000000a"));
+  EXPECT_THAT(lost.status().message(), HasSubstr("instance 'hotfired-1' boot 0000000b"));
+  // Any tenant gets the same answer: b cannot know whose it was.
+  EXPECT_TRUE(IsSessionLost(b.Find("globex", id).status()));
+  EXPECT_TRUE(IsSessionLost(b.Close("acme", id, "", kT0).status()));
+  // An id of b's own form that b does not know, or the old form: NOT_FOUND, not lost.
+  for (const std::string& unknown : {std::string("s-0000000b-0123456789abcdef"), std::string("s-0000000000000000")}) {
+    absl::StatusOr<std::shared_ptr<Session>> missing = b.Find("acme", unknown);
+    EXPECT_EQ(missing.status().code(), absl::StatusCode::kNotFound) << unknown;
+    EXPECT_FALSE(IsSessionLost(missing.status()));
+    EXPECT_EQ(StatusReason(missing.status()), "");
+  }
+  // And a's own session with the wrong tenant stays NOT_FOUND.
+  EXPECT_EQ(a.Find("globex", id).status().code(), absl::StatusCode::kNotFound);
 }
 
 TEST(SessionRegistryTest, SessionIdsAreUnique) {

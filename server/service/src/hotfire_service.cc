@@ -11,6 +11,7 @@
 #include "absl/strings/str_format.h"
 #include "absl/time/clock.h"
 #include "hotfire/server/proto_time.h"
+#include "hotfire/server/status_reason.h"
 #include "hotfire/service/sample_stream_reactor.h"
 #include "hotfire/service/watch_reactor.h"
 
@@ -50,7 +51,7 @@ bool OverTls(const grpc::CallbackServerContext* context) {
 
 grpc::ServerUnaryReactor* Finish(grpc::CallbackServerContext* context, const absl::Status& status) {
   grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
-  reactor->Finish(ToGrpc(status));
+  reactor->Finish(ToGrpc(context, status));
   return reactor;
 }
 
@@ -59,6 +60,49 @@ grpc::ServerUnaryReactor* Finish(grpc::CallbackServerContext* context, const abs
 grpc::Status ToGrpc(const absl::Status& status) {
   if (status.ok()) return grpc::Status::OK;
   return grpc::Status(static_cast<grpc::StatusCode>(status.code()), std::string(status.message()));
+}
+
+grpc::Status ToGrpc(grpc::CallbackServerContext* context, const absl::Status& status) {
+  const std::string reason = server::StatusReason(status);
+  if (!reason.empty()) context->AddTrailingMetadata(server::kReasonTrailer, reason);
+  return ToGrpc(status);
+}
+
+absl::Status HotfireService::CheckRoutingKey(const grpc::CallbackServerContext* context, std::string_view run_id,
+                                             std::string_view what, bool routing_key_required) const {
+  const std::string_view key = Metadata(context, kRunIdMetadata);
+  if (key.empty()) {
+    if (routing_key_required && options_.require_routing_key) {
+      return absl::InvalidArgumentError(absl::StrCat(
+          kRunIdMetadata, " metadata: missing; this server sits behind a proxy routing by run and requires it (",
+          std::string(what), " has run id '", std::string(run_id), "')"));
+    }
+    return absl::OkStatus();
+  }
+  if (key != run_id) {
+    // Bounded in the message: the key is the client's.
+    const std::string_view shown = key.substr(0, 160);
+    return absl::InvalidArgumentError(absl::StrCat(kRunIdMetadata, " metadata: '", std::string(shown),
+                                                   key.size() > shown.size() ? "...'" : "'",
+                                                   " is not the run id of ", std::string(what), " ('",
+                                                   std::string(run_id),
+                                                   "'); a proxy routing by run would send this call elsewhere"));
+  }
+  return absl::OkStatus();
+}
+
+absl::StatusOr<std::shared_ptr<server::Session>> HotfireService::FindForCall(const grpc::CallbackServerContext* context,
+                                                                             const CallInfo& call,
+                                                                             const std::string& session_id,
+                                                                             bool routing_key_required) const {
+  absl::StatusOr<std::shared_ptr<server::Session>> session = registry_->Find(call.principal.tenant, session_id);
+  if (!session.ok()) return session;
+  if (absl::Status routed = CheckRoutingKey(context, (*session)->run_id(), absl::StrCat("session ", session_id),
+                                            routing_key_required);
+      !routed.ok()) {
+    return routed;
+  }
+  return session;
 }
 
 HotfireService::HotfireService(ServiceOptions options, server::SessionRegistry* registry,
@@ -113,6 +157,11 @@ grpc::ServerUnaryReactor* HotfireService::CreateSession(grpc::CallbackServerCont
   absl::StatusOr<CallInfo> call = Authorize(context, server::Role::kWriter, "CreateSession");
   if (!call.ok()) return Finish(context, call.status());
   const server::Principal& who = call->principal;
+  if (absl::Status routed = CheckRoutingKey(context, request->run_id(), "this CreateSession request",
+                                            /*routing_key_required=*/true);
+      !routed.ok()) {
+    return Finish(context, routed);
+  }
   if (draining()) return Finish(context, absl::UnavailableError("the server is draining; create the session elsewhere"));
 
   // The sample-rate quota, checked at create: the declared rates of the tenant's open sessions
@@ -163,8 +212,7 @@ grpc::ServerUnaryReactor* HotfireService::GetSession(grpc::CallbackServerContext
                                                     const v1::GetSessionRequest* request, v1::Session* response) {
   absl::StatusOr<CallInfo> call = Authorize(context, server::Role::kViewer, "GetSession");
   if (!call.ok()) return Finish(context, call.status());
-  absl::StatusOr<std::shared_ptr<server::Session>> session =
-      registry_->Find(call->principal.tenant, request->session_id());
+  absl::StatusOr<std::shared_ptr<server::Session>> session = FindForCall(context, *call, request->session_id());
   if (!session.ok()) return Finish(context, session.status());
   *response = (*session)->Snapshot();
   return Finish(context, absl::OkStatus());
@@ -191,6 +239,10 @@ grpc::ServerUnaryReactor* HotfireService::CloseSession(grpc::CallbackServerConte
                                                                    " characters exceeds the limit of ",
                                                                    registry_->limits().max_string_length)));
   }
+  if (absl::StatusOr<std::shared_ptr<server::Session>> found = FindForCall(context, *call, request->session_id());
+      !found.ok()) {
+    return Finish(context, found.status());
+  }
   absl::StatusOr<v1::RunSummary> summary =
       registry_->Close(call->principal.tenant, request->session_id(), request->reason(), absl::Now());
   if (!summary.ok()) return Finish(context, summary.status());
@@ -212,8 +264,7 @@ grpc::ServerUnaryReactor* HotfireService::ExportSession(grpc::CallbackServerCont
                                                        v1::RunExport* response) {
   absl::StatusOr<CallInfo> call = Authorize(context, server::Role::kViewer, "ExportSession");
   if (!call.ok()) return Finish(context, call.status());
-  absl::StatusOr<std::shared_ptr<server::Session>> session =
-      registry_->Find(call->principal.tenant, request->session_id());
+  absl::StatusOr<std::shared_ptr<server::Session>> session = FindForCall(context, *call, request->session_id());
   if (!session.ok()) return Finish(context, session.status());
   *response = (*session)->Export(options_.version);
   return Finish(context, absl::OkStatus());
@@ -224,8 +275,7 @@ grpc::ServerUnaryReactor* HotfireService::AcknowledgeAlarm(grpc::CallbackServerC
                                                           v1::AlarmEvent* response) {
   absl::StatusOr<CallInfo> call = Authorize(context, server::Role::kOperator, "AcknowledgeAlarm");
   if (!call.ok()) return Finish(context, call.status());
-  absl::StatusOr<std::shared_ptr<server::Session>> session =
-      registry_->Find(call->principal.tenant, request->session_id());
+  absl::StatusOr<std::shared_ptr<server::Session>> session = FindForCall(context, *call, request->session_id());
   if (!session.ok()) return Finish(context, session.status());
   server::Caller caller{call->principal.tenant, call->principal.label, call->request_id};
   absl::StatusOr<v1::AlarmEvent> event = (*session)->Acknowledge(request->acknowledge(), caller, absl::Now());
@@ -264,6 +314,7 @@ grpc::ServerUnaryReactor* HotfireService::GetServerInfo(grpc::CallbackServerCont
   response->set_tenant(call->principal.tenant);
   response->set_role(std::string(server::RoleName(call->principal.role)));
   response->set_draining(draining());
+  response->set_instance(r.instance_name);
   *response->mutable_start_time() = server::TimestampFromTime(start_time_);
   v1::Limits& limits = *response->mutable_limits();
   limits.set_max_message_bytes(options_.max_message_bytes);

@@ -155,9 +155,13 @@ absl::Duration SampleStreamReactor::Handle(const v1::StreamRequest& request) {
 
 void SampleStreamReactor::HandleAttach(const v1::Attach& attach) {
   absl::StatusOr<std::shared_ptr<server::Session>> session =
-      service_->registry()->Find(call_->principal.tenant, attach.session_id());
+      service_->FindForCall(context_, *call_, attach.session_id(), /*routing_key_required=*/true);
   if (!session.ok()) {
-    RequestFinish(ToGrpc(session.status()), false);
+    service_->log()->Warning("attach_refused", {{"request_id", call_->request_id},
+                                                {"session", attach.session_id()},
+                                                {"code", absl::StatusCodeToString(session.status().code())},
+                                                {"reason", std::string(session.status().message())}});
+    RequestFinish(ToGrpc(context_, session.status()), false);
     return;
   }
   session_id_ = attach.session_id();

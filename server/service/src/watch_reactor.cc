@@ -17,9 +17,9 @@ WatchReactor::WatchReactor(HotfireService* service, grpc::CallbackServerContext*
   }
   request_id_ = call->request_id;
   absl::StatusOr<std::shared_ptr<server::Session>> session =
-      service_->registry()->Find(call->principal.tenant, request.session_id());
+      service_->FindForCall(context, *call, request.session_id());
   if (!session.ok()) {
-    RequestFinish(ToGrpc(session.status()), false);
+    RequestFinish(ToGrpc(context, session.status()), false);
     return;
   }
   const int limit = service_->options().max_watchers_total;

@@ -135,6 +135,9 @@ class Session {
   // Monitoring. The observer (set once, by the registry, before the session is shared) hears of
   // every batch, rejection, attach and the close (session_observer.h); it is released at close.
   void SetObserver(std::unique_ptr<SessionObserver> observer);
+  // The server instance holding the session, reported in Snapshot (set once, by the registry,
+  // before the session is shared).
+  void SetInstance(std::string instance);
   std::vector<std::string> detector_kinds() const;  // "signal", "rls", "ekf", ... per detector
   // What a periodic collector needs to judge the stream, without a Snapshot's copies.
   struct StreamActivity {

@@ -10,7 +10,9 @@
 #include <cstdint>
 #include <functional>
 #include <memory>
+#include <optional>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "absl/container/flat_hash_map.h"
@@ -33,6 +35,13 @@ struct RegistryOptions {
   // Monitoring: every new session gets an observer from here (null: none). Not owned; outlives
   // the registry.
   SessionObserverFactory* observers = nullptr;
+  // This instance, for scaling past one machine (docs/scaling.md). instance_name is reported in
+  // every Session (clients route later calls by it). boot_id tells this life of the instance
+  // from others: every session id carries it, so that an id issued elsewhere or before a
+  // restart is answered "session lost" rather than NOT_FOUND. 0: chosen at random at
+  // construction (what hotfired does).
+  std::string instance_name;
+  uint32_t boot_id = 0;
 };
 
 // What a tenant may have open now (from its quotas, capped by the server's limits).
@@ -56,8 +65,10 @@ class SessionRegistry {
   absl::StatusOr<CreateResult> Create(const std::string& tenant, const TenantAllowance& allowance,
                                       const v1::CreateSessionRequest& request, absl::Time now);
 
-  // The session if it exists and belongs to `tenant`; otherwise NOT_FOUND ("session <id> not
-  // found"), the same message whether it does not exist or is another tenant's.
+  // The session if it exists and belongs to `tenant`. Otherwise: for a well-formed id carrying
+  // another boot id than this registry's, UNAVAILABLE with the session-lost reason
+  // (status_reason.h), naming both; else NOT_FOUND ("session <id> not found"), the same message
+  // whether it does not exist or is another tenant's.
   absl::StatusOr<std::shared_ptr<Session>> Find(const std::string& tenant, const std::string& session_id) const;
 
   // Newest first. page_token is opaque (encodes the position); a bad one: INVALID_ARGUMENT.
@@ -84,12 +95,17 @@ class SessionRegistry {
   void ForEach(const std::function<void(const std::shared_ptr<Session>&)>& fn) const;
 
   const SessionLimits& limits() const { return limits_; }
+  uint32_t boot_id() const { return boot_id_; }
+  // Session ids are "s-<boot id, 8 hex digits>-<16 random hex digits>". The boot id of `id`, or
+  // nullopt when `id` does not have that form.
+  static std::optional<uint32_t> BootIdOf(std::string_view session_id);
   const RegistryOptions& options() const { return options_; }
 
  private:
   struct Entry;
   const RegistryOptions options_;
   const SessionLimits limits_;
+  const uint32_t boot_id_;
   mutable absl::Mutex mu_;
   // ... maps chosen by the implementation (by session id; by tenant and run id; creation order)
   absl::flat_hash_map<std::string, std::shared_ptr<Session>> by_id_ ABSL_GUARDED_BY(mu_);

@@ -39,7 +39,16 @@ struct ServiceOptions {
   int64_t max_message_bytes = 4 << 20;
   int32_t max_watchers_total = 1'000;  // over all sessions
   bool allow_insecure_tokens_from_any_peer = false;  // tests behind a proxy only; never in production
+  // Behind a proxy routing by run (docs/scaling.md): CreateSession and StreamSamples without the
+  // x-hotfire-run-id metadata are refused (INVALID_ARGUMENT), since the proxy could not have
+  // routed them to the session's instance. A key that does not match is refused either way.
+  bool require_routing_key = false;
 };
+
+// Routing metadata (docs/scaling.md): the run a call concerns, hashed by the proxy, and the
+// instance that holds its session, once known.
+inline constexpr char kRunIdMetadata[] = "x-hotfire-run-id";
+inline constexpr char kInstanceMetadata[] = "x-hotfire-instance";
 
 class HotfireService final : public v1::SessionService::CallbackService {
  public:
@@ -86,6 +95,15 @@ class HotfireService final : public v1::SessionService::CallbackService {
   absl::StatusOr<CallInfo> Authorize(grpc::CallbackServerContext* context, server::Role needed,
                                      std::string_view method) const;
   std::shared_ptr<server::TokenBucket> TenantBucket(const server::Principal& principal);
+  // The caller's tenant's session `session_id` (SessionRegistry::Find's statuses: NOT_FOUND, or
+  // UNAVAILABLE session-lost), refused with INVALID_ARGUMENT when the call's x-hotfire-run-id
+  // names another run, or is missing while `routing_key_required` and require_routing_key.
+  absl::StatusOr<std::shared_ptr<server::Session>> FindForCall(const grpc::CallbackServerContext* context,
+                                                               const CallInfo& call, const std::string& session_id,
+                                                               bool routing_key_required = false) const;
+  // x-hotfire-run-id against the run the call concerns (`what` names the call's subject).
+  absl::Status CheckRoutingKey(const grpc::CallbackServerContext* context, std::string_view run_id,
+                               std::string_view what, bool routing_key_required) const;
   server::SessionRegistry* registry() const { return registry_; }
   StructuredLog* log() const { return log_; }
   const ServiceOptions& options() const { return options_; }
@@ -109,6 +127,9 @@ class HotfireService final : public v1::SessionService::CallbackService {
 
 // absl::Status -> grpc::Status (the codes have the same numbers).
 grpc::Status ToGrpc(const absl::Status& status);
+// The same, and the status's reason (server/status_reason.h), if any, added to the call's
+// trailing metadata as `hotfire-reason`. Call before the call is finished.
+grpc::Status ToGrpc(grpc::CallbackServerContext* context, const absl::Status& status);
 
 }  // namespace hotfire::service
 
