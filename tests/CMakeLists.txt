@@ -35,7 +35,7 @@ hotfire_add_tests(sim hotfire::sim hotfire::core)
 hotfire_add_tests(eval hotfire::eval hotfire::core)
 hotfire_add_tests(formats hotfire::formats hotfire::core hotfire::proto)
 hotfire_add_tests(server hotfire::server hotfire::formats hotfire::core hotfire::proto)
-hotfire_add_tests(service hotfire::service hotfire::server hotfire::formats hotfire::core hotfire::proto)
+hotfire_add_tests(service hotfire::service hotfire::server hotfire::client hotfire::formats hotfire::core hotfire::proto)
 hotfire_add_tests(client hotfire::client hotfire::formats hotfire::core hotfire::grpc_service)
 hotfire_add_tests(cli hotfire::formats hotfire::core hotfire::eval)
 hotfire_add_tests(dashboard hotfire::dashboard hotfire::proto)
@@ -116,3 +116,16 @@ foreach(test_file ${HOTFIRE_DEPLOY_TESTS})
   set_tests_properties(deploy.${name} PROPERTIES TIMEOUT 300
     ENVIRONMENT "HOTFIRE_SOURCE_DIR=${PROJECT_SOURCE_DIR};HOTFIRE_HOTFIRED_PATH=$<TARGET_FILE:hotfired>;PYTHONDONTWRITEBYTECODE=1")
 endforeach()
+
+# Scaling past one machine (tests/scaling/test_nginx_scaling.py): three real hotfired behind
+# Debian's nginx with deploy/nginx/'s configuration, thirty concurrent replays of 100 s each
+# through it, an instance killed mid-run and returned. About four minutes.
+if(TARGET hotfire_python_stubs AND EXISTS /usr/sbin/nginx)
+  add_test(NAME scaling.nginx
+           COMMAND /usr/bin/python3 -m unittest -v test_nginx_scaling
+           WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/scaling)
+  set_tests_properties(scaling.nginx PROPERTIES TIMEOUT 1200
+    ENVIRONMENT "HOTFIRE_SOURCE_DIR=${PROJECT_SOURCE_DIR};HOTFIRE_CLI_PATH=$<TARGET_FILE:hotfire>;HOTFIRE_HOTFIRED_PATH=$<TARGET_FILE:hotfired>;HOTFIRE_PYTHON_STUBS=${HOTFIRE_PYTHON_STUBS_DIR};PYTHONDONTWRITEBYTECODE=1")
+elseif(NOT EXISTS /usr/sbin/nginx)
+  message(WARNING "nginx not found: the scaling test is not registered (scripts/install-deps.sh)")
+endif()

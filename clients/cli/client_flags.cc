@@ -75,6 +75,11 @@ int ExitCodeFor(const absl::Status& status) {
 
 std::string DescribeError(const absl::Status& status, const std::string& what) {
   std::string line = absl::StrCat(what, ": ", absl::StatusCodeToString(status.code()), ": ", status.message());
+  if (client::IsSessionLost(status)) {
+    absl::StrAppend(&line, " (the session was lost with the server instance that held it; only a new session "
+                           "for the run can go on)");
+    return line;
+  }
   switch (status.code()) {
     case absl::StatusCode::kUnavailable:
       absl::StrAppend(&line, " (is hotfired running at ", absl::GetFlag(FLAGS_server), "? --server)");

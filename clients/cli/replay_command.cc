@@ -22,6 +22,7 @@
 #include "absl/flags/flag.h"
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
+#include "absl/strings/cord.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "absl/synchronization/mutex.h"
@@ -29,6 +30,7 @@
 #include "cli_flags.h"
 #include "client_flags.h"
 #include "commands.h"
+#include "hotfire/client/connection.h"
 #include "hotfire/client/episodes_from_events.h"
 #include "hotfire/client/recording_batcher.h"
 #include "hotfire/client/replay_pacer.h"
@@ -58,6 +60,9 @@ ABSL_FLAG(std::string, operator_name, "", "RunRecord.operator: who runs the test
 ABSL_FLAG(int64_t, max_unacked_samples, 20'000,
           "samples sent and not yet acknowledged before replay waits (at most half the server's replay buffer)");
 ABSL_FLAG(double, give_up_s, 300, "stop reconnecting after the stream has been down this long, s");
+ABSL_FLAG(int32_t, max_restarts, 3,
+          "times the run starts again from the recording as a new session when its session is lost with its "
+          "server instance (behind a proxy spreading runs over instances, docs/scaling.md); 0: never");
 
 namespace hotfire::cli {
 namespace {
@@ -201,6 +206,7 @@ struct ReplayFlags {
   bool progress = false;
   bool close = true;
   bool quiet = false;
+  RunConfig config_value;  // read from `config` by ReplayCommand
 };
 
 // Usage errors: a message and exit code 2.
@@ -237,6 +243,9 @@ absl::StatusOr<ReplayFlags> ReadFlags() {
     return absl::InvalidArgumentError(absl::StrCat("--progress: auto, always or never, got '", progress, "'"));
   }
   f.close = absl::GetFlag(FLAGS_close);
+  if (const int32_t r = absl::GetFlag(FLAGS_max_restarts); r < 0 || r > 100) {
+    return absl::InvalidArgumentError(absl::StrCat("--max_restarts: must be in [0, 100], got ", r));
+  }
   if (absl::GetFlag(FLAGS_max_unacked_samples) < 1) {
     return absl::InvalidArgumentError(
         absl::StrCat("--max_unacked_samples: must be >= 1, got ", absl::GetFlag(FLAGS_max_unacked_samples)));
@@ -256,6 +265,158 @@ int FailStatus(const absl::Status& status, const std::string& what) {
   return Fail(DescribeError(status, what), ExitCodeFor(status));
 }
 
+
+// One attempt at the run: a session created (or found again) for it, the recording streamed,
+// the session closed. What it produced is in `out`; a failure's status has its message ready to
+// print (what failed and why), its reason kept (client::IsSessionLost), and `exit_code` set.
+struct Attempt {
+  v1::Session session;
+  std::optional<formats::OutputsCsvWriter> writer;  // written, not yet committed
+  std::string outputs_path;
+  std::string episodes_path;
+  std::vector<v1::AlarmEvent> events;
+  std::optional<v1::RunSummary> summary;
+  client::StreamerStats stats;
+};
+
+// `status` described for the terminal (DescribeError), with its code and reason kept.
+absl::Status Described(const absl::Status& status, const std::string& what, int* exit_code) {
+  *exit_code = ExitCodeFor(status);
+  absl::Status described(status.code(), DescribeError(status, what));
+  status.ForEachPayload([&](absl::string_view url, const absl::Cord& payload) { described.SetPayload(url, payload); });
+  return described;
+}
+
+absl::Status Local(const std::string& message, int code, int* exit_code) {
+  *exit_code = code;
+  return absl::InternalError(message);
+}
+
+absl::Status ReplayOnce(const ReplayFlags& flags, client::ConnectionOptions connection, const std::string& run_id,
+                        const Recording& recording, const client::RecordingBatcher& batcher,
+                        const v1::ServerInfo& info, Terminal* terminal, Attempt* out, int* exit_code) {
+  absl::StatusOr<client::SessionClient> sessions = client::SessionClient::Connect(connection);
+  if (!sessions.ok()) return Local(std::string(sessions.status().message()), kExitUsage, exit_code);
+  const int32_t max_batch = info.limits().max_batch_samples();
+
+  v1::CreateSessionRequest create;
+  create.set_run_id(run_id);
+  *create.mutable_config() = formats::RunConfigToProto(flags.config_value);
+  create.mutable_config()->set_run_id(run_id);
+  create.mutable_record()->set_t0_ns(recording.time_ns[0]);
+  create.mutable_record()->set_bench(absl::GetFlag(FLAGS_bench));
+  create.mutable_record()->set_operator_(absl::GetFlag(FLAGS_operator_name));
+  create.mutable_record()->set_description(absl::StrCat("replay of ", std::filesystem::path(flags.recording).filename().string()));
+  absl::StatusOr<v1::CreateSessionResponse> created = sessions->CreateSession(create);
+  if (!created.ok()) return Described(created.status(), absl::StrCat("CreateSession for run '", run_id, "'"), exit_code);
+  out->session = created->session();
+  const v1::Session& session = out->session;
+  if (session.state() != v1::SESSION_STATE_OPEN) {
+    return Local(absl::StrCat("run '", run_id, "' already has session ", session.session_id(), ", which is ",
+                              SessionStateName(session.state()), "; replay with another --run_id"),
+                 kExitError, exit_code);
+  }
+  if (session.next_sequence() > 0) {
+    return Local(absl::StrCat("run '", run_id, "' already has session ", session.session_id(), " with ",
+                              session.next_sequence(),
+                              " samples streamed (a replay before this one); replay with another --run_id, or close it "
+                              "with `hotfire sessions close --session ",
+                              session.session_id(), "`"),
+                 kExitError, exit_code);
+  }
+  if (!flags.quiet) {
+    std::fprintf(stderr, "session %s for run %s %s on %s, instance %s (%s)\n", session.session_id().c_str(),
+                 run_id.c_str(), created->created() ? "created" : "found again", connection.target.c_str(),
+                 session.instance().empty() ? "unnamed" : session.instance().c_str(), info.version().c_str());
+  }
+  // From now on every call of the run names the session's instance (the proxy's pin).
+  connection.instance = session.instance();
+  sessions = client::SessionClient::Connect(connection);
+  if (!sessions.ok()) return Local(std::string(sessions.status().message()), kExitUsage, exit_code);
+
+  // outputs.csv needs every sample's outputs; its columns are the server's detectors.
+  out->outputs_path = flags.out_dir.empty() ? "" : flags.out_dir + "/outputs.csv";
+  out->episodes_path = flags.out_dir.empty() ? "" : flags.out_dir + "/episodes.csv";
+  if (!flags.out_dir.empty() && flags.mode == v1::OUTPUT_MODE_EVERY_SAMPLE) {
+    formats::OutputColumnsSpec spec;
+    for (const v1::DetectorInfo& d : session.detectors()) {
+      spec.detector_names.push_back(d.name());
+      spec.flag_names.emplace_back(d.s1_flag(), d.s2_flag());
+    }
+    absl::StatusOr<formats::OutputsCsvWriter> opened = formats::OutputsCsvWriter::Open(out->outputs_path, spec);
+    if (!opened.ok()) return Local(std::string(opened.status().message()), kExitError, exit_code);
+    out->writer.emplace(*std::move(opened));
+  } else if (!flags.out_dir.empty() && !flags.quiet) {
+    std::fprintf(stderr, "--mode changes: no per-sample outputs come back, so only %s is written\n",
+                 out->episodes_path.c_str());
+  }
+
+  ReplayHandler handler(session.detectors_size(), out->writer ? &*out->writer : nullptr, session.record().t0_ns(),
+                        terminal);
+  client::StreamerOptions options;
+  options.mode = flags.mode;
+  options.client = "hotfire-replay/0.1";
+  // What is in flight when a stream breaks is what the server must re-send from its replay
+  // buffer on resume: keep it within half that buffer, so a resume never falls off its end.
+  options.max_unacked_samples = absl::GetFlag(FLAGS_max_unacked_samples);
+  if (const int64_t held = info.limits().replay_buffer_samples(); held > 1) {
+    options.max_unacked_samples = std::min<int64_t>(options.max_unacked_samples, held / 2);
+  }
+  options.max_batch_samples = max_batch;
+  options.backoff.give_up_after = absl::Seconds(absl::GetFlag(FLAGS_give_up_s));
+  absl::StatusOr<std::unique_ptr<client::SampleStreamer>> streamer =
+      client::SampleStreamer::Start(sessions->channel(), connection, session.session_id(), &handler, options);
+  if (!streamer.ok()) return Described(streamer.status(), "StreamSamples", exit_code);
+
+  client::SystemClock clock;
+  absl::StatusOr<client::ReplayPacer> pacer = client::ReplayPacer::Create(flags.speed, recording.time_ns[0], &clock);
+  if (!pacer.ok()) return Local(std::string(pacer.status().message()), kExitUsage, exit_code);
+  const absl::Time start = absl::Now();
+  const int64_t total = recording.size();
+  absl::Status stream_status;
+  int64_t sent = 0;
+  for (int64_t b = 0; b < batcher.batch_count(); ++b) {
+    pacer->WaitFor(batcher.last_time_ns(b));
+    absl::StatusOr<int64_t> sequence = (*streamer)->Send(batcher.Batch(b));
+    if (!sequence.ok()) {
+      stream_status = sequence.status();
+      break;
+    }
+    sent += batcher.size(b);
+    terminal->Progress(sent, handler.processed_through() + 1, total, absl::ToDoubleSeconds(absl::Now() - start));
+  }
+  if (stream_status.ok()) stream_status = (*streamer)->Finish();
+  (*streamer)->Stop();
+  out->stats = (*streamer)->stats();
+  const client::StreamerStats& stats = out->stats;
+  terminal->Progress(sent, stats.processed_through + 1, total, absl::ToDoubleSeconds(absl::Now() - start));
+  terminal->EndProgress();
+  if (!stream_status.ok()) {
+    return Described(stream_status,
+                     absl::StrCat("streaming run '", run_id, "' (", stats.processed_through + 1, " of ", total,
+                                  " samples acknowledged; nothing written)"),
+                     exit_code);
+  }
+  if (!handler.error().ok()) return Local(std::string(handler.error().message()), kExitError, exit_code);
+
+  // The run's events: all of them from the summary when closing (closing ends open episodes),
+  // else those the stream delivered.
+  out->events = handler.events();
+  if (flags.close) {
+    absl::StatusOr<v1::RunSummary> closed = sessions->CloseSession(session.session_id(), "replay finished");
+    if (!closed.ok()) return Described(closed.status(), absl::StrCat("CloseSession ", session.session_id()), exit_code);
+    const uint64_t seen = out->events.empty() ? 0 : out->events.back().id();
+    for (const v1::AlarmEvent& e : closed->alarms()) {
+      if (e.id() > seen && e.kind() != v1::AlarmEvent::KIND_ACKNOWLEDGED) {
+        terminal->Line(stdout, EventLine(e, session.record().t0_ns()));
+      }
+    }
+    out->events.assign(closed->alarms().begin(), closed->alarms().end());
+    out->summary = *std::move(closed);
+  }
+  return absl::OkStatus();
+}
+
 }  // namespace
 
 int ReplayCommand(const std::vector<std::string>& args) {
@@ -271,6 +432,7 @@ int ReplayCommand(const std::vector<std::string>& args) {
   // Everything local first: a bad file is reported before anything is created on the server.
   absl::StatusOr<RunConfig> config = formats::ReadRunConfigJson(flags->config);
   if (!config.ok()) return Fail(std::string(config.status().message()));
+  flags->config_value = *config;
   if (!flags->quiet) std::fprintf(stderr, "reading %s\n", flags->recording.c_str());
   absl::StatusOr<Recording> recording = formats::ReadRecordingCsv(flags->recording);
   if (!recording.ok()) return Fail(std::string(recording.status().message()));
@@ -287,9 +449,12 @@ int ReplayCommand(const std::vector<std::string>& args) {
     if (error) return Fail(absl::StrCat("cannot create --out_dir '", flags->out_dir, "': ", error.message()));
   }
 
-  absl::StatusOr<client::SessionClient> sessions = client::SessionClient::Connect(*connection);
-  if (!sessions.ok()) return Fail(std::string(sessions.status().message()), kExitUsage);
-  absl::StatusOr<v1::ServerInfo> info = sessions->GetServerInfo();
+  absl::StatusOr<v1::ServerInfo> info;
+  {
+    absl::StatusOr<client::SessionClient> sessions = client::SessionClient::Connect(*connection);
+    if (!sessions.ok()) return Fail(std::string(sessions.status().message()), kExitUsage);
+    info = sessions->GetServerInfo();
+  }
   if (!info.ok()) return FailStatus(info.status(), absl::StrCat("GetServerInfo on ", connection->target));
   const int32_t max_batch = info->limits().max_batch_samples();
   if (max_batch > 0 && flags->batch_samples > max_batch) {
@@ -297,113 +462,38 @@ int ReplayCommand(const std::vector<std::string>& args) {
                 kExitUsage);
   }
 
-  v1::CreateSessionRequest create;
-  create.set_run_id(run_id);
-  *create.mutable_config() = formats::RunConfigToProto(*config);
-  create.mutable_config()->set_run_id(run_id);
-  create.mutable_record()->set_t0_ns(recording->time_ns[0]);
-  create.mutable_record()->set_bench(absl::GetFlag(FLAGS_bench));
-  create.mutable_record()->set_operator_(absl::GetFlag(FLAGS_operator_name));
-  create.mutable_record()->set_description(absl::StrCat("replay of ", std::filesystem::path(flags->recording).filename().string()));
-  absl::StatusOr<v1::CreateSessionResponse> created = sessions->CreateSession(create);
-  if (!created.ok()) return FailStatus(created.status(), absl::StrCat("CreateSession for run '", run_id, "'"));
-  const v1::Session& session = created->session();
-  if (session.state() != v1::SESSION_STATE_OPEN) {
-    return Fail(absl::StrCat("run '", run_id, "' already has session ", session.session_id(), ", which is ",
-                             SessionStateName(session.state()), "; replay with another --run_id"));
-  }
-  if (session.next_sequence() > 0) {
-    return Fail(absl::StrCat("run '", run_id, "' already has session ", session.session_id(), " with ",
-                             session.next_sequence(),
-                             " samples streamed (a replay before this one); replay with another --run_id, or close it "
-                             "with `hotfire sessions close --session ",
-                             session.session_id(), "`"));
-  }
-  if (!flags->quiet) {
-    std::fprintf(stderr, "session %s for run %s %s on %s (%s)\n", session.session_id().c_str(), run_id.c_str(),
-                 created->created() ? "created" : "found again", connection->target.c_str(), info->version().c_str());
-  }
-
-  // outputs.csv needs every sample's outputs; its columns are the server's detectors.
-  std::optional<formats::OutputsCsvWriter> writer;
-  const std::string outputs_path = flags->out_dir.empty() ? "" : flags->out_dir + "/outputs.csv";
-  const std::string episodes_path = flags->out_dir.empty() ? "" : flags->out_dir + "/episodes.csv";
-  if (!flags->out_dir.empty() && flags->mode == v1::OUTPUT_MODE_EVERY_SAMPLE) {
-    formats::OutputColumnsSpec spec;
-    for (const v1::DetectorInfo& d : session.detectors()) {
-      spec.detector_names.push_back(d.name());
-      spec.flag_names.emplace_back(d.s1_flag(), d.s2_flag());
-    }
-    absl::StatusOr<formats::OutputsCsvWriter> opened = formats::OutputsCsvWriter::Open(outputs_path, spec);
-    if (!opened.ok()) return Fail(std::string(opened.status().message()));
-    writer.emplace(*std::move(opened));
-  } else if (!flags->out_dir.empty() && !flags->quiet) {
-    std::fprintf(stderr, "--mode changes: no per-sample outputs come back, so only %s is written\n",
-                 episodes_path.c_str());
-  }
-
+  // Behind a proxy routing by run (docs/scaling.md) every call of the run carries its id, so
+  // that creating the session and streaming to it reach one instance; once the session exists,
+  // its instance as well, so that the run stays there when the proxy's instances change.
+  connection->run_id = run_id;
+  const int max_restarts = absl::GetFlag(FLAGS_max_restarts);
   Terminal terminal(flags->progress);
-  ReplayHandler handler(session.detectors_size(), writer ? &*writer : nullptr, session.record().t0_ns(), &terminal);
-  client::StreamerOptions options;
-  options.mode = flags->mode;
-  options.client = "hotfire-replay/0.1";
-  // What is in flight when a stream breaks is what the server must re-send from its replay
-  // buffer on resume: keep it within half that buffer, so a resume never falls off its end.
-  options.max_unacked_samples = absl::GetFlag(FLAGS_max_unacked_samples);
-  if (const int64_t held = info->limits().replay_buffer_samples(); held > 1) {
-    options.max_unacked_samples = std::min<int64_t>(options.max_unacked_samples, held / 2);
+  Attempt attempt;
+  absl::Status failed;
+  int exit_code = kExitError;
+  int restarts = 0;
+  for (;;) {
+    connection->instance.clear();  // a new session: wherever the proxy routes the run now
+    attempt = Attempt();
+    failed = ReplayOnce(*flags, *connection, run_id, *recording, *batcher, *info, &terminal, &attempt, &exit_code);
+    if (failed.ok() || !client::IsSessionLost(failed) || restarts >= max_restarts) break;
+    ++restarts;
+    terminal.Line(stderr, absl::StrCat("replay: ", failed.message(), "; starting run '", run_id,
+                                       "' again from its recording as a new session (restart ", restarts, " of at most ",
+                                       max_restarts, "; its episodes are printed again)"));
   }
-  options.max_batch_samples = max_batch;
-  options.backoff.give_up_after = absl::Seconds(absl::GetFlag(FLAGS_give_up_s));
-  absl::StatusOr<std::unique_ptr<client::SampleStreamer>> streamer =
-      client::SampleStreamer::Start(sessions->channel(), *connection, session.session_id(), &handler, options);
-  if (!streamer.ok()) return FailStatus(streamer.status(), "StreamSamples");
-
-  client::SystemClock clock;
-  absl::StatusOr<client::ReplayPacer> pacer = client::ReplayPacer::Create(flags->speed, recording->time_ns[0], &clock);
-  if (!pacer.ok()) return Fail(std::string(pacer.status().message()), kExitUsage);
-  const absl::Time start = absl::Now();
-  const int64_t total = recording->size();
-  absl::Status stream_status;
-  int64_t sent = 0;
-  for (int64_t b = 0; b < batcher->batch_count(); ++b) {
-    pacer->WaitFor(batcher->last_time_ns(b));
-    absl::StatusOr<int64_t> sequence = (*streamer)->Send(batcher->Batch(b));
-    if (!sequence.ok()) {
-      stream_status = sequence.status();
-      break;
-    }
-    sent += batcher->size(b);
-    terminal.Progress(sent, handler.processed_through() + 1, total, absl::ToDoubleSeconds(absl::Now() - start));
+  if (!failed.ok()) {
+    return Fail(restarts > 0 ? absl::StrCat(failed.message(), " (after ", restarts, " restarts, --max_restarts)")
+                             : std::string(failed.message()),
+                exit_code);
   }
-  if (stream_status.ok()) stream_status = (*streamer)->Finish();
-  (*streamer)->Stop();
-  const client::StreamerStats stats = (*streamer)->stats();
-  terminal.Progress(sent, stats.processed_through + 1, total, absl::ToDoubleSeconds(absl::Now() - start));
-  terminal.EndProgress();
-  if (!stream_status.ok()) {
-    return FailStatus(stream_status, absl::StrCat("streaming run '", run_id, "' (", stats.processed_through + 1, " of ",
-                                                  total, " samples acknowledged; nothing written)"));
-  }
-  if (!handler.error().ok()) return Fail(std::string(handler.error().message()));
-
-  // The run's events: all of them from the summary when closing (closing ends open episodes),
-  // else those the stream delivered.
-  std::vector<v1::AlarmEvent> events = handler.events();
-  std::optional<v1::RunSummary> summary;
-  if (flags->close) {
-    absl::StatusOr<v1::RunSummary> closed = sessions->CloseSession(session.session_id(), "replay finished");
-    if (!closed.ok()) return FailStatus(closed.status(), absl::StrCat("CloseSession ", session.session_id()));
-    const uint64_t seen = events.empty() ? 0 : events.back().id();
-    for (const v1::AlarmEvent& e : closed->alarms()) {
-      if (e.id() > seen && e.kind() != v1::AlarmEvent::KIND_ACKNOWLEDGED) {
-        terminal.Line(stdout, EventLine(e, session.record().t0_ns()));
-      }
-    }
-    events.assign(closed->alarms().begin(), closed->alarms().end());
-    summary = *std::move(closed);
-  }
-
+  const v1::Session& session = attempt.session;
+  std::optional<formats::OutputsCsvWriter>& writer = attempt.writer;
+  const std::string& outputs_path = attempt.outputs_path;
+  const std::string& episodes_path = attempt.episodes_path;
+  const std::vector<v1::AlarmEvent>& events = attempt.events;
+  const std::optional<v1::RunSummary>& summary = attempt.summary;
+  const client::StreamerStats& stats = attempt.stats;
   if (writer) {
     if (absl::Status s = writer->Commit(); !s.ok()) return Fail(std::string(s.message()));
   }
@@ -425,6 +515,10 @@ int ReplayCommand(const std::vector<std::string>& args) {
               static_cast<long long>(stats.attaches), static_cast<long long>(stats.reconnects),
               static_cast<long long>(stats.batches_written), static_cast<long long>(stats.batches_resent),
               static_cast<long long>(stats.samples_rejected));
+  if (restarts > 0) {
+    std::printf("run restarted %d time%s from the recording: its session was lost with its server instance\n",
+                restarts, restarts == 1 ? "" : "s");
+  }
   if (writer) {
     std::printf("wrote %s and %s (%zu episodes)\n", outputs_path.c_str(), episodes_path.c_str(), episodes.size());
   } else if (!episodes_path.empty()) {

@@ -68,9 +68,10 @@ struct Result {
 // hotfired as a child process on a free loopback port.
 class Hotfired {
  public:
-  explicit Hotfired(const fs::path& dir) {
-    const fs::path port_file = dir / "hotfired.port";
-    log_ = dir / "hotfired.log";
+  // On `port` (0: any free one), logging to <dir>/<name>.log.
+  explicit Hotfired(const fs::path& dir, int port = 0, const std::string& name = "hotfired") {
+    const fs::path port_file = dir / (name + ".port");
+    log_ = dir / (name + ".log");
     pid_ = ::fork();
     if (pid_ == 0) {
       const int fd = ::open(log_.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
@@ -79,8 +80,10 @@ class Hotfired {
       const std::string path = HotfiredPath();
       const std::string port_arg = "--port_file=" + port_file.string();
       const std::string tenants_arg = "--tenants=" + kTenants;
-      ::execl(path.c_str(), path.c_str(), "--listen=127.0.0.1:0", "--metrics_listen=127.0.0.1:0", port_arg.c_str(), tenants_arg.c_str(),
-              "--drain_timeout=1s", static_cast<char*>(nullptr));
+      const std::string listen_arg = "--listen=127.0.0.1:" + std::to_string(port);
+      const std::string name_arg = "--instance_name=" + name;
+      ::execl(path.c_str(), path.c_str(), listen_arg.c_str(), "--metrics_listen=127.0.0.1:0", port_arg.c_str(),
+              tenants_arg.c_str(), name_arg.c_str(), "--drain_timeout=1s", static_cast<char*>(nullptr));
       ::_exit(127);
     }
     for (int i = 0; i < 600 && port_ == 0; ++i) {  // up to 60 s (sanitizer builds start slowly)
@@ -109,6 +112,14 @@ class Hotfired {
   }
   int port() const { return port_; }
   std::string log() const { return ReadFile(log_); }
+  // Dies at once, as a crashed machine's instance would (no drain, sessions gone).
+  void Kill() {
+    if (pid_ <= 0) return;
+    ::kill(pid_, SIGKILL);
+    int status;
+    ::waitpid(pid_, &status, 0);
+    pid_ = -1;
+  }
 
  private:
   pid_t pid_ = -1;
@@ -322,6 +333,39 @@ TEST_P(ReplayResumeTest, FilesAreStillDetectsAfterTheConnectionIsCutMidRun) {
 INSTANTIATE_TEST_SUITE_P(Cuts, ReplayResumeTest,
                          ::testing::Values(std::vector<int64_t>{200'000}, std::vector<int64_t>{1'000'000, 3'000'000},
                                            std::vector<int64_t>{500'000, 2'500'000, 6'000'000}));
+
+// The instance holding the run dies mid-run and another life of it comes back on the same
+// address: the stream's reconnect finds its session lost (not NOT_FOUND), and replay starts the
+// run again from its recording on the new instance; the files are still detect's.
+TEST_F(ReplayTest, ARunWhoseSessionIsLostWithItsServerStartsAgainFromTheRecording) {
+  auto first = std::make_unique<Hotfired>(dir_, 0, "first");
+  ASSERT_GT(first->port(), 0) << first->log();
+  const int port = first->port();
+  Result r;
+  // 60 s of recording at 6x: 10 s, long enough to kill the server well inside the run.
+  std::thread replay([&] {
+    r = Run("replay --speed 6 --progress never --recording " + kRecording + " --config " + kConfig +
+            " --run_id lost_run --out_dir " + (dir_ / "out").string() + " " + Server(port));
+  });
+  // Once samples are flowing (the first batches acknowledged), kill it.
+  for (int i = 0; i < 300 && first->log().find("stream_attached") == std::string::npos; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+  std::this_thread::sleep_for(std::chrono::seconds(2));
+  first->Kill();
+  Hotfired second(dir_, port, "second");
+  replay.join();
+  ASSERT_GT(second.port(), 0) << second.log();
+  ASSERT_EQ(r.exit_code, 0) << r.err << "\nsecond server log:\n" << second.log();
+  EXPECT_THAT(r.err, HasSubstr("is lost"));
+  EXPECT_THAT(r.err, HasSubstr("starting run 'lost_run' again from its recording as a new session (restart 1"));
+  EXPECT_THAT(r.out, HasSubstr("run restarted 1 time from the recording"));
+  EXPECT_THAT(r.out, HasSubstr("samples: 60000 processed"));
+  ExpectSameFilesAsDetect(dir_ / "out");
+  // The second life created the run's session anew, under its own boot id.
+  EXPECT_THAT(second.log(), HasSubstr("\"event\":\"session_created\""));
+  EXPECT_THAT(second.log(), HasSubstr("\"instance\":\"second\""));
+}
 
 TEST_F(ReplayTest, ReplayingARunAlreadyStreamedIsRefusedWithTheSessionNamed) {
   Result first = Run(ReplayArgs("twice", server_->port(), (dir_ / "a").string(), 1000) + " --close=false");

@@ -1,5 +1,6 @@
 #include "hotfire/client/connection.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cstdint>
 #include <limits>
@@ -9,6 +10,7 @@
 #include <grpcpp/security/credentials.h>
 #include <grpcpp/support/channel_arguments.h>
 
+#include "absl/strings/cord.h"
 #include "absl/strings/str_cat.h"
 #include "hotfire/formats/text_file.h"
 
@@ -96,19 +98,45 @@ absl::StatusOr<std::shared_ptr<grpc::Channel>> MakeChannel(const ConnectionOptio
 std::unique_ptr<grpc::ClientContext> NewContext(const ConnectionOptions& options, absl::Duration timeout) {
   auto context = std::make_unique<grpc::ClientContext>();
   if (!options.token.empty()) context->AddMetadata("authorization", absl::StrCat("Bearer ", options.token));
+  if (!options.run_id.empty()) context->AddMetadata(kRunIdMetadata, options.run_id);
+  if (!options.instance.empty()) context->AddMetadata(kInstanceMetadata, options.instance);
   if (timeout != absl::InfiniteDuration()) {
     context->set_deadline(absl::ToChronoTime(absl::Now() + timeout));
   }
   return context;
 }
 
-absl::Status FromGrpc(const grpc::Status& status) {
+namespace {
+// Where the reason lives inside an absl::Status (a payload; never on the wire).
+constexpr char kReasonPayloadUrl[] = "type.hotfire.dev/hotfire.reason";
+}  // namespace
+
+absl::Status FromGrpc(const grpc::Status& status, const grpc::ClientContext* context) {
   if (status.ok()) return absl::OkStatus();
   const int code = static_cast<int>(status.error_code());
   // grpc::StatusCode and absl::StatusCode share their numbering (0..16); anything else is UNKNOWN.
   const absl::StatusCode mapped = (code >= 0 && code <= 16) ? static_cast<absl::StatusCode>(code)
                                                             : absl::StatusCode::kUnknown;
-  return absl::Status(mapped, status.error_message());
+  absl::Status result(mapped, status.error_message());
+  if (context != nullptr) {
+    const auto& trailers = context->GetServerTrailingMetadata();
+    if (const auto it = trailers.find(kReasonTrailer); it != trailers.end()) {
+      // Bounded: the server's reasons are short words.
+      const size_t size = std::min<size_t>(it->second.size(), 64);
+      result.SetPayload(kReasonPayloadUrl, absl::Cord(absl::string_view(it->second.data(), size)));
+    }
+  }
+  return result;
+}
+
+std::string StatusReason(const absl::Status& status) {
+  const auto payload = status.GetPayload(kReasonPayloadUrl);
+  if (!payload.has_value()) return {};
+  return std::string(*payload);
+}
+
+bool IsSessionLost(const absl::Status& status) {
+  return status.code() == absl::StatusCode::kUnavailable && StatusReason(status) == kSessionLostReason;
 }
 
 }  // namespace hotfire::client

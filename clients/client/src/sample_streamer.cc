@@ -4,6 +4,7 @@
 #include <set>
 #include <utility>
 
+#include "absl/strings/cord.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_join.h"
 
@@ -12,6 +13,8 @@ namespace {
 
 // Ends of a stream after which reconnecting and resuming is the right thing to do.
 bool Retryable(const absl::Status& status) {
+  // The session died with its server instance: a new attach cannot find it anywhere.
+  if (IsSessionLost(status)) return false;
   switch (status.code()) {
     case absl::StatusCode::kOk:  // ended by the server without being asked (e.g. a restart)
     case absl::StatusCode::kUnavailable:
@@ -30,7 +33,9 @@ absl::Status Annotate(const absl::Status& status, absl::string_view session_id) 
                                            ": the stream was taken over by another client (", status.message(),
                                            "); not reconnecting"));
   }
-  return absl::Status(status.code(), absl::StrCat("session ", session_id, ": ", status.message()));
+  absl::Status annotated(status.code(), absl::StrCat("session ", session_id, ": ", status.message()));
+  status.ForEachPayload([&](absl::string_view url, const absl::Cord& payload) { annotated.SetPayload(url, payload); });
+  return annotated;
 }
 
 }  // namespace
@@ -327,7 +332,7 @@ absl::Status SampleStreamer::RunStream() {
     const grpc::Status status = stream->Finish();
     absl::MutexLock lock(&mu_);
     context_ = nullptr;
-    return FromGrpc(status);
+    return FromGrpc(status, context.get());
   }
 
   handler_->OnAttached(response.attached());
@@ -337,7 +342,7 @@ absl::Status SampleStreamer::RunStream() {
   const grpc::Status status = stream->Finish();
   absl::MutexLock lock(&mu_);
   context_ = nullptr;
-  return FromGrpc(status);
+  return FromGrpc(status, context.get());
 }
 
 bool SampleStreamer::WriterCanProceed() const {

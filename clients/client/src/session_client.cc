@@ -36,7 +36,7 @@ SessionClient::SessionClient(std::shared_ptr<grpc::Channel> channel, ConnectionO
 absl::StatusOr<v1::CreateSessionResponse> SessionClient::CreateSession(const v1::CreateSessionRequest& request) const {
   auto context = NewContext(options_, options_.call_timeout);
   v1::CreateSessionResponse response;
-  if (absl::Status s = FromGrpc(stub_->CreateSession(context.get(), request, &response)); !s.ok()) return s;
+  if (absl::Status s = FromGrpc(stub_->CreateSession(context.get(), request, &response), context.get()); !s.ok()) return s;
   return response;
 }
 
@@ -45,14 +45,14 @@ absl::StatusOr<v1::Session> SessionClient::GetSession(std::string_view session_i
   v1::GetSessionRequest request;
   request.set_session_id(std::string(session_id));
   v1::Session response;
-  if (absl::Status s = FromGrpc(stub_->GetSession(context.get(), request, &response)); !s.ok()) return s;
+  if (absl::Status s = FromGrpc(stub_->GetSession(context.get(), request, &response), context.get()); !s.ok()) return s;
   return response;
 }
 
 absl::StatusOr<v1::ListSessionsResponse> SessionClient::ListSessions(const v1::ListSessionsRequest& request) const {
   auto context = NewContext(options_, options_.call_timeout);
   v1::ListSessionsResponse response;
-  if (absl::Status s = FromGrpc(stub_->ListSessions(context.get(), request, &response)); !s.ok()) return s;
+  if (absl::Status s = FromGrpc(stub_->ListSessions(context.get(), request, &response), context.get()); !s.ok()) return s;
   return response;
 }
 
@@ -81,7 +81,7 @@ absl::StatusOr<v1::RunSummary> SessionClient::CloseSession(std::string_view sess
   request.set_session_id(std::string(session_id));
   request.set_reason(std::string(reason));
   v1::CloseSessionResponse response;
-  if (absl::Status s = FromGrpc(stub_->CloseSession(context.get(), request, &response)); !s.ok()) return s;
+  if (absl::Status s = FromGrpc(stub_->CloseSession(context.get(), request, &response), context.get()); !s.ok()) return s;
   return std::move(*response.mutable_summary());
 }
 
@@ -90,7 +90,7 @@ absl::StatusOr<v1::RunExport> SessionClient::ExportSession(std::string_view sess
   v1::ExportSessionRequest request;
   request.set_session_id(std::string(session_id));
   v1::RunExport response;
-  if (absl::Status s = FromGrpc(stub_->ExportSession(context.get(), request, &response)); !s.ok()) return s;
+  if (absl::Status s = FromGrpc(stub_->ExportSession(context.get(), request, &response), context.get()); !s.ok()) return s;
   return response;
 }
 
@@ -101,14 +101,14 @@ absl::StatusOr<v1::AlarmEvent> SessionClient::AcknowledgeAlarm(std::string_view 
   request.set_session_id(std::string(session_id));
   *request.mutable_acknowledge() = ack;
   v1::AlarmEvent response;
-  if (absl::Status s = FromGrpc(stub_->AcknowledgeAlarm(context.get(), request, &response)); !s.ok()) return s;
+  if (absl::Status s = FromGrpc(stub_->AcknowledgeAlarm(context.get(), request, &response), context.get()); !s.ok()) return s;
   return response;
 }
 
 absl::StatusOr<v1::ServerInfo> SessionClient::GetServerInfo() const {
   auto context = NewContext(options_, options_.call_timeout);
   v1::ServerInfo response;
-  if (absl::Status s = FromGrpc(stub_->GetServerInfo(context.get(), v1::GetServerInfoRequest(), &response)); !s.ok()) {
+  if (absl::Status s = FromGrpc(stub_->GetServerInfo(context.get(), v1::GetServerInfoRequest(), &response), context.get()); !s.ok()) {
     return s;
   }
   return response;
@@ -136,7 +136,7 @@ absl::Status SessionClient::Watch(const v1::WatchRequest& request,
   const grpc::Status status = reader->Finish();
   if (canceller != nullptr) canceller->Bind(nullptr);
   if (stopped_by_caller) return absl::OkStatus();
-  return FromGrpc(status);
+  return FromGrpc(status, context.get());
 }
 
 }  // namespace hotfire::client

@@ -25,6 +25,11 @@ import grpc
 from ._stubs import session_service_pb2 as pb
 from ._stubs import session_service_pb2_grpc as pb_grpc
 from .errors import HotfireError, invalid_argument
+
+# Routing metadata (docs/scaling.md): the run a call concerns, which a proxy spreading runs over
+# several hotfired instances hashes, and the instance holding its session once known.
+RUN_ID_METADATA = "x-hotfire-run-id"
+INSTANCE_METADATA = "x-hotfire-instance"
 from .events import AlarmEvent, episodes_from_events
 from .files import load_config
 from .streamer import Streamer
@@ -137,17 +142,20 @@ class Client:
         self.close()
         return False
 
-    def _unary(self, method, request, what):
+    def _unary(self, method, request, what, routing=()):
         try:
-            return getattr(self._stub, method)(request, timeout=self.call_timeout_s, metadata=self._metadata)
+            return getattr(self._stub, method)(request, timeout=self.call_timeout_s,
+                                               metadata=self._metadata + tuple(routing))
         except grpc.RpcError as e:
             raise HotfireError.from_rpc_error(e, what) from None
 
     # -- sessions -------------------------------------------------------------------------------
 
-    def server_info(self):
-        """hotfire.v1.ServerInfo: version, the caller's tenant and role, the limits."""
-        return self._unary("GetServerInfo", pb.GetServerInfoRequest(), "GetServerInfo")
+    def server_info(self, *, routing=()):
+        """hotfire.v1.ServerInfo: version, instance, the caller's tenant and role, the limits.
+        Behind a proxy, `routing` (e.g. (("x-hotfire-run-id", run_id),)) says which instance
+        answers: the one the run would be routed to."""
+        return self._unary("GetServerInfo", pb.GetServerInfoRequest(), "GetServerInfo", routing)
 
     def create_session(self, run_id, config, *, bench="", description="", operator="", t0_ns=None,
                        t0_utc=None, close_on_exit=True):
@@ -168,7 +176,9 @@ class Client:
             record.t0_ns = int(t0_ns)
         if t0_utc is not None:
             record.t0_utc.FromDatetime(t0_utc.astimezone(datetime.timezone.utc).replace(tzinfo=None))
-        response = self._unary("CreateSession", request, "CreateSession run_id %s" % run_id)
+        # Behind a proxy routing by run (docs/scaling.md), the run id is the proxy's key.
+        response = self._unary("CreateSession", request, "CreateSession run_id %s" % run_id,
+                               routing=((RUN_ID_METADATA, run_id),))
         session = Session(self, response.session, close_on_exit=close_on_exit)
         session.created = response.created
         return session
@@ -177,8 +187,9 @@ class Client:
         """The Session of an id (its own tenant's only); by default not closed on exit."""
         return Session(self, self._get(session_id), close_on_exit=close_on_exit)
 
-    def _get(self, session_id):
-        return self._unary("GetSession", pb.GetSessionRequest(session_id=session_id), "GetSession %s" % session_id)
+    def _get(self, session_id, routing=()):
+        return self._unary("GetSession", pb.GetSessionRequest(session_id=session_id), "GetSession %s" % session_id,
+                           routing)
 
     def list_sessions(self, include_closed=False, page_size=0):
         """Every session of the caller's tenant (all pages), newest first, as hotfire.v1.Session."""
@@ -191,30 +202,31 @@ class Client:
             if not token:
                 return sessions
 
-    def close_session(self, session_id, reason=""):
+    def close_session(self, session_id, reason="", *, routing=()):
         """Ends the run (open episodes end) and returns its RunSummary; again: the same summary."""
         response = self._unary("CloseSession", pb.CloseSessionRequest(session_id=session_id, reason=reason),
-                               "CloseSession %s" % session_id)
+                               "CloseSession %s" % session_id, routing)
         return RunSummary.from_proto(response.summary)
 
-    def export_session(self, session_id):
+    def export_session(self, session_id, *, routing=()):
         """hotfire.v1.RunExport: the post-test bundle (effective configuration, controls, alarms)."""
         return self._unary("ExportSession", pb.ExportSessionRequest(session_id=session_id),
-                           "ExportSession %s" % session_id)
+                           "ExportSession %s" % session_id, routing)
 
-    def acknowledge(self, session_id, event_id, by, note=""):
+    def acknowledge(self, session_id, event_id, by, note="", *, routing=()):
         """Acknowledges an alarm out of band (an operator's token); returns the ACKNOWLEDGED event."""
         if not by:
             raise invalid_argument("by: must not be empty (who acknowledges the alarm)")
         request = pb.AcknowledgeAlarmRequest(session_id=session_id,
                                              acknowledge=pb.Acknowledge(event_id=event_id, by=by, note=note))
         return AlarmEvent.from_proto(self._unary("AcknowledgeAlarm", request,
-                                                 "AcknowledgeAlarm %s event %d" % (session_id, event_id)))
+                                                 "AcknowledgeAlarm %s event %d" % (session_id, event_id),
+                                                 routing))
 
-    def watch(self, session_id, max_points_per_second=2.0, history_s=0.0, include_inputs=False):
+    def watch(self, session_id, max_points_per_second=2.0, history_s=0.0, include_inputs=False, *, routing=()):
         """A Watch of a live session (any role): iterate it for (kind, value) pairs."""
         return Watch(self, pb.WatchRequest(session_id=session_id, max_points_per_second=max_points_per_second,
-                                           history_s=history_s, include_inputs=include_inputs))
+                                           history_s=history_s, include_inputs=include_inputs), routing)
 
 
 class Watch:
@@ -224,8 +236,8 @@ class Watch:
     watch (the session closed, the watcher dropped) or on cancel(); a failed watch raises
     HotfireError. A context manager that cancels on exit."""
 
-    def __init__(self, client, request):
-        self._call = client._stub.WatchSession(request, metadata=client._metadata)
+    def __init__(self, client, request, routing=()):
+        self._call = client._stub.WatchSession(request, metadata=client._metadata + tuple(routing))
         self._session_id = request.session_id
 
     def __iter__(self):
@@ -283,8 +295,21 @@ class Session:
     def detectors(self):
         return [DetectorInfo(d.name, d.kind, d.s1_flag, d.s2_flag, d.residual_unit) for d in self.info.detectors]
 
+    @property
+    def instance(self):
+        """The server instance holding the session (hotfired --instance_name)."""
+        return self.info.instance
+
+    def routing(self):
+        """The routing metadata of this session's calls: its run id (a proxy's hash key) and,
+        once known, its instance (docs/scaling.md)."""
+        routing = [(RUN_ID_METADATA, self.info.run_id)] if self.info.run_id else []
+        if self.info.instance:
+            routing.append((INSTANCE_METADATA, self.info.instance))
+        return tuple(routing)
+
     def refresh(self):
-        self.info = self.client._get(self.id)
+        self.info = self.client._get(self.id, self.routing())
         return self
 
     def keep_open(self):
@@ -302,22 +327,23 @@ class Session:
         return False
 
     def close(self, reason=""):
-        self.summary = self.client.close_session(self.id, reason)
+        self.summary = self.client.close_session(self.id, reason, routing=self.routing())
         self.info = self.summary.session
         return self.summary
 
     def export(self):
-        return self.client.export_session(self.id)
+        return self.client.export_session(self.id, routing=self.routing())
 
     def acknowledge(self, event_id, by, note=""):
-        return self.client.acknowledge(self.id, event_id, by, note)
+        return self.client.acknowledge(self.id, event_id, by, note, routing=self.routing())
 
     def watch(self, max_points_per_second=2.0, history_s=0.0, include_inputs=False):
-        return self.client.watch(self.id, max_points_per_second, history_s, include_inputs)
+        return self.client.watch(self.id, max_points_per_second, history_s, include_inputs, routing=self.routing())
 
     def streamer(self, **options):
         """A started Streamer on this session (Streamer's keyword options). A context manager:
         finish() on a normal exit, stop() on an exception."""
+        options.setdefault("routing", self.routing())
         return Streamer(self.client, self.id, **options).start()
 
     def stream(self, t_ns, columns, batch_samples=500, **options):

@@ -9,13 +9,40 @@ INVALID_ARGUMENT too, so that callers catch one type.
 import grpc
 
 
-class HotfireError(Exception):
-    """A gRPC status: `code` (grpc.StatusCode) and `message` (the server's details)."""
+# The reason the server attaches to a few statuses (the `hotfire-reason` trailing metadata).
+# SESSION_LOST, with UNAVAILABLE: the session named died with the server instance that held it (it
+# stopped, restarted, or the call reached another instance behind a proxy, docs/scaling.md). No
+# retry can find it; only a new session for the run can go on.
+REASON_TRAILER = "hotfire-reason"
+SESSION_LOST = "session-lost"
 
-    def __init__(self, code, message):
+
+def reason_of(error):
+    """The hotfire-reason trailer of a grpc.RpcError; "" when there is none."""
+    try:
+        trailers = error.trailing_metadata() or ()
+    except Exception:  # not a call's error (e.g. a channel that never connected)
+        return ""
+    for key, value in trailers:
+        if key == REASON_TRAILER:
+            return (value.decode("utf-8", "replace") if isinstance(value, bytes) else value)[:64]
+    return ""
+
+
+class HotfireError(Exception):
+    """A gRPC status: `code` (grpc.StatusCode), `message` (the server's details) and `reason`
+    (the server's hotfire-reason, "" when none)."""
+
+    def __init__(self, code, message, reason=""):
         super().__init__("%s: %s" % (code.name, message))
         self.code = code
         self.message = message
+        self.reason = reason
+
+    @property
+    def session_lost(self):
+        """True when the session is gone with its server instance (start the run again)."""
+        return self.code == grpc.StatusCode.UNAVAILABLE and self.reason == SESSION_LOST
 
     @classmethod
     def from_rpc_error(cls, error, context=""):
@@ -25,7 +52,7 @@ class HotfireError(Exception):
         message = details or ""
         if context:
             message = "%s: %s" % (context, message)
-        return cls(code or grpc.StatusCode.UNKNOWN, message)
+        return cls(code or grpc.StatusCode.UNKNOWN, message, reason_of(error))
 
 
 def invalid_argument(message):

@@ -31,7 +31,7 @@ import grpc
 import numpy as np
 
 from ._stubs import session_service_pb2 as pb
-from .errors import HotfireError, failed_precondition, invalid_argument
+from .errors import SESSION_LOST, HotfireError, failed_precondition, invalid_argument, reason_of
 from .events import AlarmEvent
 from .outputs import OutputsCollector
 from .resume import Batch, DeliveryCursor, UnackedBatches
@@ -127,7 +127,7 @@ class Streamer:
                  max_batch_samples=0, received_outputs_through=-1, received_event_id=0,
                  client_name="hotfire-python/0.1", give_up_after_s=300.0, finish_timeout_s=30.0,
                  backoff_initial_s=0.1, backoff_max_s=5.0, on_attached=None, on_outputs=None,
-                 on_changes=None, on_event=None, on_disconnected=None, collect=True):
+                 on_changes=None, on_event=None, on_disconnected=None, collect=True, routing=()):
         if mode not in MODES:
             raise invalid_argument("mode: %r is not one of %s" % (mode, ", ".join(MODES)))
         if max_unacked_samples is not None and max_unacked_samples < 1:
@@ -140,6 +140,7 @@ class Streamer:
                 raise invalid_argument("%s: must be > 0, got %r" % (name, value))
         self._client = client
         self._session_id = session_id
+        self._routing = tuple(routing)  # x-hotfire-run-id / x-hotfire-instance (Session.routing)
         self._mode = mode
         self._max_unacked = max_unacked_samples
         self._max_batch = max_batch_samples
@@ -351,7 +352,7 @@ class Streamer:
             while True:
                 self._cond.release()
                 try:
-                    code, details = self._run_stream()
+                    code, details, reason = self._run_stream()
                 finally:
                     self._cond.acquire()
                 if self._fatal is not None:
@@ -372,8 +373,9 @@ class Streamer:
                                                  "closed while streaming (%s), %d samples not processed"
                                                  % (self._session_closed, self._unacked.samples))
                     break
-                if code not in _RETRYABLE:
-                    self._terminal = self._error(code, details)
+                if code not in _RETRYABLE or (code == grpc.StatusCode.UNAVAILABLE and reason == SESSION_LOST):
+                    # A lost session is nowhere to reconnect to: stop with it (error.session_lost).
+                    self._terminal = HotfireError(code, "session %s: %s" % (self._session_id, details), reason)
                     break
                 delay = self._backoff.next_delay()
                 if delay is None:
@@ -394,10 +396,10 @@ class Streamer:
             self._cond.notify_all()
 
     def _run_stream(self):
-        """One stream from attach to its end: (grpc.StatusCode, details)."""
+        """One stream from attach to its end: (grpc.StatusCode, details, hotfire-reason)."""
         with self._cond:
             if self._stop_requested:
-                return grpc.StatusCode.CANCELLED, "stopped"
+                return grpc.StatusCode.CANCELLED, "stopped", ""
             self._stream_id += 1
             stream_id = self._stream_id
             self._broken = False
@@ -407,7 +409,7 @@ class Streamer:
                                client=self._client_name)
             self._attach_done = False
         call = self._client._stub.StreamSamples(self._requests(stream_id, pb.StreamRequest(attach=attach)),
-                                                metadata=self._client._metadata)
+                                                metadata=self._client._metadata + self._routing)
         with self._cond:
             self._call = call
             if self._stop_requested:
@@ -420,11 +422,11 @@ class Streamer:
                     self._fatal = self._error(grpc.StatusCode.INTERNAL, "the server answered the attach with %s "
                                               "instead of Attached" % first.WhichOneof("message"))
                     call.cancel()
-                    return grpc.StatusCode.INTERNAL, "no Attached"
+                    return grpc.StatusCode.INTERNAL, "no Attached", ""
                 self._apply_attached(first.attached)
                 if self._fatal is not None:
                     call.cancel()
-                    return grpc.StatusCode.INTERNAL, "attach refused by the client"
+                    return grpc.StatusCode.INTERNAL, "attach refused by the client", ""
                 self._cond.notify_all()
             if self._on_attached is not None:
                 self._on_attached(first.attached)
@@ -436,17 +438,17 @@ class Streamer:
                         timer = threading.Timer(self._finish_timeout_s, call.cancel)
                         timer.daemon = True
                         timer.start()
-            return grpc.StatusCode.OK, ""
+            return grpc.StatusCode.OK, "", ""
         except grpc.RpcError as error:
-            return error.code(), error.details() or ""
+            return error.code(), error.details() or "", reason_of(error)
         except Exception as error:  # a callback raised: end the stream and report it
             with self._cond:
                 if self._fatal is None:
                     self._fatal = self._error(grpc.StatusCode.INTERNAL, "a callback raised %r" % (error,))
             call.cancel()
-            return grpc.StatusCode.CANCELLED, "a callback raised"
+            return grpc.StatusCode.CANCELLED, "a callback raised", ""
         except StopIteration:
-            return grpc.StatusCode.OK, "ended before Attached"
+            return grpc.StatusCode.OK, "ended before Attached", ""
         finally:
             if timer is not None:
                 timer.cancel()
