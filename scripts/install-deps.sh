@@ -13,6 +13,7 @@ packages=(
   python3-grpcio python3-protobuf python3-pandas openssl
   yamllint python3-yaml
   libcivetweb-dev chromium
+  podman-compose golang-github-containernetworking-plugin-dnsname  # deploy/compose/check.sh
 )
 # npm for the dashboard's front-end packages: Debian's unless a node with npm is already there.
 command -v npm >/dev/null 2>&1 || packages+=(nodejs npm)
