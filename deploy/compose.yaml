@@ -11,6 +11,7 @@
 #
 # Variables (an .env file beside this one, or the environment):
 #   HOTFIRE_TENANTS_FILE  the tenants file (default: the example, whose tokens are published)
+#   HOTFIRE_IMAGE         the Hotfire image (default: localhost/hotfire:0.1.0, deploy/Dockerfile)
 name: hotfire
 
 x-logging: &logging
@@ -22,7 +23,7 @@ x-logging: &logging
 
 services:
   hotfired:
-    image: localhost/hotfire:0.1.0
+    image: ${HOTFIRE_IMAGE:-localhost/hotfire:0.1.0}
     # The image's ENTRYPOINT is hotfired; these are its flags (docs/operations.md).
     command:
       - --listen=0.0.0.0:50051
@@ -70,7 +71,7 @@ services:
     logging: *logging
 
   dashboard:
-    image: localhost/hotfire:0.1.0
+    image: ${HOTFIRE_IMAGE:-localhost/hotfire:0.1.0}
     entrypoint: ["/usr/local/bin/hotfire-dashboard"]
     command:
       - --listen=0.0.0.0:8080

@@ -16,6 +16,8 @@
 #
 # Usage: deploy/compose/check.sh [--rebuild] [--skip-compose]
 #   HOTFIRE_BUILD_DIR  build folder with server/hotfired (default: <repo>/build)
+#   HOTFIRE_IMAGE      the Hotfire image for step 3 (default: compose.yaml's, localhost/hotfire:0.1.0);
+#                      passed on to podman-compose, which substitutes it in compose.yaml
 # Exit 0: every step run passed (a skipped step says so and why); 1: a check failed.
 set -euo pipefail
 
@@ -64,8 +66,9 @@ elapsed() { echo "$((SECONDS - $1)) s"; }
 # Values read from compose.yaml itself, so the check follows the file.
 compose_value() {
   "$py" - "$repo/deploy/compose.yaml" "$1" <<'EOF'
-import sys, yaml
-doc = yaml.safe_load(open(sys.argv[1]))
+import re, sys, yaml
+# ${NAME:-default} as compose resolves it with NAME unset.
+doc = yaml.safe_load(re.sub(r"\$\{[A-Za-z_][A-Za-z0-9_]*:-([^}]*)\}", r"\1", open(sys.argv[1]).read()))
 what = sys.argv[2]
 if what == "prometheus-image":
     print(doc["services"]["prometheus"]["image"])
@@ -99,7 +102,7 @@ wait_for() {  # seconds description command...
 }
 
 prom_image="$(compose_value prometheus-image)"
-hotfire_image="$(compose_value hotfire-image)"
+hotfire_image="${HOTFIRE_IMAGE:-$(compose_value hotfire-image)}"
 
 step "1. the Prometheus image $prom_image (deploy/prometheus/Containerfile)"
 if ((rebuild)) || ! podman --storage-driver vfs image exists "$prom_image"; then
@@ -198,6 +201,16 @@ compose_started=1
 echo "ok: podman-compose up ($(elapsed "$start"))"
 wait_for 60 "hotfired's health check (hotfire-health-probe, liveness) passes" \
   "$work/podman" healthcheck run "${project}_hotfired_1"
+# A bench on the host, through the published port: hotfired sees the engine's forwarding, not
+# loopback, and takes the token only because of --allow_plaintext_tokens_from_any_peer.
+awk '$1 == "mascotte" && $2 == "writer" {print $3}' "$repo/deploy/tenants.example.tokens.txt" >"$work/token"
+start=$SECONDS
+"$build/clients/cli/hotfire" replay --server 127.0.0.1:50051 --token_file "$work/token" --quiet --speed 0 \
+  --recording "$repo/tests/data/reference_run/recording.csv" --config "$repo/configs/reference_run.json" \
+  --out_dir "$work/replay" >"$work/replay.log" 2>&1 || { cat "$work/replay.log"; fail "hotfire replay through 127.0.0.1:50051"; }
+peer="$("$work/podman" logs "${project}_hotfired_1" 2>&1 | grep -o '"event":"stream_attached".*' | grep -o '"peer":"[^"]*"' | head -1)"
+echo "ok: the reference run replayed through the published port ($(elapsed "$start")); hotfired saw $peer"
+[[ $peer != *127.0.0.1* ]] || echo "   (a loopback peer: this engine forwards from 127.0.0.1)"
 wait_for 60 "the dashboard's page on 127.0.0.1:8080" curl -fs --max-time 2 -o /dev/null http://127.0.0.1:8080/
 wait_for 60 "Prometheus (127.0.0.1:9090) scrapes hotfired:9464 by its service name" prom_check \
   "http://127.0.0.1:9090/api/v1/targets" \
