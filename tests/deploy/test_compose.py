@@ -74,10 +74,13 @@ def wait_for_file(proc, path, what):
 
 
 def stop(proc):
+    """SIGTERM, then the exit code (0 after a clean stop; a sanitizer's report makes it non-zero)."""
     if proc.poll() is None:
         proc.send_signal(signal.SIGTERM)
         proc.wait(timeout=60)
+    log = proc.stdout.read()
     proc.stdout.close()
+    return proc.returncode, log
 
 
 class ComposeFileTest(unittest.TestCase):
@@ -351,7 +354,9 @@ class RealBinariesTest(unittest.TestCase):
 
     @classmethod
     def tearDownClass(cls):
-        stop(cls.hotfired)
+        code, log = stop(cls.hotfired)
+        if code != 0:
+            raise AssertionError("hotfired exited with %d after SIGTERM: %s" % (code, log[-4000:]))
 
     def test_hotfireds_command_serves_grpc_and_metrics(self):
         self.assertGreater(self.grpc_port, 0)
@@ -403,7 +408,8 @@ class RealBinariesTest(unittest.TestCase):
                 with open(os.path.join(web_root, "index.html")) as f:
                     self.assertEqual(answer.read().decode(), f.read())
         finally:
-            stop(proc)
+            code, log = stop(proc)
+        self.assertEqual(code, 0, log[-4000:])
 
 
 if __name__ == "__main__":
