@@ -114,7 +114,7 @@ foreach(test_file ${HOTFIRE_DEPLOY_TESTS})
            COMMAND /usr/bin/python3 -m unittest -v ${name}
            WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/deploy)
   set_tests_properties(deploy.${name} PROPERTIES TIMEOUT 300
-    ENVIRONMENT "HOTFIRE_SOURCE_DIR=${PROJECT_SOURCE_DIR};HOTFIRE_HOTFIRED_PATH=$<TARGET_FILE:hotfired>;PYTHONDONTWRITEBYTECODE=1")
+    ENVIRONMENT "HOTFIRE_SOURCE_DIR=${PROJECT_SOURCE_DIR};HOTFIRE_HOTFIRED_PATH=$<TARGET_FILE:hotfired>;HOTFIRE_DASHBOARD_PATH=$<TARGET_FILE:hotfire-dashboard>;HOTFIRE_HEALTH_PROBE_PATH=$<TARGET_FILE:hotfire-health-probe>;PYTHONDONTWRITEBYTECODE=1")
 endforeach()
 
 # Scaling past one machine (tests/scaling/test_nginx_scaling.py): three real hotfired behind
