@@ -1,7 +1,10 @@
 # hotfired's flags, read with --flagfile (one --name=value per line; docs/operations.md lists
 # every flag). Inside the cluster hotfired speaks plaintext gRPC behind the TLS-terminating nginx
 # of deploy/nginx/ (issue 6), so tokens are accepted from non-loopback peers; the NetworkPolicy
-# in hotfired-networkpolicy.yaml lets only nginx and Prometheus reach the pods.
+# in hotfired-networkpolicy.yaml lets only nginx and Prometheus reach the pods. Behind nginx's
+# routing by run (docs/scaling.md) the bench's calls must carry x-hotfire-run-id
+# (--require_routing_key); each pod's instance name is its host name, the StatefulSet's stable
+# pod name (hotfired-0, ...), which deploy/nginx/upstreams.conf maps to its address.
 apiVersion: v1
 kind: ConfigMap
 metadata:
@@ -15,6 +18,7 @@ data:
     --metrics_listen=0.0.0.0:9464
     --tenants=/etc/hotfire/tenants/tenants.json
     --allow_plaintext_tokens_from_any_peer
+    --require_routing_key
     --max_sessions=300
     --replay_buffer_samples=10000
     --idle_timeout=30m
