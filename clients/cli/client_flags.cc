@@ -24,6 +24,9 @@ ABSL_FLAG(double, keepalive_s, 10,
           "interval, or the server closes the connection");
 ABSL_FLAG(double, call_timeout_s, 10, "deadline of each unary call, s");
 ABSL_FLAG(std::string, session, "", "session id (from `hotfire sessions list` or replay's output)");
+ABSL_FLAG(std::string, instance, "",
+          "behind nginx routing runs over several hotfired (docs/scaling.md): the instance to reach (a session's "
+          "`instance`, e.g. hotfired-1), sent as x-hotfire-instance; sessions and watch only (replay routes by itself)");
 
 namespace hotfire::cli {
 
@@ -56,6 +59,16 @@ absl::StatusOr<client::ConnectionOptions> ConnectionOptionsFromFlags() {
     return absl::InvalidArgumentError(absl::StrCat("--call_timeout_s: must be > 0, got ", timeout));
   }
   options.call_timeout = absl::Seconds(timeout);
+  options.instance = absl::GetFlag(FLAGS_instance);
+  if (options.instance.size() > 63) {
+    return absl::InvalidArgumentError(absl::StrCat("--instance: at most 63 characters, got ", options.instance.size()));
+  }
+  for (char c : options.instance) {
+    if (!absl::ascii_isalnum(static_cast<unsigned char>(c)) && c != '-' && c != '_' && c != '.') {
+      return absl::InvalidArgumentError(absl::StrCat("--instance: '", options.instance,
+                                                     "' has a character outside [A-Za-z0-9_.-]"));
+    }
+  }
   return options;
 }
 

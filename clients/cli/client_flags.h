@@ -25,6 +25,7 @@ ABSL_DECLARE_FLAG(std::string, tls_server_name);
 ABSL_DECLARE_FLAG(double, keepalive_s);
 ABSL_DECLARE_FLAG(double, call_timeout_s);
 ABSL_DECLARE_FLAG(std::string, session);
+ABSL_DECLARE_FLAG(std::string, instance);
 
 namespace hotfire::cli {
 

@@ -60,10 +60,10 @@ std::string EventLine(const v1::AlarmEvent& e, int64_t t0_ns) {
 }
 
 void PrintSessionTable(std::FILE* out, const std::vector<v1::Session>& sessions) {
-  std::fprintf(out, "%-24s %-24s %-9s %10s %7s %5s %8s  %s\n", "SESSION", "RUN", "STATE", "SAMPLES", "ALARMS", "OPEN",
+  std::fprintf(out, "%-27s %-24s %-9s %10s %7s %5s %8s  %s\n", "SESSION", "RUN", "STATE", "SAMPLES", "ALARMS", "OPEN",
                "ATTACHED", "CREATED");
   for (const v1::Session& s : sessions) {
-    std::fprintf(out, "%-24s %-24s %-9s %10lld %7lld %5d %8s  %s\n", s.session_id().c_str(), s.run_id().c_str(),
+    std::fprintf(out, "%-27s %-24s %-9s %10lld %7lld %5d %8s  %s\n", s.session_id().c_str(), s.run_id().c_str(),
                  SessionStateName(s.state()).c_str(), static_cast<long long>(s.counts().samples_processed()),
                  static_cast<long long>(s.counts().alarms_raised()), s.open_alarms(), s.attached() ? "yes" : "no",
                  TimestampText(s.create_time()).c_str());
@@ -76,6 +76,7 @@ void PrintSessionBlock(std::FILE* out, const v1::Session& s) {
   std::fprintf(out, "session     %s\n", s.session_id().c_str());
   std::fprintf(out, "run         %s\n", s.run_id().c_str());
   std::fprintf(out, "tenant      %s\n", s.tenant().c_str());
+  if (!s.instance().empty()) std::fprintf(out, "instance    %s\n", s.instance().c_str());
   std::fprintf(out, "state       %s%s\n", SessionStateName(s.state()).c_str(),
                s.attached() ? " (a stream is attached)" : "");
   std::fprintf(out, "created     %s\n", TimestampText(s.create_time()).c_str());

@@ -397,6 +397,11 @@ TEST_F(ReplayTest, SessionsListGetAndCloseShowTheRun) {
   ASSERT_EQ(get.exit_code, 0) << get.err;
   EXPECT_THAT(get.out, HasSubstr("60000 processed"));
   EXPECT_THAT(get.out, HasSubstr("state       open"));
+  EXPECT_THAT(get.out, HasSubstr("instance    hotfired\n")) << "the suite's server is --instance_name=hotfired";
+  // --instance is sent as x-hotfire-instance, which only a proxy reads: directly, it changes
+  // nothing.
+  EXPECT_EQ(Run("sessions get --instance hotfired-9 --session " + session_id + " " + Server(server_->port())).exit_code,
+            0);
   const Result json = Run("sessions get --format json " + session_id + " " + Server(server_->port()));
   ASSERT_EQ(json.exit_code, 0) << json.err;
   EXPECT_THAT(json.out, HasSubstr("\"run_id\": \"listed\""));
@@ -441,6 +446,12 @@ TEST_F(ReplayTest, BadFlagsAreUsageErrorsNamingTheFlag) {
   r = Run(ReplayArgs("bad", server_->port(), (dir_ / "out").string(), 20'000));
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_THAT(r.err, HasSubstr("exceeds the server's limit of 10000"));
+  r = Run(ReplayArgs("bad", server_->port(), (dir_ / "out").string(), 50) + " --max_restarts 101");
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_THAT(r.err, HasSubstr("--max_restarts: must be in [0, 100], got 101"));
+  r = Run("sessions list --instance 'hotfired 1' " + Server(server_->port()));
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_THAT(r.err, HasSubstr("--instance: 'hotfired 1' has a character outside [A-Za-z0-9_.-]"));
 }
 
 TEST_F(ReplayTest, ChangesModeWritesDetectsEpisodesWithoutOutputs) {
