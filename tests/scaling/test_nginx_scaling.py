@@ -323,8 +323,10 @@ class NginxScalingTest(unittest.TestCase):
         self.assertTrue(control_code != 0 or "0 reconnects" not in control.stdout(), control.stdout())
         self.assertNotIn("too large", self.nginx.log())
         sys.stderr.write("scaling: %d runs + 6 new + control in %.0f s; killed %s at %.0f s (%d runs moved: %s); "
-                         "control exit %d: %s\n" % (RUNS, elapsed, victim, killed_at, len(moved), " ".join(moved),
-                                                    control_code, control.stderr()[-600:]))
+                         "control through nginx's defaults: exit %d, %s, %d body-limit resets\n"
+                         % (RUNS, elapsed, victim, killed_at, len(moved), " ".join(moved), control_code,
+                            " ".join(re.findall(r"^stream: .*$", control.stdout(), re.M)),
+                            self.control.log().count("too large")))
 
 
 if __name__ == "__main__":
