@@ -10,6 +10,7 @@ function(hotfire_add_tests dir)
     hotfire_configure_target(${target})
     target_link_libraries(${target} PRIVATE ${ARGN} GTest::gtest GTest::gmock GTest::gtest_main)
     target_compile_definitions(${target} PRIVATE HOTFIRE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+    target_include_directories(${target} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})  # support/
     if(dir STREQUAL "cli")  # end-to-end tests run the real `hotfire` program
       target_compile_definitions(${target} PRIVATE HOTFIRE_CLI_PATH="$<TARGET_FILE:hotfire>")
       add_dependencies(${target} hotfire)

@@ -3,12 +3,6 @@
 // The replay's outputs.csv and episodes.csv must be `hotfire detect`'s byte for byte, at any
 // batch size, and still after the connection is cut mid-run (a TCP proxy in this process that
 // closes its connections after given byte counts).
-#include <arpa/inet.h>
-#include <fcntl.h>
-#include <netinet/in.h>
-#include <poll.h>
-#include <signal.h>
-#include <sys/socket.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -27,6 +21,9 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include "support/loopback_hotfired.h"
+#include "support/loopback_proxy.h"
+
 namespace {
 
 namespace fs = std::filesystem;
@@ -36,7 +33,6 @@ const std::string kCli = HOTFIRE_CLI_PATH;
 const std::string kSource = HOTFIRE_SOURCE_DIR;
 const std::string kRecording = kSource + "/tests/data/reference_run/recording.csv";
 const std::string kConfig = kSource + "/configs/reference_run.json";
-const std::string kTenants = kSource + "/deploy/tenants.example.json";
 const std::string kTokens = kSource + "/deploy/tenants.example.tokens.txt";
 
 // The hotfired of this build (CMake passes its path and builds it first).
@@ -65,163 +61,42 @@ struct Result {
   std::string err;
 };
 
-// hotfired as a child process on a free loopback port.
-class Hotfired {
- public:
-  // On `port` (0: any free one), logging to <dir>/<name>.log.
-  explicit Hotfired(const fs::path& dir, int port = 0, const std::string& name = "hotfired") {
-    const fs::path port_file = dir / (name + ".port");
-    log_ = dir / (name + ".log");
-    pid_ = ::fork();
-    if (pid_ == 0) {
-      const int fd = ::open(log_.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-      ::dup2(fd, 1);
-      ::dup2(fd, 2);
-      const std::string path = HotfiredPath();
-      const std::string port_arg = "--port_file=" + port_file.string();
-      const std::string tenants_arg = "--tenants=" + kTenants;
-      const std::string listen_arg = "--listen=127.0.0.1:" + std::to_string(port);
-      const std::string name_arg = "--instance_name=" + name;
-      ::execl(path.c_str(), path.c_str(), listen_arg.c_str(), "--metrics_listen=127.0.0.1:0", port_arg.c_str(),
-              tenants_arg.c_str(), name_arg.c_str(), "--drain_timeout=1s", static_cast<char*>(nullptr));
-      ::_exit(127);
-    }
-    for (int i = 0; i < 600 && port_ == 0; ++i) {  // up to 60 s (sanitizer builds start slowly)
-      std::this_thread::sleep_for(std::chrono::milliseconds(100));
-      std::ifstream in(port_file);
-      int port = 0;
-      if (in >> port && port > 0) port_ = port;
-      int status;
-      if (::waitpid(pid_, &status, WNOHANG) == pid_) {
-        pid_ = -1;
-        break;
-      }
-    }
-  }
-  ~Hotfired() {
-    if (pid_ > 0) {
-      ::kill(pid_, SIGTERM);
-      int status;
-      for (int i = 0; i < 100; ++i) {
-        if (::waitpid(pid_, &status, WNOHANG) == pid_) return;
-        std::this_thread::sleep_for(std::chrono::milliseconds(50));
-      }
-      ::kill(pid_, SIGKILL);
-      ::waitpid(pid_, &status, 0);
-    }
-  }
-  int port() const { return port_; }
-  std::string log() const { return ReadFile(log_); }
-  // Dies at once, as a crashed machine's instance would (no drain, sessions gone).
-  void Kill() {
-    if (pid_ <= 0) return;
-    ::kill(pid_, SIGKILL);
-    int status;
-    ::waitpid(pid_, &status, 0);
-    pid_ = -1;
-  }
+using Hotfired = hotfire::testing::LoopbackHotfired;
 
- private:
-  pid_t pid_ = -1;
-  int port_ = 0;
-  fs::path log_;
-};
-
-// A TCP proxy on a loopback port to `upstream_port`. Each connection is cut (both sockets shut
-// down) once the bytes it has carried from the server reach the next of `cut_after_bytes`
-// (counted over all connections), which breaks the gRPC stream mid-run like a pulled cable
-// with a reset would.
-class CuttingProxy {
+// A proxy cutting its connections once the bytes carried from the server, counted over all
+// connections, reach the next of `cut_after_bytes`: the gRPC stream breaks mid-run like a pulled
+// cable with a reset.
+class ByteCountCuts {
  public:
-  CuttingProxy(int upstream_port, std::vector<int64_t> cut_after_bytes)
-      : upstream_port_(upstream_port), cuts_(std::move(cut_after_bytes)) {
-    listen_fd_ = ::socket(AF_INET, SOCK_STREAM, 0);
-    const int one = 1;
-    ::setsockopt(listen_fd_, SOL_SOCKET, SO_REUSEADDR, &one, sizeof one);
-    sockaddr_in addr{};
-    addr.sin_family = AF_INET;
-    addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-    addr.sin_port = 0;
-    ::bind(listen_fd_, reinterpret_cast<sockaddr*>(&addr), sizeof addr);
-    ::listen(listen_fd_, 16);
-    socklen_t len = sizeof addr;
-    ::getsockname(listen_fd_, reinterpret_cast<sockaddr*>(&addr), &len);
-    port_ = ntohs(addr.sin_port);
-    accept_thread_ = std::thread([this] { AcceptLoop(); });
+  explicit ByteCountCuts(std::vector<int64_t> cut_after_bytes) : cuts_(std::move(cut_after_bytes)) {}
+
+  hotfire::testing::LoopbackProxy::RelayFactory Relays() {
+    return [this](size_t) { return std::make_unique<Relay>(this); };
   }
-  ~CuttingProxy() {
-    stop_ = true;
-    ::shutdown(listen_fd_, SHUT_RDWR);
-    ::close(listen_fd_);
-    accept_thread_.join();
-    std::lock_guard<std::mutex> lock(mu_);
-    for (std::thread& t : pumps_) t.join();
-  }
-  int port() const { return port_; }
   int cuts_done() const { return cuts_done_.load(); }
 
  private:
-  void AcceptLoop() {
-    while (!stop_) {
-      const int client = ::accept(listen_fd_, nullptr, nullptr);
-      if (client < 0) return;
-      const int server = ::socket(AF_INET, SOCK_STREAM, 0);
-      sockaddr_in addr{};
-      addr.sin_family = AF_INET;
-      addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-      addr.sin_port = htons(static_cast<uint16_t>(upstream_port_));
-      if (::connect(server, reinterpret_cast<sockaddr*>(&addr), sizeof addr) != 0) {
-        ::close(client);
-        ::close(server);
-        continue;
+  class Relay final : public hotfire::testing::LoopbackProxy::Relay {
+   public:
+    explicit Relay(ByteCountCuts* owner) : owner_(owner) {}
+    hotfire::testing::LoopbackProxy::Verdict OnBytes(bool from_server, const unsigned char*, size_t n) override {
+      if (!from_server) return {n, false};
+      const int64_t total = owner_->downstream_bytes_.fetch_add(static_cast<int64_t>(n)) + static_cast<int64_t>(n);
+      const size_t next = static_cast<size_t>(owner_->cuts_done_.load());
+      if (next < owner_->cuts_.size() && total >= owner_->cuts_[next]) {
+        ++owner_->cuts_done_;
+        return {n, true};
       }
-      std::lock_guard<std::mutex> lock(mu_);
-      pumps_.emplace_back([this, client, server] { Pump(client, server); });
+      return {n, false};
     }
-  }
 
-  void Pump(int client, int server) {
-    char buffer[16384];
-    pollfd fds[2] = {{client, POLLIN, 0}, {server, POLLIN, 0}};
-    while (!stop_) {
-      if (::poll(fds, 2, 100) < 0) break;
-      bool done = false;
-      for (int i = 0; i < 2 && !done; ++i) {
-        if ((fds[i].revents & (POLLIN | POLLHUP | POLLERR)) == 0) continue;
-        const ssize_t n = ::read(fds[i].fd, buffer, sizeof buffer);
-        if (n <= 0) {
-          done = true;
-          break;
-        }
-        const int to = i == 0 ? server : client;
-        if (::send(to, buffer, n, MSG_NOSIGNAL) != n) done = true;
-        if (i == 1) {
-          const int64_t total = downstream_bytes_.fetch_add(n) + n;
-          const size_t next = static_cast<size_t>(cuts_done_.load());
-          if (next < cuts_.size() && total >= cuts_[next]) {
-            ++cuts_done_;
-            done = true;  // cut this connection
-          }
-        }
-      }
-      if (done) break;
-    }
-    ::shutdown(client, SHUT_RDWR);
-    ::shutdown(server, SHUT_RDWR);
-    ::close(client);
-    ::close(server);
-  }
+   private:
+    ByteCountCuts* const owner_;
+  };
 
-  const int upstream_port_;
   const std::vector<int64_t> cuts_;
-  int listen_fd_ = -1;
-  int port_ = 0;
-  std::atomic<bool> stop_{false};
   std::atomic<int64_t> downstream_bytes_{0};
   std::atomic<int> cuts_done_{0};
-  std::thread accept_thread_;
-  std::mutex mu_;
-  std::vector<std::thread> pumps_;
 };
 
 class ReplayTest : public ::testing::Test {
@@ -315,11 +190,12 @@ class ReplayResumeTest : public ReplayTest, public ::testing::WithParamInterface
 
 TEST_P(ReplayResumeTest, FilesAreStillDetectsAfterTheConnectionIsCutMidRun) {
   const std::vector<int64_t> cuts = GetParam();
-  CuttingProxy proxy(server_->port(), cuts);
+  ByteCountCuts policy(cuts);
+  hotfire::testing::LoopbackProxy proxy(server_->port(), policy.Relays());
   const std::string run_id = "resume_" + std::to_string(cuts.front());
   const Result r = Run(ReplayArgs(run_id, proxy.port(), (dir_ / "out").string(), 50));
   ASSERT_EQ(r.exit_code, 0) << r.err << "\nserver log:\n" << server_->log();
-  EXPECT_EQ(proxy.cuts_done(), static_cast<int>(cuts.size())) << "the proxy did not cut as often as asked";
+  EXPECT_EQ(policy.cuts_done(), static_cast<int>(cuts.size())) << "the proxy did not cut as often as asked";
   EXPECT_THAT(r.err, HasSubstr("reconnecting"));
   EXPECT_THAT(r.err, HasSubstr("stream resumed"));
   ExpectSameFilesAsDetect(dir_ / "out");
@@ -338,7 +214,7 @@ INSTANTIATE_TEST_SUITE_P(Cuts, ReplayResumeTest,
 // address: the stream's reconnect finds its session lost (not NOT_FOUND), and replay starts the
 // run again from its recording on the new instance; the files are still detect's.
 TEST_F(ReplayTest, ARunWhoseSessionIsLostWithItsServerStartsAgainFromTheRecording) {
-  auto first = std::make_unique<Hotfired>(dir_, 0, "first");
+  auto first = std::make_unique<Hotfired>(dir_, "first");
   ASSERT_GT(first->port(), 0) << first->log();
   const int port = first->port();
   Result r;
@@ -353,7 +229,7 @@ TEST_F(ReplayTest, ARunWhoseSessionIsLostWithItsServerStartsAgainFromTheRecordin
   }
   std::this_thread::sleep_for(std::chrono::seconds(2));
   first->Kill();
-  Hotfired second(dir_, port, "second");
+  Hotfired second(dir_, "second", port);
   replay.join();
   ASSERT_GT(second.port(), 0) << second.log();
   ASSERT_EQ(r.exit_code, 0) << r.err << "\nsecond server log:\n" << second.log();

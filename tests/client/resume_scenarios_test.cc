@@ -4,13 +4,6 @@
 // says (counting gRPC messages in the HTTP/2 DATA frames), then checked against the offline
 // engine: every sample's outputs once, in order, bit for bit; every event once, ids 1..N; the
 // episodes of `hotfire detect`.
-#include <arpa/inet.h>
-#include <fcntl.h>
-#include <netinet/in.h>
-#include <poll.h>
-#include <signal.h>
-#include <sys/socket.h>
-#include <sys/wait.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -20,7 +13,6 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
-#include <mutex>
 #include <optional>
 #include <sstream>
 #include <string>
@@ -41,6 +33,8 @@
 #include "hotfire/formats/run_config_json.h"
 #include "hotfire/formats/run_config_proto.h"
 #include "hotfire/run_monitor.h"
+#include "support/loopback_hotfired.h"
+#include "support/loopback_proxy.h"
 
 namespace hotfire::client {
 namespace {
@@ -226,127 +220,57 @@ class MessageCounter {
   int64_t messages_ = 0;
 };
 
-// A loopback proxy to `upstream_port` applying rules[k] to the k-th connection it accepts.
-class CuttingProxy {
+// A proxy applying rules[k] to the k-th connection it accepts (connections past the rules are
+// left alone): hold the server's bytes from the end of its m-th message on, or cut at the end
+// or middle of the n-th message of one side.
+class ScenarioCuts {
  public:
-  CuttingProxy(int upstream_port, std::vector<ConnectionRule> rules)
-      : upstream_port_(upstream_port), rules_(std::move(rules)) {
-    listen_fd_ = ::socket(AF_INET, SOCK_STREAM, 0);
-    const int one = 1;
-    ::setsockopt(listen_fd_, SOL_SOCKET, SO_REUSEADDR, &one, sizeof one);
-    sockaddr_in addr{};
-    addr.sin_family = AF_INET;
-    addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-    ::bind(listen_fd_, reinterpret_cast<sockaddr*>(&addr), sizeof addr);
-    ::listen(listen_fd_, 16);
-    socklen_t len = sizeof addr;
-    ::getsockname(listen_fd_, reinterpret_cast<sockaddr*>(&addr), &len);
-    port_ = ntohs(addr.sin_port);
-    accept_thread_ = std::thread([this] { AcceptLoop(); });
+  explicit ScenarioCuts(std::vector<ConnectionRule> rules) : rules_(std::move(rules)) {}
+
+  hotfire::testing::LoopbackProxy::RelayFactory Relays() const {
+    return [this](size_t connection) {
+      return std::make_unique<Relay>(connection < rules_.size() ? rules_[connection] : ConnectionRule{});
+    };
   }
-  ~CuttingProxy() {
-    stop_ = true;
-    ::shutdown(listen_fd_, SHUT_RDWR);
-    ::close(listen_fd_);
-    accept_thread_.join();
-    std::lock_guard<std::mutex> lock(mu_);
-    for (std::thread& t : pumps_) t.join();
-  }
-  int port() const { return port_; }
-  int cuts() const { return cuts_.load(); }
 
  private:
-  void AcceptLoop() {
-    while (!stop_) {
-      const int client = ::accept(listen_fd_, nullptr, nullptr);
-      if (client < 0) return;
-      const int server = ::socket(AF_INET, SOCK_STREAM, 0);
-      sockaddr_in addr{};
-      addr.sin_family = AF_INET;
-      addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-      addr.sin_port = htons(static_cast<uint16_t>(upstream_port_));
-      if (::connect(server, reinterpret_cast<sockaddr*>(&addr), sizeof addr) != 0) {
-        ::close(client);
-        ::close(server);
-        continue;
-      }
-      std::lock_guard<std::mutex> lock(mu_);
-      const size_t index = connections_++;
-      const ConnectionRule rule = index < rules_.size() ? rules_[index] : ConnectionRule{};
-      pumps_.emplace_back([this, client, server, rule] { Pump(client, server, rule); });
-    }
-  }
+  class Relay final : public hotfire::testing::LoopbackProxy::Relay {
+   public:
+    explicit Relay(ConnectionRule rule) : rule_(std::move(rule)) {}
 
-  static bool SendAll(int fd, const unsigned char* data, size_t n) {
-    while (n > 0) {
-      const ssize_t sent = ::send(fd, data, n, MSG_NOSIGNAL);
-      if (sent <= 0) return false;
-      data += sent;
-      n -= static_cast<size_t>(sent);
-    }
-    return true;
-  }
-
-  void Pump(int client, int server, ConnectionRule rule) {
-    MessageCounter counters[2] = {MessageCounter(true), MessageCounter(false)};
-    unsigned char buffer[65536];
-    pollfd fds[2] = {{client, POLLIN, 0}, {server, POLLIN, 0}};
-    bool held = false;
-    bool done = false;
-    while (!done && !stop_) {
-      if (::poll(fds, 2, 100) < 0) break;
-      for (int side = 0; side < 2 && !done; ++side) {  // 0: client, 1: server
-        if ((fds[side].revents & (POLLIN | POLLHUP | POLLERR)) == 0) continue;
-        const ssize_t got = ::read(fds[side].fd, buffer, sizeof buffer);
-        if (got <= 0) {
-          done = true;
+    hotfire::testing::LoopbackProxy::Verdict OnBytes(bool from_server, const unsigned char* data, size_t n) override {
+      const int side = from_server ? 1 : 0;
+      size_t forward = n;
+      std::optional<size_t> hold_from;
+      bool cut_here = false;
+      for (const MessageCounter::Point& p : counters_[side].Feed(data, n)) {
+        if (from_server && rule_.hold_server_after > 0 && !held_ && !hold_from && !p.middle &&
+            p.message == rule_.hold_server_after) {
+          hold_from = p.offset;
+        }
+        if (rule_.cut && rule_.cut->client_side == !from_server && rule_.cut->message == p.message &&
+            rule_.cut->at_middle == p.middle) {
+          forward = p.offset;
+          cut_here = true;
           break;
         }
-        const size_t n = static_cast<size_t>(got);
-        size_t forward = n;
-        std::optional<size_t> hold_from;
-        bool cut_here = false;
-        for (const MessageCounter::Point& p : counters[side].Feed(buffer, n)) {
-          if (side == 1 && rule.hold_server_after > 0 && !held && !hold_from && !p.middle &&
-              p.message == rule.hold_server_after) {
-            hold_from = p.offset;
-          }
-          if (rule.cut && rule.cut->client_side == (side == 0) && rule.cut->message == p.message &&
-              rule.cut->at_middle == p.middle) {
-            forward = p.offset;
-            cut_here = true;
-            break;
-          }
-        }
-        if (side == 1 && held) {
-          forward = 0;
-        } else if (hold_from) {
-          forward = std::min(forward, *hold_from);
-          held = true;
-        }
-        if (forward > 0 && !SendAll(side == 0 ? server : client, buffer, forward)) done = true;
-        if (cut_here) {
-          ++cuts_;
-          done = true;
-        }
       }
+      if (from_server && held_) {
+        forward = 0;
+      } else if (hold_from) {
+        forward = std::min(forward, *hold_from);
+        held_ = true;
+      }
+      return {forward, cut_here};
     }
-    ::shutdown(client, SHUT_RDWR);
-    ::shutdown(server, SHUT_RDWR);
-    ::close(client);
-    ::close(server);
-  }
 
-  const int upstream_port_;
+   private:
+    const ConnectionRule rule_;
+    MessageCounter counters_[2] = {MessageCounter(true), MessageCounter(false)};
+    bool held_ = false;
+  };
+
   const std::vector<ConnectionRule> rules_;
-  int listen_fd_ = -1;
-  int port_ = 0;
-  std::atomic<bool> stop_{false};
-  std::atomic<int> cuts_{0};
-  std::thread accept_thread_;
-  std::mutex mu_;
-  size_t connections_ = 0;
-  std::vector<std::thread> pumps_;
 };
 
 // ---------------------------------------------------------------------------------------------
@@ -407,24 +331,8 @@ class ResumeScenarioTest : public ::testing::TestWithParam<Scenario> {
   static void SetUpTestSuite() {
     dir_ = new fs::path(fs::temp_directory_path() / ("hotfire_resume_" + std::to_string(::getpid())));
     fs::create_directories(*dir_);
-    const fs::path port_file = *dir_ / "port";
-    pid_ = ::fork();
-    if (pid_ == 0) {
-      const int fd = ::open((*dir_ / "hotfired.log").c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-      ::dup2(fd, 1);
-      ::dup2(fd, 2);
-      const std::string path = HOTFIRE_HOTFIRED_PATH;
-      const std::string port_arg = "--port_file=" + port_file.string();
-      const std::string tenants_arg = "--tenants=" + kSource + "/deploy/tenants.example.json";
-      ::execl(path.c_str(), path.c_str(), "--listen=127.0.0.1:0", "--metrics_listen=127.0.0.1:0", port_arg.c_str(), tenants_arg.c_str(),
-              "--drain_timeout=1s", static_cast<char*>(nullptr));
-      ::_exit(127);
-    }
-    for (int i = 0; i < 600 && port_ == 0; ++i) {
-      std::this_thread::sleep_for(std::chrono::milliseconds(100));
-      std::ifstream in(port_file);
-      if (int port = 0; in >> port && port > 0) port_ = port;
-    }
+    server_ = new hotfire::testing::LoopbackHotfired(*dir_);
+    port_ = server_->port();
     auto recording = formats::ReadRecordingCsv(kSource + "/tests/data/reference_run/recording.csv");
     auto config = formats::ReadRunConfigJson(kSource + "/configs/reference_run.json");
     if (!recording.ok() || !config.ok()) return;
@@ -458,12 +366,8 @@ class ResumeScenarioTest : public ::testing::TestWithParam<Scenario> {
                      [](const formats::AlarmEpisode& a, const formats::AlarmEpisode& b) { return a.start_ns < b.start_ns; });
   }
   static void TearDownTestSuite() {
-    if (pid_ > 0) {
-      ::kill(pid_, SIGTERM);
-      ::kill(pid_, SIGTERM);  // the second skips the drain
-      int status;
-      ::waitpid(pid_, &status, 0);
-    }
+    delete server_;  // stops it
+    server_ = nullptr;
     fs::remove_all(*dir_);
     delete dir_;
     delete recording_;
@@ -473,7 +377,7 @@ class ResumeScenarioTest : public ::testing::TestWithParam<Scenario> {
   }
 
   static fs::path* dir_;
-  static pid_t pid_;
+  static hotfire::testing::LoopbackHotfired* server_;
   static int port_;
   static int detectors_;
   static Recording* recording_;
@@ -483,7 +387,7 @@ class ResumeScenarioTest : public ::testing::TestWithParam<Scenario> {
 };
 
 fs::path* ResumeScenarioTest::dir_ = nullptr;
-pid_t ResumeScenarioTest::pid_ = -1;
+hotfire::testing::LoopbackHotfired* ResumeScenarioTest::server_ = nullptr;
 int ResumeScenarioTest::port_ = 0;
 int ResumeScenarioTest::detectors_ = 0;
 Recording* ResumeScenarioTest::recording_ = nullptr;
@@ -493,7 +397,7 @@ std::vector<formats::AlarmEpisode>* ResumeScenarioTest::offline_episodes_ = null
 
 TEST_P(ResumeScenarioTest, LosesAndDoublesNothing) {
   const Scenario& scenario = GetParam();
-  ASSERT_GT(port_, 0) << ReadFile(*dir_ / "hotfired.log");
+  ASSERT_GT(port_, 0) << server_->log();
   ASSERT_NE(offline_, nullptr);
 
   // Unary calls go direct; only the stream goes through the proxy.
@@ -514,7 +418,8 @@ TEST_P(ResumeScenarioTest, LosesAndDoublesNothing) {
   StreamerStats stats;
   int cuts = 0;
   {
-    CuttingProxy proxy(port_, scenario.connections);
+    const ScenarioCuts policy(scenario.connections);
+    hotfire::testing::LoopbackProxy proxy(port_, policy.Relays());
     ConnectionOptions proxied = direct;
     proxied.target = "127.0.0.1:" + std::to_string(proxy.port());
     absl::StatusOr<std::shared_ptr<grpc::Channel>> channel = MakeChannel(proxied);

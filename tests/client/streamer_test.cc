@@ -3,9 +3,6 @@
 // controls and the bound on unacknowledged samples.
 #include "hotfire/client/sample_streamer.h"
 
-#include <fcntl.h>
-#include <signal.h>
-#include <sys/wait.h>
 #include <unistd.h>
 
 #include <chrono>
@@ -24,6 +21,7 @@
 #include "hotfire/formats/recording_csv.h"
 #include "hotfire/formats/run_config_json.h"
 #include "hotfire/formats/run_config_proto.h"
+#include "support/loopback_hotfired.h"
 
 namespace hotfire::client {
 namespace {
@@ -89,24 +87,8 @@ class StreamerTest : public ::testing::Test {
   static void SetUpTestSuite() {
     dir_ = new fs::path(fs::temp_directory_path() / ("hotfire_streamer_" + std::to_string(::getpid())));
     fs::create_directories(*dir_);
-    const fs::path port_file = *dir_ / "port";
-    pid_ = ::fork();
-    if (pid_ == 0) {
-      const int fd = ::open((*dir_ / "hotfired.log").c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-      ::dup2(fd, 1);
-      ::dup2(fd, 2);
-      const std::string path = HotfiredPath().string();
-      const std::string port_arg = "--port_file=" + port_file.string();
-      const std::string tenants_arg = "--tenants=" + kSource + "/deploy/tenants.example.json";
-      ::execl(path.c_str(), path.c_str(), "--listen=127.0.0.1:0", "--metrics_listen=127.0.0.1:0", port_arg.c_str(), tenants_arg.c_str(),
-              "--drain_timeout=1s", static_cast<char*>(nullptr));
-      ::_exit(127);
-    }
-    for (int i = 0; i < 600 && port_ == 0; ++i) {
-      std::this_thread::sleep_for(std::chrono::milliseconds(100));
-      std::ifstream in(port_file);
-      if (int port = 0; in >> port && port > 0) port_ = port;
-    }
+    server_ = new hotfire::testing::LoopbackHotfired(*dir_);
+    port_ = server_->port();
     auto recording = formats::ReadRecordingCsv(kSource + "/tests/data/reference_run/recording.csv");
     auto config = formats::ReadRunConfigJson(kSource + "/configs/reference_run.json");
     if (recording.ok() && config.ok()) {
@@ -115,12 +97,8 @@ class StreamerTest : public ::testing::Test {
     }
   }
   static void TearDownTestSuite() {
-    if (pid_ > 0) {
-      ::kill(pid_, SIGTERM);
-      ::kill(pid_, SIGTERM);  // the second skips the drain
-      int status;
-      ::waitpid(pid_, &status, 0);
-    }
+    delete server_;  // stops it
+    server_ = nullptr;
     fs::remove_all(*dir_);
     delete dir_;
     delete recording_;
@@ -129,13 +107,12 @@ class StreamerTest : public ::testing::Test {
     dir_ = nullptr;
     recording_ = nullptr;
     config_ = nullptr;
-    pid_ = -1;
     port_ = 0;
   }
 
   void SetUp() override {
     ASSERT_TRUE(fs::exists(HotfiredPath())) << HotfiredPath();
-    ASSERT_GT(port_, 0) << ReadFile(*dir_ / "hotfired.log");
+    ASSERT_GT(port_, 0) << server_->log();
     ASSERT_NE(recording_, nullptr);
     connection_.target = "127.0.0.1:" + std::to_string(port_);
     connection_.token = DemoWriterToken();
@@ -160,7 +137,7 @@ class StreamerTest : public ::testing::Test {
   }
 
   static fs::path* dir_;
-  static pid_t pid_;
+  static hotfire::testing::LoopbackHotfired* server_;
   static int port_;
   static Recording* recording_;
   static RunConfig* config_;
@@ -169,7 +146,7 @@ class StreamerTest : public ::testing::Test {
 };
 
 fs::path* StreamerTest::dir_ = nullptr;
-pid_t StreamerTest::pid_ = -1;
+hotfire::testing::LoopbackHotfired* StreamerTest::server_ = nullptr;
 int StreamerTest::port_ = 0;
 Recording* StreamerTest::recording_ = nullptr;
 RunConfig* StreamerTest::config_ = nullptr;
