@@ -10,20 +10,6 @@
 
 namespace hotfire::cli {
 
-std::string SessionStateName(v1::SessionState state) {
-  switch (state) {
-    case v1::SESSION_STATE_OPEN:
-      return "open";
-    case v1::SESSION_STATE_CLOSED:
-      return "closed";
-    case v1::SESSION_STATE_EXPIRED:
-      return "expired";
-    case v1::SESSION_STATE_ABANDONED:
-      return "abandoned";
-    default:
-      return absl::StrCat("state ", static_cast<int>(state));
-  }
-}
 
 std::string RelativeSeconds(int64_t t_ns, int64_t t0_ns) {
   return absl::StrFormat("%8.3f s", static_cast<double>(t_ns - t0_ns) * 1e-9);
@@ -35,14 +21,9 @@ std::string TimestampText(const google::protobuf::Timestamp& t) {
   return absl::FormatTime("%Y-%m-%dT%H:%M:%E3SZ", time, absl::UTCTimeZone());
 }
 
-namespace {
-const char* DirectionName(v1::AlarmEvent::Direction d) {
-  return d == v1::AlarmEvent::DIRECTION_S1 ? "s1" : d == v1::AlarmEvent::DIRECTION_S2 ? "s2" : "?";
-}
-}  // namespace
 
 std::string EventLine(const v1::AlarmEvent& e, int64_t t0_ns) {
-  const std::string who = absl::StrCat(e.detector_name(), " ", e.flag(), " (", DirectionName(e.direction()), ")");
+  const std::string who = absl::StrCat(e.detector_name(), " ", e.flag(), " (", client::DirectionName(e.direction()), ")");
   switch (e.kind()) {
     case v1::AlarmEvent::KIND_RAISED:
       return absl::StrCat("[", RelativeSeconds(e.start_ns(), t0_ns), "] RAISED   ", who, "  event ", e.id());
@@ -64,7 +45,7 @@ void PrintSessionTable(std::FILE* out, const std::vector<v1::Session>& sessions)
                "ATTACHED", "CREATED");
   for (const v1::Session& s : sessions) {
     std::fprintf(out, "%-27s %-24s %-9s %10lld %7lld %5d %8s  %s\n", s.session_id().c_str(), s.run_id().c_str(),
-                 SessionStateName(s.state()).c_str(), static_cast<long long>(s.counts().samples_processed()),
+                 client::SessionStateName(s.state()).c_str(), static_cast<long long>(s.counts().samples_processed()),
                  static_cast<long long>(s.counts().alarms_raised()), s.open_alarms(), s.attached() ? "yes" : "no",
                  TimestampText(s.create_time()).c_str());
   }
@@ -77,7 +58,7 @@ void PrintSessionBlock(std::FILE* out, const v1::Session& s) {
   std::fprintf(out, "run         %s\n", s.run_id().c_str());
   std::fprintf(out, "tenant      %s\n", s.tenant().c_str());
   if (!s.instance().empty()) std::fprintf(out, "instance    %s\n", s.instance().c_str());
-  std::fprintf(out, "state       %s%s\n", SessionStateName(s.state()).c_str(),
+  std::fprintf(out, "state       %s%s\n", client::SessionStateName(s.state()).c_str(),
                s.attached() ? " (a stream is attached)" : "");
   std::fprintf(out, "created     %s\n", TimestampText(s.create_time()).c_str());
   if (s.has_close_time()) std::fprintf(out, "closed      %s\n", TimestampText(s.close_time()).c_str());
@@ -112,7 +93,7 @@ void PrintSummary(std::FILE* out, const v1::RunSummary& summary) {
   const v1::SessionCounts& c = s.counts();
   const int64_t t0 = s.record().t0_ns();
   std::fprintf(out, "session %s (run %s): %s%s%s\n", s.session_id().c_str(), s.run_id().c_str(),
-               SessionStateName(s.state()).c_str(), summary.close_reason().empty() ? "" : ", ",
+               client::SessionStateName(s.state()).c_str(), summary.close_reason().empty() ? "" : ", ",
                summary.close_reason().c_str());
   std::fprintf(out, "samples: %lld processed in %lld batches, %lld rejected (%lld batches), %lld duplicates skipped\n",
                static_cast<long long>(c.samples_processed()), static_cast<long long>(c.batches_processed()),

@@ -10,11 +10,12 @@
 #include <vector>
 
 #include "google/protobuf/message.h"
+#include "hotfire/client/state_names.h"
 #include "hotfire/v1/session_service.pb.h"
 
 namespace hotfire::cli {
 
-std::string SessionStateName(v1::SessionState state);        // "open", "closed", ...
+using client::SessionStateName;  // "open", "closed", ... (hotfire/client/state_names.h)
 std::string RelativeSeconds(int64_t t_ns, int64_t t0_ns);    // "  35.120 s"
 std::string TimestampText(const google::protobuf::Timestamp& t);  // RFC 3339 UTC, "-" if unset
 // One line: "[  35.120 s] RAISED   rls_c p_out_below_model (s1)  event 3".

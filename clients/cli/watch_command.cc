@@ -17,6 +17,7 @@
 #include "client_flags.h"
 #include "commands.h"
 #include "hotfire/client/session_client.h"
+#include "hotfire/client/state_names.h"
 #include "session_printing.h"
 
 ABSL_FLAG(double, rate, 2, "watch: points per second of sample time per series the server sends (min/max kept)");
@@ -41,22 +42,6 @@ std::string FlagText(uint32_t flags, const v1::DetectorInfo* info) {
   return text;
 }
 
-std::string StateText(int state) {
-  switch (state) {
-    case v1::DETECTOR_STATE_WARMING_UP:
-      return "warming_up";
-    case v1::DETECTOR_STATE_CALIBRATING:
-      return "calibrating";
-    case v1::DETECTOR_STATE_MONITORING:
-      return "monitoring";
-    case v1::DETECTOR_STATE_DISARMED:
-      return "disarmed";
-    case v1::DETECTOR_STATE_INPUT_INVALID:
-      return "input_invalid";
-    default:
-      return absl::StrCat("state ", state);
-  }
-}
 
 // Prints what a watch delivers. Single-threaded (the watch's thread).
 class WatchPrinter {
@@ -123,7 +108,7 @@ class WatchPrinter {
     }
     if (static_cast<int>(c.state()) != last_state_[d]) {
       std::printf("[%s] %-20s state: %s\n", RelativeSeconds(c.t_ns(), t0()).c_str(), name.c_str(),
-                  StateText(c.state()).c_str());
+                  client::DetectorStateName(c.state()).c_str());
       last_state_[d] = c.state();
     }
   }

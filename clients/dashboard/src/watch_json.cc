@@ -1,6 +1,7 @@
 #include "hotfire/dashboard/watch_json.h"
 
 #include "absl/time/time.h"
+#include "hotfire/client/state_names.h"
 
 namespace hotfire::dashboard {
 namespace {
@@ -27,29 +28,7 @@ void WriteEnvelope(JsonWriter& json, const char* key, const google::protobuf::Re
   json.EndArray();
 }
 
-std::string DirectionText(v1::AlarmEvent::Direction d) {
-  switch (d) {
-    case v1::AlarmEvent::DIRECTION_S1:
-      return "s1";
-    case v1::AlarmEvent::DIRECTION_S2:
-      return "s2";
-    default:
-      return "unknown";
-  }
-}
 
-std::string AlarmKindText(v1::AlarmEvent::Kind k) {
-  switch (k) {
-    case v1::AlarmEvent::KIND_RAISED:
-      return "raised";
-    case v1::AlarmEvent::KIND_CLEARED:
-      return "cleared";
-    case v1::AlarmEvent::KIND_ACKNOWLEDGED:
-      return "acknowledged";
-    default:
-      return "unknown";
-  }
-}
 
 std::string NoticeKindText(v1::WatchNotice::Kind k) {
   switch (k) {
@@ -87,7 +66,7 @@ void WriteOutputs(const v1::DecimatedOutputs& o, int64_t t0, JsonWriter& json) {
     json.Key("flags").BeginArray();
     for (uint32_t f : d.flags()) json.Uint(f);
     json.EndArray().Key("state").BeginArray();
-    for (int s : d.state()) json.String(DetectorStateName(s));
+    for (int s : d.state()) json.String(client::DetectorStateName(s));
     json.EndArray().EndObject();
   }
   json.EndArray().Key("inputs").BeginArray();
@@ -114,7 +93,7 @@ void WriteChanges(const v1::DetectorChanges& c, int64_t t0, JsonWriter& json) {
         .Key("flags")
         .Uint(change.flags())
         .Key("state")
-        .String(DetectorStateName(change.state()))
+        .String(client::DetectorStateName(change.state()))
         .EndObject();
   }
   json.EndArray().EndObject();
@@ -125,13 +104,13 @@ void WriteAlarm(const v1::AlarmEvent& e, int64_t t0, JsonWriter& json) {
       .Key("id")
       .Uint(e.id())
       .Key("kind")
-      .String(AlarmKindText(e.kind()))
+      .String(client::EventKindName(e.kind()))
       .Key("detector")
       .Int(e.detector())
       .Key("detector_name")
       .String(e.detector_name())
       .Key("direction")
-      .String(DirectionText(e.direction()))
+      .String(client::DirectionName(e.direction()))
       .Key("flag")
       .String(e.flag())
       .Key("start")
@@ -152,37 +131,7 @@ void WriteAlarm(const v1::AlarmEvent& e, int64_t t0, JsonWriter& json) {
 
 }  // namespace
 
-std::string DetectorStateName(int state) {
-  switch (state) {
-    case v1::DETECTOR_STATE_WARMING_UP:
-      return "warming_up";
-    case v1::DETECTOR_STATE_CALIBRATING:
-      return "calibrating";
-    case v1::DETECTOR_STATE_MONITORING:
-      return "monitoring";
-    case v1::DETECTOR_STATE_DISARMED:
-      return "disarmed";
-    case v1::DETECTOR_STATE_INPUT_INVALID:
-      return "input_invalid";
-    default:
-      return "unknown";
-  }
-}
 
-std::string SessionStateText(v1::SessionState state) {
-  switch (state) {
-    case v1::SESSION_STATE_OPEN:
-      return "open";
-    case v1::SESSION_STATE_CLOSED:
-      return "closed";
-    case v1::SESSION_STATE_EXPIRED:
-      return "expired";
-    case v1::SESSION_STATE_ABANDONED:
-      return "abandoned";
-    default:
-      return "unknown";
-  }
-}
 
 double RelativeSeconds(int64_t t_ns, int64_t t0_ns) {
   // Whole seconds and the remainder separately: the difference of two epoch times fits int64 but
@@ -202,7 +151,7 @@ void WriteSessionJson(const v1::Session& s, int backend, bool details, JsonWrite
       .Key("tenant")
       .String(s.tenant())
       .Key("state")
-      .String(SessionStateText(s.state()))
+      .String(client::SessionStateName(s.state()))
       .Key("bench")
       .String(s.record().bench())
       .Key("operator")

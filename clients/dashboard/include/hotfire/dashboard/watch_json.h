@@ -18,10 +18,7 @@
 
 namespace hotfire::dashboard {
 
-// "warming_up", "calibrating", "monitoring", "disarmed", "input_invalid", "unknown".
-std::string DetectorStateName(int state);
-// "open", "closed", "expired", "abandoned", "unknown".
-std::string SessionStateText(v1::SessionState state);
+// State, kind and direction words: hotfire/client/state_names.h (the CLI's too).
 
 // (t_ns - t0_ns) / 1e9, computed in integers first so that no precision is lost at epoch clocks.
 double RelativeSeconds(int64_t t_ns, int64_t t0_ns);
