@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Installs the Debian 12 packages Hotfire needs to build, test and plot, when they are missing.
-# Usage: scripts/install-deps.sh [--bench]   (needs root for apt-get; does nothing if all present)
+# Usage: scripts/install-deps.sh [--bench | --build-only]   (needs root for apt-get; does nothing if all present)
 set -euo pipefail
 
 packages=(
@@ -14,6 +14,15 @@ packages=(
   yamllint python3-yaml
   libcivetweb-dev chromium
 )
+# --build-only (the container image's build stage, deploy/Dockerfile): only what compiling and
+# installing the programs needs, and npm ci of the page only; no test, plotting, Prometheus or
+# browser packages.
+npm_dirs=(clients/dashboard/web tests/dashboard)
+if [[ ${1:-} == --build-only ]]; then
+  packages=(cmake ninja-build g++ pkg-config ccache libeigen3-dev libabsl-dev libprotobuf-dev protobuf-compiler
+            libgrpc++-dev protobuf-compiler-grpc libssl-dev prometheus-cpp-dev libcivetweb-dev)
+  npm_dirs=(clients/dashboard/web)
+fi
 # npm for the dashboard's front-end packages: Debian's unless a node with npm is already there.
 command -v npm >/dev/null 2>&1 || packages+=(nodejs npm)
 
@@ -32,7 +41,7 @@ fi
 # package-lock.json files (npm ci: exactly the locked versions; node_modules is never committed).
 # Debian's nodejs/npm, or a newer node already on the machine, both do.
 here="$(cd "$(dirname "$0")/.." && pwd)"
-for dir in clients/dashboard/web tests/dashboard; do
+for dir in "${npm_dirs[@]}"; do
   if [[ ! -d $here/$dir/node_modules ]] || [[ $here/$dir/package-lock.json -nt $here/$dir/node_modules ]]; then
     echo "install-deps: npm ci in $dir" >&2
     (cd "$here/$dir" && npm ci --ignore-scripts --no-audit --no-fund >/dev/null)

@@ -6,3 +6,6 @@ hotfire_configure_target(hotfire)
 target_link_libraries(hotfire PRIVATE hotfire::core hotfire::sim hotfire::eval hotfire::formats hotfire::client hotfire::server
                       absl::flags absl::flags_parse absl::flags_usage absl::status absl::statusor
                       absl::strings absl::str_format absl::time)
+
+# Installed (cmake --install; the container image, deploy/Dockerfile) into <prefix>/bin.
+install(TARGETS hotfire RUNTIME DESTINATION bin)

@@ -20,7 +20,11 @@ target_link_libraries(hotfire_libssl_compat PRIVATE OpenSSL::SSL)
 
 add_executable(hotfire-dashboard dashboard_main.cc)
 hotfire_configure_target(hotfire-dashboard)
-target_compile_definitions(hotfire-dashboard PRIVATE HOTFIRE_DASHBOARD_WEB_DIR="${CMAKE_CURRENT_SOURCE_DIR}/web")
+# The default --web_root: the sources' web/ for a developer's build; an installed build (the container
+# image) sets it to where the install below puts the page, <prefix>/share/hotfire/dashboard.
+set(HOTFIRE_DASHBOARD_WEB_ROOT "${CMAKE_CURRENT_SOURCE_DIR}/web" CACHE PATH
+    "hotfire-dashboard's default --web_root (the installed page: <prefix>/share/hotfire/dashboard)")
+target_compile_definitions(hotfire-dashboard PRIVATE HOTFIRE_DASHBOARD_WEB_DIR="${HOTFIRE_DASHBOARD_WEB_ROOT}")
 target_link_libraries(hotfire-dashboard PRIVATE hotfire::dashboard hotfire_libssl_compat absl::flags absl::flags_parse
                       absl::flags_usage absl::strings)
 # Linked although no symbol of it is used directly: civetweb reaches it through dlopen.
@@ -31,3 +35,15 @@ target_link_options(hotfire-dashboard PRIVATE -Wl,--no-as-needed)
 if(NOT EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/web/node_modules/uplot/dist/uPlot.iife.min.js)
   message(WARNING "clients/dashboard/web/node_modules is missing: run `npm ci` there (scripts/install-deps.sh does)")
 endif()
+
+# Installed (cmake --install; the container image, deploy/Dockerfile): the program in <prefix>/bin,
+# the libssl.so shim in <prefix>/lib/hotfire (a folder of its own: a libssl.so in the linker's
+# search path would shadow the system's), found through the installed RUNPATH, and the page with
+# uPlot's dist folder (and its licence) in <prefix>/share/hotfire/dashboard, laid out as web/ is so
+# that the default --uplot_dist (<web_root>/node_modules/uplot/dist) holds there too.
+set_target_properties(hotfire-dashboard PROPERTIES INSTALL_RPATH "$ORIGIN/../lib/hotfire")
+install(TARGETS hotfire-dashboard RUNTIME DESTINATION bin)
+install(TARGETS hotfire_libssl_compat LIBRARY DESTINATION lib/hotfire)
+install(FILES web/index.html web/app.js web/style.css DESTINATION share/hotfire/dashboard)
+install(DIRECTORY web/node_modules/uplot/dist DESTINATION share/hotfire/dashboard/node_modules/uplot)
+install(FILES web/node_modules/uplot/LICENSE DESTINATION share/hotfire/dashboard/node_modules/uplot OPTIONAL)

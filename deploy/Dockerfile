@@ -1,0 +1,77 @@
+# Hotfire's container image: hotfired (the gRPC service), hotfire-health-probe, the `hotfire`
+# command-line tool and hotfire-dashboard, on Debian 12. docs/container.md says how to build,
+# run and configure it; deploy/container/build-image.sh builds it with buildah (no Docker engine
+# needed) and deploy/container/test-image.sh runs it for real.
+#
+# Two stages: `build` has the -dev packages, the compiler and npm, and installs the programs into
+# /out; the runtime stage has Debian's runtime libraries only and runs as uid 10001.
+#
+# Build with the Docker format (buildah ... --format docker): the OCI format has no HEALTHCHECK.
+ARG DEBIAN_IMAGE=docker.io/library/debian:bookworm
+
+FROM ${DEBIAN_IMAGE} AS build
+# The build's packages first (scripts/install-deps.sh --build-only: no test, browser or plotting
+# packages), then uPlot for the page (npm ci from its lock file), so that both layers stay cached
+# while only the sources change.
+COPY scripts/install-deps.sh /src/scripts/install-deps.sh
+COPY clients/dashboard/web/package.json clients/dashboard/web/package-lock.json /src/clients/dashboard/web/
+RUN /src/scripts/install-deps.sh --build-only
+COPY . /src
+# Release, the four installed programs only (no tests, no benchmarks); --strip keeps the image
+# small. The dashboard's default --web_root is where the install puts its page. JOBS bounds the
+# compile's parallelism (the default 2 suits a small shared machine). ccache's folder is a build
+# cache mount: a rebuild after a source change recompiles only what changed.
+ARG JOBS=2
+RUN --mount=type=cache,target=/root/.cache/ccache \
+    export CCACHE_DIR=/root/.cache/ccache CCACHE_BASEDIR=/src \
+ && cmake -S /src -B /build -G Ninja -DCMAKE_BUILD_TYPE=Release -DCMAKE_CXX_COMPILER_LAUNCHER=ccache \
+          -DHOTFIRE_BUILD_TESTS=OFF -DHOTFIRE_BUILD_BENCHMARKS=OFF -DCMAKE_INSTALL_PREFIX=/usr/local \
+          -DHOTFIRE_DASHBOARD_WEB_ROOT=/usr/local/share/hotfire/dashboard \
+ && nice -n 10 cmake --build /build -j"${JOBS}" --target hotfired hotfire-health-probe hotfire hotfire-dashboard \
+ && cmake --install /build --prefix /out/usr/local --strip \
+ && install -m 0755 /src/deploy/container/entrypoint.sh /out/usr/local/bin/hotfire-entrypoint \
+ && install -m 0755 /src/deploy/container/healthcheck.sh /out/usr/local/bin/hotfire-healthcheck
+
+FROM ${DEBIAN_IMAGE}
+# Runtime libraries of the four programs (their `ldd`, mapped to packages with `dpkg -S`):
+# gRPC, protobuf, Abseil, prometheus-cpp, civetweb (the dashboard's HTTP server), OpenSSL, and
+# what gRPC needs (re2, c-ares, zlib). ca-certificates: the probe and the dashboard verify remote
+# TLS peers against the system's roots when no CA file is given.
+# civetweb 1.15 dlopen()s "libcrypto.so" by that unversioned name, which only libssl-dev provides
+# (as a symlink); the same symlink here lets the dashboard serve HTTPS without the -dev package.
+RUN apt-get update \
+ && DEBIAN_FRONTEND=noninteractive apt-get install -y --no-install-recommends \
+      libgrpc++1.51 libgrpc29 libprotobuf32 libabsl20220623 \
+      libprometheus-cpp-core1.0 libprometheus-cpp-pull1.0 libcivetweb1 \
+      libssl3 libre2-9 libc-ares2 zlib1g ca-certificates \
+ && rm -rf /var/lib/apt/lists/* /var/cache/apt/archives/*.deb \
+ && crypto="$(readlink -f /usr/lib/*/libcrypto.so.3)" \
+ && ln -s libcrypto.so.3 "$(dirname "$crypto")/libcrypto.so" \
+ && groupadd --system --gid 10001 hotfire \
+ && useradd --system --uid 10001 --gid 10001 --home-dir /nonexistent --no-create-home \
+            --shell /usr/sbin/nologin hotfire \
+ && mkdir -p /etc/hotfire/tenants /etc/hotfire/tls /etc/hotfire/flags
+COPY --from=build /out/usr/local /usr/local
+
+LABEL org.opencontainers.image.title="hotfire" \
+      org.opencontainers.image.description="Hotfire: model-based detection of small faults on rocket-engine test benches (hotfired gRPC service, health probe, CLI, web dashboard)" \
+      org.opencontainers.image.version="0.1.0" \
+      org.opencontainers.image.vendor="Hotfire" \
+      org.opencontainers.image.base.name="docker.io/library/debian:bookworm" \
+      org.opencontainers.image.documentation="docs/container.md"
+
+# gRPC (hotfired), Prometheus /metrics (hotfired), the dashboard's page (hotfire-dashboard).
+EXPOSE 50051 9464 8080
+# Mounted by the operator: the tenants file (token hashes only) and TLS material.
+VOLUME ["/etc/hotfire/tenants", "/etc/hotfire/tls"]
+USER 10001:10001
+# Liveness through grpc.health.v1 (`hotfire.liveness`: SERVING while draining too, so a draining
+# instance is not restarted). hotfire-healthcheck finds the port from HOTFIRE_LISTEN and maps the
+# probe's exit code 2 (unreachable) to 1, as Docker reserves 2.
+HEALTHCHECK --interval=10s --timeout=5s --start-period=20s --retries=3 CMD ["/usr/local/bin/hotfire-healthcheck"]
+# SIGTERM drains (docs/operations.md): give `docker/podman stop` a timeout above --drain_timeout.
+STOPSIGNAL SIGTERM
+# hotfired with the container's defaults (all interfaces, metrics on 9464, the mounted tenants
+# file), then HOTFIRE_<FLAG> environment variables, then the command's arguments: later wins.
+ENTRYPOINT ["/usr/local/bin/hotfire-entrypoint"]
+CMD []
