@@ -12,10 +12,15 @@ ARG DEBIAN_IMAGE=docker.io/library/debian:bookworm
 FROM ${DEBIAN_IMAGE} AS build
 # The build's packages first (scripts/install-deps.sh --build-only: no test, browser or plotting
 # packages), then uPlot for the page (npm ci from its lock file), so that both layers stay cached
-# while only the sources change.
+# while only the sources change. Where the npm registry is reached through a TLS-inspecting
+# proxy, the builder passes its CA bundle as the secret ca_bundle (build-image.sh does): it is
+# mounted for that one step and is in no layer of the image.
 COPY scripts/install-deps.sh /src/scripts/install-deps.sh
-COPY clients/dashboard/web/package.json clients/dashboard/web/package-lock.json /src/clients/dashboard/web/
 RUN /src/scripts/install-deps.sh --build-only
+COPY clients/dashboard/web/package.json clients/dashboard/web/package-lock.json /src/clients/dashboard/web/
+RUN --mount=type=secret,id=ca_bundle \
+    if [ -f /run/secrets/ca_bundle ]; then export NODE_EXTRA_CA_CERTS=/run/secrets/ca_bundle; fi \
+ && cd /src/clients/dashboard/web && npm ci --ignore-scripts --no-audit --no-fund
 COPY . /src
 # Release, the four installed programs only (no tests, no benchmarks); --strip keeps the image
 # small. The dashboard's default --web_root is where the install puts its page. JOBS bounds the

@@ -42,6 +42,7 @@ fi
 # Debian's nodejs/npm, or a newer node already on the machine, both do.
 here="$(cd "$(dirname "$0")/.." && pwd)"
 for dir in "${npm_dirs[@]}"; do
+  [[ -f $here/$dir/package-lock.json ]] || continue  # not copied in (the image's first build step)
   if [[ ! -d $here/$dir/node_modules ]] || [[ $here/$dir/package-lock.json -nt $here/$dir/node_modules ]]; then
     echo "install-deps: npm ci in $dir" >&2
     (cd "$here/$dir" && npm ci --ignore-scripts --no-audit --no-fund >/dev/null)

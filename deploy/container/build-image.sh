@@ -49,8 +49,14 @@ if ! podman "${storage[@]}" image exists "$base"; then
   done_step
 fi
 
+# The host's CA bundle, for npm ci inside the build where a TLS-inspecting proxy sits between
+# this machine and the npm registry (a build secret: in no layer of the image).
+secret=()
+ca_bundle="${HOTFIRE_BUILD_CA_BUNDLE:-/etc/ssl/certs/ca-certificates.crt}"
+[[ -f $ca_bundle ]] && secret=(--secret "id=ca_bundle,src=$ca_bundle")
+
 step "building $tag from deploy/Dockerfile (-j$jobs)"
-nice -n 10 buildah "${storage[@]}" bud --isolation chroot --format docker --layers \
+nice -n 10 buildah "${storage[@]}" bud --isolation chroot --format docker --layers "${secret[@]}" \
   --build-arg JOBS="$jobs" -f "$here/deploy/Dockerfile" -t "$tag" "$here"
 done_step
 

@@ -11,6 +11,7 @@
 # both beat the defaults. A variable that names no flag stops hotfired with exit 1, as a misspelt
 # flag does: configuration mistakes fail at start, not at the first firing.
 # hotfired replaces this shell (exec), so it is PID 1 and gets podman/docker stop's SIGTERM.
+# HOTFIRED_BINARY (not a flag: no HOTFIRE_ prefix) names another hotfired; the tests use it.
 set -euo pipefail
 
 args=(--listen=0.0.0.0:50051 --metrics_listen=0.0.0.0:9464 --tenants=/etc/hotfire/tenants/tenants.json)
@@ -22,4 +23,4 @@ while IFS= read -r name; do
   args+=("--${flag,,}=${!name}")
 done < <(compgen -e | grep -E '^HOTFIRE_[A-Z0-9_]+$' | LC_ALL=C sort)
 
-exec /usr/local/bin/hotfired "${args[@]}" "$@"
+exec "${HOTFIRED_BINARY:-/usr/local/bin/hotfired}" "${args[@]}" "$@"

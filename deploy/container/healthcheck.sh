@@ -6,6 +6,7 @@
 #            argument instead is not seen here: set HOTFIRE_HEALTHCHECK_ADDR then.
 #   TLS:     HOTFIRE_HEALTHCHECK_TLS_CA (and _TLS_CERT, _TLS_KEY when hotfired requires client
 #            certificates, _TLS_SERVER_NAME when the certificate does not name 127.0.0.1).
+#   probe:   HOTFIRE_HEALTHCHECK_PROBE names another hotfire-health-probe (the tests use it).
 # Exit 0 healthy, 1 otherwise: the probe's 2 (unreachable) becomes 1, since Docker reserves 2.
 set -uo pipefail
 
@@ -20,5 +21,5 @@ args=(--addr "$addr" --service hotfire.liveness --timeout "${HOTFIRE_HEALTHCHECK
 [[ -n ${HOTFIRE_HEALTHCHECK_TLS_KEY:-} ]] && args+=(--tls_key "$HOTFIRE_HEALTHCHECK_TLS_KEY")
 [[ -n ${HOTFIRE_HEALTHCHECK_TLS_SERVER_NAME:-} ]] && args+=(--tls_server_name "$HOTFIRE_HEALTHCHECK_TLS_SERVER_NAME")
 
-/usr/local/bin/hotfire-health-probe "${args[@]}" && exit 0
+"${HOTFIRE_HEALTHCHECK_PROBE:-/usr/local/bin/hotfire-health-probe}" "${args[@]}" && exit 0
 exit 1

@@ -1,0 +1,195 @@
+#!/bin/bash
+# Runs Hotfire's container image for real and checks what an operator relies on:
+#   deploy/container/test-image.sh [--image localhost/hotfire:0.1.0] [--cli build/clients/cli/hotfire]
+# Needs the image (deploy/container/build-image.sh) and the host's `hotfire` CLI (a normal build).
+# podman with the vfs storage driver, runc, cgroupfs and the host network (the setup that works
+# on this project's machines, as root); every port is a free one on 127.0.0.1.
+#
+# Checks, each timed:
+#   1. hotfired starts in a container with a read-only root filesystem, configured by an
+#      environment variable (HOTFIRE_LISTEN) and an argument (--metrics_listen), the example
+#      tenants mounted at /etc/hotfire/tenants/tenants.json; it runs as uid 10001 (seen from the
+#      host's /proc) and cannot write to /.
+#   2. hotfire-health-probe inside the container: liveness and readiness SERVING; the image's
+#      recorded HEALTHCHECK (podman inspect) is the liveness check and `podman healthcheck run`
+#      says healthy.
+#   3. The host's `hotfire replay` of the reference run against it gives outputs.csv and
+#      episodes.csv byte for byte equal to the offline `hotfire detect` of the same recording.
+#   4. /metrics answers from the container and counts the replay's 60 000 samples.
+#   5. hotfire-dashboard from the image (--entrypoint) serves its page and uPlot, logs a token in
+#      against the containerised hotfired and lists the replayed run; then over HTTPS with an
+#      openssl-made certificate mounted at /etc/hotfire/tls.
+#   6. podman stop (SIGTERM) drains: hotfired logs `draining` and `stopped` and exits 0.
+# Every container it starts is removed on exit (trap), whatever happened.
+set -euo pipefail
+
+here="$(cd "$(dirname "$0")/../.." && pwd)"
+image=localhost/hotfire:0.1.0
+cli="$here/build/clients/cli/hotfire"
+while (($#)); do
+  case "$1" in
+    --image) image="$2"; shift 2 ;;
+    --cli) cli="$2"; shift 2 ;;
+    *) echo "test-image: unknown argument '$1' (known: --image NAME, --cli PATH)" >&2; exit 2 ;;
+  esac
+done
+
+podman=(podman --storage-driver vfs)
+run=("${podman[@]}" run --runtime /usr/sbin/runc --cgroup-manager cgroupfs
+     --ulimit nofile=4096:4096 --ulimit nproc=4096:4096 --network host)
+recording="$here/tests/data/reference_run/recording.csv"
+config="$here/configs/reference_run.json"
+token="$(awk '$1 == "demo" && $2 == "writer" {print $3}' "$here/deploy/tenants.example.tokens.txt")"
+
+fail() { echo "test-image: FAILED: $*" >&2; exit 1; }
+[[ -x $cli ]] || fail "no hotfire CLI at $cli (build it: cmake --build build --target hotfire, or pass --cli)"
+"${podman[@]}" image exists "$image" || fail "no image $image (deploy/container/build-image.sh builds it)"
+for tool in curl openssl /usr/bin/python3; do
+  command -v "$tool" >/dev/null || fail "$tool is missing (apt-get install curl openssl python3)"
+done
+
+tmp="$(mktemp -d /tmp/hotfire-test-image.XXXXXX)"
+containers=()
+cleanup() {
+  local status=$?
+  for c in "${containers[@]}"; do "${podman[@]}" rm -f -t 0 "$c" >/dev/null 2>&1 || true; done
+  rm -rf "$tmp"
+  exit "$status"
+}
+trap cleanup EXIT
+
+passed=0
+step_start=$SECONDS
+step() { step_start=$SECONDS; echo "test-image: $*" >&2; }
+ok() { passed=$((passed + 1)); echo "test-image:   ok ($((SECONDS - step_start)) s): $*" >&2; }
+
+# Free loopback ports (bound to port 0 and released; nothing else here races for them).
+free_port() { /usr/bin/python3 -c 'import socket; s = socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])'; }
+grpc_port="$(free_port)"; metrics_port="$(free_port)"; http_port="$(free_port)"; https_port="$(free_port)"
+
+# Polls `command...` once a second until it succeeds, at most $1 seconds.
+wait_for() {
+  local limit="$1"; shift
+  for ((i = 0; i < limit; i++)); do
+    "$@" >/dev/null 2>&1 && return 0
+    sleep 1
+  done
+  return 1
+}
+
+# 1. hotfired, read-only, non-root.
+step "starting hotfired from $image on 127.0.0.1:$grpc_port (metrics $metrics_port), read-only root"
+name="hotfire-test-$$"
+containers+=("$name")
+"${run[@]}" -d --name "$name" --read-only \
+  -v "$here/deploy/tenants.example.json:/etc/hotfire/tenants/tenants.json:ro" \
+  -e HOTFIRE_LISTEN="127.0.0.1:$grpc_port" -e HOTFIRE_DRAIN_TIMEOUT=60s \
+  "$image" --metrics_listen="127.0.0.1:$metrics_port" >/dev/null
+probe() { "${podman[@]}" exec "$name" hotfire-health-probe --addr "127.0.0.1:$grpc_port" --service "$1"; }
+wait_for 60 probe hotfire.liveness || { "${podman[@]}" logs "$name" >&2; fail "hotfired did not answer health checks within 60 s"; }
+ok "hotfired answers on 127.0.0.1:$grpc_port"
+
+step "the process runs as uid 10001 and / is read-only"
+pid="$("${podman[@]}" inspect --format '{{.State.Pid}}' "$name")"
+uids="$(awk '/^Uid:/ {print $2, $3, $4, $5}' "/proc/$pid/status")"
+gids="$(awk '/^Gid:/ {print $2, $3, $4, $5}' "/proc/$pid/status")"
+[[ $uids == "10001 10001 10001 10001" ]] || fail "hotfired (host pid $pid) runs with uids '$uids', not 10001"
+[[ $gids == "10001 10001 10001 10001" ]] || fail "hotfired (host pid $pid) runs with gids '$gids', not 10001"
+[[ "$(cat "/proc/$pid/comm")" == hotfired ]] || fail "the container's process is $(cat "/proc/$pid/comm"), not hotfired"
+if "${podman[@]}" exec "$name" bash -c 'echo x > /usr/local/written-by-test' 2>/dev/null; then
+  fail "the root filesystem is writable despite --read-only"
+fi
+ok "uid/gid 10001 (host /proc/$pid/status), writing under / refused"
+
+# 2. Health: the probe inside, the recorded HEALTHCHECK, podman's own run of it.
+step "health checks"
+[[ "$(probe hotfire.liveness)" == "SERVING: 127.0.0.1:$grpc_port service \"hotfire.liveness\"" ]] ||
+  fail "liveness: $(probe hotfire.liveness || true)"
+probe hotfire.v1.SessionService | grep -q '^SERVING' || fail "readiness: $(probe hotfire.v1.SessionService || true)"
+healthcheck="$("${podman[@]}" image inspect --format '{{json .Config.Healthcheck}}' "$image")"
+grep -q 'hotfire-healthcheck' <<<"$healthcheck" || fail "the image records no HEALTHCHECK (built without --format docker?): $healthcheck"
+"${podman[@]}" exec "$name" hotfire-healthcheck || fail "the image's health command fails inside the container"
+health="$("${podman[@]}" healthcheck run "$name" 2>&1 || true)"
+[[ $health == healthy ]] || fail "podman healthcheck run: '$health'"
+ok "liveness and readiness SERVING inside; HEALTHCHECK $healthcheck; podman healthcheck run: $health"
+
+# 3. The reference run replayed against the container equals the offline detector.
+step "replaying the reference run against the container (host CLI) and detecting it offline"
+"$cli" detect --quiet --recording "$recording" --config "$config" --out_dir "$tmp/detect" >/dev/null
+HOTFIRE_TOKEN="$token" "$cli" replay --speed 0 --progress never --recording "$recording" --config "$config" \
+  --run_id "container-test-$$" --batch_samples 500 --out_dir "$tmp/replay" \
+  --server "127.0.0.1:$grpc_port" >"$tmp/replay.out" 2>"$tmp/replay.err" ||
+  { cat "$tmp/replay.err" >&2; fail "hotfire replay against the container failed"; }
+cmp -s "$tmp/detect/outputs.csv" "$tmp/replay/outputs.csv" || fail "outputs.csv differs from hotfire detect's"
+cmp -s "$tmp/detect/episodes.csv" "$tmp/replay/episodes.csv" || fail "episodes.csv differs from hotfire detect's"
+outputs=$(($(wc -l <"$tmp/replay/outputs.csv") - 1)); episodes=$(($(wc -l <"$tmp/replay/episodes.csv") - 1))
+((outputs > 0 && episodes > 0)) || fail "the replay produced $outputs outputs and $episodes episodes"
+ok "outputs.csv ($outputs rows) and episodes.csv ($episodes episodes) equal hotfire detect's byte for byte"
+
+# 4. Metrics.
+step "/metrics from the container"
+curl -fsS "http://127.0.0.1:$metrics_port/metrics" >"$tmp/metrics.txt" || fail "no /metrics on 127.0.0.1:$metrics_port"
+samples="$(awk '$1 == "hotfire_samples_accepted_total{tenant=\"demo\"}" {print $2}' "$tmp/metrics.txt")"
+expected=$(($(wc -l <"$recording") - 1))
+[[ -n $samples ]] && (($(printf '%.0f' "$samples") == expected)) ||
+  fail "hotfire_samples_accepted_total{tenant=\"demo\"} is '$samples', the recording has $expected samples"
+ok "hotfire_samples_accepted_total{tenant=\"demo\"} = $samples (the recording's $expected samples)"
+
+# 5. The dashboard from the same image, over HTTP and then HTTPS.
+step "hotfire-dashboard from the image on 127.0.0.1:$http_port"
+dash="hotfire-dashboard-test-$$"
+containers+=("$dash")
+"${run[@]}" -d --name "$dash" --read-only --entrypoint hotfire-dashboard "$image" \
+  --listen="127.0.0.1:$http_port" --hotfired="127.0.0.1:$grpc_port" >/dev/null
+page() { curl -fsS "$@"; }
+wait_for 30 page "http://127.0.0.1:$http_port/" || { "${podman[@]}" logs "$dash" >&2; fail "the dashboard did not serve its page"; }
+page "http://127.0.0.1:$http_port/" | grep -q '/vendor/uPlot.iife.min.js' || fail "the dashboard's page is not index.html"
+page "http://127.0.0.1:$http_port/vendor/uPlot.iife.min.js" >"$tmp/uplot.js"
+(($(wc -c <"$tmp/uplot.js") > 10000)) || fail "uPlot served from the image is $(wc -c <"$tmp/uplot.js") bytes"
+login() {
+  curl -fsS "$@" -c "$tmp/cookies" -b "$tmp/cookies" -H 'Content-Type: application/json' -H 'X-Hotfire-Dashboard: 1' \
+    -d "{\"token\":\"$token\"}"
+}
+login "http://127.0.0.1:$http_port/api/login" | grep -q '"tenant":"demo"' || fail "logging in to the dashboard failed"
+curl -fsS -b "$tmp/cookies" "http://127.0.0.1:$http_port/api/sessions?closed=1" | grep -q "container-test-$$" ||
+  fail "the dashboard does not list the replayed run container-test-$$"
+ok "page, uPlot ($(wc -c <"$tmp/uplot.js") bytes), login as demo writer, the replayed run listed"
+
+step "hotfire-dashboard over HTTPS on 127.0.0.1:$https_port (certificate mounted at /etc/hotfire/tls)"
+mkdir -p "$tmp/tls"
+openssl req -x509 -newkey ec -pkeyopt ec_paramgen_curve:prime256v1 -nodes -keyout "$tmp/tls/ca.key" \
+  -out "$tmp/tls/ca.pem" -days 1 -subj "/CN=hotfire-test-ca" 2>/dev/null
+printf 'subjectAltName=IP:127.0.0.1,DNS:localhost\nextendedKeyUsage=serverAuth\n' >"$tmp/tls/server.ext"
+openssl req -new -newkey ec -pkeyopt ec_paramgen_curve:prime256v1 -nodes -keyout "$tmp/tls/server.key" \
+  -out "$tmp/tls/server.csr" -subj "/CN=dashboard" 2>/dev/null
+openssl x509 -req -in "$tmp/tls/server.csr" -CA "$tmp/tls/ca.pem" -CAkey "$tmp/tls/ca.key" -set_serial 1 -days 1 \
+  -extfile "$tmp/tls/server.ext" -out "$tmp/tls/server.pem" 2>/dev/null
+chmod 0755 "$tmp/tls"; chmod 0644 "$tmp/tls/server.key" "$tmp/tls/server.pem"  # readable by uid 10001
+tls="hotfire-dashboard-tls-test-$$"
+containers+=("$tls")
+"${run[@]}" -d --name "$tls" --read-only -v "$tmp/tls:/etc/hotfire/tls:ro" --entrypoint hotfire-dashboard "$image" \
+  --listen="127.0.0.1:$https_port" --hotfired="127.0.0.1:$grpc_port" \
+  --tls_cert=/etc/hotfire/tls/server.pem --tls_key=/etc/hotfire/tls/server.key >/dev/null
+wait_for 30 page --cacert "$tmp/tls/ca.pem" "https://127.0.0.1:$https_port/" ||
+  { "${podman[@]}" logs "$tls" >&2; fail "the dashboard did not serve HTTPS"; }
+page --cacert "$tmp/tls/ca.pem" "https://127.0.0.1:$https_port/" | grep -q '/vendor/uPlot.iife.min.js' ||
+  fail "the HTTPS page is not index.html"
+rm -f "$tmp/cookies"
+login --cacert "$tmp/tls/ca.pem" "https://127.0.0.1:$https_port/api/login" | grep -q '"tenant":"demo"' ||
+  fail "logging in over HTTPS failed"
+if curl -fsS --max-time 5 "http://127.0.0.1:$https_port/" >/dev/null 2>&1; then
+  fail "the TLS dashboard also answers plaintext HTTP"
+fi
+ok "HTTPS page and login verified against the test CA; plaintext refused"
+
+# 6. SIGTERM drains and exits 0.
+step "podman stop (SIGTERM): drain and exit 0"
+"${podman[@]}" stop -t 90 "$name" >/dev/null
+code="$("${podman[@]}" inspect --format '{{.State.ExitCode}}' "$name")"
+"${podman[@]}" logs "$name" >"$tmp/hotfired.log" 2>&1
+[[ $code == 0 ]] || { tail -5 "$tmp/hotfired.log" >&2; fail "hotfired exited $code after SIGTERM"; }
+grep -q '"event":"draining"' "$tmp/hotfired.log" || fail "no draining line in hotfired's log"
+grep -q '"event":"stopped","sessions_lost":0' "$tmp/hotfired.log" || fail "no 'stopped' (sessions_lost 0) line in hotfired's log"
+ok "exit code 0, logged draining and stopped with no session lost"
+
+echo "test-image: $passed passed, 0 failed (total $SECONDS s)"
