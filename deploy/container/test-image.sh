@@ -42,6 +42,8 @@ config="$here/configs/reference_run.json"
 token="$(awk '$1 == "demo" && $2 == "writer" {print $3}' "$here/deploy/tenants.example.tokens.txt")"
 
 fail() { echo "test-image: FAILED: $*" >&2; exit 1; }
+# podman's own complaints (no systemd here for health-check timers) go to $tmp/podman.err, shown
+# when the test fails.
 [[ -x $cli ]] || fail "no hotfire CLI at $cli (build it: cmake --build build --target hotfire, or pass --cli)"
 "${podman[@]}" image exists "$image" || fail "no image $image (deploy/container/build-image.sh builds it)"
 for tool in curl openssl /usr/bin/python3; do
@@ -53,6 +55,7 @@ containers=()
 cleanup() {
   local status=$?
   for c in "${containers[@]}"; do "${podman[@]}" rm -f -t 0 "$c" >/dev/null 2>&1 || true; done
+  ((status == 0)) || [[ ! -s $tmp/podman.err ]] || { echo "test-image: podman said:" >&2; cat "$tmp/podman.err" >&2; }
   rm -rf "$tmp"
   exit "$status"
 }
@@ -84,7 +87,7 @@ containers+=("$name")
 "${run[@]}" -d --name "$name" --read-only \
   -v "$here/deploy/tenants.example.json:/etc/hotfire/tenants/tenants.json:ro" \
   -e HOTFIRE_LISTEN="127.0.0.1:$grpc_port" -e HOTFIRE_DRAIN_TIMEOUT=60s \
-  "$image" --metrics_listen="127.0.0.1:$metrics_port" >/dev/null
+  "$image" --metrics_listen="127.0.0.1:$metrics_port" >/dev/null 2>>"$tmp/podman.err"
 probe() { "${podman[@]}" exec "$name" hotfire-health-probe --addr "127.0.0.1:$grpc_port" --service "$1"; }
 wait_for 60 probe hotfire.liveness || { "${podman[@]}" logs "$name" >&2; fail "hotfired did not answer health checks within 60 s"; }
 ok "hotfired answers on 127.0.0.1:$grpc_port"
@@ -108,9 +111,13 @@ step "health checks"
 probe hotfire.v1.SessionService | grep -q '^SERVING' || fail "readiness: $(probe hotfire.v1.SessionService || true)"
 healthcheck="$("${podman[@]}" image inspect --format '{{json .Config.Healthcheck}}' "$image")"
 grep -q 'hotfire-healthcheck' <<<"$healthcheck" || fail "the image records no HEALTHCHECK (built without --format docker?): $healthcheck"
-"${podman[@]}" exec "$name" hotfire-healthcheck || fail "the image's health command fails inside the container"
-health="$("${podman[@]}" healthcheck run "$name" 2>&1 || true)"
-[[ $health == healthy ]] || fail "podman healthcheck run: '$health'"
+"${podman[@]}" exec "$name" hotfire-healthcheck >/dev/null || fail "the image's health command fails inside the container"
+# podman schedules health checks through systemd timers, which this machine has not (it says so
+# on stderr); `podman healthcheck run` runs the image's check once and records its result.
+"${podman[@]}" healthcheck run "$name" 2>>"$tmp/podman.err" || fail "podman healthcheck run: unhealthy"
+health="$("${podman[@]}" inspect --format '{{.State.Health.Status}} {{range .State.Health.Log}}{{.Output}}{{end}}' "$name")"
+[[ $health == "healthy SERVING: 127.0.0.1:$grpc_port service \"hotfire.liveness\"" ]] ||
+  fail "podman's recorded health: '$health'"
 ok "liveness and readiness SERVING inside; HEALTHCHECK $healthcheck; podman healthcheck run: $health"
 
 # 3. The reference run replayed against the container equals the offline detector.
@@ -139,7 +146,7 @@ ok "hotfire_samples_accepted_total{tenant=\"demo\"} = $samples (the recording's 
 step "hotfire-dashboard from the image on 127.0.0.1:$http_port"
 dash="hotfire-dashboard-test-$$"
 containers+=("$dash")
-"${run[@]}" -d --name "$dash" --read-only --entrypoint hotfire-dashboard "$image" \
+"${run[@]}" -d --name "$dash" --read-only --no-healthcheck --entrypoint hotfire-dashboard "$image" \
   --listen="127.0.0.1:$http_port" --hotfired="127.0.0.1:$grpc_port" >/dev/null
 page() { curl -fsS "$@"; }
 wait_for 30 page "http://127.0.0.1:$http_port/" || { "${podman[@]}" logs "$dash" >&2; fail "the dashboard did not serve its page"; }
@@ -167,7 +174,7 @@ openssl x509 -req -in "$tmp/tls/server.csr" -CA "$tmp/tls/ca.pem" -CAkey "$tmp/t
 chmod 0755 "$tmp/tls"; chmod 0644 "$tmp/tls/server.key" "$tmp/tls/server.pem"  # readable by uid 10001
 tls="hotfire-dashboard-tls-test-$$"
 containers+=("$tls")
-"${run[@]}" -d --name "$tls" --read-only -v "$tmp/tls:/etc/hotfire/tls:ro" --entrypoint hotfire-dashboard "$image" \
+"${run[@]}" -d --name "$tls" --read-only --no-healthcheck -v "$tmp/tls:/etc/hotfire/tls:ro" --entrypoint hotfire-dashboard "$image" \
   --listen="127.0.0.1:$https_port" --hotfired="127.0.0.1:$grpc_port" \
   --tls_cert=/etc/hotfire/tls/server.pem --tls_key=/etc/hotfire/tls/server.key >/dev/null
 wait_for 30 page --cacert "$tmp/tls/ca.pem" "https://127.0.0.1:$https_port/" ||
@@ -184,7 +191,7 @@ ok "HTTPS page and login verified against the test CA; plaintext refused"
 
 # 6. SIGTERM drains and exits 0.
 step "podman stop (SIGTERM): drain and exit 0"
-"${podman[@]}" stop -t 90 "$name" >/dev/null
+"${podman[@]}" stop -t 90 "$name" >/dev/null 2>>"$tmp/podman.err"
 code="$("${podman[@]}" inspect --format '{{.State.ExitCode}}' "$name")"
 "${podman[@]}" logs "$name" >"$tmp/hotfired.log" 2>&1
 [[ $code == 0 ]] || { tail -5 "$tmp/hotfired.log" >&2; fail "hotfired exited $code after SIGTERM"; }
