@@ -143,6 +143,9 @@ class DockerfileTest(unittest.TestCase):
         self.assertEqual(get("ENTRYPOINT"), ['["/usr/local/bin/hotfire-entrypoint"]'])
         self.assertIn("rm -rf /var/lib/apt/lists/*", " ".join(get("RUN")))
         self.assertIn("--no-install-recommends", " ".join(get("RUN")))
+        # civetweb dlopen()s "libcrypto.so", a name only libssl-dev ships: without this link the
+        # dashboard's HTTPS fails at start (seen in the image: "error loading library libcrypto.so").
+        self.assertIn('ln -s libcrypto.so.3 "$(dirname "$crypto")/libcrypto.so"', " ".join(get("RUN")))
 
     def test_every_runtime_package_exists_in_debian(self):
         packages = runtime_packages()
@@ -163,8 +166,11 @@ class DockerfileTest(unittest.TestCase):
         for program in programs:
             ldd = subprocess.run(["ldd", program], capture_output=True, text=True, check=True).stdout
             for path in re.findall(r"^\s*\S+ => (/\S+)", ldd, re.M):
-                if "/openssl3_compat/" not in path:  # the dashboard's shim, installed with it
-                    libraries.setdefault(path, set()).add(os.path.basename(program))
+                if "/openssl3_compat/" in path:  # the dashboard's shim, installed with it
+                    continue
+                if re.match(r"lib(a|ub|l|t)san\.so", os.path.basename(path)):  # a sanitizer build's runtime
+                    continue
+                libraries.setdefault(path, set()).add(os.path.basename(program))
         self.assertGreater(len(libraries), 10)
         owners = owning_packages(libraries)
         self.assertEqual(sorted(set(libraries) - set(owners)), [], "libraries no Debian package owns")
