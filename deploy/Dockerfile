@@ -67,8 +67,10 @@ LABEL org.opencontainers.image.title="hotfire" \
 
 # gRPC (hotfired), Prometheus /metrics (hotfired), the dashboard's page (hotfire-dashboard).
 EXPOSE 50051 9464 8080
-# Mounted by the operator: the tenants file (token hashes only) and TLS material.
-VOLUME ["/etc/hotfire/tenants", "/etc/hotfire/tls"]
+# Mounted by the operator (bind mounts or secrets, read-only): the tenants file (token hashes
+# only) at /etc/hotfire/tenants/tenants.json, TLS material under /etc/hotfire/tls, a flag file
+# under /etc/hotfire/flags. No VOLUME: it would leave an anonymous volume behind every container
+# for folders that hold nothing of the container's own.
 USER 10001:10001
 # Liveness through grpc.health.v1 (`hotfire.liveness`: SERVING while draining too, so a draining
 # instance is not restarted). hotfire-healthcheck finds the port from HOTFIRE_LISTEN and maps the

@@ -54,7 +54,7 @@ tmp="$(mktemp -d /tmp/hotfire-test-image.XXXXXX)"
 containers=()
 cleanup() {
   local status=$?
-  for c in "${containers[@]}"; do "${podman[@]}" rm -f -t 0 "$c" >/dev/null 2>&1 || true; done
+  for c in "${containers[@]}"; do "${podman[@]}" rm -f -v -t 0 "$c" >/dev/null 2>&1 || true; done
   ((status == 0)) || [[ ! -s $tmp/podman.err ]] || { echo "test-image: podman said:" >&2; cat "$tmp/podman.err" >&2; }
   rm -rf "$tmp"
   exit "$status"
