@@ -19,7 +19,9 @@
 #   5. hotfire-dashboard from the image (--entrypoint) serves its page and uPlot, logs a token in
 #      against the containerised hotfired and lists the replayed run; then over HTTPS with an
 #      openssl-made certificate mounted at /etc/hotfire/tls.
-#   6. podman stop (SIGTERM) drains: hotfired logs `draining` and `stopped` and exits 0.
+#   6. SIGTERM (podman's stop signal) with a run streaming: readiness NOT_SERVING, liveness and the
+#      HEALTHCHECK still good, the run goes on to its end with results equal to `hotfire detect`'s,
+#      then hotfired exits 0 with no session lost; podman stop ends the dashboard with exit 0.
 # Every container it starts is removed on exit (trap), whatever happened.
 set -euo pipefail
 
@@ -189,14 +191,39 @@ if curl -fsS --max-time 5 "http://127.0.0.1:$https_port/" >/dev/null 2>&1; then
 fi
 ok "HTTPS page and login verified against the test CA; plaintext refused"
 
-# 6. SIGTERM drains and exits 0.
-step "podman stop (SIGTERM): drain and exit 0"
-"${podman[@]}" stop -t 90 "$name" >/dev/null 2>>"$tmp/podman.err"
-code="$("${podman[@]}" inspect --format '{{.State.ExitCode}}' "$name")"
+# 6. SIGTERM drains: with a run streaming (the reference run at 6x, ~10 s), `podman stop` makes
+#    hotfired not ready but still alive (so the HEALTHCHECK keeps it), the run goes on to its end
+#    with the same results, and hotfired then exits 0 with no session lost.
+step "SIGTERM while a run streams: drain, the run finishes, exit 0"
+HOTFIRE_TOKEN="$token" "$cli" replay --speed 6 --progress never --recording "$recording" --config "$config" \
+  --run_id "container-drain-$$" --batch_samples 100 --out_dir "$tmp/drained" \
+  --server "127.0.0.1:$grpc_port" >"$tmp/drained.out" 2>"$tmp/drained.err" &
+replay_pid=$!
+wait_for 30 grep -q "session " "$tmp/drained.err" || fail "the drained replay did not create its session"
+# podman stop sends the image's STOPSIGNAL (SIGTERM), then SIGKILL after -t; but podman refuses
+# `exec` into a container it is stopping, so the signal is sent with podman kill to probe inside
+# during the drain, and podman wait collects the exit code.
+"${podman[@]}" kill --signal TERM "$name" >/dev/null 2>>"$tmp/podman.err"
+not_ready() { [[ "$(probe hotfire.v1.SessionService || true)" == NOT_SERVING* ]]; }  # the probe exits 1 then
+wait_for 30 not_ready || fail "readiness did not turn NOT_SERVING after SIGTERM"
+probe hotfire.liveness | grep -q '^SERVING' || fail "liveness is not SERVING while draining"
+"${podman[@]}" healthcheck run "$name" 2>>"$tmp/podman.err" || fail "the image's HEALTHCHECK fails while draining"
+kill -0 "$replay_pid" 2>/dev/null || fail "the run ended before the drain was seen (too fast to test the drain)"
+wait "$replay_pid" || { cat "$tmp/drained.err" >&2; fail "the replay streaming during the drain failed"; }
+cmp -s "$tmp/detect/outputs.csv" "$tmp/drained/outputs.csv" || fail "the drained run's outputs.csv differs from hotfire detect's"
+cmp -s "$tmp/detect/episodes.csv" "$tmp/drained/episodes.csv" || fail "the drained run's episodes.csv differs"
+code="$(timeout 90 "${podman[@]}" wait "$name" 2>>"$tmp/podman.err")" || fail "hotfired did not exit within 90 s of SIGTERM"
 "${podman[@]}" logs "$name" >"$tmp/hotfired.log" 2>&1
 [[ $code == 0 ]] || { tail -5 "$tmp/hotfired.log" >&2; fail "hotfired exited $code after SIGTERM"; }
-grep -q '"event":"draining"' "$tmp/hotfired.log" || fail "no draining line in hotfired's log"
+grep '"event":"draining"' "$tmp/hotfired.log" | grep -q '"open_sessions":1' ||
+  fail "no draining line with the open session in hotfired's log"
 grep -q '"event":"stopped","sessions_lost":0' "$tmp/hotfired.log" || fail "no 'stopped' (sessions_lost 0) line in hotfired's log"
-ok "exit code 0, logged draining and stopped with no session lost"
+ok "not ready but alive and healthy while draining; the open run finished equal to hotfire detect; exit 0, no session lost"
+
+step "podman stop of the dashboard"
+"${podman[@]}" stop -t 30 "$dash" >/dev/null 2>>"$tmp/podman.err"
+code="$("${podman[@]}" inspect --format '{{.State.ExitCode}}' "$dash")"
+[[ $code == 0 ]] || fail "hotfire-dashboard exited $code after podman stop"
+ok "hotfire-dashboard exited 0"
 
 echo "test-image: $passed passed, 0 failed (total $SECONDS s)"
