@@ -15,6 +15,7 @@
 #      says healthy.
 #   3. The host's `hotfire replay` of the reference run against it gives outputs.csv and
 #      episodes.csv byte for byte equal to the offline `hotfire detect` of the same recording.
+#      The image's own `hotfire detect` (a Release build) writes the same files as the host's.
 #   4. /metrics answers from the container and counts the replay's 60 000 samples.
 #   5. hotfire-dashboard from the image (--entrypoint) serves its page and uPlot, logs a token in
 #      against the containerised hotfired and lists the replayed run; then over HTTPS with an
@@ -134,6 +135,16 @@ cmp -s "$tmp/detect/episodes.csv" "$tmp/replay/episodes.csv" || fail "episodes.c
 outputs=$(($(wc -l <"$tmp/replay/outputs.csv") - 1)); episodes=$(($(wc -l <"$tmp/replay/episodes.csv") - 1))
 ((outputs > 0 && episodes > 0)) || fail "the replay produced $outputs outputs and $episodes episodes"
 ok "outputs.csv ($outputs rows) and episodes.csv ($episodes episodes) equal hotfire detect's byte for byte"
+
+step "the image's own hotfire CLI: detect of the same recording, inside a container"
+mkdir -p "$tmp/inside" && chmod 0777 "$tmp/inside"  # written by uid 10001
+"${run[@]}" --rm --read-only --no-healthcheck --entrypoint hotfire \
+  -v "$recording:/data/recording.csv:ro" -v "$config:/data/config.json:ro" -v "$tmp/inside:/out" "$image" \
+  detect --quiet --recording /data/recording.csv --config /data/config.json --out_dir /out/detect \
+  >/dev/null 2>>"$tmp/podman.err" || fail "hotfire detect inside the container failed"
+cmp -s "$tmp/detect/outputs.csv" "$tmp/inside/detect/outputs.csv" || fail "the image's hotfire detect differs from the host's"
+cmp -s "$tmp/detect/episodes.csv" "$tmp/inside/detect/episodes.csv" || fail "the image's episodes.csv differs from the host's"
+ok "the image's Release build detects byte for byte what the host's build does"
 
 # 4. Metrics.
 step "/metrics from the container"
