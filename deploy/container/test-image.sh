@@ -19,7 +19,8 @@
 #   4. /metrics answers from the container and counts the replay's 60 000 samples.
 #   5. hotfire-dashboard from the image (--entrypoint) serves its page and uPlot, logs a token in
 #      against the containerised hotfired and lists the replayed run; then over HTTPS with an
-#      openssl-made certificate mounted at /etc/hotfire/tls.
+#      openssl-made certificate mounted at /etc/hotfire/tls; hotfired itself over TLS from there,
+#      its HEALTHCHECK through HOTFIRE_HEALTHCHECK_TLS_CA, the host CLI connecting with --tls_ca.
 #   6. SIGTERM (podman's stop signal) with a run streaming: readiness NOT_SERVING, liveness and the
 #      HEALTHCHECK still good, the run goes on to its end with results equal to `hotfire detect`'s,
 #      then hotfired exits 0 with no session lost; podman stop ends the dashboard with exit 0.
@@ -72,6 +73,7 @@ ok() { passed=$((passed + 1)); echo "test-image:   ok ($((SECONDS - step_start))
 # Free loopback ports (bound to port 0 and released; nothing else here races for them).
 free_port() { /usr/bin/python3 -c 'import socket; s = socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])'; }
 grpc_port="$(free_port)"; metrics_port="$(free_port)"; http_port="$(free_port)"; https_port="$(free_port)"
+tls_grpc_port="$(free_port)"
 
 # Polls `command...` once a second until it succeeds, at most $1 seconds.
 wait_for() {
@@ -151,8 +153,9 @@ step "/metrics from the container"
 curl -fsS "http://127.0.0.1:$metrics_port/metrics" >"$tmp/metrics.txt" || fail "no /metrics on 127.0.0.1:$metrics_port"
 samples="$(awk '$1 == "hotfire_samples_accepted_total{tenant=\"demo\"}" {print $2}' "$tmp/metrics.txt")"
 expected=$(($(wc -l <"$recording") - 1))
-[[ -n $samples ]] && (($(printf '%.0f' "$samples") == expected)) ||
+if [[ -z $samples ]] || (($(printf '%.0f' "$samples") != expected)); then
   fail "hotfire_samples_accepted_total{tenant=\"demo\"} is '$samples', the recording has $expected samples"
+fi
 ok "hotfire_samples_accepted_total{tenant=\"demo\"} = $samples (the recording's $expected samples)"
 
 # 5. The dashboard from the same image, over HTTP and then HTTPS.
@@ -201,6 +204,26 @@ if curl -fsS --max-time 5 "http://127.0.0.1:$https_port/" >/dev/null 2>&1; then
   fail "the TLS dashboard also answers plaintext HTTP"
 fi
 ok "HTTPS page and login verified against the test CA; plaintext refused"
+
+step "hotfired over TLS from /etc/hotfire/tls on 127.0.0.1:$tls_grpc_port, the HEALTHCHECK with HOTFIRE_HEALTHCHECK_TLS_CA"
+chmod 0644 "$tmp/tls/ca.pem"
+tls_hotfired="hotfire-tls-test-$$"
+containers+=("$tls_hotfired")
+"${run[@]}" -d --name "$tls_hotfired" --read-only -v "$tmp/tls:/etc/hotfire/tls:ro" \
+  -v "$here/deploy/tenants.example.json:/etc/hotfire/tenants/tenants.json:ro" \
+  -e HOTFIRE_LISTEN="127.0.0.1:$tls_grpc_port" -e HOTFIRE_METRICS_LISTEN= \
+  -e HOTFIRE_TLS_CERT=/etc/hotfire/tls/server.pem -e HOTFIRE_TLS_KEY=/etc/hotfire/tls/server.key \
+  -e HOTFIRE_HEALTHCHECK_TLS_CA=/etc/hotfire/tls/ca.pem "$image" >/dev/null 2>>"$tmp/podman.err"
+tls_probe() { "${podman[@]}" exec "$tls_hotfired" hotfire-health-probe --addr "127.0.0.1:$tls_grpc_port" \
+  --service hotfire.liveness --tls_ca /etc/hotfire/tls/ca.pem; }
+wait_for 60 tls_probe || { "${podman[@]}" logs "$tls_hotfired" >&2; fail "hotfired with TLS did not answer"; }
+"${podman[@]}" healthcheck run "$tls_hotfired" 2>>"$tmp/podman.err" || fail "the HEALTHCHECK fails against the TLS hotfired"
+plain="$("${podman[@]}" exec "$tls_hotfired" hotfire-health-probe --addr "127.0.0.1:$tls_grpc_port" \
+  --service hotfire.liveness --timeout 2s 2>&1 || true)"
+[[ $plain == UNREACHABLE* ]] || fail "a plaintext probe of the TLS hotfired said '$plain'"
+HOTFIRE_TOKEN="$token" "$cli" sessions list --server "127.0.0.1:$tls_grpc_port" --tls_ca "$tmp/tls/ca.pem" \
+  >"$tmp/tls-sessions.txt" 2>&1 || { cat "$tmp/tls-sessions.txt" >&2; fail "hotfire sessions list over TLS failed"; }
+ok "TLS only (a plaintext probe is UNREACHABLE), podman healthcheck run healthy, the host CLI lists sessions over TLS"
 
 # 6. SIGTERM drains: with a run streaming (the reference run at 6x, ~10 s), `podman stop` makes
 #    hotfired not ready but still alive (so the HEALTHCHECK keeps it), the run goes on to its end
