@@ -58,7 +58,12 @@ RUN apt-get update \
  && mkdir -p /etc/hotfire/tenants /etc/hotfire/tls /etc/hotfire/flags
 COPY --from=build /out/usr/local /usr/local
 
+# The commit and time of the build (build-image.sh passes them; the context has no .git).
+ARG HOTFIRE_REVISION=unknown
+ARG HOTFIRE_CREATED=unknown
 LABEL org.opencontainers.image.title="hotfire" \
+      org.opencontainers.image.revision="${HOTFIRE_REVISION}" \
+      org.opencontainers.image.created="${HOTFIRE_CREATED}" \
       org.opencontainers.image.description="Hotfire: model-based detection of small faults on rocket-engine test benches (hotfired gRPC service, health probe, CLI, web dashboard)" \
       org.opencontainers.image.version="0.1.0" \
       org.opencontainers.image.vendor="Hotfire" \

@@ -55,9 +55,11 @@ secret=()
 ca_bundle="${HOTFIRE_BUILD_CA_BUNDLE:-/etc/ssl/certs/ca-certificates.crt}"
 [[ -f $ca_bundle ]] && secret=(--secret "id=ca_bundle,src=$ca_bundle")
 
-step "building $tag from deploy/Dockerfile (-j$jobs)"
+revision="$(git -C "$here" describe --always --dirty 2>/dev/null || echo unknown)"
+step "building $tag ($revision) from deploy/Dockerfile (-j$jobs)"
 nice -n 10 buildah "${storage[@]}" bud --isolation chroot --format docker --layers "${secret[@]}" \
-  --build-arg JOBS="$jobs" -f "$here/deploy/Dockerfile" -t "$tag" "$here"
+  --build-arg JOBS="$jobs" --build-arg HOTFIRE_REVISION="$revision" \
+  --build-arg HOTFIRE_CREATED="$(date -u +%Y-%m-%dT%H:%M:%SZ)" -f "$here/deploy/Dockerfile" -t "$tag" "$here"
 done_step
 
 size="$(podman "${storage[@]}" image inspect --format '{{.Size}}' "$tag")"
