@@ -45,10 +45,9 @@ struct ServiceOptions {
   bool require_routing_key = false;
 };
 
-// Routing metadata (docs/scaling.md): the run a call concerns, hashed by the proxy, and the
-// instance that holds its session, once known.
+// Routing metadata (docs/scaling.md): the run a call concerns, which the proxy hashes. (The proxy
+// also reads x-hotfire-instance; hotfired does not.)
 inline constexpr char kRunIdMetadata[] = "x-hotfire-run-id";
-inline constexpr char kInstanceMetadata[] = "x-hotfire-instance";
 
 class HotfireService final : public v1::SessionService::CallbackService {
  public:
