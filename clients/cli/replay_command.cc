@@ -13,6 +13,7 @@
 #include <algorithm>
 #include <cstdio>
 #include <filesystem>
+#include <memory>
 #include <optional>
 #include <span>
 #include <string>
@@ -22,7 +23,6 @@
 #include "absl/flags/flag.h"
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
-#include "absl/strings/cord.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "absl/synchronization/mutex.h"
@@ -282,9 +282,7 @@ struct Attempt {
 // `status` described for the terminal (DescribeError), with its code and reason kept.
 absl::Status Described(const absl::Status& status, const std::string& what, int* exit_code) {
   *exit_code = ExitCodeFor(status);
-  absl::Status described(status.code(), DescribeError(status, what));
-  status.ForEachPayload([&](absl::string_view url, const absl::Cord& payload) { described.SetPayload(url, payload); });
-  return described;
+  return client::WithMessage(status, DescribeError(status, what));
 }
 
 absl::Status Local(const std::string& message, int code, int* exit_code) {
@@ -292,11 +290,10 @@ absl::Status Local(const std::string& message, int code, int* exit_code) {
   return absl::InternalError(message);
 }
 
-absl::Status ReplayOnce(const ReplayFlags& flags, client::ConnectionOptions connection, const std::string& run_id,
-                        const Recording& recording, const client::RecordingBatcher& batcher,
-                        const v1::ServerInfo& info, Terminal* terminal, Attempt* out, int* exit_code) {
-  absl::StatusOr<client::SessionClient> sessions = client::SessionClient::Connect(connection);
-  if (!sessions.ok()) return Local(std::string(sessions.status().message()), kExitUsage, exit_code);
+absl::Status ReplayOnce(const ReplayFlags& flags, const std::shared_ptr<grpc::Channel>& channel,
+                        client::ConnectionOptions connection, const std::string& run_id, const Recording& recording,
+                        const client::RecordingBatcher& batcher, const v1::ServerInfo& info, Terminal* terminal,
+                        Attempt* out, int* exit_code) {
   const int32_t max_batch = info.limits().max_batch_samples();
 
   v1::CreateSessionRequest create;
@@ -307,7 +304,7 @@ absl::Status ReplayOnce(const ReplayFlags& flags, client::ConnectionOptions conn
   create.mutable_record()->set_bench(absl::GetFlag(FLAGS_bench));
   create.mutable_record()->set_operator_(absl::GetFlag(FLAGS_operator_name));
   create.mutable_record()->set_description(absl::StrCat("replay of ", std::filesystem::path(flags.recording).filename().string()));
-  absl::StatusOr<v1::CreateSessionResponse> created = sessions->CreateSession(create);
+  absl::StatusOr<v1::CreateSessionResponse> created = client::SessionClient(channel, connection).CreateSession(create);
   if (!created.ok()) return Described(created.status(), absl::StrCat("CreateSession for run '", run_id, "'"), exit_code);
   out->session = created->session();
   const v1::Session& session = out->session;
@@ -331,8 +328,7 @@ absl::Status ReplayOnce(const ReplayFlags& flags, client::ConnectionOptions conn
   }
   // From now on every call of the run names the session's instance (the proxy's pin).
   connection.instance = session.instance();
-  sessions = client::SessionClient::Connect(connection);
-  if (!sessions.ok()) return Local(std::string(sessions.status().message()), kExitUsage, exit_code);
+  const client::SessionClient sessions(channel, connection);
 
   // outputs.csv needs every sample's outputs; its columns are the server's detectors.
   out->outputs_path = flags.out_dir.empty() ? "" : flags.out_dir + "/outputs.csv";
@@ -365,7 +361,7 @@ absl::Status ReplayOnce(const ReplayFlags& flags, client::ConnectionOptions conn
   options.max_batch_samples = max_batch;
   options.backoff.give_up_after = absl::Seconds(absl::GetFlag(FLAGS_give_up_s));
   absl::StatusOr<std::unique_ptr<client::SampleStreamer>> streamer =
-      client::SampleStreamer::Start(sessions->channel(), connection, session.session_id(), &handler, options);
+      client::SampleStreamer::Start(channel, connection, session.session_id(), &handler, options);
   if (!streamer.ok()) return Described(streamer.status(), "StreamSamples", exit_code);
 
   client::SystemClock clock;
@@ -403,7 +399,7 @@ absl::Status ReplayOnce(const ReplayFlags& flags, client::ConnectionOptions conn
   // else those the stream delivered.
   out->events = handler.events();
   if (flags.close) {
-    absl::StatusOr<v1::RunSummary> closed = sessions->CloseSession(session.session_id(), "replay finished");
+    absl::StatusOr<v1::RunSummary> closed = sessions.CloseSession(session.session_id(), "replay finished");
     if (!closed.ok()) return Described(closed.status(), absl::StrCat("CloseSession ", session.session_id()), exit_code);
     const uint64_t seen = out->events.empty() ? 0 : out->events.back().id();
     for (const v1::AlarmEvent& e : closed->alarms()) {
@@ -449,12 +445,10 @@ int ReplayCommand(const std::vector<std::string>& args) {
     if (error) return Fail(absl::StrCat("cannot create --out_dir '", flags->out_dir, "': ", error.message()));
   }
 
-  absl::StatusOr<v1::ServerInfo> info;
-  {
-    absl::StatusOr<client::SessionClient> sessions = client::SessionClient::Connect(*connection);
-    if (!sessions.ok()) return Fail(std::string(sessions.status().message()), kExitUsage);
-    info = sessions->GetServerInfo();
-  }
+  // One channel for the whole run, every attempt included: each call carries its own routing.
+  absl::StatusOr<client::SessionClient> sessions = client::SessionClient::Connect(*connection);
+  if (!sessions.ok()) return Fail(std::string(sessions.status().message()), kExitUsage);
+  const absl::StatusOr<v1::ServerInfo> info = sessions->GetServerInfo();
   if (!info.ok()) return FailStatus(info.status(), absl::StrCat("GetServerInfo on ", connection->target));
   const int32_t max_batch = info->limits().max_batch_samples();
   if (max_batch > 0 && flags->batch_samples > max_batch) {
@@ -475,7 +469,8 @@ int ReplayCommand(const std::vector<std::string>& args) {
   for (;;) {
     connection->instance.clear();  // a new session: wherever the proxy routes the run now
     attempt = Attempt();
-    failed = ReplayOnce(*flags, *connection, run_id, *recording, *batcher, *info, &terminal, &attempt, &exit_code);
+    failed = ReplayOnce(*flags, sessions->channel(), *connection, run_id, *recording, *batcher, *info, &terminal,
+                        &attempt, &exit_code);
     if (failed.ok() || !client::IsSessionLost(failed) || restarts >= max_restarts) break;
     ++restarts;
     terminal.Line(stderr, absl::StrCat("replay: ", failed.message(), "; starting run '", run_id,

@@ -139,4 +139,10 @@ bool IsSessionLost(const absl::Status& status) {
   return status.code() == absl::StatusCode::kUnavailable && StatusReason(status) == kSessionLostReason;
 }
 
+absl::Status WithMessage(const absl::Status& status, std::string message) {
+  absl::Status reworded(status.code(), message);
+  status.ForEachPayload([&](absl::string_view url, const absl::Cord& payload) { reworded.SetPayload(url, payload); });
+  return reworded;
+}
+
 }  // namespace hotfire::client

@@ -4,7 +4,6 @@
 #include <set>
 #include <utility>
 
-#include "absl/strings/cord.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_join.h"
 
@@ -33,9 +32,7 @@ absl::Status Annotate(const absl::Status& status, absl::string_view session_id) 
                                            ": the stream was taken over by another client (", status.message(),
                                            "); not reconnecting"));
   }
-  absl::Status annotated(status.code(), absl::StrCat("session ", session_id, ": ", status.message()));
-  status.ForEachPayload([&](absl::string_view url, const absl::Cord& payload) { annotated.SetPayload(url, payload); });
-  return annotated;
+  return WithMessage(status, absl::StrCat("session ", session_id, ": ", status.message()));
 }
 
 }  // namespace

@@ -87,6 +87,8 @@ absl::Status FromGrpc(const grpc::Status& status, const grpc::ClientContext* con
 // The reason a status carries (from the hotfire-reason trailer); empty when none.
 std::string StatusReason(const absl::Status& status);
 bool IsSessionLost(const absl::Status& status);
+// `status` with another message (e.g. what failed, prefixed), keeping its code and its reason.
+absl::Status WithMessage(const absl::Status& status, std::string message);
 
 }  // namespace hotfire::client
 
