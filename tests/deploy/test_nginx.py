@@ -15,24 +15,13 @@ import tempfile
 import time
 import unittest
 
-import yaml
+import test_k8s  # its manifests(): every deploy/k8s document by (kind, name)
 
 SOURCE = os.environ["HOTFIRE_SOURCE_DIR"]
 HOTFIRED = os.environ["HOTFIRE_HOTFIRED_PATH"]
 PROBE = os.environ["HOTFIRE_HEALTH_PROBE_PATH"]
 NGINX_DIR = os.path.join(SOURCE, "deploy", "nginx")
-K8S = os.path.join(SOURCE, "deploy", "k8s")
 MAKE = os.path.join(NGINX_DIR, "make-upstreams.py")
-
-
-def k8s_docs():
-    docs = {}
-    for name in os.listdir(K8S):
-        if name.endswith(".yaml"):
-            with open(os.path.join(K8S, name)) as f:
-                for doc in yaml.safe_load_all(f):
-                    docs[(doc["kind"], doc["metadata"]["name"])] = doc
-    return docs
 
 
 def free_port():
@@ -48,7 +37,7 @@ def make_upstreams(*arguments):
 class NginxConfigurationTest(unittest.TestCase):
     @classmethod
     def setUpClass(cls):
-        cls.docs = k8s_docs()
+        cls.docs = test_k8s.manifests()
         cls.sts = cls.docs[("StatefulSet", "hotfired")]
         cls.nginx = cls.docs[("Deployment", "hotfire-nginx")]
         grpc = [p for p in cls.sts["spec"]["template"]["spec"]["containers"][0]["ports"] if p["name"] == "grpc"][0]

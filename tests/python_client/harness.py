@@ -81,6 +81,13 @@ class Hotfired:
         with open(self.log_path, "rb") as f:
             return f.read().decode("utf-8", "replace")[-4000:]
 
+    def kill(self):
+        """Ends it at once, as a crash would (SIGKILL: no drain, its sessions gone)."""
+        if self._process.poll() is None:
+            self._process.kill()
+            self._process.wait()
+        self._log.close()
+
     def stop(self):
         if self._process.poll() is None:
             self._process.terminate()

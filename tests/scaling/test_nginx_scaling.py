@@ -124,9 +124,7 @@ class Instance:
         self.port = self.server.port
 
     def kill(self):
-        self.server._process.send_signal(signal.SIGKILL)  # a crash: no drain
-        self.server._process.wait()
-        self.server._log.close()
+        self.server.kill()
 
     def log(self, life=None):
         path = os.path.join(self.directory, "%s.%d" % (self.name, life or self.lives), "hotfired.log")
