@@ -1,6 +1,5 @@
 #include "hotfire/detector.h"
 
-#include <type_traits>
 #include <utility>
 #include <variant>
 
@@ -15,7 +14,8 @@ bool ValidNameCharacter(char c) {
          c == '-';
 }
 
-using GeneratorVariant = std::variant<SignalResidual, PassthroughResidual, RlsResidual, EkfResidual, Redline>;
+using GeneratorVariant = std::variant<SignalResidual, PassthroughResidual, RlsResidual, EkfResidual, Redline,
+                                      MultivariateResidual, GroupVote>;
 
 template <typename Generator>
 absl::StatusOr<GeneratorVariant> Wrap(absl::StatusOr<Generator> generator) {
@@ -23,12 +23,14 @@ absl::StatusOr<GeneratorVariant> Wrap(absl::StatusOr<Generator> generator) {
   return GeneratorVariant(*std::move(generator));
 }
 
-// Builds the residual generator of `config`; the kind's field name is appended to `field`.
+// Builds the residual generator or decision rule of `config`; the kind's field name is appended
+// to `field`.
 absl::StatusOr<GeneratorVariant> MakeGenerator(const DetectorConfig& config, const RunChannels& channels,
-                                               const std::string& field) {
+                                               const std::string& field, std::span<const std::string> earlier) {
   struct Visitor {
     const RunChannels& channels;
     const std::string& field;
+    std::span<const std::string> earlier;
     absl::StatusOr<GeneratorVariant> operator()(const SignalResidualConfig& c) const {
       return Wrap(SignalResidual::Create(c, channels, field + ".signal"));
     }
@@ -44,19 +46,21 @@ absl::StatusOr<GeneratorVariant> MakeGenerator(const DetectorConfig& config, con
     absl::StatusOr<GeneratorVariant> operator()(const RedlineConfig& c) const {
       return Wrap(Redline::Create(c, channels, field + ".redline"));
     }
+    absl::StatusOr<GeneratorVariant> operator()(const MultivariateResidualConfig& c) const {
+      return Wrap(MultivariateResidual::Create(c, channels, field + ".multivariate"));
+    }
+    absl::StatusOr<GeneratorVariant> operator()(const GroupConfig& c) const {
+      return Wrap(GroupVote::Create(c, earlier, field + ".group"));
+    }
   };
-  return std::visit(Visitor{channels, field}, config.kind);
+  return std::visit(Visitor{channels, field, earlier}, config.kind);
 }
 
-}  // namespace
-
-absl::StatusOr<Detector> Detector::Create(const DetectorConfig& config, int index, const RunChannels& channels,
-                                          std::string_view field) {
-  const std::string path(field);
+absl::Status ValidateName(const DetectorConfig& config, const std::string& path) {
   if (config.name.empty()) return absl::InvalidArgumentError(absl::StrCat(path, ".name: must not be empty"));
-  if (config.name.size() > kMaxNameLength) {
+  if (config.name.size() > Detector::kMaxNameLength) {
     return absl::InvalidArgumentError(
-        absl::StrCat(path, ".name: at most ", kMaxNameLength, " characters, got ", config.name.size()));
+        absl::StrCat(path, ".name: at most ", Detector::kMaxNameLength, " characters, got ", config.name.size()));
   }
   for (char c : config.name) {
     if (!ValidNameCharacter(c)) {
@@ -64,31 +68,72 @@ absl::StatusOr<Detector> Detector::Create(const DetectorConfig& config, int inde
           absl::StrCat(path, ".name: '", config.name, "' may only hold letters, digits, '_', '.' and '-'"));
     }
   }
-  absl::StatusOr<Generator> generator = MakeGenerator(config, channels, path);
+  const std::pair<const std::string*, const char*> meanings[] = {{&config.s1_meaning, ".s1_meaning"},
+                                                                 {&config.s2_meaning, ".s2_meaning"}};
+  for (const auto& [meaning, name] : meanings) {
+    if (meaning->size() > Detector::kMaxMeaningLength) {
+      return absl::InvalidArgumentError(absl::StrCat(path, name, ": at most ", Detector::kMaxMeaningLength,
+                                                     " characters, got ", meaning->size()));
+    }
+  }
+  return absl::OkStatus();
+}
+
+absl::Status ValidateHold(const FaultHoldConfig& hold, DetectorKind kind, const std::string& path) {
+  if (!hold.enabled) return absl::OkStatus();
+  if (!UsesCusum(kind)) {
+    return absl::InvalidArgumentError(absl::StrCat(path, ".hold: a ", std::string(DetectorKindName(kind)),
+                                                   " learns nothing to hold (hold is for CUSUM detectors)"));
+  }
+  if (!(hold.sum_fraction >= 0.0 && hold.sum_fraction <= 1.0)) {
+    return absl::InvalidArgumentError(
+        absl::StrCat(path, ".hold.sum_fraction: must be in [0, 1], got ", hold.sum_fraction));
+  }
+  if (hold.settle_samples < 0) {
+    return absl::InvalidArgumentError(
+        absl::StrCat(path, ".hold.settle_samples: must be >= 0, got ", hold.settle_samples));
+  }
+  if (hold.max_hold_samples < 0) {
+    return absl::InvalidArgumentError(
+        absl::StrCat(path, ".hold.max_hold_samples: must be >= 0, got ", hold.max_hold_samples));
+  }
+  return absl::OkStatus();
+}
+
+}  // namespace
+
+absl::StatusOr<Detector> Detector::Create(const DetectorConfig& config, int index, const RunChannels& channels,
+                                          std::string_view field, std::span<const std::string> earlier) {
+  const std::string path(field);
+  if (absl::Status s = ValidateName(config, path); !s.ok()) return s;
+  const DetectorKind kind = KindOf(config);
+  absl::StatusOr<Generator> generator = MakeGenerator(config, channels, path, earlier);
   if (!generator.ok()) return generator.status();
+  if (absl::Status s = ValidateHold(config.hold, kind, path); !s.ok()) return s;
   std::optional<AdaptiveDelta> delta;
   std::optional<Cusum> cusum;
-  const bool is_redline = std::holds_alternative<Redline>(*generator);
-  if (!is_redline) {
+  if (UsesCusum(kind)) {
     absl::StatusOr<AdaptiveDelta> d = AdaptiveDelta::Create(config.delta);
     if (!d.ok()) return absl::InvalidArgumentError(absl::StrCat(path, ".delta.", d.status().message()));
     delta = *std::move(d);
   }
-  // A redline uses only the merge gap of its CUSUM settings; validate them all the same.
+  // A redline or a group uses only the merge gap of its CUSUM settings; validate them all the same.
   absl::StatusOr<Cusum> c = Cusum::Create(config.cusum);
   if (!c.ok()) return absl::InvalidArgumentError(absl::StrCat(path, ".cusum.", c.status().message()));
-  if (!is_redline) cusum = *std::move(c);
-  return Detector(config.name, *std::move(generator), std::move(delta), std::move(cusum), index,
+  if (UsesCusum(kind)) cusum = *std::move(c);
+  return Detector(config.name, kind, *std::move(generator), std::move(delta), std::move(cusum), config.hold, index,
                   config.cusum.episode_merge_gap_ns);
 }
 
-Detector::Detector(std::string name, Generator generator, std::optional<AdaptiveDelta> delta,
-                   std::optional<Cusum> cusum, int index, int64_t merge_gap_ns)
+Detector::Detector(std::string name, DetectorKind kind, Generator generator, std::optional<AdaptiveDelta> delta,
+                   std::optional<Cusum> cusum, FaultHoldConfig hold, int index, int64_t merge_gap_ns)
     : name_(std::move(name)),
+      kind_(kind),
       generator_(std::move(generator)),
       delta_(std::move(delta)),
       cusum_(std::move(cusum)),
-      flag_names_(std::visit([](const auto& g) { return g.flag_names(); }, generator_)),
+      hold_(hold),
+      flag_names_(std::visit([](const auto& g) { return FlagNames(g.flag_names()); }, generator_)),
       s1_episodes_(index, FlagDirection::kS1, merge_gap_ns),
       s2_episodes_(index, FlagDirection::kS2, merge_gap_ns) {}
 
@@ -107,32 +152,17 @@ DetectorOutput Detector::HeldOutput(InputFault fault) {
 
 DetectorOutput Detector::Refuse(InputFault fault) { return HeldOutput(fault); }
 
-DetectorOutput Detector::StepRedline(const Redline& redline, const SampleView& sample) {
-  const RedlineStep step = redline.Step(sample);
-  if (step.fault != InputFault::kNone) return HeldOutput(step.fault);
-  DetectorOutput out;
-  out.residual = step.value;
-  out.estimate = step.value;
-  out.state = armed_ ? DetectorState::kMonitoring : DetectorState::kDisarmed;
-  out.flag_s1 = armed_ && step.above_high;
-  out.flag_s2 = armed_ && step.below_low;
-  return out;
-}
-
-static_assert(std::variant_size_v<GeneratorVariant> == 5 &&
-                  std::is_same_v<std::variant_alternative_t<4, GeneratorVariant>, Redline>,
-              "StepInto steps alternatives 0..3 through StepWith; the redline is the last one");
-
 DetectorOutput Detector::Step(const SampleView& sample, std::vector<AlarmEvent>* events) {
   DetectorOutput out;
   StepInto(sample, events, &out);
   return out;
 }
 
-template <typename ResidualGenerator>
-[[gnu::flatten, gnu::noinline]] void Detector::StepWith(ResidualGenerator& generator, const SampleView& sample,
+template <ResidualGenerator G>
+[[gnu::flatten, gnu::noinline]] void Detector::StepWith(G& generator, const SampleView& sample,
                                                         std::vector<AlarmEvent>* events, DetectorOutput* output) {
-  const ResidualSample r = generator.Step(sample);
+  const bool held = holding_;
+  const ResidualSample r = generator.Step(sample, !held);
   if (r.fault != InputFault::kNone) [[unlikely]] {
     *output = HeldOutput(r.fault);
     output->estimate = r.estimate;
@@ -144,11 +174,18 @@ template <typename ResidualGenerator>
   out.covariance = r.covariance;
   out.residual = r.residual;
   if (r.available) {
-    const DeltaStep d = delta_->Step(r.residual, flagged_previous_);
+    DeltaStep d;
+    if (held) [[unlikely]] {
+      // A held sample: delta neither filters nor takes the (faulty) residual into its window.
+      d = DeltaStep{last_delta_, true, false, last_at_floor_};
+    } else {
+      d = delta_->Step(r.residual, flagged_previous_);
+    }
     if (d.ready) {
       out.delta = d.delta;
       out.delta_at_floor = d.at_floor;
       last_delta_ = d.delta;
+      last_at_floor_ = d.at_floor;
       if (d.calibrating || !armed_) [[unlikely]] {
         out.state = d.calibrating ? DetectorState::kCalibrating : DetectorState::kDisarmed;
         cusum_->Reset();
@@ -162,29 +199,85 @@ template <typename ResidualGenerator>
       }
     }
   }
+  if (hold_.enabled) [[unlikely]] UpdateHold(out);
   FinishStep(sample.t_ns, out, events, output);
 }
 
-// A switch on the alternative rather than std::visit: one predictable jump to a function that
-// holds one generator's whole sample, so each kind's residual stays in registers (no merge of
-// the generators' results) and each kind's path has its own register allocation.
+void Detector::UpdateHold(const DetectorOutput& out) {
+  const bool monitoring = out.state == DetectorState::kMonitoring;
+  const double building = hold_.sum_fraction * cusum_->config().lambda * out.delta;
+  const bool condition = monitoring && (out.flag_s1 || out.flag_s2 || out.s1 > building || out.s2 > building);
+  if (!condition) {
+    released_ = false;
+    held_samples_ = 0;
+    holding_ = false;
+    nominal_samples_ = monitoring ? nominal_samples_ + 1 : 0;
+    return;
+  }
+  // A flag before the detector settled is not held: its reference learns it (the flag fades, as
+  // a change), and the detector settles anew once it is gone.
+  if (!holding_ && nominal_samples_ < hold_.settle_samples) released_ = true;
+  nominal_samples_ = 0;
+  if (released_) {
+    holding_ = false;
+    return;
+  }
+  if (holding_) ++held_samples_;
+  if (hold_.max_hold_samples > 0 && held_samples_ >= hold_.max_hold_samples) {
+    released_ = true;
+    holding_ = false;
+    return;
+  }
+  holding_ = true;
+}
+
+// A switch on the kind rather than std::visit: one predictable jump to a function that holds one
+// generator's whole sample, so each kind's residual stays in registers (no merge of the
+// generators' results) and each kind's path has its own register allocation.
 void Detector::StepInto(const SampleView& sample, std::vector<AlarmEvent>* events, DetectorOutput* output) {
-  switch (generator_.index()) {
-    case 0: return StepWith(*std::get_if<0>(&generator_), sample, events, output);
-    case 1: return StepWith(*std::get_if<1>(&generator_), sample, events, output);
-    case 2: return StepWith(*std::get_if<2>(&generator_), sample, events, output);
-    case 3: return StepWith(*std::get_if<3>(&generator_), sample, events, output);
-    default: return StepRedlineInto(*std::get_if<Redline>(&generator_), sample, events, output);
+  switch (kind_) {
+    case DetectorKind::kSignal: return StepWith(*std::get_if<SignalResidual>(&generator_), sample, events, output);
+    case DetectorKind::kPassthrough:
+      return StepWith(*std::get_if<PassthroughResidual>(&generator_), sample, events, output);
+    case DetectorKind::kRls: return StepWith(*std::get_if<RlsResidual>(&generator_), sample, events, output);
+    case DetectorKind::kEkf: return StepWith(*std::get_if<EkfResidual>(&generator_), sample, events, output);
+    case DetectorKind::kRedline: return StepRedlineInto(*std::get_if<Redline>(&generator_), sample, events, output);
+    case DetectorKind::kGroup: return StepGroupInto(*std::get_if<GroupVote>(&generator_), sample, events, output);
+    case DetectorKind::kMultivariate:
+      return StepWith(*std::get_if<MultivariateResidual>(&generator_), sample, events, output);
   }
 }
 
 void Detector::StepRedlineInto(const Redline& redline, const SampleView& sample, std::vector<AlarmEvent>* events,
                                DetectorOutput* output) {
-  const DetectorOutput out = StepRedline(redline, sample);
-  if (out.state == DetectorState::kInputInvalid) {
-    *output = out;
+  const RedlineStep step = redline.Step(sample);
+  if (step.fault != InputFault::kNone) {
+    *output = HeldOutput(step.fault);
     return;
   }
+  DetectorOutput out;
+  out.residual = step.value;
+  out.estimate = step.value;
+  out.state = armed_ ? DetectorState::kMonitoring : DetectorState::kDisarmed;
+  out.flag_s1 = armed_ && step.above_high;
+  out.flag_s2 = armed_ && step.below_low;
+  FinishStep(sample.t_ns, out, events, output);
+}
+
+void Detector::StepGroupInto(GroupVote& group, const SampleView& sample, std::vector<AlarmEvent>* events,
+                             DetectorOutput* output) {
+  const GroupStep step = group.Step(sample.outputs);
+  if (step.state == DetectorState::kInputInvalid) {
+    *output = HeldOutput(step.input_fault);
+    output->residual = step.count;
+    return;
+  }
+  DetectorOutput out;
+  out.residual = step.count;
+  out.estimate = step.count;
+  out.s1 = step.count;
+  out.state = armed_ ? step.state : DetectorState::kDisarmed;
+  out.flag_s1 = armed_ && step.flagged;
   FinishStep(sample.t_ns, out, events, output);
 }
 

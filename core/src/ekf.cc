@@ -81,7 +81,7 @@ EkfStep OutletPressureEkf::Held(InputFault fault) const {
   };
 }
 
-EkfStep OutletPressureEkf::StepOther(double p1, double q, double z, double h) {
+EkfStep OutletPressureEkf::StepOther(double p1, double q, double z, double h, bool adapt_d) {
   InputFault fault = InputFault::kNone;
   if (!std::isfinite(p1) || !std::isfinite(q) || !std::isfinite(z) || !std::isfinite(h)) {
     fault = InputFault::kNotFinite;
@@ -119,7 +119,7 @@ EkfStep OutletPressureEkf::StepOther(double p1, double q, double z, double h) {
     return out;
   }
 
-  return PredictUpdate(p1, q, z, h);  // valid, but outside Step's quick test (P1 - P2 overflows)
+  return PredictUpdate(p1, q, z, h, adapt_d);  // valid, but outside Step's quick test (P1 - P2 overflows)
 }
 
 }  // namespace hotfire

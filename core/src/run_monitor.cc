@@ -7,8 +7,39 @@
 
 #include "absl/status/status.h"
 #include "absl/strings/str_cat.h"
+#include "hotfire/detector_kind.h"
+#include "hotfire/run_length.h"
 
 namespace hotfire {
+
+namespace {
+
+// cusum.target_false_alarms_per_hour > 0: lambda from CUSUM run-length theory (run_length.h), so
+// one configuration keeps its promise at any sample rate. delta = t_det sigma is what the theory
+// assumes, so the target needs a standard-deviation delta.
+absl::Status ResolveLambda(DetectorConfig& detector, double sample_rate_hz, const std::string& field) {
+  CusumConfig& cusum = detector.cusum;
+  if (cusum.target_false_alarms_per_hour == 0.0 || !UsesCusum(KindOf(detector))) return absl::OkStatus();
+  const std::string path = field + ".cusum.target_false_alarms_per_hour";
+  if (detector.delta.method != DeltaMethod::kStandardDeviation) {
+    return absl::InvalidArgumentError(
+        absl::StrCat(path, ": needs a standard-deviation delta (delta = t_det sigma is what the run-length "
+                           "theory assumes); set lambda instead"));
+  }
+  // A bad t_det is reported by the detector's own validation, under delta.t_det.
+  if (!(detector.delta.t_det > 0.0) || !std::isfinite(detector.delta.t_det)) return absl::OkStatus();
+  if (!(cusum.residual_variance_ratio > 0.0) || !std::isfinite(cusum.residual_variance_ratio)) {
+    return absl::InvalidArgumentError(absl::StrCat(field, ".cusum.residual_variance_ratio: must be > 0 and finite, got ",
+                                                   cusum.residual_variance_ratio));
+  }
+  absl::StatusOr<double> lambda = LambdaForFalseAlarmRate(cusum.target_false_alarms_per_hour, sample_rate_hz,
+                                                          detector.delta.t_det, cusum.residual_variance_ratio);
+  if (!lambda.ok()) return absl::InvalidArgumentError(absl::StrCat(field, ".cusum.", lambda.status().message()));
+  cusum.lambda = *lambda;
+  return absl::OkStatus();
+}
+
+}  // namespace
 
 absl::StatusOr<RunMonitor> RunMonitor::Create(RunConfig config) {
   if (!std::isfinite(config.sample_rate_hz) || config.sample_rate_hz <= 0 || config.sample_rate_hz > 1e6) {
@@ -24,6 +55,7 @@ absl::StatusOr<RunMonitor> RunMonitor::Create(RunConfig config) {
   }
   std::vector<Detector> detectors;
   detectors.reserve(config.detectors.size());
+  std::vector<std::string> names;  // of the detectors before the one being created
   for (size_t i = 0; i < config.detectors.size(); ++i) {
     const std::string field = absl::StrCat("detectors[", i, "]");
     for (size_t j = 0; j < i; ++j) {
@@ -32,9 +64,12 @@ absl::StatusOr<RunMonitor> RunMonitor::Create(RunConfig config) {
                                                        "' is already the name of detectors[", j, "]"));
       }
     }
-    absl::StatusOr<Detector> detector = Detector::Create(config.detectors[i], static_cast<int>(i), *channels, field);
+    if (absl::Status s = ResolveLambda(config.detectors[i], config.sample_rate_hz, field); !s.ok()) return s;
+    absl::StatusOr<Detector> detector =
+        Detector::Create(config.detectors[i], static_cast<int>(i), *channels, field, names);
     if (!detector.ok()) return detector.status();
     detectors.push_back(*std::move(detector));
+    names.push_back(config.detectors[i].name);
   }
   if (config.arming.size() > static_cast<size_t>(kMaxArmingCommands)) {
     return absl::InvalidArgumentError(
@@ -92,6 +127,7 @@ void RunMonitor::Step(int64_t t_ns, std::span<const double> raw, std::span<Detec
   sample.t_ns = t_ns;
   sample.dt_s = first ? 1.0 / config_.sample_rate_hz : static_cast<double>(t_ns - last_t_ns_) * 1e-9;
   sample.si = si_;
+  sample.outputs = outputs;
   // Range-for over the detectors: begin and end pointers, no division of their byte distance
   // by sizeof(Detector) for the count.
   DetectorOutput* out = outputs.data();

@@ -91,6 +91,29 @@ Section DefaultSection(uint64_t seed) {
                  d.outlet_pressure_noise_pa);
 }
 
+// A detector holding a fault steps the filter with adapt_d = false: d is neither walked nor
+// updated, exactly, while P2's estimate still follows the measurements.
+TEST(EkfTest, WithoutAdaptingDKeepsDExactlyAndStillTracksP2) {
+  OutletPressureEkf ekf = MakeEkf(Config(1.1 * kTrueD));
+  Section section = DefaultSection(7);
+  EkfStep step{};
+  for (int k = 0; k < 200; ++k) {
+    const auto s = section.Next();
+    step = ekf.Step(s.p1, s.q, s.p2, kH);
+  }
+  const double d_before = ekf.state()(1);
+  const double p11_before = ekf.covariance()(1, 1);
+  for (int k = 0; k < 200; ++k) {
+    const auto s = section.Next();
+    step = ekf.Step(s.p1, s.q, s.p2 - 20000.0, kH, /*adapt_d=*/false);  // a 20 kPa fault on P2
+  }
+  EXPECT_EQ(ekf.state()(1), d_before);
+  EXPECT_EQ(ekf.covariance()(1, 1), p11_before);
+  // The filter's P2 follows the measurement (its gain on P2 is unchanged), so the prediction
+  // sits about 20 kPa above it for as long as d is held.
+  EXPECT_GT(-step.innovation, 10000.0);
+}
+
 class EkfSeedTest : public ::testing::TestWithParam<uint64_t> {};
 
 TEST_P(EkfSeedTest, ConvergesToTrueDFromTenPercentOff) {

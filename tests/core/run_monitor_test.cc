@@ -1,4 +1,5 @@
 #include "hotfire/run_monitor.h"
+#include "hotfire/run_length.h"
 
 #include <cmath>
 #include <cstdint>
@@ -468,6 +469,29 @@ TEST(RunMonitorTest, ModelDetectorsReportTheirInputFaults) {
   monitor->Step(data.t.back() + kMs, inverted, out, &events);
   EXPECT_EQ(out[2].input_fault, InputFault::kNegativePressureDrop);
   EXPECT_EQ(out[3].input_fault, InputFault::kNegativePressureDrop);
+}
+
+TEST(RunMonitorTest, LambdaComesFromTheFalseAlarmTargetAtTheRunsSampleRate) {
+  DetectorConfig d;
+  d.name = "target";
+  d.kind = PassthroughResidualConfig{"r"};
+  d.delta.t_det = 2.0;
+  d.cusum.target_false_alarms_per_hour = 0.5;
+  d.cusum.residual_variance_ratio = 3.0;
+  RunConfig config = OneChannelRun({d});
+  config.sample_rate_hz = 250;
+  absl::StatusOr<RunMonitor> monitor = RunMonitor::Create(config);
+  ASSERT_TRUE(monitor.ok()) << monitor.status();
+  const absl::StatusOr<double> expected = LambdaForFalseAlarmRate(0.5, 250, 2.0, 3.0);
+  ASSERT_TRUE(expected.ok());
+  EXPECT_EQ(monitor->config().detectors[0].cusum.lambda, *expected);
+  EXPECT_LE(PredictedFalseAlarmsPerHour(*expected, 2.0, 250, 3.0), 0.5);
+
+  d.delta.method = DeltaMethod::kFixed;
+  d.delta.fixed_delta = 1.0;
+  EXPECT_EQ(RunMonitor::Create(OneChannelRun({d})).status().message(),
+            "detectors[0].cusum.target_false_alarms_per_hour: needs a standard-deviation delta (delta = t_det "
+            "sigma is what the run-length theory assumes); set lambda instead");
 }
 
 }  // namespace

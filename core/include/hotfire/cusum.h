@@ -13,6 +13,9 @@
 //   are bit-for-bit reproducible; a sum that is not > 0 is stored as +0.0.
 // - restart_after_detection (Page's CUSUM): after a flagged sample the flagged direction's sum
 //   restarts at 0 for the next sample; the step still reports the sum that made the decision.
+// - sum_cap c > 0: after Eq. (7), S1 = min(S1, c lambda delta) and S2 likewise (c >= 1), so a
+//   flag held up by a long fault drops within about (c - 1) lambda + 1 samples of the residual
+//   returning within delta instead of as long again as the fault lasted.
 // - A non-finite r or delta (the caller should never pass one) leaves the sums unchanged and
 //   raises no flag: the output is the current sums with both flags down.
 #ifndef HOTFIRE_CUSUM_H_
@@ -50,7 +53,8 @@ struct CusumStep {
 
 class Cusum {
  public:
-  // lambda > 0 and finite; episode_merge_gap_ns >= 0. InvalidArgumentError whose message starts
+  // lambda > 0 and finite; sum_cap 0 or in [1, 1e6]; target_false_alarms_per_hour >= 0 and
+  // finite (turned into lambda before, by RunMonitor); episode_merge_gap_ns >= 0. InvalidArgumentError whose message starts
   // with the field name relative to CusumConfig ("lambda: must be > 0 and finite, got 0").
   static absl::StatusOr<Cusum> Create(const CusumConfig& config);
 
@@ -63,9 +67,14 @@ class Cusum {
     // Eq. (7) of the paper.
     const double up = s1_ + r - delta;
     const double down = s2_ - r - delta;
-    const double s1 = cusum_internal::PositivePart(up);
-    const double s2 = cusum_internal::PositivePart(down);
+    double s1 = cusum_internal::PositivePart(up);
+    double s2 = cusum_internal::PositivePart(down);
     const double threshold = config_.lambda * delta;
+    if (config_.sum_cap > 0.0) [[unlikely]] {
+      const double cap = config_.sum_cap * threshold;
+      s1 = s1 < cap ? s1 : cap;
+      s2 = s2 < cap ? s2 : cap;
+    }
     const bool flag_s1 = s1 > threshold;
     const bool flag_s2 = s2 > threshold;
     s1_ = s1;

@@ -1,5 +1,6 @@
 // A detector: one residual generator + one delta method (Eq. 8-11) + the two-sided CUSUM
-// (Eq. 7), or a redline; with its arming state and its alarm episodes.
+// (Eq. 7); or a decision rule of its own (a redline's limits, a group's k-of-n vote); with its
+// arming state and its alarm episodes. Its kind is named in detector_kind.h.
 //
 // Per sample it reports (DetectorOutput) the residual, delta, S1, S2, the two flags and its
 // health. The order of a sample's decisions:
@@ -12,12 +13,25 @@
 //  5. otherwise the CUSUM steps with this sample's residual and this sample's delta.
 // Flags feed two EpisodeTrackers (one per direction), which emit AlarmEvents.
 //
+// A fault is a state (FaultHoldConfig, docs/design.md): with hold enabled, a sample whose previous
+// sample had a flag up, or a sum above sum_fraction * lambda * delta, is held: the residual
+// generator does not learn (references, the EKF's d, a multivariate model's update) and delta
+// keeps its last value without taking the residual into its window; the CUSUM still steps. So a
+// persistent fault keeps its flag, and the residual returns to nominal only when the fault ends.
+// max_hold_samples > 0 bounds a hold: after that many consecutive held samples the detector is
+// released and learns again (the change becomes the new normal and the flag drops) until the hold
+// condition has been false for one sample. A hold begins only after settle_samples consecutive
+// nominal monitoring samples (after arming, after a hold): a flag raised before is a change while
+// the references settle, so it is not held. Disarmed samples are never held: a commanded
+// transient is learned, so the references follow a set-point change that arming announced.
+//
 // Value type: copyable, movable; not thread-safe. Step never allocates except when appending an
-// alarm event (rare), and touches only *this.
+// alarm event (rare), and touches only *this (and, for a group, reads the sample's earlier outputs).
 #ifndef HOTFIRE_DETECTOR_H_
 #define HOTFIRE_DETECTOR_H_
 
 #include <array>
+#include <concepts>
 #include <cstdint>
 #include <optional>
 #include <string>
@@ -29,8 +43,11 @@
 #include "hotfire/adaptive_delta.h"
 #include "hotfire/alarm_episode.h"
 #include "hotfire/cusum.h"
+#include "hotfire/detector_kind.h"
 #include "hotfire/detector_output.h"
 #include "hotfire/ekf_residual.h"
+#include "hotfire/group_vote.h"
+#include "hotfire/multivariate_residual.h"
 #include "hotfire/redline.h"
 #include "hotfire/residual_generator.h"
 #include "hotfire/rls_residual.h"
@@ -40,14 +57,24 @@
 
 namespace hotfire {
 
+// What every residual generator meets (residual_generator.h): one sample in, a residual out,
+// never failing; `learn` false while its detector holds a fault; physical flag names.
+template <typename G>
+concept ResidualGenerator = requires(G& generator, const G& constant, const SampleView& sample, bool learn) {
+  { generator.Step(sample, learn) } -> std::same_as<ResidualSample>;
+  { constant.flag_names() } -> std::convertible_to<FlagNames>;
+};
+
 class Detector {
  public:
   static constexpr size_t kMaxNameLength = 64;
+  static constexpr size_t kMaxMeaningLength = 200;
 
   // `index` is the detector's position in the run (AlarmEvent::detector); `field` its config
-  // path ("detectors[3]") for error messages.
+  // path ("detectors[3]") for error messages; `earlier` the names of detectors[0 .. index-1]
+  // (what a group may name).
   static absl::StatusOr<Detector> Create(const DetectorConfig& config, int index, const RunChannels& channels,
-                                         std::string_view field);
+                                         std::string_view field, std::span<const std::string> earlier = {});
 
   DetectorOutput Step(const SampleView& sample, std::vector<AlarmEvent>* events);
   // The same, written to *output (what RunMonitor calls: no temporary output to copy).
@@ -60,37 +87,48 @@ class Detector {
 
   void SetArmed(bool armed) { armed_ = armed; }
   bool armed() const { return armed_; }
+  DetectorKind kind() const { return kind_; }
   const std::string& name() const { return name_; }
   const FlagNames& flag_names() const { return flag_names_; }
   // How many samples had this input fault.
   int64_t input_fault_count(InputFault fault) const { return input_faults_[static_cast<int>(fault)]; }
 
  private:
-  using Generator = std::variant<SignalResidual, PassthroughResidual, RlsResidual, EkfResidual, Redline>;
+  using Generator = std::variant<SignalResidual, PassthroughResidual, RlsResidual, EkfResidual, Redline,
+                                 MultivariateResidual, GroupVote>;
 
-  Detector(std::string name, Generator generator, std::optional<AdaptiveDelta> delta, std::optional<Cusum> cusum,
-           int index, int64_t merge_gap_ns);
-  DetectorOutput StepRedline(const Redline& redline, const SampleView& sample);
-  // StepInto for one residual generator (any but a redline), and for a redline.
-  template <typename ResidualGenerator>
-  void StepWith(ResidualGenerator& generator, const SampleView& sample, std::vector<AlarmEvent>* events,
-                DetectorOutput* output);
+  Detector(std::string name, DetectorKind kind, Generator generator, std::optional<AdaptiveDelta> delta,
+           std::optional<Cusum> cusum, FaultHoldConfig hold, int index, int64_t merge_gap_ns);
+  // StepInto for one residual generator, for a redline and for a group.
+  template <ResidualGenerator G>
+  void StepWith(G& generator, const SampleView& sample, std::vector<AlarmEvent>* events, DetectorOutput* output);
   void StepRedlineInto(const Redline& redline, const SampleView& sample, std::vector<AlarmEvent>* events,
                        DetectorOutput* output);
+  void StepGroupInto(GroupVote& group, const SampleView& sample, std::vector<AlarmEvent>* events,
+                     DetectorOutput* output);
+  // Whether the sample after `out` is held (FaultHoldConfig), and the hold's bookkeeping.
+  void UpdateHold(const DetectorOutput& out);
   // The episodes and the flag of a decided sample; writes out to *output.
   void FinishStep(int64_t t_ns, const DetectorOutput& out, std::vector<AlarmEvent>* events, DetectorOutput* output);
   DetectorOutput HeldOutput(InputFault fault);
 
   std::string name_;
+  DetectorKind kind_;
   Generator generator_;
-  std::optional<AdaptiveDelta> delta_;  // absent for a redline
-  std::optional<Cusum> cusum_;          // absent for a redline
+  std::optional<AdaptiveDelta> delta_;  // CUSUM kinds only
+  std::optional<Cusum> cusum_;          // CUSUM kinds only
+  FaultHoldConfig hold_;
   FlagNames flag_names_;
   EpisodeTracker s1_episodes_;
   EpisodeTracker s2_episodes_;
   bool armed_ = true;
   bool flagged_previous_ = false;
+  bool holding_ = false;        // the next sample is held
+  bool released_ = false;       // max_hold_samples reached: learning until the condition clears
+  int64_t held_samples_ = 0;    // consecutive held samples so far
+  int64_t nominal_samples_ = 0;  // consecutive monitoring samples without the hold condition
   double last_delta_ = DetectorOutput::kNaN;
+  bool last_at_floor_ = false;
   std::array<int64_t, kInputFaultCount> input_faults_{};
 };
 

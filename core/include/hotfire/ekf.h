@@ -77,16 +77,19 @@ class OutletPressureEkf {
   // Then: predict with DiscreteEq6Step, P^- = F P F^T + Q (see above); update with H = [1 0],
   // R = sigma_P2^2, K = P^- H^T / S, Joseph form P = (I-KH) P^- (I-KH)^T + K R K^T, computed
   // as its upper triangle (P^- is symmetric by construction, so P is too).
+  // adapt_d = false (a detector holding a fault): d is neither walked nor updated on this sample
+  // (Q's d term 0 and the gain's d row 0; the Joseph form stays exact for that gain), so the
+  // filter keeps predicting with the d it had before the fault.
   // Inline: an initialised filter and a valid sample take Predict/Update here; faults and
   // initialisation go out of line (StepOther).
-  EkfStep Step(double p1, double q, double p2_measured, double h) {
+  EkfStep Step(double p1, double q, double p2_measured, double h, bool adapt_d = true) {
     constexpr double kMax = std::numeric_limits<double>::max();
     // Sufficient for a valid sample: P1 - P2 in [0, max] needs both finite and P1 >= P2.
     const double drop = p1 - p2_measured;
     if (initialized_ && drop >= 0.0 && drop <= kMax && q > 0.0 && q <= kMax && h > 0.0 && h <= kMax) [[likely]] {
-      return PredictUpdate(p1, q, p2_measured, h);
+      return PredictUpdate(p1, q, p2_measured, h, adapt_d);
     }
-    return StepOther(p1, q, p2_measured, h);
+    return StepOther(p1, q, p2_measured, h, adapt_d);
   }
 
   bool initialized() const { return initialized_; }
@@ -97,9 +100,9 @@ class OutletPressureEkf {
   explicit OutletPressureEkf(const EkfResidualConfig& config);
   EkfStep Held(InputFault fault) const;
   // Any sample Step does not handle inline: classifies it, holds or initialises, or predicts.
-  EkfStep StepOther(double p1, double q, double z, double h);
+  EkfStep StepOther(double p1, double q, double z, double h, bool adapt_d);
   // Predict over the time since the last valid sample and update with z (a valid sample).
-  EkfStep PredictUpdate(double p1, double q, double z, double h);
+  EkfStep PredictUpdate(double p1, double q, double z, double h, bool adapt_d);
 
   double b_;
   double initial_d_;
@@ -121,7 +124,7 @@ class OutletPressureEkf {
   int64_t held_samples_ = 0;
 };
 
-inline EkfStep OutletPressureEkf::PredictUpdate(double p1, double q, double z, double h) {
+inline EkfStep OutletPressureEkf::PredictUpdate(double p1, double q, double z, double h, bool adapt_d) {
   // Predict over the time since the last valid sample.
   const double span_s = held_time_s_ + h;
   const double samples_spanned = static_cast<double>(held_samples_ + 1);
@@ -137,7 +140,7 @@ inline EkfStep OutletPressureEkf::PredictUpdate(double p1, double q, double z, d
   const double input_term = g0 * p1_noise_variance_ * g0 + g1 * q_noise_variance_ * g1;
   const double prior00 = (fp0 * f0 + fp1 * f1) + input_term + samples_spanned * p2_process_variance_;
   const double prior01 = fp1;
-  const double prior11 = p11 + samples_spanned * d_process_variance_;
+  const double prior11 = adapt_d ? p11 + samples_spanned * d_process_variance_ : p11;
   const double x_prior0 = step.p2_next;
 
   // Update with H = [1 0]: S is scalar, no inverse; one reciprocal for both gains.
@@ -146,7 +149,7 @@ inline EkfStep OutletPressureEkf::PredictUpdate(double p1, double q, double z, d
   const double s = prior00 + r;
   const double inverse_s = 1.0 / s;
   const double k0 = prior00 * inverse_s;
-  const double k1 = prior01 * inverse_s;
+  const double k1 = adapt_d ? prior01 * inverse_s : 0.0;
   x_(0) = x_prior0 + k0 * innovation;
   x_(1) = x_(1) + k1 * innovation;
   // Joseph form (I - K H) P^- (I - K H)^T + R K K^T with I - K H = [[a, 0], [-k1, 1]], a = 1 - k0:

@@ -29,9 +29,11 @@ class EkfResidual {
   static absl::StatusOr<EkfResidual> Create(const EkfResidualConfig& config, const RunChannels& channels,
                                             std::string_view field);
   // Inline: the per-sample path of an EKF detector.
-  ResidualSample Step(const SampleView& sample) {
+  // `learn`: false while the detector holds a fault: d is not updated (ekf.h, adapt_d) and its
+  // reference does not take d_hat in, so the filter does not absorb the fault it flags.
+  ResidualSample Step(const SampleView& sample, bool learn) {
     ResidualSample out;
-    const EkfStep step = ekf_.Step(sample.si[p1_], sample.si[q_], sample.si[p2_], sample.dt_s);
+    const EkfStep step = ekf_.Step(sample.si[p1_], sample.si[q_], sample.si[p2_], sample.dt_s, learn);
     out.fault = step.fault;
     if (out.fault != InputFault::kNone || !step.initialized) return out;
     out.estimate = step.predicted_p2;
@@ -46,7 +48,7 @@ class EkfResidual {
         out.residual = prediction_minus_measurement / IeeeSqrt(step.innovation_variance);
         break;
       case EkfResidualKind::kParameterDeviation: {
-        const double reference = reference_.Step(step.d_estimate);
+        const double reference = reference_.Step(step.d_estimate, learn);
         out.estimate = step.d_estimate;
         out.residual = step.d_estimate - reference;  // NaN while the reference warms up
         break;

@@ -16,6 +16,7 @@ namespace hotfire {
 enum class LabelKind : uint8_t {
   kFault = 0,               // an abnormal event to detect (a leak, from its onset to its end)
   kCommandedTransient = 1,  // start-up, set-point change, stop: alarms here are reported apart
+  kNuisance = 2,            // not a fault (a sensor-noise burst): alarms here are false alarms, reported apart
 };
 
 std::string_view LabelKindName(LabelKind kind);  // "fault", "commanded_transient"

@@ -5,6 +5,8 @@
 // interval"). kCalibrationMean: the mean of the first `reference_samples` values after skipping
 // `reference_skip_samples`, then frozen.
 // Until the window has filled there is no reference (NaN), and the residual is in warm-up.
+// Step(x, learn = false) returns the reference without taking x in: what a detector does while it
+// holds a fault (FaultHoldConfig), so that the reference does not learn the fault.
 // O(1) per value whatever the window (RollingMean). Value type, not thread-safe.
 #ifndef HOTFIRE_REFERENCE_MEAN_H_
 #define HOTFIRE_REFERENCE_MEAN_H_
@@ -26,12 +28,14 @@ class ReferenceMean {
   static constexpr int64_t kMaxReferenceSamples = 10'000'000;
   static absl::StatusOr<ReferenceMean> Create(const ReferenceConfig& config);
 
-  // Returns the reference for `x` (NaN while not ready), then takes `x` into account.
+  // Returns the reference for `x` (NaN while not ready), then takes `x` into account unless
+  // `learn` is false. A calibration mean ignores `learn` until it is calibrated (no detector
+  // flags before: its residual is not available yet) and never learns after.
   // Inline: it is on every signal residual's per-sample path.
-  double Step(double x) {
+  double Step(double x, bool learn = true) {
     if (config_.kind != ReferenceKind::kRollingMean) return StepCalibration(x);
     const double reference = window_.full() ? window_.Mean() : std::numeric_limits<double>::quiet_NaN();
-    window_.Push(x);
+    if (learn) window_.Push(x);
     return reference;
   }
 

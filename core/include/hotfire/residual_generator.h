@@ -21,6 +21,9 @@ struct SampleView {
   int64_t t_ns = 0;
   double dt_s = 0.0;  // seconds since the previous sample (> 0); the nominal period on the first
   std::span<const double> si;
+  // This sample's outputs of the run's detectors, in run order: the entries before the detector
+  // being stepped are final (what a group detector reads); the others are not meaningful yet.
+  std::span<const DetectorOutput> outputs;
 };
 
 struct ResidualSample {

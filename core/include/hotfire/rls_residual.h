@@ -26,7 +26,9 @@ class RlsResidual {
   static absl::StatusOr<RlsResidual> Create(const RlsResidualConfig& config, const RunChannels& channels,
                                             std::string_view field);
   // Inline: the per-sample path of an RLS detector.
-  ResidualSample Step(const SampleView& sample) {
+  // `learn`: false while the detector holds a fault. c_hat keeps tracking c (that is what shows
+  // the fault); its reference does not take it in.
+  ResidualSample Step(const SampleView& sample, bool learn) {
     ResidualSample out;
     const double p2 = p2_ >= 0 ? sample.si[p2_] : p2_constant_;
     const RlsStep step = rls_.Step(sample.si[p1_], p2, sample.si[q_]);
@@ -34,7 +36,7 @@ class RlsResidual {
     if (out.fault != InputFault::kNone || !rls_.initialized()) return out;
     out.estimate = step.c_hat;
     out.covariance = step.covariance;
-    const double reference = reference_.Step(step.c_hat);
+    const double reference = reference_.Step(step.c_hat, learn);
     out.available = !std::isnan(reference);
     if (out.available) out.residual = step.c_hat - reference;
     return out;

@@ -152,15 +152,81 @@ struct CusumConfig {
   double lambda = 2.0;                  // decision S > lambda * delta, > 0
   bool restart_after_detection = false; // Page's CUSUM: sums restart at 0 after a flagged sample
   int64_t episode_merge_gap_ns = 0;     // flagged runs closer than this form one alarm episode
+  // > 0: lambda is derived from this target instead (run_length.h): the false alarms per hour of
+  // armed time that white Gaussian residuals would raise with this t_det at the run's sample rate.
+  // Needs a standard-deviation or fixed delta; lambda is then ignored.
+  double target_false_alarms_per_hour = 0.0;
+  // > 0: S1 and S2 are capped at sum_cap * lambda * delta, so that a flag held up by a long fault
+  // drops within about (sum_cap - 1) * lambda samples once the residual is back within delta.
+  // 0: no cap (the paper's Eq. 7).
+  double sum_cap = 0.0;
+  // With target_false_alarms_per_hour: the residual's long-run variance over its variance
+  // (run_length.h; 1 for white noise), measured on fault-free data by `hotfire tune`.
+  double residual_variance_ratio = 1.0;
+};
+
+// A learned multivariate residual: a linear model of normal operation fitted on a calibration
+// window of valid samples, then frozen (or slowly updated while nothing is flagged).
+enum class MultivariateMethod {
+  // r = x_target - (beta_0 + beta' x_others): the target channel minus what the other channels
+  // predict, by least squares on the calibration window. Signed, in the target's SI unit.
+  kRegression = 0,
+  // r = squared prediction error (Q statistic) of the standardised sample off the principal
+  // subspace of the calibration window, minus its calibration mean. Unit-free.
+  kPcaSpe = 1,
+};
+
+struct MultivariateResidualConfig {
+  std::vector<std::string> channels;       // the model's channels, >= 2 (kRegression: the target among them)
+  MultivariateMethod method = MultivariateMethod::kRegression;
+  std::string target;                      // kRegression: the predicted channel
+  int64_t calibration_samples = 1000;      // valid samples the model is fitted on
+  int64_t calibration_skip_samples = 0;    // valid samples skipped first (start-up)
+  double ridge = 1e-6;                     // ridge on the standardised normal equations, >= 0
+  double variance_fraction = 0.99;         // kPcaSpe: principal components kept, in (0, 1)
+  // 1: the model is frozen after calibration. In (0, 1): mean and covariance keep updating with
+  // this forgetting factor on samples the detector does not hold (no flag, sums low).
+  double update_forgetting_factor = 1.0;
+};
+
+// k-of-n over detectors defined earlier in the run: flagged while at least k members have had a
+// flag up within the last coincidence_samples samples. A decision rule, like the redline.
+struct GroupConfig {
+  std::vector<std::string> members;  // detector names, each defined before the group; >= 1, unique
+  int k = 1;                         // in [1, members.size()]; 1 is an OR
+  int64_t coincidence_samples = 1;   // >= 1: a member's flag counts this many samples (1: this sample)
+};
+
+// What a flag does to the detector's own learning: a fault is a state, not an edge
+// (docs/design.md). While held, the residual's reference and delta do not learn, so a persistent
+// fault stays visible for as long as it lasts.
+struct FaultHoldConfig {
+  bool enabled = false;
+  // The detector holds on a sample whose previous sample had a flag up or had
+  // max(S1, S2) > sum_fraction * lambda * delta (a fault building up), in [0, 1].
+  double sum_fraction = 0.5;
+  // > 0: after this many consecutive held samples the detector learns again (a change it cannot
+  // tell from a new operating point); 0: it holds for as long as the fault lasts.
+  int64_t max_hold_samples = 0;
+  // A hold can only begin once the detector has been monitoring without a flag or building sums
+  // for this many consecutive samples (after arming, after a hold): a flag raised before is a
+  // change while the references settle, not a departure from an established nominal, and holding
+  // it would freeze an unsettled reference for the rest of the run.
+  int64_t settle_samples = 1000;
 };
 
 struct DetectorConfig {
   std::string name;  // unique within a run; [A-Za-z0-9_.-], at most 64 characters
   std::variant<SignalResidualConfig, PassthroughResidualConfig, RlsResidualConfig,
-               EkfResidualConfig, RedlineConfig>
+               EkfResidualConfig, RedlineConfig, MultivariateResidualConfig, GroupConfig>
       kind;
-  DeltaConfig delta;   // unused by redlines
-  CusumConfig cusum;   // a redline uses only episode_merge_gap_ns
+  DeltaConfig delta;   // unused by redlines and groups
+  CusumConfig cusum;   // a redline or a group uses only episode_merge_gap_ns
+  FaultHoldConfig hold;
+  // What each flag means to the people reading it ("leak or blockage upstream"); empty: the
+  // kind's flag names. At most 200 characters each.
+  std::string s1_meaning;
+  std::string s2_meaning;
 };
 
 // A commanded change of arming at a time: from the first sample with time >= t_ns on, the

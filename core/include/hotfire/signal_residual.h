@@ -23,12 +23,13 @@ class SignalResidual {
   static absl::StatusOr<SignalResidual> Create(const SignalResidualConfig& config, const RunChannels& channels,
                                                std::string_view field);
   // Inline: the per-sample path of every signal detector.
-  ResidualSample Step(const SampleView& sample) {
+  // `learn`: false while the detector holds a fault; the reference then does not take the value in.
+  ResidualSample Step(const SampleView& sample, bool learn) {
     ResidualSample out;
     const double value = sample.si[channel_];
     out.fault = FiniteFault(value);
     if (out.fault != InputFault::kNone) return out;
-    out.estimate = reference_.Step(value);
+    out.estimate = reference_.Step(value, learn);
     out.available = !std::isnan(out.estimate);
     if (out.available) out.residual = value - out.estimate;
     return out;
@@ -47,7 +48,7 @@ class PassthroughResidual {
  public:
   static absl::StatusOr<PassthroughResidual> Create(const PassthroughResidualConfig& config,
                                                     const RunChannels& channels, std::string_view field);
-  ResidualSample Step(const SampleView& sample) const {
+  ResidualSample Step(const SampleView& sample, bool /*learn: nothing is learned*/) const {
     ResidualSample out;
     const double value = sample.si[channel_];
     out.fault = FiniteFault(value);
