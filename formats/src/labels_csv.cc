@@ -14,7 +14,7 @@ namespace {
 constexpr std::array<std::string_view, 4> kHeader = {"start_ns", "end_ns", "kind", "name"};
 
 bool ParseLabelKind(std::string_view text, LabelKind* kind) {
-  for (LabelKind candidate : {LabelKind::kFault, LabelKind::kCommandedTransient}) {
+  for (LabelKind candidate : {LabelKind::kFault, LabelKind::kCommandedTransient, LabelKind::kNuisance}) {
     if (text == LabelKindName(candidate)) {
       *kind = candidate;
       return true;
@@ -51,7 +51,7 @@ absl::StatusOr<Labels> ParseLabelsCsv(std::string_view text, std::string_view so
     }
     if (!ParseLabelKind(fields[2], &interval.kind)) {
       return CsvError(source_name, line_number, 3,
-                      absl::StrFormat("kind '%s' is not fault or commanded_transient", fields[2]));
+                      absl::StrFormat("kind '%s' is not fault, commanded_transient or nuisance", fields[2]));
     }
     interval.name = std::string(fields[3]);
     labels.push_back(std::move(interval));

@@ -5,6 +5,7 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "google/protobuf/util/json_util.h"
+#include "hotfire/formats/auto_fields.h"
 #include "hotfire/formats/run_config_proto.h"
 #include "hotfire/formats/text_file.h"
 #include "hotfire/v1/run_config.pb.h"
@@ -12,6 +13,15 @@
 namespace hotfire::formats {
 
 absl::StatusOr<RunConfig> ParseRunConfigJson(std::string_view json, std::string_view source_name) {
+  // Values left "auto" are for `hotfire tune` to choose: say so rather than protobuf's type error.
+  absl::StatusOr<StrippedConfig> stripped = StripAutoFields(json, source_name);
+  if (!stripped.ok()) return stripped.status();
+  if (!stripped->autos.empty()) {
+    return absl::InvalidArgumentError(absl::StrFormat(
+        "%s: %s: \"auto\" is chosen by `hotfire tune` (docs/tuning.md): tune this configuration first, or give a "
+        "value",
+        source_name, stripped->autos.front().path));
+  }
   hotfire::v1::RunConfig proto;
   google::protobuf::util::JsonParseOptions options;
   options.ignore_unknown_fields = false;  // a misspelt field must not silently take its default

@@ -214,6 +214,67 @@ absl::StatusOr<EkfResidualConfig> EkfFromProto(const pb::EkfResidual& proto, dou
   return config;
 }
 
+absl::StatusOr<MultivariateResidualConfig> MultivariateFromProto(const pb::MultivariateResidual& proto, double rate,
+                                                                 const std::string& path) {
+  MultivariateResidualConfig config;
+  if (proto.channels_size() == 0) return FieldError(path + ".channels", "is required");
+  for (int i = 0; i < proto.channels_size(); ++i) {
+    if (absl::Status s = RequireName(proto.channels(i), absl::StrCat(path, ".channels[", i, "]")); !s.ok()) return s;
+    config.channels.push_back(proto.channels(i));
+  }
+  switch (proto.method()) {
+    case pb::MULTIVARIATE_METHOD_UNSPECIFIED:
+    case pb::MULTIVARIATE_METHOD_REGRESSION: config.method = MultivariateMethod::kRegression; break;
+    case pb::MULTIVARIATE_METHOD_PCA_SPE: config.method = MultivariateMethod::kPcaSpe; break;
+    default:
+      return FieldError(path + ".method", absl::StrCat("unknown value ", static_cast<int>(proto.method())));
+  }
+  config.target = proto.target();
+  absl::StatusOr<int64_t> calibration = WindowSamples(proto.has_calibration(), proto.calibration(),
+                                                      config.calibration_samples, 1, rate, path + ".calibration");
+  if (!calibration.ok()) return calibration.status();
+  config.calibration_samples = *calibration;
+  absl::StatusOr<int64_t> skip =
+      WindowSamples(proto.has_skip(), proto.skip(), config.calibration_skip_samples, 0, rate, path + ".skip");
+  if (!skip.ok()) return skip.status();
+  config.calibration_skip_samples = *skip;
+  if (proto.has_ridge()) config.ridge = proto.ridge();
+  if (proto.has_variance_fraction()) config.variance_fraction = proto.variance_fraction();
+  if (proto.has_update_forgetting_factor()) config.update_forgetting_factor = proto.update_forgetting_factor();
+  return config;
+}
+
+absl::StatusOr<GroupConfig> GroupFromProto(const pb::Group& proto, double rate, const std::string& path) {
+  GroupConfig config;
+  for (int i = 0; i < proto.members_size(); ++i) {
+    if (absl::Status s = RequireName(proto.members(i), absl::StrCat(path, ".members[", i, "]")); !s.ok()) return s;
+    config.members.push_back(proto.members(i));
+  }
+  if (proto.has_k()) config.k = proto.k();
+  absl::StatusOr<int64_t> coincidence = WindowSamples(proto.has_coincidence(), proto.coincidence(),
+                                                      config.coincidence_samples, 1, rate, path + ".coincidence");
+  if (!coincidence.ok()) return coincidence.status();
+  config.coincidence_samples = *coincidence;
+  return config;
+}
+
+absl::StatusOr<FaultHoldConfig> HoldFromProto(bool present, const pb::Hold& proto, double rate,
+                                              const std::string& path) {
+  FaultHoldConfig config;
+  if (!present) return config;
+  config.enabled = proto.enabled();
+  if (proto.has_sum_fraction()) config.sum_fraction = proto.sum_fraction();
+  absl::StatusOr<int64_t> max_hold = WindowSamples(proto.has_max_hold(), proto.max_hold(), config.max_hold_samples,
+                                                   0, rate, path + ".max_hold");
+  if (!max_hold.ok()) return max_hold.status();
+  config.max_hold_samples = *max_hold;
+  absl::StatusOr<int64_t> settle =
+      WindowSamples(proto.has_settle(), proto.settle(), config.settle_samples, 0, rate, path + ".settle");
+  if (!settle.ok()) return settle.status();
+  config.settle_samples = *settle;
+  return config;
+}
+
 absl::StatusOr<DeltaConfig> DeltaFromProto(bool present, const pb::Delta& proto, double rate,
                                            const std::string& path) {
   DeltaConfig config;
@@ -312,9 +373,27 @@ absl::StatusOr<DetectorConfig> DetectorFromProto(const pb::Detector& proto, doub
                                   redline.has_high() ? redline.high() : kNaN};
       break;
     }
+    case pb::Detector::kMultivariate: {
+      absl::StatusOr<MultivariateResidualConfig> kind =
+          MultivariateFromProto(proto.multivariate(), rate, path + ".multivariate");
+      if (!kind.ok()) return kind.status();
+      config.kind = *std::move(kind);
+      break;
+    }
+    case pb::Detector::kGroup: {
+      absl::StatusOr<GroupConfig> kind = GroupFromProto(proto.group(), rate, path + ".group");
+      if (!kind.ok()) return kind.status();
+      config.kind = *std::move(kind);
+      break;
+    }
     case pb::Detector::KIND_NOT_SET:
-      return FieldError(path, "set one of signal, passthrough, rls, ekf, redline");
+      return FieldError(path, "set one of signal, passthrough, rls, ekf, redline, multivariate, group");
   }
+  absl::StatusOr<FaultHoldConfig> hold = HoldFromProto(proto.has_hold(), proto.hold(), rate, path + ".hold");
+  if (!hold.ok()) return hold.status();
+  config.hold = *hold;
+  config.s1_meaning = proto.s1_meaning();
+  config.s2_meaning = proto.s2_meaning();
   absl::StatusOr<DeltaConfig> delta = DeltaFromProto(proto.has_delta(), proto.delta(), rate, path + ".delta");
   if (!delta.ok()) return delta.status();
   config.delta = *delta;
@@ -325,6 +404,9 @@ absl::StatusOr<DetectorConfig> DetectorFromProto(const pb::Detector& proto, doub
     absl::StatusOr<int64_t> gap = SecondsToNs(cusum.episode_merge_gap_s(), path + ".cusum.episode_merge_gap_s");
     if (!gap.ok()) return gap.status();
     config.cusum.episode_merge_gap_ns = *gap;
+    config.cusum.target_false_alarms_per_hour = cusum.target_false_alarms_per_hour();
+    config.cusum.sum_cap = cusum.sum_cap();
+    if (cusum.has_residual_variance_ratio()) config.cusum.residual_variance_ratio = cusum.residual_variance_ratio();
   }
   return config;
 }
@@ -332,6 +414,24 @@ absl::StatusOr<DetectorConfig> DetectorFromProto(const pb::Detector& proto, doub
 // Fills the oneof from the variant.
 struct KindToProto {
   pb::Detector* proto;
+  void operator()(const MultivariateResidualConfig& c) const {
+    pb::MultivariateResidual* p = proto->mutable_multivariate();
+    for (const std::string& channel : c.channels) p->add_channels(channel);
+    p->set_method(c.method == MultivariateMethod::kPcaSpe ? pb::MULTIVARIATE_METHOD_PCA_SPE
+                                                          : pb::MULTIVARIATE_METHOD_REGRESSION);
+    p->set_target(c.target);
+    p->mutable_calibration()->set_samples(c.calibration_samples);
+    p->mutable_skip()->set_samples(c.calibration_skip_samples);
+    p->set_ridge(c.ridge);
+    p->set_variance_fraction(c.variance_fraction);
+    p->set_update_forgetting_factor(c.update_forgetting_factor);
+  }
+  void operator()(const GroupConfig& c) const {
+    pb::Group* p = proto->mutable_group();
+    for (const std::string& member : c.members) p->add_members(member);
+    p->set_k(c.k);
+    p->mutable_coincidence()->set_samples(c.coincidence_samples);
+  }
   void operator()(const SignalResidualConfig& c) const {
     pb::SignalResidual* p = proto->mutable_signal();
     p->set_channel(c.channel);
@@ -447,6 +547,19 @@ pb::RunConfig RunConfigToProto(const RunConfig& config) {
     cusum->set_lambda(detector.cusum.lambda);
     cusum->set_restart_after_detection(detector.cusum.restart_after_detection);
     cusum->set_episode_merge_gap_s(NsToSeconds(detector.cusum.episode_merge_gap_ns));
+    cusum->set_target_false_alarms_per_hour(detector.cusum.target_false_alarms_per_hour);
+    cusum->set_sum_cap(detector.cusum.sum_cap);
+    cusum->set_residual_variance_ratio(detector.cusum.residual_variance_ratio);
+    if (detector.hold.enabled || detector.hold.max_hold_samples != 0 ||
+        detector.hold.settle_samples != FaultHoldConfig{}.settle_samples) {
+      pb::Hold* hold = p->mutable_hold();
+      hold->set_enabled(detector.hold.enabled);
+      hold->set_sum_fraction(detector.hold.sum_fraction);
+      hold->mutable_max_hold()->set_samples(detector.hold.max_hold_samples);
+      hold->mutable_settle()->set_samples(detector.hold.settle_samples);
+    }
+    p->set_s1_meaning(detector.s1_meaning);
+    p->set_s2_meaning(detector.s2_meaning);
   }
   for (const ArmingCommand& command : config.arming) {
     pb::ArmingCommand* p = proto.add_arming();

@@ -81,7 +81,20 @@ TEST(LabelsCsvTest, ReportsEachErrorWithFileLineAndField) {
   ExpectParseError("start_ns,end_ns,kind,name\n10,5,fault,a\n",
                    "l.csv:2:2: end_ns 5 is before start_ns 10");
   ExpectParseError("start_ns,end_ns,kind,name\n1,2,leak,a\n",
-                   "l.csv:2:3: kind 'leak' is not fault or commanded_transient");
+                   "l.csv:2:3: kind 'leak' is not fault, commanded_transient or nuisance");
+}
+
+TEST_F(LabelsCsvFileTest, WritesAndReadsBackANuisanceInterval) {
+  const std::string path = dir_ / "labels.csv";
+  ASSERT_TRUE(WriteLabelsCsv({{7'000'000'000, 8'000'000'000, LabelKind::kNuisance, "noise burst"}}, path).ok());
+  EXPECT_EQ(*ReadTextFile(path), "start_ns,end_ns,kind,name\n7000000000,8000000000,nuisance,noise burst\n");
+  absl::StatusOr<Labels> back = ReadLabelsCsv(path);
+  ASSERT_TRUE(back.ok()) << back.status();
+  ASSERT_EQ(back->size(), 1u);
+  EXPECT_EQ((*back)[0].kind, LabelKind::kNuisance);
+  EXPECT_EQ((*back)[0].start_ns, 7'000'000'000);
+  EXPECT_EQ((*back)[0].end_ns, 8'000'000'000);
+  EXPECT_EQ((*back)[0].name, "noise burst");
 }
 
 TEST_F(LabelsCsvFileTest, RefusesLabelsThatWouldNotReadBack) {

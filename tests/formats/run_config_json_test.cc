@@ -338,7 +338,7 @@ TEST(RunConfigJsonTest, EmptyWindowNamesTheField) {
 
 TEST(RunConfigJsonTest, MissingDetectorKindNamesTheDetector) {
   ExpectInvalid(RunJson(R"({"name": "a", "passthrough": {"channel": "vib"}}, {"name": "b"})"),
-                "test.json: detectors[1]: set one of signal, passthrough, rls, ekf, redline");
+                "test.json: detectors[1]: set one of signal, passthrough, rls, ekf, redline, multivariate, group");
 }
 
 // Every required name, by the path it is reported under.

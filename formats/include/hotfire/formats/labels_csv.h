@@ -1,6 +1,7 @@
 // CSV labels files: the header `start_ns,end_ns,kind,name`, then one interval per line, with kind
-// "fault" or "commanded_transient" (LabelKindName) and [start_ns, end_ns] inclusive, end_ns >=
-// start_ns. `name` may be empty. Lines are not required to be in time order. The CSV dialect
+// "fault", "commanded_transient" or "nuisance" (LabelKindName: a nuisance is not a fault, e.g. a
+// sensor-noise burst; evaluation counts alarms there as false alarms, apart) and [start_ns, end_ns]
+// inclusive, end_ns >= start_ns. `name` may be empty. Lines are not required to be in time order. The CSV dialect
 // (CRLF/LF, empty lines, no quoting) is csv_text.h's, with ',' as the only separator.
 //
 // Errors are InvalidArgumentError "<file>:<line>:<column>: <what>" with a 1-based line and a
