@@ -23,3 +23,7 @@ target_link_libraries(hotfire_loadgen PRIVATE hotfire::grpc_service hotfire::for
                       absl::flags absl::flags_parse absl::flags_usage absl::status absl::statusor absl::strings
                       absl::str_format absl::synchronization absl::time)
 add_dependencies(hotfire_loadgen hotfired hotfire_noop_server)
+
+# tune_benchmark times hotfire::tune on simulated runs of the reference configuration.
+target_link_libraries(tune_benchmark PRIVATE hotfire::tune hotfire::sim hotfire::formats)
+target_compile_definitions(tune_benchmark PRIVATE HOTFIRE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
