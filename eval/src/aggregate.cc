@@ -22,6 +22,9 @@ absl::StatusOr<SkabAggregate> AggregateSkab(const std::vector<RunScore>& runs) {
     if (absl::Status s = AccumulateNab(runs[i].nab, &total.nab); !s.ok()) {
       return absl::InvalidArgumentError(absl::StrCat("runs[", i, "]: ", s.message()));
     }
+    if (absl::Status s = AccumulateNab(runs[i].nab_edges, &total.nab_edges); !s.ok()) {
+      return absl::InvalidArgumentError(absl::StrCat("runs[", i, "] (edges): ", s.message()));
+    }
     ++total.runs;
   }
   return total;
@@ -42,8 +45,10 @@ DetectionSummary SummarizeDetections(const std::vector<RunScore>& runs) {
       delay_max = s.faults_detected == 1 ? f.DelaySeconds() : std::max(delay_max, f.DelaySeconds());
     }
     s.false_alarms += run.false_alarms;
+    s.nuisance_alarms += run.nuisance_alarms;
     s.transient_alarms += run.transient_alarms;
     s.fault_free_ns += run.fault_free_ns;
+    s.nuisance_ns += run.nuisance_ns;
   }
   s.probability_of_detection =
       s.faults == 0 ? kNaN : static_cast<double>(s.faults_detected) / static_cast<double>(s.faults);

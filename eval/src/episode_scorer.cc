@@ -9,6 +9,8 @@
 
 #include "absl/status/status.h"
 #include "absl/strings/str_format.h"
+#include "hotfire/eval/prediction_edges.h"
+#include "intervals.h"
 
 namespace hotfire::eval {
 namespace {
@@ -20,63 +22,41 @@ int64_t SaturatingAdd(int64_t a, int64_t b) {  // b >= 0
   return a > kMaxNs - b ? kMaxNs : a + b;
 }
 
-struct Interval {
-  int64_t start_ns;
-  int64_t end_ns;  // inclusive
-  bool Contains(int64_t t) const { return start_ns <= t && t <= end_ns; }
-};
+using internal::AnyContains;
+using internal::Interval;
+using internal::IntervalCursor;
+using internal::MergeIntervals;
 
-// Sorted, disjoint intervals covering the same instants as `intervals`.
-std::vector<Interval> MergeIntervals(std::vector<Interval> intervals) {
-  std::sort(intervals.begin(), intervals.end(),
-            [](const Interval& a, const Interval& b) { return a.start_ns < b.start_ns; });
-  std::vector<Interval> merged;
-  for (const Interval& i : intervals) {
-    if (!merged.empty() && i.start_ns <= merged.back().end_ns) {
-      merged.back().end_ns = std::max(merged.back().end_ns, i.end_ns);
-    } else {
-      merged.push_back(i);
-    }
-  }
-  return merged;
+bool IsKnownKind(LabelKind kind) {
+  return kind == LabelKind::kFault || kind == LabelKind::kCommandedTransient || kind == LabelKind::kNuisance;
 }
 
-// Walks time forward through sorted, disjoint intervals: Contains(t) for non-decreasing t.
-class IntervalCursor {
- public:
-  explicit IntervalCursor(const std::vector<Interval>& intervals) : intervals_(intervals) {}
-  bool Contains(int64_t t) {
-    while (next_ < intervals_.size() && intervals_[next_].end_ns < t) ++next_;
-    return next_ < intervals_.size() && intervals_[next_].start_ns <= t;
+absl::Status ValidateLabels(const Labels& labels, const char* what) {
+  for (size_t i = 0; i < labels.size(); ++i) {
+    const LabelInterval& l = labels[i];
+    if (l.end_ns < l.start_ns) {
+      return absl::InvalidArgumentError(absl::StrFormat("%s[%d].end_ns: must be >= start_ns %d, got %d", what, i,
+                                                        l.start_ns, l.end_ns));
+    }
+    if (!IsKnownKind(l.kind)) {
+      return absl::InvalidArgumentError(
+          absl::StrFormat("%s[%d].kind: unknown value %d", what, i, static_cast<int>(l.kind)));
+    }
   }
-
- private:
-  const std::vector<Interval>& intervals_;
-  size_t next_ = 0;
-};
-
-bool AnyContains(const std::vector<Interval>& intervals, int64_t t) {
-  return std::any_of(intervals.begin(), intervals.end(), [t](const Interval& i) { return i.Contains(t); });
+  return absl::OkStatus();
 }
 
 absl::Status ValidateInputs(const Labels& labels, const std::vector<int64_t>& times,
-                            const std::vector<Episode>& episodes) {
+                            const std::vector<Episode>& episodes, const Labels* changepoint_labels) {
   for (size_t i = 1; i < times.size(); ++i) {
     if (times[i] <= times[i - 1]) {
       return absl::InvalidArgumentError(absl::StrFormat(
           "sample_times_ns[%d]: must be > the previous time %d, got %d", i, times[i - 1], times[i]));
     }
   }
-  for (size_t i = 0; i < labels.size(); ++i) {
-    const LabelInterval& l = labels[i];
-    if (l.end_ns < l.start_ns) {
-      return absl::InvalidArgumentError(absl::StrFormat("labels[%d].end_ns: must be >= start_ns %d, got %d", i,
-                                                        l.start_ns, l.end_ns));
-    }
-    if (l.kind != LabelKind::kFault && l.kind != LabelKind::kCommandedTransient) {
-      return absl::InvalidArgumentError(
-          absl::StrFormat("labels[%d].kind: unknown value %d", i, static_cast<int>(l.kind)));
-    }
+  if (absl::Status s = ValidateLabels(labels, "labels"); !s.ok()) return s;
+  if (changepoint_labels != nullptr) {
+    if (absl::Status s = ValidateLabels(*changepoint_labels, "changepoint_labels"); !s.ok()) return s;
   }
   for (size_t i = 0; i < episodes.size(); ++i) {
     if (episodes[i].end_ns < episodes[i].start_ns) {
@@ -148,19 +128,23 @@ absl::StatusOr<EpisodeScorer> EpisodeScorer::Create(ScoringOptions options) {
 }
 
 absl::StatusOr<RunScore> EpisodeScorer::Score(const Labels& labels, const std::vector<int64_t>& sample_times_ns,
-                                              const std::vector<Episode>& episodes) const {
-  if (absl::Status s = ValidateInputs(labels, sample_times_ns, episodes); !s.ok()) return s;
+                                              const std::vector<Episode>& episodes,
+                                              const Labels* changepoint_labels) const {
+  if (absl::Status s = ValidateInputs(labels, sample_times_ns, episodes, changepoint_labels); !s.ok()) return s;
   const int64_t scored_from = options_.scored_from_ns;
 
   std::vector<Interval> fault_labels;
   std::vector<Interval> fault_windows;
   std::vector<Interval> transients;
+  std::vector<Interval> nuisances;
   for (const LabelInterval& l : labels) {
-    if (l.kind == LabelKind::kFault) {
-      fault_labels.push_back({l.start_ns, l.end_ns});
-      fault_windows.push_back({l.start_ns, SaturatingAdd(l.end_ns, options_.detection_grace_ns)});
-    } else {
-      transients.push_back({l.start_ns, l.end_ns});
+    switch (l.kind) {
+      case LabelKind::kFault:
+        fault_labels.push_back({l.start_ns, l.end_ns});
+        fault_windows.push_back({l.start_ns, SaturatingAdd(l.end_ns, options_.detection_grace_ns)});
+        break;
+      case LabelKind::kCommandedTransient: transients.push_back({l.start_ns, l.end_ns}); break;
+      case LabelKind::kNuisance: nuisances.push_back({l.start_ns, l.end_ns}); break;
     }
   }
 
@@ -182,18 +166,27 @@ absl::StatusOr<RunScore> EpisodeScorer::Score(const Labels& labels, const std::v
       ++score.transient_alarms;
     } else {
       ++score.false_alarms;
+      // A nuisance is normal operation that looks abnormal: an alarm there is still false, and
+      // counted apart so that "quiet on noise bursts" can be checked on its own.
+      if (AnyContains(nuisances, e.start_ns)) ++score.nuisance_alarms;
     }
     score.episode_classes.push_back(c);
     if (c == EpisodeClass::kFaultWindow || c == EpisodeClass::kFalseAlarm) nab_detections.push_back(e.start_ns);
   }
 
-  // Per fault: detection and delay.
+  // NAB's true changepoints: both edges of every fault label, of `changepoint_labels` when given
+  // (SKAB's changepoint column as zero-length fault labels, which differs from its anomaly edges).
   std::vector<int64_t> changepoints;
-  for (size_t i = 0; i < labels.size(); ++i) {
-    const LabelInterval& l = labels[i];
+  for (const LabelInterval& l : changepoint_labels != nullptr ? *changepoint_labels : labels) {
     if (l.kind != LabelKind::kFault) continue;
     if (l.start_ns >= scored_from) changepoints.push_back(l.start_ns);
     if (l.end_ns >= scored_from) changepoints.push_back(l.end_ns);
+  }
+
+  // Per fault: detection and delay.
+  for (size_t i = 0; i < labels.size(); ++i) {
+    const LabelInterval& l = labels[i];
+    if (l.kind != LabelKind::kFault) continue;
     if (l.start_ns < scored_from) {
       ++score.faults_not_scored;
       continue;
@@ -229,7 +222,11 @@ absl::StatusOr<RunScore> EpisodeScorer::Score(const Labels& labels, const std::v
       score.scored_ns = span.end_ns - span.start_ns;
       std::vector<Interval> excluded = fault_windows;
       excluded.insert(excluded.end(), transients.begin(), transients.end());
-      score.fault_free_ns = score.scored_ns - CoveredLength(MergeIntervals(std::move(excluded)), span);
+      const int64_t excluded_ns = CoveredLength(MergeIntervals(excluded), span);
+      score.fault_free_ns = score.scored_ns - excluded_ns;
+      // The nuisance time is the part of the fault-free time inside nuisance intervals.
+      excluded.insert(excluded.end(), nuisances.begin(), nuisances.end());
+      score.nuisance_ns = CoveredLength(MergeIntervals(std::move(excluded)), span) - excluded_ns;
     }
   }
 
@@ -253,8 +250,17 @@ absl::StatusOr<RunScore> EpisodeScorer::Score(const Labels& labels, const std::v
     if (!p && a) ++c.false_negatives;
   }
 
-  score.nab = ScoreNab(MakeNabWindows(std::move(changepoints), options_.nab_window_ns), std::move(nab_detections),
-                       options_.nab_profiles, options_.nab_score_function);
+  // NAB by SKAB's leaderboard convention: the predicted series' edges, leaving out those inside
+  // a commanded transient outside every fault window, as the episode starts there are left out.
+  std::vector<int64_t> edge_detections;
+  for (int64_t t : PredictionEdgeTimes(sample_times_ns, episodes, scored_from)) {
+    if (AnyContains(fault_windows, t) || !AnyContains(transients, t)) edge_detections.push_back(t);
+  }
+
+  const std::vector<NabWindow> windows = MakeNabWindows(std::move(changepoints), options_.nab_window_ns);
+  score.nab = ScoreNab(windows, std::move(nab_detections), options_.nab_profiles, options_.nab_score_function);
+  score.nab_edges =
+      ScoreNab(windows, std::move(edge_detections), options_.nab_profiles, options_.nab_score_function);
   return score;
 }
 

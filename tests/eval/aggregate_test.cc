@@ -120,10 +120,13 @@ TEST(AggregateTest, SummarizeDetectionsPoolsFaultsDelaysAndFaultFreeTime) {
   a.false_alarms = 2;
   a.transient_alarms = 1;
   a.fault_free_ns = kHour;
+  a.nuisance_alarms = 1;
+  a.nuisance_ns = 2 * kS;
   RunScore b;
   b.faults = {FaultResult{}, Detected(5 * kS)};
   b.false_alarms = 1;
   b.fault_free_ns = kHour / 2;
+  b.nuisance_ns = 3 * kS;
   RunScore c;
   c.faults = {Detected(0, /*by_open=*/true)};
   const DetectionSummary s = SummarizeDetections({a, b, c});
@@ -138,6 +141,33 @@ TEST(AggregateTest, SummarizeDetectionsPoolsFaultsDelaysAndFaultFreeTime) {
   EXPECT_EQ(s.transient_alarms, 1);
   EXPECT_EQ(s.fault_free_ns, kHour + kHour / 2);
   EXPECT_DOUBLE_EQ(s.false_alarms_per_hour, 2.0);
+  EXPECT_EQ(s.nuisance_alarms, 1);
+  EXPECT_EQ(s.nuisance_ns, 5 * kS);
+}
+
+// Two 1 Hz runs, NAB windows of 10 s, Standard profile.
+//   Run a: fault 20-40 s over 100 s, episode 22-39 s. Edges 22 (p = 0.2 of [20, 30]) and 40
+//          (p = 0 of [40, 50]): raw A(0.2) + 1, null -2, perfect 2.
+//   Run b: fault 10-12 s over 50 s (windows [10, 20] and [20, 22] trimmed, open at 20), episode
+//          30-30 s: edges 30 and 31, two false positives: raw -1 - 1 - 0.22, null -2, perfect 2.
+//   Pooled: 100 (A(0.2) + 1 - 2.22 + 4) / 8, A(0.2) = 0.890421266296 (see episode_scorer_test).
+TEST(AggregateTest, SkabAggregatePoolsNabByEdgesLikeNabByStarts) {
+  const ScoringOptions options{.detection_grace_ns = 0, .nab_window_ns = 10 * kS};
+  std::vector<int64_t> t100, t50;
+  for (int64_t i = 0; i < 100; ++i) t100.push_back(i * kS);
+  for (int64_t i = 0; i < 50; ++i) t50.push_back(i * kS);
+  const RunScore a = ScoreRun({{20 * kS, 40 * kS, LabelKind::kFault, "leak"}}, t100, {{22 * kS, 39 * kS}}, options);
+  const RunScore b = ScoreRun({{10 * kS, 12 * kS, LabelKind::kFault, "leak"}}, t50, {{30 * kS, 30 * kS}}, options);
+  const absl::StatusOr<SkabAggregate> agg = AggregateSkab({a, b});
+  ASSERT_TRUE(agg.ok()) << agg.status();
+  EXPECT_EQ(agg->nab_edges.windows, 4);
+  EXPECT_EQ(agg->nab_edges.true_positives, 2);
+  EXPECT_EQ(agg->nab_edges.false_positives, 2);
+  EXPECT_NEAR(agg->nab_edges.profiles[0].raw, 0.890421266296 + 1 - 2.22, 1e-11);
+  EXPECT_NEAR(agg->nab_edges.profiles[0].Normalized(), 100 * (0.890421266296 + 1 - 2.22 + 4) / 8, 1e-9);
+  // By starts run a detects only the start (22 s) and run b raises one false positive:
+  // 100 (A(0.2) - 1 - 1 - 1 - 0.11 + 4) / 8.
+  EXPECT_NEAR(agg->nab.profiles[0].Normalized(), 100 * (0.890421266296 - 3.11 + 4) / 8, 1e-9);
 }
 
 TEST(AggregateTest, SummaryOfNoRunsIsUndefinedNotZero) {

@@ -354,6 +354,143 @@ TEST_P(EpisodeScorerReferenceTest, MatchesBruteForceReference) {
   EXPECT_EQ(f, r.faults.size());
 }
 
+// Sample times 0, 1, ..., n - 1 seconds: SKAB's rate, small enough to count edges by hand.
+std::vector<int64_t> Times1Hz(int64_t n) {
+  std::vector<int64_t> t;
+  for (int64_t i = 0; i < n; ++i) t.push_back(i * kS);
+  return t;
+}
+
+double StandardNab(const NabResult& nab) { return nab.profiles.at(0).Normalized(); }
+
+// Fault 20-40 s at 1 Hz for 100 s, NAB windows of 10 s: [20, 30] and [40, 50]. Episodes 22-39 s
+// and 70-70 s. By starts the detections are 22 and 70; by edges (y changes) 22, 40 (the first
+// unflagged sample after 39), 70 and 71.
+//   A(0.2), Standard: k = 200, x = -pi/2 + 200 pi/999, A = 1.11/2 (1 - tanh x / tanh(pi/2)) - 0.11
+//                     = 0.890421266296 (evaluated apart with Python's math module).
+//   starts: raw = A(0.2) + A_FN + A_FP = 0.8904 - 1 - 0.11; null -2, perfect 2:
+//           100 (raw + 2) / 4 = 44.5105.
+//   edges:  raw = A(0.2) + A(0) + 2 A_FP = 0.8904 + 1 - 0.22: 100 (raw + 2) / 4 = 91.7605.
+TEST(EpisodeScorerTest, NabByEdgesCountsTheFallingEdgeAsADetectionOfTheFaultEnd) {
+  const EpisodeScorer scorer = MakeScorer({.detection_grace_ns = 0, .nab_window_ns = 10 * kS});
+  const RunScore r = MustScore(scorer, {Fault(20 * kS, 40 * kS)}, Times1Hz(100), {{22 * kS, 39 * kS}, {70 * kS, 70 * kS}});
+  EXPECT_EQ(r.nab.windows, 2);
+  EXPECT_EQ(r.nab.true_positives, 1);
+  EXPECT_EQ(r.nab.false_negatives, 1);
+  EXPECT_EQ(r.nab.false_positives, 1);
+  EXPECT_NEAR(StandardNab(r.nab), 44.510531657410894, 1e-9);
+
+  EXPECT_EQ(r.nab_edges.windows, 2);
+  EXPECT_EQ(r.nab_edges.true_positives, 2);
+  EXPECT_EQ(r.nab_edges.false_negatives, 0);
+  EXPECT_EQ(r.nab_edges.false_positives, 2);
+  EXPECT_EQ(r.nab_edges.ignored_detections, 0);
+  EXPECT_NEAR(StandardNab(r.nab_edges), 91.7605316574109, 1e-9);
+  // LowFP (A_FP = -0.22): starts 100 (A'(0.2) - 1 - 0.22 + 2) / 4, edges 100 (A'(0.2) + 1 - 0.44 + 2) / 4,
+  // A'(0.2) = 1.22/2 (1 - tanh x / tanh(pi/2)) - 0.22 = 0.879562.
+  ASSERT_EQ(r.nab_edges.profiles.at(1).profile, "low_fp");
+  EXPECT_NEAR(r.nab.profiles.at(1).Normalized(), 41.48905281264981, 1e-9);
+  EXPECT_NEAR(r.nab_edges.profiles.at(1).Normalized(), 85.98905281264982, 1e-9);
+}
+
+TEST(EpisodeScorerTest, NabByEdgesLeavesOutEdgesInsideACommandedTransient) {
+  // The episode 60-64 s lies in the stop 58-70 s: its edges at 60 and 65 are not detections,
+  // as its start is not one. The fault's episode 21-23 s gives 21 (window [20, 30]) and 24
+  // (ignored: second in that window); the end changepoint 25 opens [30, 40] (trimmed), missed.
+  const EpisodeScorer scorer = MakeScorer({.detection_grace_ns = 0, .nab_window_ns = 10 * kS});
+  const RunScore r = MustScore(scorer, {Fault(20 * kS, 25 * kS), Transient(58 * kS, 70 * kS)}, Times1Hz(100),
+                               {{21 * kS, 23 * kS}, {60 * kS, 64 * kS}});
+  EXPECT_EQ(r.transient_alarms, 1);
+  EXPECT_EQ(r.nab.false_positives, 0);
+  EXPECT_EQ(r.nab_edges.false_positives, 0);
+  EXPECT_EQ(r.nab_edges.true_positives, 1);
+  EXPECT_EQ(r.nab_edges.ignored_detections, 1);
+  EXPECT_EQ(r.nab_edges.false_negatives, 1);
+}
+
+TEST(EpisodeScorerTest, NabByEdgesIgnoresTheUnscoredPartOfTheSeries) {
+  // scored_from 10 s: the series starts at sample 10, already 1 (episode 5-12 s), so the first
+  // edge is the fall at 13 s; the episode is not scored as an event, so by starts NAB sees none.
+  const EpisodeScorer scorer = MakeScorer({.scored_from_ns = 10 * kS, .nab_window_ns = 5 * kS});
+  const RunScore r = MustScore(scorer, {Fault(12 * kS, 12 * kS)}, Times1Hz(30), {{5 * kS, 12 * kS}});
+  EXPECT_EQ(r.episodes_not_scored, 1);
+  EXPECT_EQ(r.nab.windows, 1);  // 12 s, once: start and end are the same instant
+  EXPECT_EQ(r.nab.true_positives, 0);
+  EXPECT_EQ(r.nab_edges.true_positives, 1);  // 13 s at p = 0.2 of [12, 17]
+  EXPECT_EQ(r.nab_edges.false_positives, 0);
+}
+
+LabelInterval Nuisance(int64_t start_ns, int64_t end_ns) {
+  return {start_ns, end_ns, LabelKind::kNuisance, "noise burst"};
+}
+
+// Fault 10-20 s (grace 1 s), noise burst 30-31 s, stop 50-55 s, 1 kHz for 60 s. Episodes: 12 s
+// (detects), 30.5 s (in the burst), 40 s (plain false alarm), 52 s (in the stop), 20.5 s (in the
+// grace: a fault-window alarm even though the burst rule would not apply anyway).
+TEST(EpisodeScorerTest, AlarmsInANuisanceAreFalseAlarmsCountedApartAndItsTimeIsFaultFree) {
+  const EpisodeScorer scorer = MakeScorer({.nab_window_ns = 5 * kS});
+  const std::vector<Episode> episodes = {{12 * kS, 13 * kS},
+                                         {30500 * kMs, 30700 * kMs},
+                                         {40 * kS, 40 * kS},
+                                         {52 * kS, 53 * kS},
+                                         {20500 * kMs, 20500 * kMs}};
+  const RunScore r = MustScore(scorer, {Fault(10 * kS, 20 * kS), Nuisance(30 * kS, 31 * kS), Transient(50 * kS, 55 * kS)},
+                               Times1kHz(0, 60), episodes);
+  EXPECT_THAT(r.episode_classes, ElementsAre(EpisodeClass::kFaultWindow, EpisodeClass::kFalseAlarm,
+                                             EpisodeClass::kFalseAlarm, EpisodeClass::kCommandedTransient,
+                                             EpisodeClass::kFaultWindow));
+  EXPECT_EQ(r.false_alarms, 2);     // 30.5 s and 40 s
+  EXPECT_EQ(r.nuisance_alarms, 1);  // 30.5 s
+  EXPECT_EQ(r.transient_alarms, 1);
+  EXPECT_EQ(r.fault_window_alarms, 2);
+  // Scored span 0-59.999 s minus the fault window 10-21 s and the stop 50-55 s; the burst stays.
+  EXPECT_EQ(r.fault_free_ns, 59'999 * kMs - 11 * kS - 5 * kS);
+  EXPECT_EQ(r.nuisance_ns, 1 * kS);
+  // Point-wise, the burst's samples are normal ones: the 30.5-30.7 s episode's 201 samples are
+  // false positives, like the 40 s one's single sample. Fault 10-20 s: 10001 samples, of which
+  // 12-13 s (1001) are flagged; 13.001-20 s missed. 20.5 s is after the fault: one more FP.
+  EXPECT_EQ(r.pointwise.true_positives, 1001);
+  EXPECT_EQ(r.pointwise.false_positives, 201 + 1 + 1);
+  EXPECT_EQ(r.pointwise.false_negatives, 10001 - 1001);
+  // 60000 samples, 5001 of them in the stop (50-55 s inclusive) are not scored.
+  EXPECT_EQ(r.pointwise.total(), 60000 - 5001);
+  // The burst's edges are not changepoints: windows only at 10 s and 20 s.
+  EXPECT_EQ(r.nab.windows, 2);
+  EXPECT_EQ(r.nab.false_positives, 2);  // 30.5 s and 40 s
+}
+
+TEST(EpisodeScorerTest, ChangepointLabelsReplaceTheLabelsAsNabChangepointsOnly) {
+  // SKAB's way: the anomaly 10-20 s is the point-wise truth; the changepoint column marks 11 s
+  // and 21 s, written as zero-length fault labels. Episode 11-19 s.
+  const EpisodeScorer scorer = MakeScorer({.nab_window_ns = 5 * kS});
+  const Labels changepoints = {Fault(11 * kS, 11 * kS), Fault(21 * kS, 21 * kS)};
+  const RunScore r =
+      MustScore(scorer, {Fault(10 * kS, 20 * kS)}, Times1Hz(40), {{11 * kS, 19 * kS}});
+  absl::StatusOr<RunScore> by_cp = scorer.Score({Fault(10 * kS, 20 * kS)}, Times1Hz(40), {{11 * kS, 19 * kS}}, &changepoints);
+  ASSERT_TRUE(by_cp.ok()) << by_cp.status();
+  // Same faults, delays and point-wise counts either way.
+  EXPECT_EQ(by_cp->faults.size(), 1u);
+  EXPECT_EQ(by_cp->faults[0].delay_ns, 1 * kS);
+  EXPECT_EQ(by_cp->pointwise, r.pointwise);
+  // NAB: the labels give windows [10, 15] and [20, 25]; the changepoints [11, 16] and [21, 26].
+  // Starts: 11 s is p = 0.2 of [10, 15] but p = 0 of [11, 16] (A = A_TP exactly).
+  EXPECT_EQ(r.nab.windows, 2);
+  EXPECT_EQ(by_cp->nab.windows, 2);
+  EXPECT_EQ(by_cp->nab.true_positives, 1);
+  EXPECT_DOUBLE_EQ(by_cp->nab.profiles[0].raw, 1.0 - 1.0);
+  // Edges: 11 s and 20 s (fall after 19 s): 20 s is outside [11, 16] and before [21, 26]: a
+  // false positive against the changepoints, a detection at p = 0 of [20, 25] against the labels.
+  EXPECT_EQ(by_cp->nab_edges.false_positives, 1);
+  EXPECT_EQ(r.nab_edges.true_positives, 2);
+  EXPECT_EQ(r.nab_edges.false_positives, 0);
+
+  const Labels bad = {Fault(5 * kS, 4 * kS)};
+  by_cp = scorer.Score({}, Times1Hz(10), {}, &bad);
+  EXPECT_EQ(by_cp.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(std::string(by_cp.status().message()),
+            "changepoint_labels[0].end_ns: must be >= start_ns 5000000000, got 4000000000");
+}
+
 INSTANTIATE_TEST_SUITE_P(Seeds, EpisodeScorerReferenceTest, testing::Range(1, 41));
 
 }  // namespace

@@ -1,6 +1,6 @@
 // Scores one detector's alarm episodes on one run against the run's labelled intervals.
 //
-// Inputs: the labels (faults and commanded transients, [start_ns, end_ns] inclusive), the
+// Inputs: the labels (faults, commanded transients and nuisances, [start_ns, end_ns] inclusive), the
 // recording's sample times (strictly increasing) and the detector's episodes (any order, may
 // overlap: direction does not matter). All times are int64 nanoseconds on the recording's clock;
 // durations in reports are nanoseconds unless a name ends in _s / Seconds / PerHour.
@@ -17,7 +17,9 @@
 //  * Each scored episode is classified by its start time, first rule that applies:
 //      kFaultWindow        inside the fault window of any fault label (scored or not);
 //      kCommandedTransient inside a commanded transient [start_ns, end_ns];
-//      kFalseAlarm         anywhere else.
+//      kFalseAlarm         anywhere else. Those that start inside a nuisance interval (a label
+//                          of kind kNuisance: not a fault, e.g. a sensor-noise burst) are also
+//                          counted in nuisance_alarms, a part of false_alarms.
 //  * Detection of a scored fault. Candidates are the scored episodes that start inside its fault
 //    window (delay = episode start - fault start) and those already open at the fault's start,
 //    start < fault start <= end (delay 0: the alarm was up when the fault began; such an episode
@@ -26,14 +28,22 @@
 //    says that delay 0 came only from an open episode.
 //  * Fault-free scored time: the length of the scored span minus the part of it covered by the
 //    union of all fault windows (grace included: no false alarm can start there either) and
-//    commanded transients. False alarms per hour = false alarms / that time; NaN when it is 0.
+//    commanded transients. Nuisance intervals are fault-free time (nuisance_ns is their share).
+//    False alarms per hour = false alarms / that time; NaN when it is 0.
 //  * Point-wise (SKAB's outlier problem): a sample is scored when it is scored (above) and
 //    outside every commanded transient. It is predicted anomalous when inside some episode
 //    [start, end] (any episode, even one not scored as an event), actually anomalous when inside
-//    some fault label [start, end] (no grace). See pointwise_counts.h for the ratios.
+//    some fault label [start, end] (no grace); nuisance samples are normal ones. See
+//    pointwise_counts.h for the ratios.
 //  * NAB (SKAB's changepoint problem, nab_score.h): the true changepoints are the start and the
-//    end_ns of every fault label, those >= scored_from_ns; the detections are the start times of
-//    scored episodes not classified kCommandedTransient.
+//    end_ns of every fault label, those >= scored_from_ns, of `changepoint_labels` when given and
+//    of `labels` otherwise. Two conventions for the detections, both reported:
+//      nab        "starts": the start times of scored episodes not classified kCommandedTransient;
+//      nab_edges  "edges", SKAB's leaderboard: the changes of the point-wise prediction series
+//                 (prediction_edges.h), 0 -> 1 and 1 -> 0, leaving out those inside a commanded
+//                 transient and outside every fault window.
+//    The two share the windows; a detector whose episodes end inside a window (1 -> 0) scores a
+//    true positive by edges where by starts it may not.
 //
 // EpisodeScorer is immutable after Create: thread-safe.
 #ifndef HOTFIRE_EVAL_EPISODE_SCORER_H_
@@ -94,13 +104,16 @@ struct RunScore {
   int64_t episodes_not_scored = 0;
   int64_t fault_window_alarms = 0;
   int64_t transient_alarms = 0;
-  int64_t false_alarms = 0;
+  int64_t false_alarms = 0;     // nuisance alarms included
+  int64_t nuisance_alarms = 0;  // false alarms that start inside a nuisance interval
 
   int64_t scored_ns = 0;      // length of the scored span
   int64_t fault_free_ns = 0;  // fault-free scored time
+  int64_t nuisance_ns = 0;    // the part of fault_free_ns inside nuisance intervals
 
   PointwiseCounts pointwise;
-  NabResult nab;
+  NabResult nab;        // detections = episode starts
+  NabResult nab_edges;  // detections = edges of the predicted series (SKAB's leaderboard)
 
   int64_t FaultsDetected() const;
   double FalseAlarmsPerHour() const;  // NaN when fault_free_ns == 0
@@ -114,9 +127,13 @@ class EpisodeScorer {
   static absl::StatusOr<EpisodeScorer> Create(ScoringOptions options);
 
   // InvalidArgumentError naming the element when sample times do not strictly increase, a label
-  // or an episode ends before it starts, or a label's kind is unknown.
+  // or an episode ends before it starts, or a label's kind is unknown. `changepoint_labels`, when
+  // not null, replaces `labels` as the source of NAB's changepoints only (its fault labels' starts
+  // and ends): how SKAB's `changepoint` column is scored, written as zero-length fault labels
+  // (scripts/skab_report.py). It must outlive the call only.
   absl::StatusOr<RunScore> Score(const Labels& labels, const std::vector<int64_t>& sample_times_ns,
-                                 const std::vector<Episode>& episodes) const;
+                                 const std::vector<Episode>& episodes,
+                                 const Labels* changepoint_labels = nullptr) const;
 
   const ScoringOptions& options() const { return options_; }
 

@@ -11,7 +11,9 @@
 //    window is trimmed to start where the previous one ends, and that shared boundary instant
 //    belongs to the earlier window only (SKAB lets it count in both; here one detection scores at
 //    most once).
-//  * Detections are instants (episode start times). In each window only the first detection
+//  * Detections are instants, chosen by the caller: episode start times, or the edges of the
+//    predicted anomaly series as SKAB's leaderboard takes them (prediction_edges.h; both are
+//    reported, see episode_scorer.h). In each window only the first detection
 //    counts: it is a true positive scoring A(p) below, where p in [0, 1] is its relative position
 //    in the (possibly trimmed) window. Later detections in the same window are ignored (neither
 //    TP nor FP). A window without detection is a false negative scoring A_FN. A detection inside
