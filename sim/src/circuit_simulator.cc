@@ -165,6 +165,8 @@ void CircuitSimulator::Step(const CircuitInputs& inputs, double dt_s) {
       inputs.heat_load_w / (std::max(q_in_, kMinHeatedFlowKgS) * kWaterSpecificHeatJPerKgK);
   delta_t_ += (target_rise - delta_t_) * thermal_decay_;
   UpdateProperties();
+  // c is proportional to the flow area S (Eq. 5), so a blockage scales it; 1 leaves it exact.
+  c_ *= std::max(inputs.inlet_area_scale, 0.0);
 
   const double leak_cda = std::max(inputs.leak_cda_m2, 0.0);
   const double outlet_cda = params_.outlet_discharge_coefficient * params_.outlet_area_m2;

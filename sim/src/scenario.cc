@@ -188,8 +188,9 @@ class Sensor {
   // The reading at time t: lagged value + noise (+ `extra_std` more) then quantised. Draws one
   // normal from this sensor's stream per call, whatever the std (so noise_scale = 0 keeps the
   // other streams aligned).
-  double Read(double t, double extra = 0.0) {
-    double y = lag_.value() + (std_start_ + std_slope_ * t) * rng_.Normal() + extra;
+  // `std_factor` multiplies this sensor's own noise std (a noise burst; 1 leaves it exact).
+  double Read(double t, double extra = 0.0, double std_factor = 1.0) {
+    double y = lag_.value() + (std_start_ + std_slope_ * t) * std_factor * rng_.Normal() + extra;
     if (quantization_ > 0.0) y = quantization_ * std::round(y / quantization_);
     return y;
   }
@@ -200,10 +201,43 @@ class Sensor {
   Random rng_;
 };
 
+// A fault's envelope: 0 outside (onset, end), a cosine ramp up over onset_ramp from the onset, 1,
+// and a cosine ramp down over close_ramp ending exactly at the end.
+double Envelope(double onset_s, double end_s, double onset_ramp_s, double close_ramp_s, double t) {
+  if (t <= onset_s || t >= end_s) return 0.0;
+  return CosineRamp((t - onset_s) / onset_ramp_s) *
+         (1.0 - CosineRamp((t - (end_s - close_ramp_s)) / close_ramp_s));
+}
+
 double LeakEnvelope(const ScenarioOptions& o, double t) {
-  if (t <= o.leak_onset_s || t >= o.leak_end_s) return 0.0;
-  return CosineRamp((t - o.leak_onset_s) / o.leak_onset_ramp_s) *
-         (1.0 - CosineRamp((t - (o.leak_end_s - o.leak_close_ramp_s)) / o.leak_close_ramp_s));
+  return Envelope(o.leak_onset_s, o.leak_end_s, o.leak_onset_ramp_s, o.leak_close_ramp_s, t);
+}
+
+// Open fraction of the cooling channel's area at t: the product of every blockage's 1 - f e(t).
+double InletAreaScale(const std::vector<Blockage>& blockages, double t) {
+  double scale = 1.0;
+  for (const Blockage& b : blockages) {
+    scale *= 1.0 - b.area_fraction * Envelope(b.onset_s, b.end_s, b.onset_ramp_s, b.close_ramp_s, t);
+  }
+  return scale;
+}
+
+// The p_out sensor's drift offset at t, Pa: rate (t - onset) inside (onset, end), else 0.
+double OutletDrift(const std::vector<OutletSensorDrift>& drifts, double t) {
+  double offset = 0.0;
+  for (const OutletSensorDrift& d : drifts) {
+    if (t > d.onset_s && t < d.end_s) offset += d.rate_pa_per_s * (t - d.onset_s);
+  }
+  return offset;
+}
+
+// The factor on `channel`'s noise std at t: the product of the bursts on it that cover t.
+double NoiseFactor(const std::vector<NoiseBurst>& bursts, std::string_view channel, double t) {
+  double factor = 1.0;
+  for (const NoiseBurst& b : bursts) {
+    if (b.channel == channel && t >= b.start_s && t < b.start_s + b.duration_s) factor *= b.factor;
+  }
+  return factor;
 }
 
 double HeatLoad(const ScenarioOptions& o, double t) {
@@ -229,7 +263,20 @@ Labels MakeLabels(const ScenarioOptions& o, int64_t last_ns) {
   }
   AddLabel(labels, o.stop_time_s, o.duration_s, LabelKind::kCommandedTransient, "stop", last_ns);
   if (o.leak_fraction > 0.0) {
-    AddLabel(labels, o.leak_onset_s, o.leak_end_s, LabelKind::kFault, "leak", last_ns);
+    AddLabel(labels, o.leak_onset_s, o.leak_end_s, LabelKind::kFault,
+             std::string(FaultKindName(FaultKind::kLeak)), last_ns);
+  }
+  for (const Blockage& b : o.blockages) {
+    AddLabel(labels, b.onset_s, b.end_s, LabelKind::kFault,
+             std::string(FaultKindName(FaultKind::kBlockage)), last_ns);
+  }
+  for (const OutletSensorDrift& d : o.p_out_drifts) {
+    AddLabel(labels, d.onset_s, d.end_s, LabelKind::kFault,
+             std::string(FaultKindName(FaultKind::kSensorDrift)), last_ns);
+  }
+  for (const NoiseBurst& b : o.noise_bursts) {
+    AddLabel(labels, b.start_s, b.start_s + b.duration_s, LabelKind::kNuisance, "noise_burst",
+             last_ns);
   }
   std::stable_sort(labels.begin(), labels.end(), [](const LabelInterval& a, const LabelInterval& b) {
     return a.start_ns < b.start_ns;
@@ -237,7 +284,98 @@ Labels MakeLabels(const ScenarioOptions& o, int64_t last_ns) {
   return labels;
 }
 
+absl::Status CheckFaultTimes(absl::string_view field, double onset_s, double end_s, double ramps_s,
+                             const ScenarioOptions& o) {
+  if (absl::Status s = CheckRange(absl::StrCat(field, ".onset_s"), onset_s, 0.0, o.duration_s);
+      !s.ok()) {
+    return s;
+  }
+  return CheckAtLeast(absl::StrCat(field, ".end_s"), end_s, onset_s + ramps_s,
+                      ramps_s > 0.0 ? "onset + opening and closing ramps" : "onset_s");
+}
+
+absl::Status CheckBlockage(absl::string_view field, const Blockage& b, const ScenarioOptions& o) {
+  for (absl::Status s : {
+           CheckPositive(absl::StrCat(field, ".area_fraction"), b.area_fraction, 0.9),
+           CheckPositive(absl::StrCat(field, ".onset_ramp_s"), b.onset_ramp_s, 600.0),
+           CheckPositive(absl::StrCat(field, ".close_ramp_s"), b.close_ramp_s, 600.0),
+       }) {
+    if (!s.ok()) return s;
+  }
+  return CheckFaultTimes(field, b.onset_s, b.end_s, b.onset_ramp_s + b.close_ramp_s, o);
+}
+
+absl::Status CheckDrift(absl::string_view field, const OutletSensorDrift& d,
+                        const ScenarioOptions& o) {
+  if (absl::Status s = CheckRange(absl::StrCat(field, ".rate_pa_per_s"), d.rate_pa_per_s, -1e6, 1e6);
+      !s.ok()) {
+    return s;
+  }
+  if (!(d.end_s > d.onset_s)) {
+    return absl::InvalidArgumentError(absl::StrFormat("%s.end_s: must be > onset_s = %g, got %g",
+                                                      field, d.onset_s, d.end_s));
+  }
+  return CheckFaultTimes(field, d.onset_s, d.end_s, 0.0, o);
+}
+
+absl::Status CheckBurst(absl::string_view field, const NoiseBurst& b, const ScenarioOptions& o) {
+  const std::string_view channels[] = {kChannelInletPressure, kChannelOutletPressure,
+                                       kChannelMassFlow, kChannelInletTemperature,
+                                       kChannelOutletTemperature};
+  if (std::find(std::begin(channels), std::end(channels), b.channel) == std::end(channels)) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        field, ".channel: must be one of p_in, p_out, q, t_in, t_out, got '", b.channel, "'"));
+  }
+  for (absl::Status s : {
+           CheckRange(absl::StrCat(field, ".start_s"), b.start_s, 0.0, o.duration_s),
+           CheckPositive(absl::StrCat(field, ".duration_s"), b.duration_s, 600.0),
+           CheckRange(absl::StrCat(field, ".factor"), b.factor, 0.0, 1000.0),
+       }) {
+    if (!s.ok()) return s;
+  }
+  return absl::OkStatus();
+}
+
 }  // namespace
+
+std::string_view FaultKindName(FaultKind kind) {
+  switch (kind) {
+    case FaultKind::kLeak: return "leak";
+    case FaultKind::kBlockage: return "blockage";
+    case FaultKind::kSensorDrift: return "sensor_drift";
+  }
+  return "unknown";
+}
+
+std::optional<FaultKind> ParseFaultKind(std::string_view name) {
+  for (FaultKind kind : {FaultKind::kLeak, FaultKind::kBlockage, FaultKind::kSensorDrift}) {
+    if (name == FaultKindName(kind)) return kind;
+  }
+  return std::nullopt;
+}
+
+std::vector<ArmingStep> CommandedArming(const ScenarioOptions& o) {
+  // The commanded transients' labelled intervals (as MakeLabels writes them), merged where they
+  // overlap; the detectors are armed between them.
+  std::vector<std::pair<double, double>> disarmed;
+  disarmed.push_back({0.0, o.startup_time_s + o.startup_ramp_s + o.settle_s});
+  for (const SetpointChange& c : o.setpoint_changes) {
+    const double end = c.time_s + o.setpoint_change_ramp_s + o.settle_s;
+    if (c.time_s <= disarmed.back().second) {
+      disarmed.back().second = std::max(disarmed.back().second, end);
+    } else {
+      disarmed.push_back({c.time_s, end});
+    }
+  }
+  std::vector<ArmingStep> steps;
+  for (const auto& [start, end] : disarmed) {
+    if (start >= o.stop_time_s) break;
+    if (steps.empty() || steps.back().armed) steps.push_back({start, false});
+    if (end < o.stop_time_s && end < o.duration_s) steps.push_back({end, true});
+  }
+  if (steps.back().armed && o.stop_time_s < o.duration_s) steps.push_back({o.stop_time_s, false});
+  return steps;
+}
 
 absl::Status ValidateScenario(const ScenarioOptions& o) {
   const double startup_end = o.startup_time_s + o.startup_ramp_s;
@@ -301,6 +439,24 @@ absl::Status ValidateScenario(const ScenarioOptions& o) {
       return s;
     }
     earliest = c.time_s + o.setpoint_change_ramp_s;
+  }
+  for (size_t k = 0; k < o.blockages.size(); ++k) {
+    if (absl::Status s = CheckBlockage(absl::StrCat("blockages[", k, "]"), o.blockages[k], o);
+        !s.ok()) {
+      return s;
+    }
+  }
+  for (size_t k = 0; k < o.p_out_drifts.size(); ++k) {
+    if (absl::Status s = CheckDrift(absl::StrCat("p_out_drifts[", k, "]"), o.p_out_drifts[k], o);
+        !s.ok()) {
+      return s;
+    }
+  }
+  for (size_t k = 0; k < o.noise_bursts.size(); ++k) {
+    if (absl::Status s = CheckBurst(absl::StrCat("noise_bursts[", k, "]"), o.noise_bursts[k], o);
+        !s.ok()) {
+      return s;
+    }
   }
   if (absl::StatusOr<CircuitSimulator> c =
           CircuitSimulator::Create(o.circuit, o.circuit.exhaust_pressure_pa);
@@ -368,11 +524,15 @@ absl::StatusOr<SimulatedRun> Simulate(const ScenarioOptions& o, const ProgressCa
   run.true_leak_kg_s.reserve(samples);
   run.true_c.reserve(samples);
   run.true_p2.reserve(samples);
+  run.true_b.reserve(samples);
+  run.true_inlet_area_scale.reserve(samples);
+  run.true_p_out_drift_pa.reserve(samples);
 
   const double ripple_per_gauge_pa = o.supply_ripple_scale / kRippleReferenceGaugePa;
   const int64_t progress_every = std::max<int64_t>(1, std::llround(o.sample_rate_hz));
   double p1 = ambient;
   double leak_envelope = 0.0;
+  double inlet_area_scale = 1.0;
   int64_t step_index = 0;
   for (int64_t i = 0; i < samples; ++i) {
     if (i > 0) {
@@ -387,7 +547,8 @@ absl::StatusOr<SimulatedRun> Simulate(const ScenarioOptions& o, const ProgressCa
           const double m = 1.0 + o.leak_fluctuation_scale * leak_modulation.At(t);
           leak_cda = leak_cda_full * leak_envelope * std::max(0.0, m);
         }
-        plant.Step({p1, HeatLoad(o, t), leak_cda}, h);
+        inlet_area_scale = InletAreaScale(o.blockages, t);
+        plant.Step({p1, HeatLoad(o, t), leak_cda, inlet_area_scale}, h);
         p_in.Advance(p1);
         p_out.Advance(plant.p2_pa());
         q.Advance(plant.q_out_kg_s());
@@ -399,20 +560,28 @@ absl::StatusOr<SimulatedRun> Simulate(const ScenarioOptions& o, const ProgressCa
     rec.time_ns.push_back(std::llround(static_cast<double>(i) * 1e9 / o.sample_rate_hz));
     const double leak_noise_pa =
         o.noise_scale * o.leak_extra_p2_noise_pa * leak_envelope * leak_extra_rng.Normal();
-    rec.columns[0].push_back(p_in.Read(t));
-    rec.columns[1].push_back(p_out.Read(t, o.leak_fraction > 0.0 ? leak_noise_pa : 0.0));
-    rec.columns[2].push_back(q.Read(t));
-    rec.columns[3].push_back(t_in.Read(t));
-    rec.columns[4].push_back(t_out.Read(t));
+    const double drift_pa = OutletDrift(o.p_out_drifts, t);
+    const double p_out_extra = (o.leak_fraction > 0.0 ? leak_noise_pa : 0.0) + drift_pa;
+    const auto& bursts = o.noise_bursts;
+    rec.columns[0].push_back(p_in.Read(t, 0.0, NoiseFactor(bursts, kChannelInletPressure, t)));
+    rec.columns[1].push_back(
+        p_out.Read(t, p_out_extra, NoiseFactor(bursts, kChannelOutletPressure, t)));
+    rec.columns[2].push_back(q.Read(t, 0.0, NoiseFactor(bursts, kChannelMassFlow, t)));
+    rec.columns[3].push_back(t_in.Read(t, 0.0, NoiseFactor(bursts, kChannelInletTemperature, t)));
+    rec.columns[4].push_back(t_out.Read(t, 0.0, NoiseFactor(bursts, kChannelOutletTemperature, t)));
     run.true_leak_kg_s.push_back(plant.q_leak_kg_s());
     run.true_c.push_back(plant.c());
     run.true_p2.push_back(plant.p2_pa());
+    run.true_b.push_back(plant.b());
+    run.true_inlet_area_scale.push_back(inlet_area_scale);
+    run.true_p_out_drift_pa.push_back(drift_pa);
     if (progress && (i + 1) % progress_every == 0) {
       progress(static_cast<double>(i + 1) / static_cast<double>(samples));
     }
   }
   if (progress) progress(1.0);
   run.labels = MakeLabels(o, rec.time_ns.back());
+  run.arming = CommandedArming(o);
   return run;
 }
 

@@ -101,6 +101,26 @@ INSTANTIATE_TEST_SUITE_P(Points, CircuitSteadyStateTest,
                                            OperatingPoint{100e5, 0.0}, OperatingPoint{60e5, 1.7e-7},
                                            OperatingPoint{60e5, 3.5e-6}));
 
+class CircuitBlockageTest : public ::testing::TestWithParam<double> {};
+
+TEST_P(CircuitBlockageTest, OpenAreaFractionScalesCAndSettlesOnTheScaledEquilibrium) {
+  // c = sqrt(rho S^2 / M): an open fraction s of the flow area S is the geometry with s S.
+  const double open = GetParam();
+  CircuitSimulator sim = MakeAtRest();
+  CircuitInputs in{60e5, 0.0, 0.0};
+  in.inlet_area_scale = open;
+  for (int i = 0; i < 5000; ++i) sim.Step(in, 20e-6);
+  CircuitParameters narrowed;
+  narrowed.inlet_flow_area_m2 *= open;
+  const ReferenceSection ref{narrowed, 290.0};
+  const double p2 = ref.EquilibriumP2(60e5, 0.0);
+  EXPECT_NEAR(sim.c(), open * std::sqrt(ref.Rho() * 8.6e-5 * 8.6e-5 / ref.M()), 1e-15);
+  EXPECT_NEAR(sim.p2_pa(), p2, 1e-3);
+  EXPECT_NEAR(sim.q_out_kg_s(), ref.Inflow(60e5, p2), 1e-9);
+}
+
+INSTANTIATE_TEST_SUITE_P(OpenFractions, CircuitBlockageTest, ::testing::Values(1.0, 0.98, 0.5));
+
 TEST(CircuitSimulatorTest, NominalPointIsFiftyBarAndThreePointFourKgPerSecond) {
   CircuitSimulator sim = MakeAtRest();
   for (int i = 0; i < 5000; ++i) sim.Step({60e5, 0.0, 0.0}, 20e-6);

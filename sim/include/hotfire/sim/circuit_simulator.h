@@ -11,6 +11,9 @@
 //       M(T) = 0.3164 (pi D_h mu(T) / 4)^0.25 (L / D_h) / 2 (Eq. 3);
 //   outlet orifice (NOT in the detectors' model): q_out = Cd A_out sqrt(2 rho(T_out) (P2 - P_ex));
 //   leak (the fault): q_leak = (Cd A)_leak sqrt(2 rho(T_out) (P2 - P_ex)), an input;
+//   blockage (a fault): a fraction of the cooling channel's flow area S removed (as if some of its
+//       parallel channels were plugged, D_h unchanged), an input s = S_open / S in [0, 1]; c is
+//       proportional to S in Eq. (5), so the inlet law uses s * c(T_m);
 //   cavity, Eq. (1)/(4): dP2/dt = a(T_out)^2 / V * (q_in - q_out - q_leak);
 //   water temperature: the outlet temperature T_out = T_in + dT, with
 //       d(dT)/dt = (Q / (q_in cp) - dT) / tau_wall, the first-order response of the walls'
@@ -59,6 +62,7 @@ struct CircuitInputs {
   double p1_pa = 101325.0;    // inlet pressure P1 (bench feed after the regulator), Pa absolute
   double heat_load_w = 0.0;   // heat into the water from the chamber, W
   double leak_cda_m2 = 0.0;   // discharge coefficient times area of the leak, m^2 (< 0 means 0)
+  double inlet_area_scale = 1.0;  // open fraction of the cooling channel's flow area (< 0 means 0)
 };
 
 class CircuitSimulator {
@@ -80,7 +84,8 @@ class CircuitSimulator {
   double q_in_kg_s() const { return q_in_; }
   double q_out_kg_s() const { return q_out_; }
   double q_leak_kg_s() const { return q_leak_; }
-  // The model coefficients at that state: c of Eq. (5) at T_m, and b = a(T_out)^2 / V of Eq. (6).
+  // The model coefficients at that state: c of Eq. (5) at T_m (times the open fraction of the
+  // channel area, so a blockage shows in it), and b = a(T_out)^2 / V of Eq. (6).
   double c() const { return c_; }
   double b() const { return b_; }
   const CircuitParameters& parameters() const { return params_; }

@@ -7,9 +7,16 @@
 //   - the bench feed P1: a set-point profile (start-up ramp, optional set-point changes, stop),
 //     through a first-order regulator lag, plus low-frequency supply ripple;
 //   - the chamber heat load (on from ignition, at the end of the start-up ramp, until the stop);
-//   - the leak: CdA_leak(t) = leak_fraction * CdA_out * envelope(t) * m(t), so that with m = 1 the
-//     leak flow is exactly leak_fraction times the outlet flow at any P2; m(t) >= 0 fluctuates
-//     (sinusoids of 1.3-7.6 Hz plus filtered noise) and the P2 sensor gets extra noise;
+//   - the faults (FaultKind; each labelled LabelKind::kFault with FaultKindName as its name):
+//     * leak: CdA_leak(t) = leak_fraction * CdA_out * envelope(t) * m(t), so that with m = 1 the
+//       leak flow is exactly leak_fraction times the outlet flow at any P2; m(t) >= 0 fluctuates
+//       (sinusoids of 1.3-7.6 Hz plus filtered noise) and the P2 sensor gets extra noise;
+//     * blockage: a fraction f * envelope(t) of the cooling channel's flow area removed, so c of
+//       Eq. (5) becomes (1 - f envelope(t)) c (circuit_simulator.h);
+//     * sensor_drift: the p_out reading (only the sensor, not the plant) gains
+//       rate * (t - onset) from the onset, and snaps back to 0 at the end;
+//   - sensor-noise bursts (not faults, LabelKind::kNuisance "noise_burst"): one channel's noise std
+//     multiplied by a factor over a short interval;
 // and measures it through sensors with a first-order lag, Gaussian noise whose standard deviation
 // grows linearly from the start to the end of the run, and optional quantisation.
 //
@@ -22,7 +29,8 @@
 // so bit-identity across machines holds for the same libm (glibc on x86-64 here; glibc may pick
 // FMA builds of these on CPUs that have FMA, whose last bits can differ in rare cases). Each
 // random purpose has its own stream, so runs that differ only in the leak (or only in
-// noise_scale) share the supply ripple and the sensor noise realisation sample for sample.
+// noise_scale, or only in a blockage, drift or noise burst) share the supply ripple and the sensor
+// noise realisation sample for sample: the new faults and bursts draw no random numbers.
 //
 // Functions are thread-safe (no shared state); Simulate allocates before its time loop only.
 #ifndef HOTFIRE_SIM_SCENARIO_H_
@@ -30,6 +38,8 @@
 
 #include <cstdint>
 #include <functional>
+#include <optional>
+#include <string>
 #include <string_view>
 #include <vector>
 
@@ -51,6 +61,54 @@ inline constexpr std::string_view kChannelOutletTemperature = "t_out";  // K
 struct SetpointChange {
   double time_s = 0.0;       // start of the ramp
   double setpoint_pa = 0.0;  // new P1 set-point, Pa absolute
+};
+
+// The kinds of fault the simulator makes: the one place that maps a kind to its name.
+enum class FaultKind : uint8_t {
+  kLeak = 0,         // "leak": an unmeasured outflow from the cavity (ScenarioOptions::leak_*)
+  kBlockage = 1,     // "blockage": part of the cooling channel's flow area removed (Blockage)
+  kSensorDrift = 2,  // "sensor_drift": the p_out reading drifts linearly (OutletSensorDrift)
+};
+std::string_view FaultKindName(FaultKind kind);  // also the fault label's name
+std::optional<FaultKind> ParseFaultKind(std::string_view name);
+
+// A partial blockage of the cooling channel (inlet section): the fraction area_fraction * e(t) of
+// its flow area S is removed, e(t) the same envelope as the leak's (cosine ramp in over
+// onset_ramp_s from onset_s, held, cosine ramp out over close_ramp_s ending at end_s). Since
+// c = sqrt(rho S^2 / M) (Eq. 5), c becomes (1 - area_fraction e(t)) c: at a fixed P1 the flow and
+// P2 fall to the new balance of the inlet law and the outlet orifice.
+struct Blockage {
+  double onset_s = 37.0;
+  double end_s = 48.5;
+  double onset_ramp_s = 1.0;
+  double close_ramp_s = 0.2;
+  double area_fraction = 0.02;  // f in (0, 0.9]
+};
+
+// A drifting outlet-pressure sensor: for onset_s < t < end_s the p_out reading gains
+// rate_pa_per_s * (t - onset_s), added after the sensor's lag (an offset drift of its
+// electronics); at end_s it snaps back to 0. The plant is untouched.
+struct OutletSensorDrift {
+  double onset_s = 37.0;
+  double end_s = 48.5;
+  double rate_pa_per_s = 500.0;  // signed; |rate| <= 1e6
+};
+
+// A sensor-noise burst, not a fault: over [start_s, start_s + duration_s) the channel's noise std
+// sigma(t) is multiplied by `factor` (the plant and the other channels are untouched; the burst's
+// noise comes from the channel's own stream, so only its size changes).
+struct NoiseBurst {
+  std::string channel = "p_out";  // one of the recording's channels
+  double start_s = 20.0;
+  double duration_s = 1.0;
+  double factor = 5.0;  // in [0, 1000]
+};
+
+// One change of the commanded arming state (the bench sequence): a run configuration's
+// `arming` entry {"t_s": t_s, "armed": armed}.
+struct ArmingStep {
+  double t_s = 0.0;
+  bool armed = false;
 };
 
 // One measured channel: y' = (x - y) / tau, then y + noise, then quantisation.
@@ -110,6 +168,13 @@ struct ScenarioOptions {
   double leak_fluctuation_scale = 1.0;  // 0: a constant area
   double leak_extra_p2_noise_pa = 80.0; // extra P2 sensor noise std during the leak
 
+  // The other faults and the noise bursts; none by default (one fault per run is the common case,
+  // several of any kinds may be given; overlapping blockages multiply their open fractions,
+  // overlapping drifts add).
+  std::vector<Blockage> blockages;
+  std::vector<OutletSensorDrift> p_out_drifts;
+  std::vector<NoiseBurst> noise_bursts;
+
   // Sensors. noise_scale multiplies every noise std (0: noise-free), including the leak's.
   double noise_scale = 1.0;
   SensorModel p_in{0.002, 200.0, 600.0, 0.0};
@@ -123,15 +188,28 @@ struct ScenarioOptions {
 
 struct SimulatedRun {
   Recording recording;  // channels p_in, p_out, q, t_in, t_out
-  Labels labels;        // start-up, set-point change(s), stop, leak; in time order
+  // Start-up, set-point change(s), stop (kCommandedTransient); leak, blockage, sensor_drift
+  // (kFault); noise_burst (kNuisance); in order of their start.
+  Labels labels;
   // Ground truth per sample, aligned with recording.time_ns.
   std::vector<double> true_leak_kg_s;  // leak mass flow
-  std::vector<double> true_c;          // c(T) of Eq. (5) at the inlet section's mean temperature
+  std::vector<double> true_c;          // c(T) of Eq. (5) at T_m, times the channel's open fraction
   std::vector<double> true_p2;         // cavity pressure before the sensor, Pa
+  std::vector<double> true_b;          // b = a(T_out)^2 / V of Eq. (6), 1/(m s)
+  std::vector<double> true_inlet_area_scale;  // open fraction of the channel area (1: no blockage)
+  std::vector<double> true_p_out_drift_pa;    // the p_out sensor's drift offset, Pa
+  // The bench's commanded arming (CommandedArming of the options).
+  std::vector<ArmingStep> arming;
 };
 
+// The arming schedule the bench sequence commands: disarmed from 0 s, armed at the end of the
+// start-up label, disarmed over each set-point change's label (overlapping ones merged) and from
+// the stop on. Times in s, in increasing order, within [0, duration_s].
+std::vector<ArmingStep> CommandedArming(const ScenarioOptions& options);
+
 // OkStatus, or InvalidArgumentError whose message starts with the field's name, e.g.
-// "leak_fraction: must be in [0, 0.2], got 0.5" or "setpoint_changes[1].time_s: ...".
+// "leak_fraction: must be in [0, 0.2], got 0.5", "setpoint_changes[1].time_s: ..." or
+// "blockages[0].area_fraction: ...".
 absl::Status ValidateScenario(const ScenarioOptions& options);
 
 // Called with the fraction done, about once per simulated second and at the end.
