@@ -19,6 +19,7 @@ int ReplayCommand(const std::vector<std::string>& args);    // replay_command.cc
 int SessionsCommand(const std::vector<std::string>& args);  // sessions_command.cc
 int WatchCommand(const std::vector<std::string>& args);     // watch_command.cc
 int TenantsCommand(const std::vector<std::string>& args);   // tenants_command.cc
+int TuneCommand(const std::vector<std::string>& args);      // tune_command.cc
 
 }  // namespace hotfire::cli
 

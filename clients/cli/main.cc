@@ -28,6 +28,8 @@ constexpr Command kCommands[] = {
      hotfire::cli::DetectCommand, "detect_command.cc", false},
     {"evaluate", "score alarm episodes against labels (detection, delay, F1, FAR/MAR, NAB)",
      hotfire::cli::EvaluateCommand, "evaluate_command.cc", false},
+    {"tune", "choose detector settings from fault-free recordings for a false-alarm target: tuned config + report",
+     hotfire::cli::TuneCommand, "tune_command.cc", false},
     {"replay", "stream a recording to hotfired (real time, Nx or flat out); alarms live, summary, detect's files",
      hotfire::cli::ReplayCommand, "replay_command.cc", true},
     {"sessions", "list|get|close|export the sessions of your tenant on hotfired", hotfire::cli::SessionsCommand,

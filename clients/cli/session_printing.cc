@@ -74,8 +74,10 @@ void PrintSessionBlock(std::FILE* out, const v1::Session& s) {
   std::fprintf(out, "config      sha256 %s\n", s.config_sha256().c_str());
   for (int d = 0; d < s.detectors_size(); ++d) {
     const v1::DetectorInfo& info = s.detectors(d);
-    std::fprintf(out, "detector %d  %s (%s): s1 %s, s2 %s, residual in %s\n", d, info.name().c_str(),
-                 info.kind().c_str(), info.s1_flag().c_str(), info.s2_flag().c_str(), info.residual_unit().c_str());
+    std::fprintf(out, "detector %d  %s (%s): s1 %s, s2 %s, residual in %s; flags are evidence of %s\n", d,
+                 info.name().c_str(), info.kind().c_str(), info.s1_flag().c_str(), info.s2_flag().c_str(),
+                 info.residual_unit().c_str(),
+                 info.evidence() == "fault_state" ? "a fault's state (up while it lasts)" : "changes (edges) only");
   }
 }
 

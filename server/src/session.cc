@@ -27,6 +27,7 @@
 #include "google/protobuf/io/zero_copy_stream_impl_lite.h"
 #include "hotfire/formats/outputs_proto.h"
 #include "hotfire/formats/run_config_proto.h"
+#include "hotfire/detector_kind.h"
 #include "hotfire/run_monitor.h"
 #include "hotfire/server/proto_time.h"
 #include "hotfire/units.h"
@@ -113,7 +114,25 @@ absl::Status CheckWindows(const RunConfig& config, int64_t limit) {
     if (reference != nullptr) {
       if (absl::Status s = CheckReference(*reference, limit, reference_field); !s.ok()) return s;
     }
-    if (std::holds_alternative<RedlineConfig>(detector.kind)) continue;  // no delta
+    if (const auto* model = std::get_if<MultivariateResidualConfig>(&detector.kind)) {
+      if (absl::Status s = CheckWindow(model->calibration_samples, limit, field + ".multivariate.calibration");
+          !s.ok()) {
+        return s;
+      }
+      if (absl::Status s = CheckWindow(model->calibration_skip_samples, limit, field + ".multivariate.skip");
+          !s.ok()) {
+        return s;
+      }
+    }
+    if (const auto* group = std::get_if<GroupConfig>(&detector.kind)) {
+      if (absl::Status s = CheckWindow(group->coincidence_samples, limit, field + ".group.coincidence"); !s.ok()) {
+        return s;
+      }
+    }
+    if (absl::Status s = CheckWindow(detector.hold.max_hold_samples, limit, field + ".hold.max_hold"); !s.ok()) {
+      return s;
+    }
+    if (!UsesCusum(KindOf(detector))) continue;  // no delta
     const DeltaConfig& delta = detector.delta;
     const std::pair<int64_t, const char*> windows[] = {{delta.theta_samples, ".delta.theta"},
                                                        {delta.guard_samples, ".delta.guard"},
@@ -126,15 +145,6 @@ absl::Status CheckWindows(const RunConfig& config, int64_t limit) {
   return absl::OkStatus();
 }
 
-std::string KindName(const DetectorConfig& config) {
-  switch (config.kind.index()) {
-    case 0: return "signal";
-    case 1: return "passthrough";
-    case 2: return "rls";
-    case 3: return "ekf";
-    default: return "redline";
-  }
-}
 
 // The engine converts every channel to SI on input, so a residual on a channel is in the SI unit
 // of the channel's quantity; "other" channels are not converted and keep the unit as given.
@@ -170,6 +180,11 @@ std::string ResidualUnit(const RunConfig& config, const DetectorConfig& detector
     return ChannelSiUnit(config, redline->channel);
   }
   if (std::holds_alternative<RlsResidualConfig>(detector.kind)) return kRlsCUnit;
+  if (const auto* model = std::get_if<MultivariateResidualConfig>(&detector.kind)) {
+    // A regression residual is in its target's unit; a squared prediction error has none.
+    return model->method == MultivariateMethod::kRegression ? ChannelSiUnit(config, model->target) : "1";
+  }
+  if (std::holds_alternative<GroupConfig>(detector.kind)) return "1";  // a count of members
   const auto& ekf = std::get<EkfResidualConfig>(detector.kind);
   switch (ekf.residual) {
     case EkfResidualKind::kPredictionMinusMeasurement: return "Pa";
@@ -243,10 +258,14 @@ struct Session::State {
     for (int d = 0; d < detectors; ++d) {
       v1::DetectorInfo& info = detector_infos.emplace_back();
       info.set_name(monitor->detector(d).name());
-      info.set_kind(KindName(config.detectors[d]));
+      info.set_kind(std::string(DetectorKindName(config.detectors[d])));
       info.set_s1_flag(monitor->detector(d).flag_names().s1);
       info.set_s2_flag(monitor->detector(d).flag_names().s2);
       info.set_residual_unit(ResidualUnit(config, config.detectors[d]));
+      info.set_evidence(std::string(FlagEvidenceName(EvidenceOf(config, d))));
+      info.set_s1_meaning(config.detectors[d].s1_meaning);
+      if (UsesCusum(KindOf(config.detectors[d]))) info.set_lambda(monitor->config().detectors[d].cusum.lambda);
+      info.set_s2_meaning(config.detectors[d].s2_meaning);
     }
     column_of_channel.resize(channels);
     columns.resize(channels);

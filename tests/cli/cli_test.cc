@@ -10,6 +10,8 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include "support/command_result.h"
+
 namespace {
 
 namespace fs = std::filesystem;
@@ -18,18 +20,9 @@ using ::testing::HasSubstr;
 const std::string kCli = HOTFIRE_CLI_PATH;
 const std::string kSource = HOTFIRE_SOURCE_DIR;
 
-struct Result {
-  int exit_code;
-  std::string out;
-  std::string err;
-};
+using Result = hotfire::testing::CommandResult;
 
-std::string ReadFile(const fs::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
+using hotfire::testing::ReadFile;
 
 class CliTest : public ::testing::Test {
  protected:
@@ -43,10 +36,7 @@ class CliTest : public ::testing::Test {
   void TearDown() override { fs::remove_all(dir_); }
 
   Result Run(const std::string& args) {
-    const fs::path out = dir_ / "stdout.txt", err = dir_ / "stderr.txt";
-    const std::string command = kCli + " " + args + " >" + out.string() + " 2>" + err.string();
-    const int status = std::system(command.c_str());
-    return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, ReadFile(out), ReadFile(err)};
+    return hotfire::testing::RunShell(kCli + " " + args, dir_ / "stdout.txt", dir_ / "stderr.txt");
   }
 
   fs::path dir_;

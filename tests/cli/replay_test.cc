@@ -21,6 +21,7 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include "support/command_result.h"
 #include "support/loopback_hotfired.h"
 #include "support/loopback_proxy.h"
 
@@ -38,12 +39,7 @@ const std::string kTokens = kSource + "/deploy/tenants.example.tokens.txt";
 // The hotfired of this build (CMake passes its path and builds it first).
 std::string HotfiredPath() { return HOTFIRE_HOTFIRED_PATH; }
 
-std::string ReadFile(const fs::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
+using hotfire::testing::ReadFile;
 
 // The example tenants' demo writer token ("demo writer <token>" in the tokens file).
 std::string TokenOf(const std::string& tenant, const std::string& role) {
@@ -55,11 +51,7 @@ std::string TokenOf(const std::string& tenant, const std::string& role) {
   return "";
 }
 
-struct Result {
-  int exit_code;
-  std::string out;
-  std::string err;
-};
+using Result = hotfire::testing::CommandResult;
 
 using Hotfired = hotfire::testing::LoopbackHotfired;
 
@@ -134,11 +126,8 @@ class ReplayTest : public ::testing::Test {
   // output goes to <name>.stdout.txt / <name>.stderr.txt in the test's directory, so that
   // commands running at the same time keep theirs apart.
   Result Run(const std::string& args, const std::string& token = "", const std::string& name = "cmd") const {
-    const fs::path out = dir_ / (name + ".stdout.txt"), err = dir_ / (name + ".stderr.txt");
-    const std::string command = "HOTFIRE_TOKEN=" + (token.empty() ? token_ : token) + " " + kCli + " " + args + " >" +
-                                out.string() + " 2>" + err.string();
-    const int status = std::system(command.c_str());
-    return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, ReadFile(out), ReadFile(err)};
+    return hotfire::testing::RunShell("HOTFIRE_TOKEN=" + (token.empty() ? token_ : token) + " " + kCli + " " + args,
+                                      dir_ / (name + ".stdout.txt"), dir_ / (name + ".stderr.txt"));
   }
 
   std::string Server(int port) const { return "--server 127.0.0.1:" + std::to_string(port); }
@@ -184,6 +173,27 @@ TEST_P(ReplayBatchTest, OutputsAndEpisodesAreDetectsByteForByte) {
 }
 
 INSTANTIATE_TEST_SUITE_P(BatchSizes, ReplayBatchTest, ::testing::Values(7, 50, 1000, 10'000));
+
+// Every detector kind at once (held RLS and EKF with capped sums and lambda from a false-alarm
+// target, both multivariate methods, a redline and a 2-of-5 group over them), streamed through
+// hotfired: the files are detect's, byte for byte.
+TEST_F(ReplayTest, EveryDetectorKindGivesDetectsBytes) {
+  const std::string config = kSource + "/tests/data/reference_run/every_kind.json";
+  const fs::path expected = dir_ / "detect_every_kind";
+  ASSERT_EQ(std::system((kCli + " detect --quiet --recording " + kRecording + " --config " + config + " --out_dir " +
+                         expected.string() + " >/dev/null 2>&1")
+                            .c_str()),
+            0);
+  const Result r = Run("replay --speed 0 --progress never --recording " + kRecording + " --config " + config +
+                       " --run_id every_kind --batch_samples 50 --out_dir " + (dir_ / "out").string() + " " +
+                       Server(server_->port()));
+  ASSERT_EQ(r.exit_code, 0) << r.err << "\nserver log:\n" << server_->log();
+  const std::string detect_outputs = ReadFile(expected / "outputs.csv");
+  EXPECT_GT(detect_outputs.size(), 1'000'000u);
+  EXPECT_TRUE(ReadFile(dir_ / "out" / "outputs.csv") == detect_outputs) << "outputs.csv differs from detect's";
+  EXPECT_EQ(ReadFile(dir_ / "out" / "episodes.csv"), ReadFile(expected / "episodes.csv"));
+  EXPECT_THAT(ReadFile(expected / "episodes.csv"), HasSubstr("alarm,s1,members_flagged,"));
+}
 
 // The connection is cut after these many bytes from the server: mid-run, several times.
 class ReplayResumeTest : public ReplayTest, public ::testing::WithParamInterface<std::vector<int64_t>> {};

@@ -33,6 +33,7 @@
 #include "hotfire/formats/run_config_json.h"
 #include "hotfire/formats/run_config_proto.h"
 #include "hotfire/run_monitor.h"
+#include "support/command_result.h"
 #include "support/loopback_hotfired.h"
 #include "support/loopback_proxy.h"
 
@@ -42,12 +43,7 @@ namespace {
 namespace fs = std::filesystem;
 const std::string kSource = HOTFIRE_SOURCE_DIR;
 
-std::string ReadFile(const fs::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
+using hotfire::testing::ReadFile;
 
 std::string DemoWriterToken() {
   std::istringstream lines(ReadFile(kSource + "/deploy/tenants.example.tokens.txt"));

@@ -21,6 +21,7 @@
 #include "hotfire/formats/recording_csv.h"
 #include "hotfire/formats/run_config_json.h"
 #include "hotfire/formats/run_config_proto.h"
+#include "support/command_result.h"
 #include "support/loopback_hotfired.h"
 
 namespace hotfire::client {
@@ -29,12 +30,7 @@ namespace {
 namespace fs = std::filesystem;
 const std::string kSource = HOTFIRE_SOURCE_DIR;
 
-std::string ReadFile(const fs::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
+using hotfire::testing::ReadFile;
 
 // The hotfired of this build (CMake passes its path and builds it first).
 fs::path HotfiredPath() { return HOTFIRE_HOTFIRED_PATH; }

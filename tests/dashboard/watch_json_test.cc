@@ -100,13 +100,13 @@ TEST(WatchJsonTest, SessionDetailsGiveLambdaPerDetectorAndNoneForRedlines) {
   EXPECT_NE(text.find(R"("backend":1,"session_id":"s-1")"), std::string::npos) << text;
   EXPECT_NE(text.find(R"("state":"open")"), std::string::npos) << text;
   EXPECT_NE(text.find(R"("channels":[{"name":"p_out","unit":"Pa"}])"), std::string::npos) << text;
-  EXPECT_NE(text.find(R"("name":"ekf","kind":"ekf","s1_flag":"","s2_flag":"","residual_unit":"","lambda":3})"),
+  EXPECT_NE(text.find(R"("name":"ekf","kind":"ekf","s1_flag":"","s2_flag":"","residual_unit":"","evidence":"","s1_meaning":"","s2_meaning":"","lambda":3})"),
             std::string::npos)
       << text;
-  EXPECT_NE(text.find(R"("name":"signal","kind":"signal","s1_flag":"","s2_flag":"","residual_unit":"","lambda":2})"),
+  EXPECT_NE(text.find(R"("name":"signal","kind":"signal","s1_flag":"","s2_flag":"","residual_unit":"","evidence":"","s1_meaning":"","s2_meaning":"","lambda":2})"),
             std::string::npos)
       << text;
-  EXPECT_NE(text.find(R"("kind":"redline","s1_flag":"","s2_flag":"","residual_unit":"","lambda":null})"),
+  EXPECT_NE(text.find(R"("kind":"redline","s1_flag":"","s2_flag":"","residual_unit":"","evidence":"","s1_meaning":"","s2_meaning":"","lambda":null})"),
             std::string::npos)
       << text;
   EXPECT_NE(text.find(R"("t0_utc":null)"), std::string::npos) << text;

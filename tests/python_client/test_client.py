@@ -47,6 +47,25 @@ class PythonClientTest(unittest.TestCase):
         self.assertEqual(result.stats.attaches, 1)
         self.assertEqual(result.stats.unacked_samples, 0)
 
+    def test_every_detector_kind_streamed_equals_offline_detect_and_carries_its_evidence(self):
+        # Held detectors with capped sums and lambda from a target, both multivariate methods, a
+        # redline and a 2-of-5 group: the same bits as detect, and DetectorInfo says what a flag means.
+        config = os.path.join(harness.SOURCE, "tests", "data", "reference_run", "every_kind.json")
+        header, table, episodes = harness.offline(config)
+        with self.writer.create_session("py_every_kind", config) as session:
+            columns = {name: self.columns[name] for name in session.channels}  # the session's channels only
+            result = session.stream(self.t_ns, columns, batch_samples=500)
+        self.assertEqual(harness.dataframe_mismatches(result.to_dataframe(), header, table), [])
+        got = [(e.detector, e.direction, e.flag, e.start_ns, e.end_ns) for e in session.summary.episodes]
+        self.assertEqual(got, episodes)
+        info = {d.name: d for d in session.detectors}
+        self.assertEqual(info["alarm"].kind, "group")
+        self.assertEqual(info["spe"].kind, "multivariate")
+        self.assertEqual(info["rls_c"].evidence, "fault_state")  # held
+        self.assertEqual(info["spe"].evidence, "change")         # its delta keeps learning
+        self.assertEqual(info["alarm"].evidence, "change")       # one member sees changes only
+        self.assertEqual(info["rls_c"].s2_meaning, "flow coefficient low: leak or blockage in the section")
+
     def test_changes_mode_reports_exactly_the_flag_and_state_changes_of_detect(self):
         with self.writer.create_session("py_changes", harness.CONFIG) as session:
             result = session.stream(self.t_ns, self.columns, batch_samples=1000, mode="changes")

@@ -27,6 +27,7 @@
 #include "hotfire/formats/outputs_proto.h"
 #include "hotfire/formats/recording_csv.h"
 #include "hotfire/formats/run_config_proto.h"
+#include "hotfire/run_length.h"
 #include "hotfire/run_monitor.h"
 
 namespace hotfire::server {
@@ -1292,6 +1293,32 @@ std::string Sha256OfDeterministicBytes(const google::protobuf::MessageLite& mess
   std::string hex;
   for (unsigned int i = 0; i < length; ++i) absl::StrAppendFormat(&hex, "%02x", digest[i]);
   return hex;
+}
+
+TEST(SessionCreateTest, DetectorInfoSaysWhatAFlagIsEvidenceOfAndTheLambdaDecidedWith) {
+  v1::CreateSessionRequest request = ReferenceRequest();
+  v1::Detector* rls = request.mutable_config()->mutable_detectors(0);
+  rls->mutable_hold()->set_enabled(true);
+  rls->mutable_cusum()->set_target_false_alarms_per_hour(2.0);
+  rls->set_s2_meaning("leak or blockage");
+  v1::Detector* group = request.mutable_config()->add_detectors();
+  group->set_name("alarm");
+  group->mutable_group()->add_members("rls_c");
+  group->mutable_group()->add_members("p_out_redline");
+  std::unique_ptr<Session> session = NewSession({}, request);
+  ASSERT_NE(session, nullptr);
+  const v1::Session s = session->Snapshot();
+  ASSERT_EQ(s.detectors_size(), 5);
+  EXPECT_EQ(s.detectors(0).evidence(), "fault_state");  // held
+  EXPECT_EQ(s.detectors(0).s2_meaning(), "leak or blockage");
+  const double t_det = rls->delta().t_det();
+  EXPECT_EQ(s.detectors(0).lambda(), *LambdaForFalseAlarmRate(2.0, 1000.0, t_det));  // from the target
+  EXPECT_EQ(s.detectors(1).evidence(), "change");       // the paper's EKF learns what it flags
+  EXPECT_EQ(s.detectors(2).evidence(), "fault_state");  // a redline
+  EXPECT_FALSE(s.detectors(2).has_lambda());
+  EXPECT_EQ(s.detectors(4).kind(), "group");
+  EXPECT_EQ(s.detectors(4).evidence(), "fault_state");  // both members hold a fault as a state
+  EXPECT_EQ(s.detectors(4).residual_unit(), "1");
 }
 
 TEST(SessionCreateTest, SnapshotDescribesTheRunAndItsDetectors) {

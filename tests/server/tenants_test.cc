@@ -537,15 +537,20 @@ TEST(TenantRegistryTest, ConcurrentAuthenticateDuringReloadsSeesOneTableOrTheOth
     });
   }
   int failed_loads = 0;
-  for (int reload = 0; reload < 2'000; ++reload) {
+  // At least 2000 reloads, and on until the readers have authenticated 3000 times between them: on
+  // a loaded machine the readers may not be scheduled at all during the first 2000 (the reads are
+  // what is being tested, so wait for them; bounded so that a broken reader cannot hang the test).
+  for (int reload = 0; reload < 2'000 || (seen_first + seen_second + wrong < 3'000 && reload < 20'000'000);
+       ++reload) {
     if (!registry.LoadFromProto(reload % 2 == 0 ? second : first).ok()) ++failed_loads;
     if (reload % 100 == 0 && registry.Load(bad_path).ok()) ++failed_loads;  // must be refused
+    if (reload >= 2'000) std::this_thread::yield();
   }
   stop = true;
   for (std::thread& t : readers) t.join();
   EXPECT_EQ(failed_loads, 0);
   EXPECT_EQ(wrong.load(), 0);
-  EXPECT_GT(seen_first.load() + seen_second.load(), 0);
+  EXPECT_GE(seen_first.load() + seen_second.load(), 3'000);
 }
 
 // --- The example tenants file ------------------------------------------------------------------

@@ -191,7 +191,8 @@ void WriteSessionJson(const v1::Session& s, int backend, bool details, JsonWrite
     json.EndArray().Key("detectors").BeginArray();
     for (int i = 0; i < s.detectors_size(); ++i) {
       const v1::DetectorInfo& d = s.detectors(i);
-      const bool redline = d.kind() == "redline";
+      // Redlines and groups decide by their own rule: no CUSUM, no lambda.
+      const bool redline = d.kind() == "redline" || d.kind() == "group";
       json.BeginObject()
           .Key("name")
           .String(d.name())
@@ -202,10 +203,18 @@ void WriteSessionJson(const v1::Session& s, int backend, bool details, JsonWrite
           .Key("s2_flag")
           .String(d.s2_flag())
           .Key("residual_unit")
-          .String(d.residual_unit());
+          .String(d.residual_unit())
+          .Key("evidence")
+          .String(d.evidence())
+          .Key("s1_meaning")
+          .String(d.s1_meaning())
+          .Key("s2_meaning")
+          .String(d.s2_meaning());
       json.Key("lambda");
-      if (redline) {
-        json.Null();  // a redline compares the value with fixed limits: no CUSUM
+      if (d.has_lambda()) {
+        json.Double(d.lambda());  // the server's: the configured lambda or the one from a false-alarm target
+      } else if (redline) {
+        json.Null();  // a redline or a group decides by its own rule: no CUSUM
       } else {
         const bool configured = i < s.config().detectors_size() && s.config().detectors(i).has_cusum() &&
                                 s.config().detectors(i).cusum().has_lambda();

@@ -315,12 +315,21 @@ function detectorStatus(k) {
   if (stalled) return { status: 'stalled', text: `STREAM STALLED — no data for ${Math.round((Date.now() - run.lastDataWall) / 1000)} s` };
   if (last.state !== 'monitoring') return { status: 'off', text: `NOT MONITORING — ${STATE_LABEL[last.state] || last.state}` };
   const info = run.session.detectors[k];
-  if (last.flags & FLAG_S1) return { status: 'alarm', text: `FLAG ▲ ${info.s1_flag || 'S1'}` };
-  if (last.flags & FLAG_S2) return { status: 'alarm', text: `FLAG ▼ ${info.s2_flag || 'S2'}` };
+  // A detector whose references learn what it flags sees changes (edges), not states: its flag
+  // means "a change was detected", and its silence afterwards is not "no fault".
+  const changeOnly = info.evidence === 'change';
+  const what = changeOnly ? 'CHANGE DETECTED' : 'FAULT PRESENT';
+  if (last.flags & FLAG_S1) return { status: 'alarm', text: `${what} ▲ ${info.s1_meaning || info.s1_flag || 'S1'}` };
+  if (last.flags & FLAG_S2) return { status: 'alarm', text: `${what} ▼ ${info.s2_meaning || info.s2_flag || 'S2'}` };
   // The flag can drop inside an episode's merge gap: the episode is still open, so say so.
   const openEpisode = [...run.episodes.values()].find((e) => e.detector === k && e.end == null);
   if (openEpisode) return { status: 'alarm', text: `ALARM OPEN — ${openEpisode.flag} since ${openEpisode.start.toFixed(2)} s (flag down now)` };
-  return { status: 'ok', text: 'monitoring — no fault seen' };
+  if (changeOnly) {
+    const lastEpisode = [...run.episodes.values()].filter((e) => e.detector === k).pop();
+    if (lastEpisode) return { status: 'caution', text: `change seen at ${lastEpisode.start.toFixed(2)} s — sees changes, not states: a fault may persist` };
+    return { status: 'ok', text: 'monitoring — no change seen (sees changes, not states)' };
+  }
+  return { status: 'ok', text: 'monitoring — nominal' };
 }
 
 // [{start, end, flags, state}] per detector, from the exact changes; the last runs to the newest data.
@@ -431,15 +440,16 @@ function buildCharts() {
       { label: 'residual min', stroke: '#4fc3f7', width: lw },
     ];
     const resBands = [{ series: [1, 2], fill: '#4fc3f766' }];
-    if (d.kind !== 'redline') {
+    const hasDelta = d.lambda != null;  // redlines and groups have no δ and no CUSUM
+    if (hasDelta) {
       resSeries.push({ label: '+δ', stroke: css('--muted'), dash: [6, 4], width: lw });
       resSeries.push({ label: '−δ', stroke: css('--muted'), dash: [6, 4], width: lw });
       resBands.push({ series: [3, 4], fill: '#8b98a51a' });
     }
-    const ru = makeChart($('detectors'), `${d.name} · residual ${unitLabel(d.residual_unit)}`, `${d.kind}${d.kind !== 'redline' ? ', band ±δ' : ''}`,
+    const ru = makeChart($('detectors'), `${d.name} · residual ${unitLabel(d.residual_unit)}`, `${d.kind}${hasDelta ? ', band ±δ' : ''}`,
       resSeries, resBands, d.residual_unit, 'residual', h, k);
     ru._mon = D.mon;
-    ru._feed = () => (d.kind !== 'redline' ? [run.t, D.rmax, D.rmin, D.dpos, D.dneg] : [run.t, D.rmax, D.rmin]);
+    ru._feed = () => (hasDelta ? [run.t, D.rmax, D.rmin, D.dpos, D.dneg] : [run.t, D.rmax, D.rmin]);
     ui.charts.push(ru);
     if (d.lambda != null) {
       const cu = makeChart($('detectors'), `${d.name} · CUSUM ${unitLabel(d.residual_unit)}`, `S1 (up), S2 (down) against λ·δ, λ = ${d.lambda}`, [

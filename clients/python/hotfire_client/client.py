@@ -69,10 +69,13 @@ class TlsOptions:
 @dataclasses.dataclass(frozen=True)
 class DetectorInfo:
     name: str
-    kind: str           # "signal", "passthrough", "rls", "ekf", "redline"
+    kind: str           # "signal", "passthrough", "rls", "ekf", "redline", "multivariate", "group"
     s1_flag: str        # physical name of flag_s1
     s2_flag: str
     residual_unit: str
+    evidence: str = ""  # "fault_state" (flag lasts as long as the fault) or "change" (edges only)
+    s1_meaning: str = ""  # the configuration's words for each flag, e.g. "leak upstream"
+    s2_meaning: str = ""
 
 
 @dataclasses.dataclass
@@ -293,7 +296,8 @@ class Session:
 
     @property
     def detectors(self):
-        return [DetectorInfo(d.name, d.kind, d.s1_flag, d.s2_flag, d.residual_unit) for d in self.info.detectors]
+        return [DetectorInfo(d.name, d.kind, d.s1_flag, d.s2_flag, d.residual_unit, d.evidence, d.s1_meaning,
+                             d.s2_meaning) for d in self.info.detectors]
 
     @property
     def instance(self):

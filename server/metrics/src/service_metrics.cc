@@ -1,3 +1,4 @@
+#include "hotfire/detector_kind.h"
 #include "hotfire/metrics/service_metrics.h"
 
 #include <string>
@@ -257,7 +258,7 @@ const ServiceMetrics::KindChildren& ServiceMetrics::Kind(const std::string& tena
     c->nis_above = c->nis_below = nullptr;
     c->nis_window_mean = nullptr;
     c->covariance_at_bound = nullptr;
-    if (kind == "ekf") {
+    if (kind == DetectorKindName(DetectorKind::kEkf)) {
       prometheus::Labels high = tk, low = tk;
       high["bound"] = "high";
       low["bound"] = "low";
@@ -265,7 +266,7 @@ const ServiceMetrics::KindChildren& ServiceMetrics::Kind(const std::string& tena
       c->nis_below = &nis_out_of_bounds_->Add(low);
       c->nis_window_mean = &nis_window_mean_->Add({{"tenant", tenant}}, NisMeanBuckets());
     }
-    if (kind == "rls") c->covariance_at_bound = &covariance_at_bound_->Add(tk);
+    if (kind == DetectorKindName(DetectorKind::kRls)) c->covariance_at_bound = &covariance_at_bound_->Add(tk);
   }
   return *c;
 }
