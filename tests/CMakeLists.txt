@@ -27,13 +27,20 @@ function(hotfire_add_tests dir)
         target_link_libraries(${target} PRIVATE hotfire::grpc_std)
       endif()
     endif()
-    gtest_discover_tests(${target} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 900)
+    # Tiers (scripts/test.sh): "e2e" tests start real processes (hotfired, the CLI, Prometheus) and
+    # run once; "unit" tests run in process and run again under the sanitizers.
+    set(tier unit)
+    if(dir STREQUAL "cli" OR name MATCHES "^(streamer_test|resume_scenarios_test|hotfired_process_test|prometheus_test)$")
+      set(tier e2e)
+    endif()
+    gtest_discover_tests(${target} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 900 LABELS ${tier})
   endforeach()
 endfunction()
 
 hotfire_add_tests(core hotfire::core)
 hotfire_add_tests(sim hotfire::sim hotfire::core)
 hotfire_add_tests(eval hotfire::eval hotfire::core)
+hotfire_add_tests(tune hotfire::tune hotfire::core)
 hotfire_add_tests(formats hotfire::formats hotfire::core hotfire::proto)
 hotfire_add_tests(server hotfire::server hotfire::formats hotfire::core hotfire::proto)
 hotfire_add_tests(service hotfire::service hotfire::server hotfire::client hotfire::formats hotfire::core hotfire::proto)
@@ -49,7 +56,7 @@ foreach(test_file ${HOTFIRE_PYTHON_TESTS})
   add_test(NAME python.${name}
            COMMAND /usr/bin/python3 -m unittest -v ${name}
            WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/python)
-  set_tests_properties(python.${name} PROPERTIES TIMEOUT 600
+  set_tests_properties(python.${name} PROPERTIES TIMEOUT 600 LABELS e2e
                        ENVIRONMENT "HOTFIRE_SOURCE_DIR=${PROJECT_SOURCE_DIR};HOTFIRE_CLI_PATH=$<TARGET_FILE:hotfire>")
 endforeach()
 
@@ -65,7 +72,7 @@ endforeach()
 add_test(NAME metrics.promtool
          COMMAND /bin/sh -c "promtool check config prometheus.yml && promtool check rules hotfire_rules.yml && promtool test rules hotfire_rules_test.yaml"
          WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}/deploy/prometheus)
-set_tests_properties(metrics.promtool PROPERTIES TIMEOUT 120)
+set_tests_properties(metrics.promtool PROPERTIES TIMEOUT 120 LABELS e2e)
 
 # The Python client (clients/python) against a real hotfired, under Debian's /usr/bin/python3
 # (python3-grpcio, python3-protobuf, numpy, pandas). Each tests/python_client/test_*.py is one
@@ -77,7 +84,7 @@ if(TARGET hotfire_python_stubs)
     add_test(NAME python_client.${name}
              COMMAND /usr/bin/python3 -m unittest -v ${name}
              WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/python_client)
-    set_tests_properties(python_client.${name} PROPERTIES TIMEOUT 900
+    set_tests_properties(python_client.${name} PROPERTIES TIMEOUT 900 LABELS e2e
       ENVIRONMENT "HOTFIRE_SOURCE_DIR=${PROJECT_SOURCE_DIR};HOTFIRE_CLI_PATH=$<TARGET_FILE:hotfire>;HOTFIRE_HOTFIRED_PATH=$<TARGET_FILE:hotfired>;HOTFIRE_PYTHON_STUBS=${HOTFIRE_PYTHON_STUBS_DIR};PYTHONDONTWRITEBYTECODE=1")
   endforeach()
 endif()
@@ -91,17 +98,17 @@ if(HOTFIRE_NODE)
            COMMAND ${HOTFIRE_NODE} ${CMAKE_CURRENT_SOURCE_DIR}/dashboard/dashboard_e2e.mjs ${PROJECT_SOURCE_DIR}
                    ${CMAKE_CURRENT_BINARY_DIR}/dashboard-artifacts $<TARGET_FILE:hotfired> $<TARGET_FILE:hotfire>
                    $<TARGET_FILE:hotfire-dashboard>)
-  set_tests_properties(dashboard.browser_e2e PROPERTIES TIMEOUT 400)
+  set_tests_properties(dashboard.browser_e2e PROPERTIES TIMEOUT 400 LABELS e2e)
   # HTTPS with a certificate made by openssl, through a real TLS client (Node's https).
   add_test(NAME dashboard.tls
            COMMAND ${HOTFIRE_NODE} ${CMAKE_CURRENT_SOURCE_DIR}/dashboard/dashboard_tls.mjs ${PROJECT_SOURCE_DIR}
                    $<TARGET_FILE:hotfired> $<TARGET_FILE:hotfire-dashboard>)
-  set_tests_properties(dashboard.tls PROPERTIES TIMEOUT 120)
+  set_tests_properties(dashboard.tls PROPERTIES TIMEOUT 120 LABELS e2e)
   # Two real hotfired behind one dashboard: every run listed on its instance, one dying.
   add_test(NAME dashboard.multi_instance
            COMMAND ${HOTFIRE_NODE} ${CMAKE_CURRENT_SOURCE_DIR}/dashboard/dashboard_multi.mjs ${PROJECT_SOURCE_DIR}
                    $<TARGET_FILE:hotfired> $<TARGET_FILE:hotfire> $<TARGET_FILE:hotfire-dashboard>)
-  set_tests_properties(dashboard.multi_instance PROPERTIES TIMEOUT 300)
+  set_tests_properties(dashboard.multi_instance PROPERTIES TIMEOUT 300 LABELS e2e)
 else()
   message(WARNING "node not found: the dashboard's browser test is not registered (scripts/install-deps.sh)")
 endif()
@@ -114,7 +121,7 @@ foreach(test_file ${HOTFIRE_DEPLOY_TESTS})
   add_test(NAME deploy.${name}
            COMMAND /usr/bin/python3 -m unittest -v ${name}
            WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/deploy)
-  set_tests_properties(deploy.${name} PROPERTIES TIMEOUT 300
+  set_tests_properties(deploy.${name} PROPERTIES TIMEOUT 300 LABELS e2e
     ENVIRONMENT "HOTFIRE_SOURCE_DIR=${PROJECT_SOURCE_DIR};HOTFIRE_HOTFIRED_PATH=$<TARGET_FILE:hotfired>;HOTFIRE_DASHBOARD_PATH=$<TARGET_FILE:hotfire-dashboard>;HOTFIRE_HEALTH_PROBE_PATH=$<TARGET_FILE:hotfire-health-probe>;PYTHONDONTWRITEBYTECODE=1")
 endforeach()
 
@@ -125,7 +132,7 @@ if(TARGET hotfire_python_stubs AND EXISTS /usr/sbin/nginx)
   add_test(NAME scaling.nginx
            COMMAND /usr/bin/python3 -m unittest -v test_nginx_scaling
            WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/scaling)
-  set_tests_properties(scaling.nginx PROPERTIES TIMEOUT 1200
+  set_tests_properties(scaling.nginx PROPERTIES TIMEOUT 1200 LABELS e2e
     ENVIRONMENT "HOTFIRE_SOURCE_DIR=${PROJECT_SOURCE_DIR};HOTFIRE_CLI_PATH=$<TARGET_FILE:hotfire>;HOTFIRE_HOTFIRED_PATH=$<TARGET_FILE:hotfired>;HOTFIRE_PYTHON_STUBS=${HOTFIRE_PYTHON_STUBS_DIR};PYTHONDONTWRITEBYTECODE=1")
 elseif(NOT EXISTS /usr/sbin/nginx)
   message(WARNING "nginx not found: the scaling test is not registered (scripts/install-deps.sh)")
