@@ -7,6 +7,7 @@ target_link_libraries(hotfire_server
   PRIVATE absl::str_format OpenSSL::Crypto)
 add_subdirectory(service)
 add_subdirectory(metrics)
+add_subdirectory(journal)
 
 # The build's version: the project version and, in a git checkout, the commit.
 execute_process(COMMAND git describe --always --dirty --match "v*"

@@ -28,12 +28,15 @@ function(hotfire_add_tests dir)
       endif()
     endif()
     # Tiers (scripts/test.sh): "e2e" tests start real processes (hotfired, the CLI, Prometheus) and
-    # run once; "unit" tests run in process and run again under the sanitizers.
+    # run once; "unit" tests run in process and run again under the sanitizers. Test names start
+    # with the folder, like the Python ones ("journal.RecordCodecTest.X"), so `ctest -R journal`
+    # selects a folder; a label cannot carry it (gtest_discover_tests splits a list of labels).
     set(tier unit)
     if(dir STREQUAL "cli" OR name MATCHES "^(streamer_test|resume_scenarios_test|hotfired_process_test|prometheus_test)$")
       set(tier e2e)
     endif()
-    gtest_discover_tests(${target} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 900 LABELS ${tier})
+    gtest_discover_tests(${target} TEST_PREFIX "${dir}." DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 900
+                         LABELS ${tier})
   endforeach()
 endfunction()
 
@@ -47,6 +50,7 @@ hotfire_add_tests(service hotfire::service hotfire::server hotfire::client hotfi
 hotfire_add_tests(client hotfire::client hotfire::formats hotfire::core hotfire::grpc_service)
 hotfire_add_tests(cli hotfire::formats hotfire::core hotfire::eval)
 hotfire_add_tests(dashboard hotfire::dashboard hotfire::proto)
+hotfire_add_tests(journal hotfire::journal absl::strings absl::str_format)
 
 # The Python tools (figures, reports) under Debian's /usr/bin/python3, which has numpy and
 # matplotlib. Each tests/python/test_*.py is one ctest test.
