@@ -324,7 +324,9 @@ TEST_F(LogFileTest, OpenForAppendRejectsGoodBytesThatCannotBeARecordBoundary) {
     std::string message;
   } cases[] = {{-1, "good_bytes -1 is negative"},
                {5, "good_bytes 5 is inside the 8-byte file header (0 starts the log again)"},
-               {20, "good_bytes 20 is past the end of the file (19 bytes)"}};
+               {20, "good_bytes 20 is past the end of the file (19 bytes)"},
+               {0, "good_bytes 0 would discard a log with a whole header (19 bytes); pass the good_bytes "
+                   "ReadLog found"}};
   for (const auto& c : cases) {
     absl::StatusOr<std::unique_ptr<LogWriter>> writer = LogWriter::OpenForAppend(path, c.good_bytes, FsyncPolicy());
     ASSERT_FALSE(writer.ok()) << c.good_bytes;
@@ -343,6 +345,23 @@ TEST_F(LogFileTest, OpenForAppendRefusesAFileWithoutTheHeader) {
   EXPECT_EQ(writer.status().message(),
             absl::StrCat("session log ", path, ": does not start with the session-log header"));
   EXPECT_EQ(ReadFile(path), "not a log at all");
+}
+
+TEST_F(LogFileTest, OpenForAppendAtZeroRefusesAFileThatIsNotATornHeader) {
+  const std::string path = Path("s.log");
+  WriteFile(path, "HFX");
+  absl::StatusOr<std::unique_ptr<LogWriter>> writer = LogWriter::OpenForAppend(path, 0, FsyncPolicy());
+  ASSERT_FALSE(writer.ok());
+  EXPECT_EQ(writer.status().code(), absl::StatusCode::kDataLoss);
+  EXPECT_EQ(ReadFile(path), "HFX");
+}
+
+TEST_F(LogFileTest, OpenForAppendAtZeroOfAnEmptyFileStartsTheLog) {
+  const std::string path = Path("s.log");
+  WriteFile(path, "");
+  absl::StatusOr<std::unique_ptr<LogWriter>> writer = LogWriter::OpenForAppend(path, 0, FsyncPolicy());
+  ASSERT_TRUE(writer.ok()) << writer.status();
+  EXPECT_EQ(ReadFile(path), kFileHeader);
 }
 
 TEST_F(LogFileTest, OpenForAppendOfAMissingFileIsNotFound) {

@@ -170,16 +170,25 @@ absl::StatusOr<std::unique_ptr<LogWriter>> LogWriter::OpenForAppend(const std::s
     return fail(absl::InvalidArgumentError(
         absl::StrCat(where, "good_bytes ", good_bytes, " is past the end of the file (", st.st_size, " bytes)")));
   }
-  if (good_bytes > 0) {
-    char header[kFileHeader.size()];
-    ssize_t n;
-    do {
-      n = pread(fd, header, sizeof(header), 0);
-    } while (n < 0 && errno == EINTR);
-    if (n < 0) return fail(OpenError(path, "read header", errno));
-    if (std::string_view(header, static_cast<size_t>(n)) != kFileHeader) {
-      return fail(absl::DataLossError(absl::StrCat(where, "does not start with the session-log header")));
-    }
+  // What is cut must be a bad tail: with good_bytes >= 8 the file keeps its whole header (a
+  // shorter file failed the check above); with 0, the file must be empty or a torn header, never
+  // a log someone passed 0 for by mistake.
+  char header[kFileHeader.size()];
+  ssize_t n;
+  do {
+    n = pread(fd, header, sizeof(header), 0);
+  } while (n < 0 && errno == EINTR);
+  if (n < 0) return fail(OpenError(path, "read header", errno));
+  const std::string_view start(header, static_cast<size_t>(n));
+  const bool whole_header = start == kFileHeader;
+  const bool torn_header = start.size() < kFileHeader.size() && kFileHeader.substr(0, start.size()) == start;
+  if (!whole_header && !torn_header) {
+    return fail(absl::DataLossError(absl::StrCat(where, "does not start with the session-log header")));
+  }
+  if (good_bytes == 0 && whole_header) {
+    return fail(absl::InvalidArgumentError(absl::StrCat(
+        where, "good_bytes 0 would discard a log with a whole header (", st.st_size,
+        " bytes); pass the good_bytes ReadLog found")));
   }
   if (good_bytes != st.st_size) {
     if (const int e = Truncate(fd, good_bytes); e != 0) return fail(OpenError(path, "ftruncate", e));

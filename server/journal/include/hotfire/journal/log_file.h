@@ -76,8 +76,9 @@ class LogWriter {
   // Recovery: opens the existing log at `path`, cuts it to `good_bytes` (DecodedLog::good_bytes
   // of ReadLog: the end of its last good record, so a bad tail goes), fsyncs it and its
   // directory, and appends after it. good_bytes 0 (an empty file or a torn header) writes the
-  // header again. INVALID_ARGUMENT for good_bytes < 0, inside the header (1 to 7) or past the end
-  // of the file; DATA_LOSS if the file does not start with kFileHeader. It syncs even when there
+  // header again. INVALID_ARGUMENT for good_bytes < 0, inside the header (1 to 7), past the end
+  // of the file, or 0 for a file with a whole header (which would discard the log); DATA_LOSS if
+  // the file starts neither with kFileHeader nor with a prefix of it. It syncs even when there
   // is nothing to cut: what the crashed process wrote may still be only in the page cache.
   static absl::StatusOr<std::unique_ptr<LogWriter>> OpenForAppend(const std::string& path, int64_t good_bytes,
                                                                  FsyncPolicy policy);
