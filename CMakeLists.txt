@@ -4,6 +4,7 @@ project(hotfire VERSION 0.1.0 DESCRIPTION "Model-based fault detection for rocke
 option(HOTFIRE_SANITIZE "Build every project target with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(HOTFIRE_BUILD_TESTS "Build the unit and integration tests" ON)
 option(HOTFIRE_BUILD_BENCHMARKS "Build the Google Benchmark programs" ON)
+option(HOTFIRE_FUZZ "libFuzzer targets (clang)" OFF)
 
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE RelWithDebInfo CACHE STRING "Build type" FORCE)
@@ -38,4 +39,8 @@ endif()
 if(HOTFIRE_BUILD_BENCHMARKS)
   find_package(benchmark 1.7 REQUIRED CONFIG)
   add_subdirectory(bench)
+endif()
+
+if(HOTFIRE_FUZZ)  # fuzz/CMakeLists.txt: needs CMAKE_CXX_COMPILER=clang++-14
+  add_subdirectory(fuzz)
 endif()
