@@ -14,6 +14,7 @@ packages=(
   yamllint python3-yaml
   libcivetweb-dev chromium
   nginx
+  clang-14 libfuzzer-14-dev
 )
 # --build-only (the container image's build stage, deploy/Dockerfile): only what compiling and
 # installing the programs needs, and npm ci of the page only; no test, plotting, Prometheus or

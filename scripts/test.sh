@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The test command: installs what is missing, then builds and runs every test in a normal build
 # (build/), then the in-process tests (ctest label "unit") again under AddressSanitizer +
-# UndefinedBehaviorSanitizer (build-asan/). The end-to-end tests (label "e2e": real hotfired,
+# UndefinedBehaviorSanitizer (build-asan/), then a short libFuzzer run of each fuzz target (build-fuzz/,
+# clang). The end-to-end tests (label "e2e": real hotfired,
 # CLI, Prometheus, browser, nginx processes) run once, in the normal build: tiered so that the
 # whole command stays well within CI's time.
 set -euo pipefail
@@ -21,3 +22,12 @@ cmake --build build-asan -j"$jobs"
 echo "== in-process tests under sanitizers"
 (cd build-asan && ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1 \
   ctest --output-on-failure -j"$jobs" -L unit)
+
+echo "== fuzzing (libFuzzer, clang 14, ASan + UBSan): a short run of each target"
+cmake -S . -B build-fuzz -G Ninja -DCMAKE_CXX_COMPILER=clang++-14 -DHOTFIRE_FUZZ=ON -DHOTFIRE_BUILD_TESTS=OFF \
+  -DHOTFIRE_BUILD_BENCHMARKS=OFF >/dev/null
+cmake --build build-fuzz -j"$jobs" --target journal_decode_fuzzer
+mkdir -p build-fuzz/corpus-journal
+build-fuzz/fuzz/journal_decode_fuzzer build-fuzz/corpus-journal fuzz/corpus/journal -max_total_time=30 \
+  -print_final_stats=1 2>build-fuzz/journal_decode_fuzzer.log || { tail -n 40 build-fuzz/journal_decode_fuzzer.log; exit 1; }
+grep -E '^stat::number_of_executed_units|^Done' build-fuzz/journal_decode_fuzzer.log || true
