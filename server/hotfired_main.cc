@@ -9,6 +9,7 @@
 #include <signal.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
 #include <cstdio>
 #include <fstream>
@@ -41,6 +42,9 @@
 #include "hotfire/metrics/process_collector.h"
 #include "hotfire/metrics/service_metrics.h"
 #include "hotfire/metrics/stream_activity_collector.h"
+#include "hotfire/journal/log_file.h"
+#include "hotfire/server/file_session_store.h"
+#include "hotfire/server/session_recovery.h"
 #include "hotfire/server/session_registry.h"
 #include "hotfire/server/tenants.h"
 #include "prometheus/exposer.h"
@@ -74,6 +78,8 @@ ABSL_FLAG(int64_t, max_events_per_session, 100'000, "alarm events kept per sessi
 ABSL_FLAG(int32_t, max_watchers_per_session, 8, "watchers of one session");
 ABSL_FLAG(int32_t, max_watchers, 1'000, "watchers over all sessions");
 ABSL_FLAG(int32_t, max_sessions, 10'000, "open sessions over all tenants");
+ABSL_FLAG(int32_t, max_tenant_open_sessions, 100,
+          "open sessions of one tenant: the default of a tenant's max_open_sessions quota, and its cap");
 ABSL_FLAG(double, max_tenant_samples_per_second, 2'000'000,
           "cap on a tenant's samples per second (its quota, summed over its open sessions)");
 ABSL_FLAG(int32_t, max_page_size, 500, "largest ListSessions page");
@@ -88,6 +94,11 @@ ABSL_FLAG(absl::Duration, max_connection_age, absl::InfiniteDuration(),
 ABSL_FLAG(absl::Duration, max_connection_age_grace, absl::Hours(2),
           "after max_connection_age, open streams get this long to end (longer than a firing)");
 ABSL_FLAG(absl::Duration, drain_timeout, absl::Minutes(15), "on SIGTERM, how long open runs may go on");
+ABSL_FLAG(std::string, data_dir, "",
+          "durable sessions: every session's inputs are logged here before they are acknowledged, and the "
+          "open sessions are recovered from it at start (docs/durability.md); empty: sessions live in memory only");
+ABSL_FLAG(std::string, fsync, "batch",
+          "when the session logs reach the disk: batch (before every acknowledgement), interval:N ms, or none");
 ABSL_FLAG(std::string, log_level, "info", "debug, info, warning or error");
 ABSL_FLAG(std::string, metrics_listen, "127.0.0.1:9464",
           "address:port of the Prometheus /metrics endpoint (port 0: any free port; empty: no metrics)");
@@ -151,6 +162,39 @@ absl::StatusOr<std::string> InstanceName(const std::string& flag) {
   return name;
 }
 
+void LogRecovery(StructuredLog& log, const hotfire::server::FileSessionStore& store,
+                 const hotfire::server::RecoveryReport& report) {
+  int64_t recovered = 0;
+  for (const hotfire::server::RecoveredSession& r : report.sessions) {
+    if (!r.tail_problem.empty()) {
+      log.Warning("session_log_tail_cut", {{"session", r.session_id},
+                                           {"cut_bytes", r.cut_bytes},
+                                           {"problem", r.tail_problem}});
+    }
+    if (!r.status.ok()) {
+      log.Error("session_not_recovered", {{"tenant", r.tenant},
+                                          {"session", r.session_id},
+                                          {"run_id", r.run_id},
+                                          {"reason", std::string(r.status.message())}});
+      continue;
+    }
+    ++recovered;
+    log.Info("session_recovered", {{"tenant", r.tenant},
+                                   {"session", r.session_id},
+                                   {"run_id", r.run_id},
+                                   {"state", hotfire::v1::SessionState_Name(r.state)},
+                                   {"records", r.records},
+                                   {"samples_processed", r.samples_processed}});
+  }
+  for (const std::string& why : report.unreadable) log.Error("session_log_unreadable", {{"reason", why}});
+  log.Info("recovery", {{"data_dir", store.data_dir()},
+                        {"fsync", store.policy().ToString()},
+                        {"sessions", recovered},
+                        {"failed", static_cast<int64_t>(report.sessions.size()) - recovered},
+                        {"unreadable", static_cast<int64_t>(report.unreadable.size())},
+                        {"milliseconds", static_cast<int64_t>(report.seconds * 1000)}});
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -181,7 +225,8 @@ int main(int argc, char** argv) {
   }
   hotfire::server::QuotaDefaults quota_defaults;
   quota_defaults.max_detectors_per_session = absl::GetFlag(FLAGS_max_detectors);
-  quota_defaults.max_open_sessions = absl::GetFlag(FLAGS_max_sessions);
+  quota_defaults.max_open_sessions =
+      std::min(absl::GetFlag(FLAGS_max_tenant_open_sessions), absl::GetFlag(FLAGS_max_sessions));
   quota_defaults.max_samples_per_second = absl::GetFlag(FLAGS_max_tenant_samples_per_second);
   hotfire::server::TenantRegistry tenants(quota_defaults);
   if (absl::Status s = tenants.Load(tenants_path); !s.ok()) {
@@ -229,7 +274,27 @@ int main(int argc, char** argv) {
     return 2;
   }
   registry_options.instance_name = *instance_name;
+  std::unique_ptr<hotfire::server::FileSessionStore> store;
+  if (const std::string data_dir = absl::GetFlag(FLAGS_data_dir); !data_dir.empty()) {
+    absl::StatusOr<hotfire::journal::FsyncPolicy> policy = hotfire::journal::FsyncPolicy::Parse(absl::GetFlag(FLAGS_fsync));
+    if (!policy.ok()) {
+      std::fprintf(stderr, "hotfired: --fsync: %s\n", std::string(policy.status().message()).c_str());
+      return 2;
+    }
+    absl::StatusOr<std::unique_ptr<hotfire::server::FileSessionStore>> opened =
+        hotfire::server::FileSessionStore::Create(data_dir, *policy);
+    if (!opened.ok()) {
+      std::fprintf(stderr, "hotfired: %s\n", std::string(opened.status().message()).c_str());
+      return 1;
+    }
+    store = *std::move(opened);
+    registry_options.store = store.get();
+  }
   hotfire::server::SessionRegistry registry(registry_options, limits);
+  if (store != nullptr) {
+    const hotfire::server::RecoveryReport report = RecoverSessions(*store, registry, limits, absl::Now());
+    LogRecovery(log, *store, report);
+  }
 
   hotfire::service::ServiceOptions service_options;
   service_options.version = Version();
@@ -346,8 +411,20 @@ int main(int argc, char** argv) {
 
   // Housekeeping: idle sessions expire, old summaries are forgotten.
   absl::Notification stop_housekeeping;
+  std::atomic<bool> draining{false};
   std::thread housekeeping([&] {
+    bool store_failing = false;
     while (!stop_housekeeping.WaitForNotificationWithTimeout(absl::Seconds(1))) {
+      // A data directory that refuses writes: no new sessions here (open ones refuse in-band).
+      if (store != nullptr && store->failing() != store_failing && !draining.load()) {
+        store_failing = !store_failing;
+        for (const char* name : kReadiness) health->SetServingStatus(name, !store_failing);
+        if (store_failing) {
+          log.Error("data_dir_failing", {{"data_dir", store->data_dir()}});
+        } else {
+          log.Info("data_dir_writable_again", {{"data_dir", store->data_dir()}});
+        }
+      }
       for (const auto& session : registry.Sweep(absl::Now())) {
         const hotfire::v1::Session s = session->Snapshot();
         log.Info("session_expired", {{"tenant", s.tenant()},
@@ -358,6 +435,15 @@ int main(int argc, char** argv) {
       }
     }
   });
+
+  // interval:N: the session logs are synced at least every N.
+  std::thread syncer;
+  if (store != nullptr && store->policy().mode == hotfire::journal::FsyncMode::kInterval) {
+    syncer = std::thread([&] {
+      const absl::Duration period = std::max(absl::Milliseconds(1), store->policy().interval / 2);
+      while (!stop_housekeeping.WaitForNotificationWithTimeout(period)) store->SyncDue(absl::Now());
+    });
+  }
 
   // Signals until the first SIGTERM/SIGINT.
   std::atomic<bool> hurry{false};
@@ -377,6 +463,7 @@ int main(int argc, char** argv) {
   }
 
   const absl::Time deadline = absl::Now() + absl::GetFlag(FLAGS_drain_timeout);
+  draining.store(true);
   for (const char* name : kReadiness) health->SetServingStatus(name, false);
   service.StartDraining(deadline);
   // A second SIGTERM/SIGINT ends the wait.
@@ -401,6 +488,14 @@ int main(int argc, char** argv) {
   const std::vector<std::shared_ptr<hotfire::server::Session>> lost = registry.AbandonAll(absl::Now());
   for (const auto& session : lost) {
     const hotfire::v1::Session s = session->Snapshot();
+    if (store != nullptr) {  // its log keeps it open: the next start on this --data_dir recovers it
+      log.Info("session_kept_for_restart", {{"tenant", s.tenant()},
+                                            {"session", s.session_id()},
+                                            {"run_id", s.run_id()},
+                                            {"samples_processed", s.counts().samples_processed()},
+                                            {"data_dir", store->data_dir()}});
+      continue;
+    }
     log.Warning("session_lost_on_shutdown", {{"tenant", s.tenant()},
                                              {"session", s.session_id()},
                                              {"run_id", s.run_id()},
@@ -412,6 +507,7 @@ int main(int argc, char** argv) {
   server->Wait();
   stop_housekeeping.Notify();
   housekeeping.join();
-  log.Info("stopped", {{"sessions_lost", static_cast<int64_t>(lost.size())}});
+  if (syncer.joinable()) syncer.join();
+  log.Info("stopped", {{"sessions_lost", store != nullptr ? int64_t{0} : static_cast<int64_t>(lost.size())}});
   return 0;
 }

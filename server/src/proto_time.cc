@@ -13,4 +13,8 @@ google::protobuf::Timestamp TimestampFromTime(absl::Time time) {
   return proto;
 }
 
+absl::Time TimeFromTimestamp(const google::protobuf::Timestamp& timestamp) {
+  return absl::FromUnixSeconds(timestamp.seconds()) + absl::Nanoseconds(timestamp.nanos());
+}
+
 }  // namespace hotfire::server

@@ -32,6 +32,7 @@
 #include "hotfire/server/proto_time.h"
 #include "hotfire/units.h"
 #include "replay_buffer.h"
+#include "hotfire/server/session_journal.h"
 
 namespace hotfire::server {
 namespace {
@@ -441,7 +442,8 @@ struct Session::State {
   }
 
   void Reject(const v1::SampleBatch& batch, v1::BatchRejected::Reason reason, std::string message, bool consumed) {
-    counts.set_batches_rejected(counts.batches_rejected() + 1);
+    // Stream activity is counted in the life of the server that saw it, not again in a replay.
+    if (!replaying) counts.set_batches_rejected(counts.batches_rejected() + 1);
     if (observer) observer->OnBatchRejected(reason, batch.t_ns_size());
     v1::StreamResponse response;
     v1::BatchRejected& rejected = *response.mutable_rejected();
@@ -489,35 +491,66 @@ struct Session::State {
 
   absl::Status ProcessBatch(uint64_t id, const v1::SampleBatch& batch, absl::Time now) {
     if (absl::Status s = CheckAttachment(id); !s.ok()) return s;
+    AcceptBatch(batch, now);
+    return absl::OkStatus();
+  }
+
+  // ------------------------------------------------------------------------------------------
+  // Durability: every input that changes the session goes to the journal before it takes effect.
+
+  // Stores one input (`fill` sets it on the record). OK without a journal and while replaying.
+  template <typename Fill>
+  absl::Status Journal(absl::Time now, Fill fill) {
+    if (journal == nullptr || replaying) return absl::OkStatus();
+    v1::SessionLogRecord record;
+    *record.mutable_time() = TimestampFromTime(now);
+    fill(record);
+    return journal->Append(record);
+  }
+
+  static std::string NotStored(absl::string_view what, const absl::Status& status) {
+    return absl::StrCat(what, " not stored in the session log, so not applied (", status.message(),
+                        "); send it again later");
+  }
+
+  // A batch from the stream or from the journal: checks, then steps or rejects it. Replies only
+  // through the sink, so it never fails.
+  void AcceptBatch(const v1::SampleBatch& batch, absl::Time now) {
     last_activity = now;
     const int64_t n = batch.t_ns_size();
     const int64_t first = batch.first_sequence();
     if (n == 0) {
       Reject(batch, v1::BatchRejected::REASON_EMPTY, "batch: no samples (t_ns is empty)", false);
-      return absl::OkStatus();
+      return;
     }
     if (n > limits.max_batch_samples) {
       Reject(batch, v1::BatchRejected::REASON_TOO_LARGE,
              absl::StrCat("batch: ", n, " samples exceeds the limit of ", limits.max_batch_samples,
                           " (max_batch_samples)"),
              false);
-      return absl::OkStatus();
+      return;
     }
     if (first < 0) {
       Reject(batch, v1::BatchRejected::REASON_SEQUENCE_GAP,
              absl::StrCat("first_sequence must be >= 0, got ", first, "; expected sequence ", next_sequence), false);
-      return absl::OkStatus();
+      return;
     }
     if (first > next_sequence) {
       Reject(batch, v1::BatchRejected::REASON_SEQUENCE_GAP,
              absl::StrCat("expected sequence ", next_sequence, ", got ", first), false);
-      return absl::OkStatus();
+      return;
     }
     if (first + n <= next_sequence) {  // all sent before: processed (or consumed) already
       counts.set_duplicate_samples(counts.duplicate_samples() + n);
       if (observer) ObserveDuplicates(n);
       SendAck();
-      return absl::OkStatus();
+      return;
+    }
+    // New samples: the batch changes the session (processed, or its sequence numbers consumed).
+    if (absl::Status stored = Journal(now, [&](v1::SessionLogRecord& r) { *r.mutable_batch() = batch; });
+        !stored.ok()) {
+      Reject(batch, v1::BatchRejected::REASON_NOT_DURABLE, NotStored("batch", stored), false);
+      return;
     }
     for (auto& w : watchers) w->decimated_this_batch = false;
     std::string message;
@@ -533,18 +566,17 @@ struct Session::State {
         SendDecimated(*w);
       }
       RemoveDroppedWatchers();
-      return absl::OkStatus();
+      return;
     }
     Step(batch, first, n, now);
     RemoveDroppedWatchers();
-    return absl::OkStatus();
   }
 
   // The new part of a well-formed batch: steps the detectors, keeps the buffers, sends.
   void Step(const v1::SampleBatch& batch, int64_t first, int64_t n, absl::Time now) {
     const int64_t skip = next_sequence - first;
     const int64_t m = n - skip;
-    counts.set_duplicate_samples(counts.duplicate_samples() + skip);
+    if (!replaying) counts.set_duplicate_samples(counts.duplicate_samples() + skip);
     const std::span<const int64_t> t(batch.t_ns().data() + skip, static_cast<size_t>(m));
     for (int c = 0; c < channels; ++c) {
       columns[c] = std::span<const double>(batch.columns(column_of_channel[c]).values().data() + skip,
@@ -715,6 +747,12 @@ struct Session::State {
 
   absl::Status ApplyArm(uint64_t id, const v1::Arm& arm, absl::Time now) {
     if (absl::Status s = CheckAttachment(id); !s.ok()) return s;
+    AcceptArm(arm, now);
+    return absl::OkStatus();
+  }
+
+  // An arming command from the stream or from the journal; answered through the sink.
+  void AcceptArm(const v1::Arm& arm, absl::Time now) {
     last_activity = now;
     v1::StreamResponse response;
     v1::ControlResult& result = *response.mutable_control();
@@ -727,6 +765,10 @@ struct Session::State {
       result.set_ok(false);
       result.set_message(absl::StrCat("controls: the session already holds ", controls.size(),
                                       " controls, the limit (max_controls_per_session)"));
+    } else if (absl::Status stored = Journal(now, [&](v1::SessionLogRecord& r) { *r.mutable_arm() = arm; });
+               !stored.ok()) {
+      result.set_ok(false);
+      result.set_message(NotStored("arm", stored));
     } else {
       monitor->SetArmed(index, arm.armed());
       result.set_ok(true);
@@ -738,7 +780,6 @@ struct Session::State {
       live_arms.push_back(LiveArm{arm.detector(), arm.armed(), false, 0});
     }
     SendToStream(std::move(response));
-    return absl::OkStatus();
   }
 
   v1::RunConfig EffectiveConfig() const {
@@ -801,6 +842,10 @@ struct Session::State {
     if (static_cast<int64_t>(controls.size()) >= limits.max_controls_per_session) {
       return absl::ResourceExhaustedError(absl::StrCat("controls: the session already holds ", controls.size(),
                                                        " controls, the limit (max_controls_per_session)"));
+    }
+    if (absl::Status stored = Journal(now, [&](v1::SessionLogRecord& r) { *r.mutable_acknowledge() = ack; });
+        !stored.ok()) {
+      return absl::Status(stored.code(), NotStored("acknowledgement", stored));
     }
     last_activity = now;
     v1::AlarmEvent event;
@@ -1083,6 +1128,16 @@ struct Session::State {
 
   v1::RunSummary Close(v1::SessionState new_state, std::string reason, absl::Time now) {
     if (state != v1::SESSION_STATE_OPEN) return Summary();
+    // ABANDONED (the server stops with the run open) is not a decision about the run: with a
+    // journal the run stays open on disk and the next start recovers it. A close that cannot be
+    // stored still closes here; after a crash the run would come back open, never lose data.
+    if (new_state != v1::SESSION_STATE_ABANDONED) {
+      (void)Journal(now, [&](v1::SessionLogRecord& r) {
+        r.mutable_close()->set_state(new_state);
+        r.mutable_close()->set_reason(reason);
+      });
+    }
+    journal.reset();
     engine_events.clear();
     monitor->Finish(&engine_events);
     for (const AlarmEvent& e : engine_events) EmitEvent(FromEngine(e, max_t_sequence, now));
@@ -1220,6 +1275,11 @@ struct Session::State {
   std::vector<int> column_of_channel;
   std::vector<std::span<const double>> columns;
   std::vector<double> row_inputs;
+
+  // Durability: where inputs go before they take effect (null: an in-memory session); released
+  // at close. `replaying` while Recover feeds the journal's own records back.
+  std::unique_ptr<SessionJournal> journal;
+  bool replaying = false;
 
   // Monitoring (ObserveBatch); empty without an observer.
   std::unique_ptr<SessionObserver> observer;
@@ -1449,6 +1509,57 @@ double Session::sample_rate_hz() const {
 void Session::SetInstance(std::string instance) {
   absl::MutexLock lock(&mu_);
   state_->instance = std::move(instance);
+}
+
+void Session::SetJournal(std::unique_ptr<SessionJournal> journal) {
+  absl::MutexLock lock(&mu_);
+  state_->journal = std::move(journal);
+}
+
+absl::StatusOr<std::unique_ptr<Session>> Session::Recover(std::span<const v1::SessionLogRecord> records,
+                                                          const SessionLimits& limits, absl::Time now) {
+  if (records.empty() || !records[0].has_create()) {
+    return absl::DataLossError("session log: the first record is not the session's create");
+  }
+  const v1::SessionLogCreate& create = records[0].create();
+  absl::StatusOr<std::unique_ptr<Session>> created =
+      Create(create.session_id(), create.tenant(), create.request(), limits, TimeFromTimestamp(records[0].time()));
+  if (!created.ok()) {
+    return absl::Status(created.status().code(), absl::StrCat("session log of ", create.session_id(),
+                                                              ": its create no longer passes: ",
+                                                              created.status().message()));
+  }
+  std::unique_ptr<Session> session = *std::move(created);
+  {
+    absl::MutexLock lock(&session->mu_);
+    State& s = *session->state_;
+    s.replaying = true;
+    for (size_t i = 1; i < records.size(); ++i) {
+      const v1::SessionLogRecord& record = records[i];
+      const absl::Time at = TimeFromTimestamp(record.time());
+      if (s.state != v1::SESSION_STATE_OPEN) {
+        return absl::DataLossError(absl::StrCat("session log of ", create.session_id(), ": record ", i,
+                                                " follows the close"));
+      }
+      switch (record.input_case()) {
+        case v1::SessionLogRecord::kBatch: s.AcceptBatch(record.batch(), at); break;
+        case v1::SessionLogRecord::kArm: s.AcceptArm(record.arm(), at); break;
+        case v1::SessionLogRecord::kAcknowledge:
+          // It was accepted live, so it is accepted again: the same checks on the same state.
+          (void)s.Acknowledge(record.acknowledge(), Caller{}, at);
+          break;
+        case v1::SessionLogRecord::kClose: s.Close(record.close().state(), record.close().reason(), at); break;
+        default:
+          return absl::DataLossError(absl::StrCat("session log of ", create.session_id(), ": record ", i,
+                                                  " holds no input (or one this build does not know)"));
+      }
+    }
+    s.replaying = false;
+    // Batches and arming come only from a stream: the next attach is a resume.
+    for (const v1::SessionLogRecord& record : records) s.had_stream |= record.has_batch() || record.has_arm();
+    if (s.state == v1::SESSION_STATE_OPEN) s.last_activity = now;  // idle time starts again
+  }
+  return session;
 }
 
 void Session::SetObserver(std::unique_ptr<SessionObserver> observer) {

@@ -11,6 +11,7 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "absl/strings/strip.h"
+#include "hotfire/server/proto_time.h"
 #include "hotfire/server/status_reason.h"
 
 namespace hotfire::server {
@@ -111,15 +112,47 @@ absl::StatusOr<SessionRegistry::CreateResult> SessionRegistry::Create(const std:
   absl::StatusOr<std::unique_ptr<Session>> created = Session::Create(id, tenant, request, limits, now);
   if (!created.ok()) return created.status();
   std::shared_ptr<Session> session = *std::move(created);
+  if (options_.store != nullptr) {
+    // Stored before anyone hears of the session: a created run is a recoverable run.
+    v1::SessionLogRecord record;
+    *record.mutable_time() = TimestampFromTime(now);
+    record.mutable_create()->set_session_id(id);
+    record.mutable_create()->set_tenant(tenant);
+    *record.mutable_create()->mutable_request() = request;
+    absl::StatusOr<std::unique_ptr<SessionJournal>> journal = options_.store->Open(id, record);
+    if (!journal.ok()) {
+      return absl::Status(journal.status().code(),
+                          absl::StrCat("the session could not be stored (--data_dir): ", journal.status().message()));
+    }
+    session->SetJournal(*std::move(journal));
+  }
+  AddLocked(std::move(session));
+  return CreateResult{by_id_.at(id), true};
+}
+
+void SessionRegistry::AddLocked(std::shared_ptr<Session> session) {
   session->SetInstance(options_.instance_name);
   if (options_.observers != nullptr) {
-    session->SetObserver(options_.observers->ForSession(tenant, session->detector_kinds()));
+    session->SetObserver(options_.observers->ForSession(session->tenant(), session->detector_kinds()));
   }
-  by_id_[id] = session;
-  by_tenant_run_[TenantRunKey(tenant, request.run_id())] = id;
-  order_.push_back(session);
+  const std::string id = session->session_id();
+  by_tenant_run_[TenantRunKey(session->tenant(), session->run_id())] = id;
   creation_[id] = next_id_++;
-  return CreateResult{std::move(session), true};
+  order_.push_back(session);
+  by_id_[id] = std::move(session);
+}
+
+absl::Status SessionRegistry::Adopt(std::shared_ptr<Session> session) {
+  absl::MutexLock lock(&mu_);
+  if (by_id_.contains(session->session_id())) {
+    return absl::AlreadyExistsError(absl::StrCat("session ", session->session_id(), " is already held"));
+  }
+  if (by_tenant_run_.contains(TenantRunKey(session->tenant(), session->run_id()))) {
+    return absl::AlreadyExistsError(absl::StrCat("run_id '", session->run_id(), "' of tenant '", session->tenant(),
+                                                 "' is already held by another session"));
+  }
+  AddLocked(std::move(session));
+  return absl::OkStatus();
 }
 
 absl::StatusOr<std::shared_ptr<Session>> SessionRegistry::Find(const std::string& tenant,
@@ -218,6 +251,7 @@ std::vector<std::shared_ptr<Session>> SessionRegistry::Sweep(absl::Time now) {
         by_tenant_run_.erase(TenantRunKey(session->tenant(), session->run_id()));
         creation_.erase(session->session_id());
         by_id_.erase(session->session_id());
+        if (options_.store != nullptr) options_.store->Forget(session->session_id());
       } else {
         kept.push_back(std::move(session));
       }

@@ -29,6 +29,13 @@ namespace {
 
 namespace fs = std::filesystem;
 using ::testing::HasSubstr;
+using ::testing::Not;
+
+int CountOf(const std::string& text, const std::string& needle) {
+  int count = 0;
+  for (size_t at = text.find(needle); at != std::string::npos; at = text.find(needle, at + needle.size())) ++count;
+  return count;
+}
 
 const std::string kCli = HOTFIRE_CLI_PATH;
 const std::string kSource = HOTFIRE_SOURCE_DIR;
@@ -251,6 +258,108 @@ TEST_F(ReplayTest, ARunWhoseSessionIsLostWithItsServerStartsAgainFromTheRecordin
   // The second life created the run's session anew, under its own boot id.
   EXPECT_THAT(second.log(), HasSubstr("\"event\":\"session_created\""));
   EXPECT_THAT(second.log(), HasSubstr("\"instance\":\"second\""));
+}
+
+// --data_dir: hotfired is killed (SIGKILL) twice in the middle of a replayed run and started
+// again on the same directory and port; the run goes on in the same session (recovered from its
+// log, resumed by the client as after a broken stream), and its files are still detect's.
+TEST_F(ReplayTest, ARunSurvivesItsServerKilledTwiceWhenTheServerHasADataDir) {
+  const fs::path data = dir_ / "data";
+  fs::create_directories(data);
+  const std::vector<std::string> durable = {"--data_dir=" + data.string(), "--instance_name=durable"};
+  auto life = std::make_unique<Hotfired>(dir_, "life1", 0, durable);
+  ASSERT_GT(life->port(), 0) << life->log();
+  const int port = life->port();
+  Result r;
+  std::thread replay([&] {
+    r = Run("replay --speed 6 --progress never --recording " + kRecording + " --config " + kConfig +
+            " --run_id durable_run --out_dir " + (dir_ / "out").string() + " " + Server(port));
+  });
+  for (int i = 0; i < 300 && life->log().find("stream_attached") == std::string::npos; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+  std::string logs;
+  for (int kill = 2; kill <= 3; ++kill) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(2500));
+    life->Kill();
+    logs += life->log();
+    life = std::make_unique<Hotfired>(dir_, "life" + std::to_string(kill), port, durable);
+    ASSERT_GT(life->port(), 0) << life->log();
+    EXPECT_THAT(life->log(), HasSubstr("\"event\":\"session_recovered\""));
+    EXPECT_THAT(life->log(), HasSubstr("\"run_id\":\"durable_run\""));
+  }
+  replay.join();
+  logs += life->log();
+  ASSERT_EQ(r.exit_code, 0) << r.err << "\nserver logs:\n" << logs;
+  EXPECT_THAT(r.err, Not(HasSubstr("is lost")));
+  EXPECT_THAT(r.out, Not(HasSubstr("restarted")));
+  EXPECT_THAT(r.out, HasSubstr("samples: 60000 processed"));
+  ExpectSameFilesAsDetect(dir_ / "out");
+  // Created once, in the first life; recovered, not created, in the others.
+  EXPECT_EQ(CountOf(logs, "\"event\":\"session_created\""), 1) << logs;
+}
+
+// A full disk under --data_dir: batches are refused in-band (REASON_NOT_DURABLE, not consumed),
+// nothing is acknowledged that is not stored, and once space returns the run completes with
+// detect's files. The file system is a small tmpfs made for the test (root only).
+TEST_F(ReplayTest, AFullDataDirRefusesBatchesInBandAndTheRunCompletesOnceSpaceReturns) {
+  const fs::path data = dir_ / "small";
+  fs::create_directories(data);
+  if (std::system(("mount -t tmpfs -o size=3m hotfire_test " + data.string() + " 2>/dev/null").c_str()) != 0) {
+    GTEST_SKIP() << "cannot mount a tmpfs here (not root?)";
+  }
+  struct Unmount {
+    fs::path dir;
+    ~Unmount() { (void)std::system(("umount " + dir.string()).c_str()); }
+  } unmount{data};
+  // Leave about 1 MB: the run's log needs about 3.5 MB.
+  ASSERT_EQ(std::system(("dd if=/dev/zero of=" + (data / "filler").string() +
+                         " bs=1M count=2 status=none").c_str()),
+            0);
+  Hotfired server(dir_, "small_disk", 0, {"--data_dir=" + data.string()});
+  ASSERT_GT(server.port(), 0) << server.log();
+  Result r;
+  std::thread replay([&] {
+    r = Run("replay --speed 0 --progress never --batch_samples 500 --recording " + kRecording + " --config " +
+            kConfig + " --run_id full_disk --out_dir " + (dir_ / "out").string() + " " + Server(server.port()));
+  });
+  // Refused, and health has gone NOT_SERVING (the housekeeping pass logs it): space returns.
+  bool refused = false, failing = false;
+  for (int i = 0; i < 600 && !(refused && failing); ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    refused = ReadFile(dir_ / "cmd.stderr.txt").find("REASON_NOT_DURABLE") != std::string::npos;
+    failing = server.log().find("\"event\":\"data_dir_failing\"") != std::string::npos;
+  }
+  EXPECT_TRUE(refused) << ReadFile(dir_ / "cmd.stderr.txt");
+  EXPECT_TRUE(failing) << server.log();
+  fs::remove(data / "filler");
+  replay.join();
+  ASSERT_EQ(r.exit_code, 0) << r.err << "\nserver log:\n" << server.log();
+  EXPECT_THAT(r.err, HasSubstr("No space left on device"));
+  EXPECT_THAT(r.err, Not(HasSubstr("its samples are lost")));
+  EXPECT_THAT(r.out, HasSubstr("samples: 60000 processed"));
+  ExpectSameFilesAsDetect(dir_ / "out");
+  for (int i = 0; i < 50 && server.log().find("data_dir_writable_again") == std::string::npos; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));  // the next housekeeping pass
+  }
+  EXPECT_THAT(server.log(), HasSubstr("\"event\":\"data_dir_writable_again\""));
+}
+
+TEST_F(ReplayTest, ADataDirThatIsMissingOrHeldByAnotherServerStopsTheStartWithTheReason) {
+  const fs::path data = dir_ / "data";
+  Hotfired missing(dir_, "missing", 0, {"--data_dir=" + data.string()});
+  EXPECT_EQ(missing.port(), 0);
+  EXPECT_THAT(missing.log(), HasSubstr(data.string()));
+  EXPECT_THAT(missing.log(), HasSubstr("does not exist"));
+  fs::create_directories(data);
+  Hotfired holder(dir_, "holder", 0, {"--data_dir=" + data.string()});
+  ASSERT_GT(holder.port(), 0) << holder.log();
+  Hotfired second(dir_, "second", 0, {"--data_dir=" + data.string()});
+  EXPECT_EQ(second.port(), 0);
+  EXPECT_THAT(second.log(), HasSubstr("locked by another hotfired"));
+  Hotfired bad_policy(dir_, "bad_policy", 0, {"--data_dir=" + data.string(), "--fsync=sometimes"});
+  EXPECT_EQ(bad_policy.port(), 0);
+  EXPECT_THAT(bad_policy.log(), HasSubstr("--fsync"));
 }
 
 TEST_F(ReplayTest, ReplayingARunAlreadyStreamedIsRefusedWithTheSessionNamed) {

@@ -28,5 +28,18 @@ TEST(ProtoTimeTest, TruncatesBelowOneNanosecondTowardsThePast) {
   EXPECT_EQ(proto.nanos(), 5);
 }
 
+TEST(ProtoTimeTest, TimeFromTimestampIsTheExactInverse) {
+  google::protobuf::Timestamp before;
+  before.set_seconds(-1);
+  before.set_nanos(750000000);  // 0.25 s before the epoch
+  EXPECT_EQ(TimeFromTimestamp(before), absl::UnixEpoch() - absl::Milliseconds(250));
+  google::protobuf::Timestamp after;
+  after.set_seconds(1797310171);
+  after.set_nanos(123456789);
+  const google::protobuf::Timestamp back = TimestampFromTime(TimeFromTimestamp(after));
+  EXPECT_EQ(back.seconds(), 1797310171);
+  EXPECT_EQ(back.nanos(), 123456789);
+}
+
 }  // namespace
 }  // namespace hotfire::server

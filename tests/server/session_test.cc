@@ -29,6 +29,7 @@
 #include "hotfire/formats/run_config_proto.h"
 #include "hotfire/run_length.h"
 #include "hotfire/run_monitor.h"
+#include "hotfire/server/proto_time.h"
 
 namespace hotfire::server {
 namespace {
@@ -1424,6 +1425,230 @@ INSTANTIATE_TEST_SUITE_P(
                      r->mutable_config()->mutable_arming(0)->set_detector("nope");
                    }}),
     [](const auto& info) { return info.param.name; });
+
+// ---------------------------------------------------------------------------------------------
+// Durability: the journal gets every input before it takes effect, and Recover rebuilds the
+// session from it.
+
+// Keeps records in memory; fails with `failure` while it is set.
+class MemoryJournal : public SessionJournal {
+ public:
+  explicit MemoryJournal(std::vector<v1::SessionLogRecord>* records) : records_(records) {}
+  absl::Status Append(const v1::SessionLogRecord& record) override {
+    if (!failure.ok()) return failure;
+    records_->push_back(record);
+    return absl::OkStatus();
+  }
+  absl::Status failure;
+
+ private:
+  std::vector<v1::SessionLogRecord>* records_;
+};
+
+v1::SessionLogRecord CreateRecord(const v1::CreateSessionRequest& request) {
+  v1::SessionLogRecord record;
+  *record.mutable_time() = TimestampFromTime(kNow);
+  record.mutable_create()->set_session_id("s-1");
+  record.mutable_create()->set_tenant("tenant");
+  *record.mutable_create()->mutable_request() = request;
+  return record;
+}
+
+std::string Bytes(const google::protobuf::MessageLite& message) {
+  std::string bytes;
+  google::protobuf::io::StringOutputStream stream(&bytes);
+  google::protobuf::io::CodedOutputStream coded(&stream);
+  coded.SetSerializationDeterministic(true);
+  message.SerializeToCodedStream(&coded);
+  return bytes;
+}
+
+// What belongs to one life of the server, not to the run (docs/durability.md): the stream
+// attached now, the watchers, and the counts of stream activity that changed nothing.
+void ClearThisLife(v1::Session* session) {
+  session->clear_attached();
+  session->clear_watchers();
+  session->mutable_counts()->clear_attaches();
+  session->mutable_counts()->clear_takeovers();
+  session->mutable_counts()->clear_batches_rejected();
+  session->mutable_counts()->clear_duplicate_samples();
+}
+
+// Everything a resuming client and a reviewer see of the run.
+std::string RecordBytes(const Session& session) {
+  v1::RunSummary summary = session.Summary();
+  ClearThisLife(summary.mutable_session());
+  v1::RunExport bundle = session.Export("v");
+  ClearThisLife(bundle.mutable_summary()->mutable_session());
+  // Text, so that a difference reads as one (doubles are printed to round-trip exactly).
+  return summary.DebugString() + bundle.DebugString();
+}
+
+TEST(SessionRecoveryTest, RecoveredSessionEqualsTheLiveOneAndGoesOnBitForBit) {
+  const Recording& recording = Ref().recording;
+  const int64_t total = recording.size();
+  const int64_t crash = total * 2 / 3;  // after the leak's first alarms
+  std::vector<v1::SessionLogRecord> records{CreateRecord(ReferenceRequest())};
+  std::unique_ptr<Session> live = NewSession();
+  live->SetJournal(std::make_unique<MemoryJournal>(&records));
+  FakeStream stream;
+  const uint64_t attachment = MustAttach(*live, AttachFresh(), &stream);
+  absl::Time now = kNow;
+  int64_t done = 0;
+  int batches = 0;
+  for (int64_t size : BatchSizes(crash, 700, 7)) {
+    now += absl::Milliseconds(100);
+    ASSERT_TRUE(live->ProcessBatch(attachment, MakeBatch(recording, done, size), now).ok());
+    if (++batches == 3) {  // a resend overlapping what was processed: logged, not stepped twice
+      ASSERT_TRUE(live->ProcessBatch(attachment, MakeBatch(recording, done - 50, size + 50), now).ok());
+    }
+    if (batches == 5) {  // a disarm and a re-arm from the stream
+      v1::Arm arm;
+      arm.set_detector(Ref().config.detectors(0).name());
+      arm.set_armed(false);
+      ASSERT_TRUE(live->ApplyArm(attachment, arm, Caller{}, now).ok());
+      arm.set_armed(true);
+      ASSERT_TRUE(live->ApplyArm(attachment, arm, Caller{}, now + absl::Milliseconds(1)).ok());
+    }
+    done += size;
+  }
+  // A batch missing a channel: its sequence numbers are consumed, and must stay so.
+  v1::SampleBatch ragged = MakeBatch(recording, done, 200);
+  ragged.mutable_columns()->RemoveLast();
+  ASSERT_TRUE(live->ProcessBatch(attachment, ragged, now).ok());
+  ASSERT_NE(LastRejection(stream.messages), nullptr);
+  done += 200;
+  const std::vector<v1::AlarmEvent> events = CollectEvents(stream.messages);
+  ASSERT_FALSE(events.empty());
+  ASSERT_EQ(events[0].kind(), v1::AlarmEvent::KIND_RAISED);
+  v1::Acknowledge ack;
+  ack.set_event_id(events[0].id());
+  ack.set_by("operator-1");
+  ack.set_note("leak? checking");
+  ASSERT_TRUE(live->Acknowledge(ack, Caller{}, now).ok());
+
+  const absl::Time restart = now + absl::Minutes(2);
+  absl::StatusOr<std::unique_ptr<Session>> recovered = Session::Recover(records, SessionLimits{}, restart);
+  ASSERT_TRUE(recovered.ok()) << recovered.status();
+  Session& back = **recovered;
+  EXPECT_EQ(RecordBytes(back), RecordBytes(*live));
+  EXPECT_EQ(back.last_activity(), restart);
+
+  // A client resuming from an earlier point gets the same outputs and events from both.
+  v1::Attach resume = AttachFresh();
+  resume.set_received_outputs_through(done - 1500);
+  resume.set_received_event_id(0);
+  FakeStream live_resumed, back_resumed;
+  const uint64_t live_id = MustAttach(*live, resume, &live_resumed);
+  const uint64_t back_id = MustAttach(back, resume, &back_resumed);
+  ASSERT_EQ(live_resumed.messages.size(), back_resumed.messages.size());
+  ASSERT_TRUE(live_resumed.messages[0].has_attached());
+  for (FakeStream* stream : {&live_resumed, &back_resumed}) {
+    EXPECT_TRUE(stream->messages[0].attached().resumed());
+    ClearThisLife(stream->messages[0].mutable_attached()->mutable_session());
+    stream->messages[0].mutable_attached()->clear_took_over();  // the live one still had its stream
+  }
+  for (size_t i = 0; i < live_resumed.messages.size(); ++i) {
+    EXPECT_EQ(Bytes(live_resumed.messages[i]), Bytes(back_resumed.messages[i])) << "message " << i;
+  }
+  // And the run goes on identically in both.
+  live_resumed.messages.clear();
+  back_resumed.messages.clear();
+  while (done < total) {
+    const int64_t size = std::min<int64_t>(900, total - done);
+    now += absl::Milliseconds(100);
+    ASSERT_TRUE(live->ProcessBatch(live_id, MakeBatch(recording, done, size), now).ok());
+    ASSERT_TRUE(back.ProcessBatch(back_id, MakeBatch(recording, done, size), now).ok());
+    done += size;
+  }
+  live->Close(v1::SESSION_STATE_CLOSED, "done", now);
+  back.Close(v1::SESSION_STATE_CLOSED, "done", now);
+  ASSERT_EQ(live_resumed.messages.size(), back_resumed.messages.size());
+  for (size_t i = 0; i < live_resumed.messages.size(); ++i) {
+    ASSERT_EQ(Bytes(live_resumed.messages[i]), Bytes(back_resumed.messages[i])) << "message " << i;
+  }
+  EXPECT_EQ(RecordBytes(back), RecordBytes(*live));
+  // The live session's journal ends with the close: recovering it gives the closed run.
+  ASSERT_TRUE(records.back().has_close());
+  absl::StatusOr<std::unique_ptr<Session>> closed = Session::Recover(records, SessionLimits{}, restart);
+  ASSERT_TRUE(closed.ok()) << closed.status();
+  EXPECT_FALSE((*closed)->open());
+  EXPECT_EQ(RecordBytes(**closed), RecordBytes(*live));
+}
+
+TEST(SessionRecoveryTest, AnInputTheJournalCannotStoreIsRefusedAndHasNoEffect) {
+  std::vector<v1::SessionLogRecord> records{CreateRecord(ReferenceRequest())};
+  std::unique_ptr<Session> session = NewSession();
+  auto journal = std::make_unique<MemoryJournal>(&records);
+  MemoryJournal* disk = journal.get();
+  session->SetJournal(std::move(journal));
+  FakeStream stream;
+  const uint64_t attachment = MustAttach(*session, AttachFresh(), &stream);
+  ASSERT_TRUE(session->ProcessBatch(attachment, MakeBatch(Ref().recording, 0, 4000), kNow).ok());
+  std::vector<v1::AlarmEvent> events;
+  for (int64_t done = 4000; events.empty() && done < Ref().recording.size(); done += 2000) {
+    ASSERT_TRUE(session->ProcessBatch(attachment, MakeBatch(Ref().recording, done, 2000), kNow).ok());
+    events = CollectEvents(stream.messages);
+  }
+  ASSERT_FALSE(events.empty());
+  const int64_t next = session->Snapshot().next_sequence();
+  const size_t stored = records.size();
+
+  disk->failure = absl::ResourceExhaustedError("/data/sessions/s-1.log: No space left on device");
+  stream.messages.clear();
+  ASSERT_TRUE(session->ProcessBatch(attachment, MakeBatch(Ref().recording, next, 500), kNow).ok());
+  const v1::BatchRejected* rejected = LastRejection(stream.messages);
+  ASSERT_NE(rejected, nullptr);
+  EXPECT_EQ(rejected->reason(), v1::BatchRejected::REASON_NOT_DURABLE);
+  EXPECT_FALSE(rejected->consumed());
+  EXPECT_EQ(rejected->next_sequence(), next);
+  EXPECT_THAT(rejected->message(), HasSubstr("No space left on device"));
+  EXPECT_EQ(AckedThrough(stream.messages), -2);  // nothing acknowledged
+  EXPECT_TRUE(CollectOutputs(stream.messages, 1).t_ns.empty());
+  v1::Arm arm;
+  arm.set_armed(false);
+  ASSERT_TRUE(session->ApplyArm(attachment, arm, Caller{}, kNow).ok());
+  ASSERT_NE(LastControl(stream.messages), nullptr);
+  EXPECT_FALSE(LastControl(stream.messages)->ok());
+  v1::Acknowledge ack;
+  ack.set_event_id(events[0].id());
+  ack.set_by("operator-1");
+  absl::StatusOr<v1::AlarmEvent> refused = session->Acknowledge(ack, Caller{}, kNow);
+  EXPECT_EQ(refused.status().code(), absl::StatusCode::kResourceExhausted);
+  EXPECT_EQ(records.size(), stored);
+  EXPECT_EQ(session->Snapshot().next_sequence(), next);
+  EXPECT_EQ(session->Snapshot().counts().alarms_acknowledged(), 0);
+
+  // Space is back: the same batch is processed, the acknowledgement kept.
+  disk->failure = absl::OkStatus();
+  ASSERT_TRUE(session->ProcessBatch(attachment, MakeBatch(Ref().recording, next, 500), kNow).ok());
+  EXPECT_EQ(AckedThrough(stream.messages), next + 499);
+  ASSERT_TRUE(session->Acknowledge(ack, Caller{}, kNow).ok());
+  EXPECT_EQ(records.size(), stored + 2);
+  absl::StatusOr<std::unique_ptr<Session>> back = Session::Recover(records, SessionLimits{}, kNow);
+  ASSERT_TRUE(back.ok()) << back.status();
+  EXPECT_EQ(RecordBytes(**back), RecordBytes(*session));
+}
+
+TEST(SessionRecoveryTest, RecordsThatDoNotMakeASessionAreDataLoss) {
+  EXPECT_EQ(Session::Recover({}, SessionLimits{}, kNow).status().code(), absl::StatusCode::kDataLoss);
+  std::vector<v1::SessionLogRecord> records{CreateRecord(ReferenceRequest()), v1::SessionLogRecord()};
+  absl::StatusOr<std::unique_ptr<Session>> empty_input = Session::Recover(records, SessionLimits{}, kNow);
+  EXPECT_EQ(empty_input.status().code(), absl::StatusCode::kDataLoss);
+  EXPECT_THAT(empty_input.status().message(), HasSubstr("record 1"));
+  records[1].mutable_close()->set_state(v1::SESSION_STATE_CLOSED);
+  records.push_back(records[1]);
+  absl::StatusOr<std::unique_ptr<Session>> after_close = Session::Recover(records, SessionLimits{}, kNow);
+  EXPECT_EQ(after_close.status().code(), absl::StatusCode::kDataLoss);
+  EXPECT_THAT(after_close.status().message(), HasSubstr("follows the close"));
+  // A create that today's limits refuse is reported with the limit named.
+  SessionLimits tight;
+  tight.max_detectors = 1;
+  absl::StatusOr<std::unique_ptr<Session>> refused =
+      Session::Recover(std::span(records).first(1), tight, kNow);
+  EXPECT_EQ(refused.status().code(), absl::StatusCode::kResourceExhausted);
+  EXPECT_THAT(refused.status().message(), HasSubstr("no longer passes"));
+}
 
 }  // namespace
 }  // namespace hotfire::server

@@ -218,8 +218,13 @@ void SampleStreamer::Run() {
   mu_.Lock();
   while (true) {
     mu_.Unlock();
-    const absl::Status status = RunStream();
+    absl::Status status = RunStream();
     mu_.Lock();
+    if (not_durable_ && fatal_.ok() && !stop_requested_) {
+      not_durable_ = false;
+      status = absl::UnavailableError(absl::StrCat("session ", session_id_,
+                                                   ": the server could not store a batch (REASON_NOT_DURABLE)"));
+    }
     if (!fatal_.ok()) {
       terminal_ = fatal_;
       break;
@@ -454,6 +459,11 @@ void SampleStreamer::Dispatch(v1::StreamResponse* response, grpc::ClientContext*
         absl::MutexLock lock(&mu_);
         if (rejected.consumed()) {
           stats_.samples_rejected += unacked_.DropConsumed(rejected.first_sequence(), rejected.samples());
+        } else if (rejected.reason() == v1::BatchRejected::REASON_NOT_DURABLE) {
+          // Nothing was lost: the batch stays unacknowledged. Resume after a backoff and send it
+          // again rather than pile more batches on a server that cannot store them.
+          if (!not_durable_) context->TryCancel();
+          not_durable_ = true;
         } else if (fatal_.ok()) {
           fatal_ = absl::FailedPreconditionError(
               absl::StrCat("session ", session_id_, ": the batch at sequence ", rejected.first_sequence(), " (",

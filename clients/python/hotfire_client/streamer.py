@@ -575,6 +575,11 @@ class Streamer:
                 if rejected.consumed:
                     self._stats.samples_rejected += self._unacked.drop_consumed(rejected.first_sequence,
                                                                                 rejected.samples)
+                elif rejected.reason == pb.BatchRejected.REASON_NOT_DURABLE:
+                    # The server could not store it (its --data_dir is full or failing): nothing
+                    # was lost, the batch stays unacknowledged. Resume after a backoff, which
+                    # sends it again.
+                    call.cancel()
                 elif self._fatal is None:
                     self._fatal = self._error(
                         grpc.StatusCode.FAILED_PRECONDITION,

@@ -12,6 +12,8 @@
 namespace hotfire::server {
 
 google::protobuf::Timestamp TimestampFromTime(absl::Time time);
+// The inverse, exact: TimestampFromTime(TimeFromTimestamp(t)) == t for every valid Timestamp.
+absl::Time TimeFromTimestamp(const google::protobuf::Timestamp& timestamp);
 
 }  // namespace hotfire::server
 

@@ -18,6 +18,7 @@
 
 #include <cstdint>
 #include <memory>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -25,6 +26,7 @@
 #include "absl/status/statusor.h"
 #include "absl/synchronization/mutex.h"
 #include "absl/time/time.h"
+#include "hotfire/server/session_journal.h"
 #include "hotfire/server/session_limits.h"
 #include "hotfire/server/session_observer.h"
 #include "hotfire/v1/session_service.pb.h"
@@ -135,6 +137,19 @@ class Session {
   // Monitoring. The observer (set once, by the registry, before the session is shared) hears of
   // every batch, rejection, attach and the close (session_observer.h); it is released at close.
   void SetObserver(std::unique_ptr<SessionObserver> observer);
+
+  // Durability (hotfired --data_dir, docs/durability.md). Set once, by the registry, before the
+  // session is shared: every input that changes the session is appended to it before it takes
+  // effect, and an input it cannot store is refused (session_journal.h). Released at close.
+  void SetJournal(std::unique_ptr<SessionJournal> journal);
+  // Rebuilds a session from its journal's records (the first is its create) by feeding every
+  // input back through the code that accepted it live, with no stream and no watcher: the same
+  // outputs held for resume, sequence numbers, events and their ids, acknowledgements, arming
+  // and close (the engine is deterministic). DATA_LOSS naming the record when the records do
+  // not make a session; Create's errors when the create no longer passes (limits changed). An
+  // open session's idle time starts at `now`. No journal is set: the caller sets it.
+  static absl::StatusOr<std::unique_ptr<Session>> Recover(std::span<const v1::SessionLogRecord> records,
+                                                          const SessionLimits& limits, absl::Time now);
   // The server instance holding the session, reported in Snapshot (set once, by the registry,
   // before the session is shared).
   void SetInstance(std::string instance);

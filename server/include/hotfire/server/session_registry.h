@@ -20,6 +20,7 @@
 #include "absl/synchronization/mutex.h"
 #include "absl/time/time.h"
 #include "hotfire/server/session.h"
+#include "hotfire/server/session_journal.h"
 #include "hotfire/server/session_limits.h"
 #include "hotfire/server/session_observer.h"
 #include "hotfire/v1/session_service.pb.h"
@@ -42,6 +43,10 @@ struct RegistryOptions {
   // construction (what hotfired does).
   std::string instance_name;
   uint32_t boot_id = 0;
+  // Durability (hotfired --data_dir): every new session's journal comes from here, and a
+  // forgotten session's journal is dropped (null: sessions live in memory only). Not owned;
+  // outlives the registry.
+  SessionStore* store = nullptr;
 };
 
 // What a tenant may have open now (from its quotas, capped by the server's limits).
@@ -64,6 +69,11 @@ class SessionRegistry {
   // draining: UNAVAILABLE. Validation errors from Session::Create.
   absl::StatusOr<CreateResult> Create(const std::string& tenant, const TenantAllowance& allowance,
                                       const v1::CreateSessionRequest& request, absl::Time now);
+
+  // A session rebuilt from its journal at start (Session::Recover), kept under its own id with
+  // its journal already set, as if created now (newest in lists: adopt in creation order).
+  // ALREADY_EXISTS if its id or its tenant's run_id is already held.
+  absl::Status Adopt(std::shared_ptr<Session> session);
 
   // The session if it exists and belongs to `tenant`. Otherwise: for a well-formed id carrying
   // another boot id than this registry's, UNAVAILABLE with the session-lost reason
@@ -103,6 +113,7 @@ class SessionRegistry {
 
  private:
   struct Entry;
+  void AddLocked(std::shared_ptr<Session> session) ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
   const RegistryOptions options_;
   const SessionLimits limits_;
   const uint32_t boot_id_;

@@ -199,6 +199,9 @@ class SampleStreamer {
   grpc::ClientContext* context_ ABSL_GUARDED_BY(mu_) = nullptr;  // of the current stream
   bool broken_ ABSL_GUARDED_BY(mu_) = false;          // the current stream's reads ended
   bool session_closed_ ABSL_GUARDED_BY(mu_) = false;  // Notice SESSION_CLOSED seen
+  // A batch came back REASON_NOT_DURABLE (the server's --data_dir refused it): the stream is
+  // ended and resumed after a backoff, which sends it again.
+  bool not_durable_ ABSL_GUARDED_BY(mu_) = false;
   std::string session_closed_message_ ABSL_GUARDED_BY(mu_);
   bool finish_requested_ ABSL_GUARDED_BY(mu_) = false;
   bool writes_done_ ABSL_GUARDED_BY(mu_) = false;     // WritesDone sent after everything was acked

@@ -1,0 +1,101 @@
+// FileSessionStore: the SessionStore of hotfired --data_dir DIR (docs/durability.md). One log
+// file per session, DIR/sessions/<session id>.log, of framed, checksummed SessionLogRecords
+// (hotfire::journal); DIR/LOCK held while the store is open so that two hotfireds never share
+// a directory.
+//
+// At start, RecoverAll reads every log back: a tail that fails its checksum (a torn write at a
+// crash) is cut at the last good record and counted; a log that cannot be read at all is moved
+// aside (<id>.log.unreadable) and reported, never deleted.
+//
+// Thread-safe. A journal's lock and the store's are never held together.
+#ifndef HOTFIRE_SERVER_FILE_SESSION_STORE_H_
+#define HOTFIRE_SERVER_FILE_SESSION_STORE_H_
+
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "absl/base/thread_annotations.h"
+#include "absl/status/status.h"
+#include "absl/status/statusor.h"
+#include "absl/synchronization/mutex.h"
+#include "absl/time/time.h"
+#include "hotfire/journal/data_dir.h"
+#include "hotfire/journal/log_file.h"
+#include "hotfire/server/session_journal.h"
+#include "hotfire/v1/session_log.pb.h"
+
+namespace hotfire::server {
+
+class FileSessionStore final : public SessionStore {
+ public:
+  // The largest session log RecoverAll reads (a 10-minute 1 kHz run of 3 channels is ~40 MB).
+  static constexpr int64_t kMaxLogBytes = int64_t{8} << 30;
+
+  // Takes DIR/LOCK and makes DIR/sessions. Errors name the directory and what is wrong
+  // (missing, not a directory, not writable, locked by another hotfired with its pid).
+  static absl::StatusOr<std::unique_ptr<FileSessionStore>> Create(const std::string& data_dir,
+                                                                  journal::FsyncPolicy policy);
+
+  struct RecoveredLog {
+    std::string session_id;                     // from the file name
+    std::string path;
+    std::vector<v1::SessionLogRecord> records;  // the good ones, in order
+    std::string tail_problem;                   // empty: the log ended cleanly
+    int64_t cut_bytes = 0;                      // bytes cut from the tail
+    std::unique_ptr<SessionJournal> journal;    // appends after the last good record
+  };
+  struct Recovery {
+    std::vector<RecoveredLog> logs;           // in creation order (the create record's time)
+    std::vector<std::string> unreadable;      // "<path>: why" for logs moved aside
+  };
+  // Every session log, read back and ready to append to. Call once, before serving.
+  Recovery RecoverAll();
+
+  absl::StatusOr<std::unique_ptr<SessionJournal>> Open(const std::string& session_id,
+                                                       const v1::SessionLogRecord& create) override;
+  void Forget(const std::string& session_id) override;
+
+  // interval:N: syncs the journals whose last sync is older than N (call it every few ms; the
+  // loss window on power loss is N plus the call period). No-op for the other policies.
+  void SyncDue(absl::Time now);
+
+  struct Stats {
+    int64_t records_appended = 0;
+    int64_t bytes_appended = 0;
+    int64_t append_errors = 0;   // every failed append (ENOSPC, EIO): the input was refused
+    int64_t tails_cut = 0;       // logs whose tail was cut at recovery
+    int64_t open_journals = 0;
+  };
+  Stats stats() const;
+  // True while the last append failed and none succeeded since: health reports NOT_SERVING for
+  // new sessions then.
+  bool failing() const;
+
+  const std::string& data_dir() const { return data_dir_; }
+  const journal::FsyncPolicy& policy() const { return policy_; }
+
+  ~FileSessionStore() override;
+
+ private:
+  struct Writer;  // a log writer and its lock, shared by a journal and the periodic sync
+  class FileJournal;
+  FileSessionStore(std::string data_dir, journal::FsyncPolicy policy, journal::DataDirLock lock);
+  std::string LogPath(const std::string& session_id) const;
+  std::unique_ptr<SessionJournal> Track(std::unique_ptr<journal::LogWriter> writer);
+  void CountAppend(const absl::Status& status, int64_t bytes);
+
+  const std::string data_dir_;
+  const std::string sessions_dir_;
+  const journal::FsyncPolicy policy_;
+  journal::DataDirLock lock_;
+  mutable absl::Mutex mu_;
+  std::vector<std::weak_ptr<Writer>> writers_ ABSL_GUARDED_BY(mu_);
+  Stats stats_ ABSL_GUARDED_BY(mu_);
+  bool failing_ ABSL_GUARDED_BY(mu_) = false;
+};
+
+}  // namespace hotfire::server
+
+#endif  // HOTFIRE_SERVER_FILE_SESSION_STORE_H_

@@ -1,0 +1,220 @@
+// FileSessionStore and RecoverSessions against a real directory: what a new session writes,
+// what a crash leaves (a torn tail, a corrupt file) and what the next start makes of it.
+#include "hotfire/server/file_session_store.h"
+
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "absl/status/status.h"
+#include "absl/strings/str_cat.h"
+#include "absl/time/time.h"
+#include "gmock/gmock.h"
+#include "gtest/gtest.h"
+#include "hotfire/server/proto_time.h"
+#include "hotfire/server/session_recovery.h"
+#include "hotfire/server/session_registry.h"
+
+namespace hotfire::server {
+namespace {
+
+namespace fs = std::filesystem;
+using ::testing::HasSubstr;
+
+const absl::Time kT0 = absl::FromUnixSeconds(1'700'000'000);
+constexpr char kId[] = "s-0000abcd-0123456789abcdef";
+
+// One channel r, one passthrough detector with a fixed delta of 1: the CUSUM of Eq. 7 on r.
+v1::CreateSessionRequest Request(const std::string& run_id) {
+  v1::CreateSessionRequest request;
+  request.set_run_id(run_id);
+  v1::Channel* channel = request.mutable_config()->add_channels();
+  channel->set_name("r");
+  channel->set_unit("1");
+  v1::Detector* detector = request.mutable_config()->add_detectors();
+  detector->set_name("d0");
+  detector->mutable_passthrough()->set_channel("r");
+  detector->mutable_delta()->set_method(v1::DELTA_METHOD_FIXED);
+  detector->mutable_delta()->set_fixed_delta(1.0);
+  return request;
+}
+
+v1::SessionLogRecord CreateRecord(const std::string& id) {
+  v1::SessionLogRecord record;
+  *record.mutable_time() = TimestampFromTime(kT0);
+  record.mutable_create()->set_session_id(id);
+  record.mutable_create()->set_tenant("acme");
+  *record.mutable_create()->mutable_request() = Request("run-1");
+  return record;
+}
+
+// Samples [first, first + n) of r = 0 then 5 from sample 100 on (a step that alarms).
+v1::SampleBatch Batch(int64_t first, int64_t n) {
+  v1::SampleBatch batch;
+  batch.set_first_sequence(first);
+  v1::Column* column = batch.add_columns();
+  column->set_channel("r");
+  for (int64_t i = first; i < first + n; ++i) {
+    batch.add_t_ns(1'000'000 * (i + 1));
+    column->add_values(i >= 100 ? 5.0 : 0.0);
+  }
+  return batch;
+}
+
+class FileSessionStoreTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() /
+           absl::StrCat("hotfire_store_", ::getpid(), "_",
+                        ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+
+  std::unique_ptr<FileSessionStore> MustOpen() {
+    absl::StatusOr<std::unique_ptr<FileSessionStore>> store =
+        FileSessionStore::Create(dir_.string(), journal::FsyncPolicy{});
+    EXPECT_TRUE(store.ok()) << store.status();
+    return store.ok() ? *std::move(store) : nullptr;
+  }
+  fs::path LogOf(const std::string& id) const { return dir_ / "sessions" / (id + ".log"); }
+
+  fs::path dir_;
+};
+
+TEST_F(FileSessionStoreTest, RecordsComeBackInOrderAndAppendingGoesOnAfterThem) {
+  {
+    std::unique_ptr<FileSessionStore> store = MustOpen();
+    ASSERT_NE(store, nullptr);
+    absl::StatusOr<std::unique_ptr<SessionJournal>> journal = store->Open(kId, CreateRecord(kId));
+    ASSERT_TRUE(journal.ok()) << journal.status();
+    v1::SessionLogRecord record;
+    *record.mutable_batch() = Batch(0, 10);
+    ASSERT_TRUE((*journal)->Append(record).ok());
+    EXPECT_EQ(store->stats().records_appended, 2);
+  }
+  std::unique_ptr<FileSessionStore> store = MustOpen();
+  FileSessionStore::Recovery recovery = store->RecoverAll();
+  ASSERT_EQ(recovery.logs.size(), 1u);
+  EXPECT_TRUE(recovery.unreadable.empty());
+  FileSessionStore::RecoveredLog& log = recovery.logs[0];
+  EXPECT_EQ(log.session_id, kId);
+  ASSERT_EQ(log.records.size(), 2u);
+  EXPECT_EQ(log.records[0].create().request().run_id(), "run-1");
+  EXPECT_EQ(log.records[1].batch().t_ns_size(), 10);
+  EXPECT_TRUE(log.tail_problem.empty());
+  EXPECT_EQ(log.cut_bytes, 0);
+  v1::SessionLogRecord more;
+  *more.mutable_batch() = Batch(10, 5);
+  ASSERT_TRUE(log.journal->Append(more).ok());
+  log.journal.reset();
+  store.reset();
+  store = MustOpen();
+  recovery = store->RecoverAll();
+  ASSERT_EQ(recovery.logs.size(), 1u);
+  EXPECT_EQ(recovery.logs[0].records.size(), 3u);
+}
+
+TEST_F(FileSessionStoreTest, ATornTailIsCutAtTheLastGoodRecordAndCounted) {
+  {
+    std::unique_ptr<FileSessionStore> store = MustOpen();
+    absl::StatusOr<std::unique_ptr<SessionJournal>> journal = store->Open(kId, CreateRecord(kId));
+    ASSERT_TRUE(journal.ok()) << journal.status();
+  }
+  const uintmax_t good = fs::file_size(LogOf(kId));
+  {
+    std::ofstream out(LogOf(kId), std::ios::binary | std::ios::app);
+    out << std::string("\x30\x00\x00\x00\x01\x02", 6);  // a frame header promising 48 bytes, then nothing
+  }
+  std::unique_ptr<FileSessionStore> store = MustOpen();
+  FileSessionStore::Recovery recovery = store->RecoverAll();
+  ASSERT_EQ(recovery.logs.size(), 1u);
+  EXPECT_EQ(recovery.logs[0].records.size(), 1u);
+  EXPECT_EQ(recovery.logs[0].cut_bytes, 6);
+  EXPECT_FALSE(recovery.logs[0].tail_problem.empty());
+  EXPECT_EQ(store->stats().tails_cut, 1);
+  EXPECT_EQ(fs::file_size(LogOf(kId)), good);  // cut on disk, ready to append
+}
+
+TEST_F(FileSessionStoreTest, AnUnreadableLogIsMovedAsideAndReportedNeverDeleted) {
+  fs::create_directories(dir_ / "sessions");
+  std::ofstream(LogOf(kId), std::ios::binary) << "not a session log";
+  std::unique_ptr<FileSessionStore> store = MustOpen();
+  FileSessionStore::Recovery recovery = store->RecoverAll();
+  EXPECT_TRUE(recovery.logs.empty());
+  ASSERT_EQ(recovery.unreadable.size(), 1u);
+  EXPECT_THAT(recovery.unreadable[0], HasSubstr(LogOf(kId).string()));
+  EXPECT_FALSE(fs::exists(LogOf(kId)));
+  EXPECT_TRUE(fs::exists(LogOf(kId).string() + ".unreadable"));
+}
+
+TEST_F(FileSessionStoreTest, ASecondStoreOnTheSameDirectoryIsRefused) {
+  std::unique_ptr<FileSessionStore> store = MustOpen();
+  absl::StatusOr<std::unique_ptr<FileSessionStore>> second = FileSessionStore::Create(dir_.string(), {});
+  ASSERT_FALSE(second.ok());
+  EXPECT_THAT(second.status().message(), HasSubstr("locked by another hotfired"));
+}
+
+TEST_F(FileSessionStoreTest, TheRegistryStoresNewSessionsAndAfterACrashRecoversThemUnderTheirIds) {
+  std::string id;
+  int64_t next_sequence = 0;
+  std::string events_before;
+  {
+    std::unique_ptr<FileSessionStore> store = MustOpen();
+    RegistryOptions options;
+    options.store = store.get();
+    SessionRegistry registry(options, {});
+    absl::StatusOr<SessionRegistry::CreateResult> created = registry.Create("acme", {}, Request("run-1"), kT0);
+    ASSERT_TRUE(created.ok()) << created.status();
+    std::shared_ptr<Session> session = created->session;
+    id = session->session_id();
+    ASSERT_TRUE(fs::exists(LogOf(id)));
+    class Sink : public StreamSink {
+      void Send(v1::StreamResponse) override {}
+      void End(absl::Status) override {}
+    } sink;
+    v1::Attach attach;
+    attach.set_session_id(id);
+    absl::StatusOr<uint64_t> attachment = session->Attach(attach, &sink, Caller{}, kT0);
+    ASSERT_TRUE(attachment.ok()) << attachment.status();
+    for (int64_t first = 0; first < 300; first += 60) {
+      ASSERT_TRUE(session->ProcessBatch(*attachment, Batch(first, 60), kT0 + absl::Seconds(first)).ok());
+    }
+    next_sequence = session->Snapshot().next_sequence();
+    ASSERT_GT(session->Summary().alarms_size(), 0);
+    session->Detach(*attachment);
+    v1::RunSummary summary = session->Summary();
+    summary.mutable_session()->mutable_counts()->clear_attaches();  // of that life only
+    events_before = summary.SerializeAsString();
+    // The process dies here: no close, the registry and the store simply go.
+  }
+  std::unique_ptr<FileSessionStore> store = MustOpen();
+  RegistryOptions options;
+  options.store = store.get();
+  SessionRegistry registry(options, {});
+  const RecoveryReport report = RecoverSessions(*store, registry, {}, kT0 + absl::Hours(1));
+  ASSERT_EQ(report.sessions.size(), 1u);
+  EXPECT_TRUE(report.sessions[0].status.ok()) << report.sessions[0].status;
+  EXPECT_EQ(report.sessions[0].samples_processed, 300);
+  absl::StatusOr<std::shared_ptr<Session>> found = registry.Find("acme", id);
+  ASSERT_TRUE(found.ok()) << found.status();
+  EXPECT_EQ((*found)->Snapshot().next_sequence(), next_sequence);
+  EXPECT_EQ((*found)->Summary().SerializeAsString(), events_before);
+  // The same run_id is the same session (idempotent create), not a second one.
+  absl::StatusOr<SessionRegistry::CreateResult> again = registry.Create("acme", {}, Request("run-1"), kT0);
+  ASSERT_TRUE(again.ok()) << again.status();
+  EXPECT_FALSE(again->created);
+  EXPECT_EQ(again->session->session_id(), id);
+  // Closed and past its retention, it is forgotten, and so is its log.
+  ASSERT_TRUE(registry.Close("acme", id, "done", kT0 + absl::Hours(1)).ok());
+  registry.Sweep(kT0 + absl::Hours(1) + options.closed_retention + absl::Seconds(1));
+  EXPECT_FALSE(fs::exists(LogOf(id)));
+}
+
+}  // namespace
+}  // namespace hotfire::server
