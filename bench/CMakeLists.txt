@@ -27,3 +27,11 @@ add_dependencies(hotfire_loadgen hotfired hotfire_noop_server)
 # tune_benchmark times hotfire::tune on simulated runs of the reference configuration.
 target_link_libraries(tune_benchmark PRIVATE hotfire::tune hotfire::sim hotfire::formats)
 target_compile_definitions(tune_benchmark PRIVATE HOTFIRE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
+# hotfire_recovery_bench: recovery of hotfired --data_dir's open sessions at start
+# (docs/durability.md, "Recovery time").
+add_executable(hotfire_recovery_bench hotfire_recovery_bench.cc)
+hotfire_configure_target(hotfire_recovery_bench)
+target_compile_definitions(hotfire_recovery_bench PRIVATE HOTFIRE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+target_link_libraries(hotfire_recovery_bench PRIVATE hotfire::server hotfire::formats hotfire::core absl::flags
+                      absl::flags_parse absl::strings absl::time)

@@ -192,6 +192,8 @@ void LogRecovery(StructuredLog& log, const hotfire::server::FileSessionStore& st
                         {"sessions", recovered},
                         {"failed", static_cast<int64_t>(report.sessions.size()) - recovered},
                         {"unreadable", static_cast<int64_t>(report.unreadable.size())},
+                        {"log_bytes", report.log_bytes},
+                        {"threads", report.threads},
                         {"milliseconds", static_cast<int64_t>(report.seconds * 1000)}});
 }
 

@@ -5,7 +5,6 @@
 #include <cstring>
 #include <filesystem>
 #include <system_error>
-#include <tuple>
 #include <utility>
 
 #include "absl/strings/match.h"
@@ -132,75 +131,58 @@ void FileSessionStore::Forget(const std::string& session_id) {
   std::filesystem::remove(LogPath(session_id), ignored);
 }
 
-FileSessionStore::Recovery FileSessionStore::RecoverAll() {
-  Recovery recovery;
+std::vector<std::string> FileSessionStore::LogPaths() const {
   std::vector<std::string> paths;
   std::error_code error;
   for (const auto& entry : std::filesystem::directory_iterator(sessions_dir_, error)) {
-    const std::string name = entry.path().filename().string();
-    if (!absl::EndsWith(name, kLogSuffix)) continue;
-    paths.push_back(entry.path().string());
+    if (absl::EndsWith(entry.path().filename().string(), kLogSuffix)) paths.push_back(entry.path().string());
   }
-  if (error) recovery.unreadable.push_back(absl::StrCat(sessions_dir_, ": ", error.message()));
-  const auto set_aside = [&](const std::string& path, const std::string& why) {
+  std::sort(paths.begin(), paths.end());
+  return paths;
+}
+
+absl::StatusOr<FileSessionStore::RecoveredLog> FileSessionStore::Read(const std::string& path) {
+  const auto set_aside = [&](absl::string_view why) {
     std::error_code ignored;
     std::filesystem::rename(path, path + ".unreadable", ignored);
-    recovery.unreadable.push_back(absl::StrCat(path, ": ", why, " (moved to ", path, ".unreadable)"));
+    return absl::DataLossError(absl::StrCat(path, ": ", why, " (moved to ", path, ".unreadable)"));
   };
-  for (const std::string& path : paths) {
-    const std::string name = std::filesystem::path(path).filename().string();
-    const std::string session_id = name.substr(0, name.size() - std::strlen(kLogSuffix));
-    if (!SessionRegistry::BootIdOf(session_id).has_value()) {
-      set_aside(path, "the file name is not a session id");
-      continue;
+  const std::string name = std::filesystem::path(path).filename().string();
+  const std::string session_id = name.substr(0, name.size() - std::strlen(kLogSuffix));
+  if (!SessionRegistry::BootIdOf(session_id).has_value()) return set_aside("the file name is not a session id");
+  absl::StatusOr<journal::DecodedLog> decoded = journal::ReadLog(path, kMaxLogBytes);
+  if (!decoded.ok()) return set_aside(decoded.status().message());
+  RecoveredLog log;
+  log.session_id = session_id;
+  log.path = path;
+  log.tail_problem = decoded->tail_problem;
+  int64_t good_bytes = decoded->good_bytes;
+  // A frame whose checksum holds but whose payload does not parse ends the log there too.
+  int64_t offset = journal::kFileHeaderBytes;
+  log.records.reserve(decoded->records.size());
+  for (size_t i = 0; i < decoded->records.size(); ++i) {
+    v1::SessionLogRecord& record = log.records.emplace_back();
+    if (!record.ParseFromString(decoded->records[i])) {
+      log.records.pop_back();
+      log.tail_problem = absl::StrCat("record ", i, " at byte ", offset, ": not a SessionLogRecord");
+      good_bytes = offset;
+      break;
     }
-    absl::StatusOr<journal::DecodedLog> decoded = journal::ReadLog(path, kMaxLogBytes);
-    if (!decoded.ok()) {
-      set_aside(path, std::string(decoded.status().message()));
-      continue;
-    }
-    RecoveredLog log;
-    log.session_id = session_id;
-    log.path = path;
-    log.tail_problem = decoded->tail_problem;
-    int64_t good_bytes = decoded->good_bytes;
-    // A frame whose checksum holds but whose payload does not parse ends the log there too.
-    int64_t offset = journal::kFileHeaderBytes;
-    for (size_t i = 0; i < decoded->records.size(); ++i) {
-      v1::SessionLogRecord& record = log.records.emplace_back();
-      if (!record.ParseFromString(decoded->records[i])) {
-        log.records.pop_back();
-        log.tail_problem = absl::StrCat("record ", i, " at byte ", offset, ": not a SessionLogRecord");
-        good_bytes = offset;
-        break;
-      }
-      offset += journal::kFrameHeaderBytes + static_cast<int64_t>(decoded->records[i].size());
-    }
-    if (log.records.empty() || !log.records[0].has_create() || log.records[0].create().session_id() != session_id) {
-      set_aside(path, log.records.empty() ? "no readable create record" : "its first record is not this session's create");
-      continue;
-    }
-    log.cut_bytes = decoded->file_bytes - good_bytes;
-    absl::StatusOr<std::unique_ptr<journal::LogWriter>> writer =
-        journal::LogWriter::OpenForAppend(path, good_bytes, policy_);
-    if (!writer.ok()) {
-      recovery.unreadable.push_back(absl::StrCat(path, ": ", writer.status().message()));
-      continue;
-    }
-    log.journal = Track(*std::move(writer));
-    if (log.cut_bytes > 0 || !log.tail_problem.empty()) {
-      absl::MutexLock lock(&mu_);
-      ++stats_.tails_cut;
-    }
-    recovery.logs.push_back(std::move(log));
+    offset += journal::kFrameHeaderBytes + static_cast<int64_t>(decoded->records[i].size());
+    std::string().swap(decoded->records[i]);  // parsed: its bytes go
   }
-  std::sort(recovery.logs.begin(), recovery.logs.end(), [](const RecoveredLog& a, const RecoveredLog& b) {
-    const auto& ta = a.records[0].time();
-    const auto& tb = b.records[0].time();
-    return std::make_tuple(ta.seconds(), ta.nanos(), a.session_id) <
-           std::make_tuple(tb.seconds(), tb.nanos(), b.session_id);
-  });
-  return recovery;
+  if (log.records.empty() || !log.records[0].has_create() || log.records[0].create().session_id() != session_id) {
+    return set_aside(log.records.empty() ? "no readable create record" : "its first record is not this session's create");
+  }
+  log.cut_bytes = decoded->file_bytes - good_bytes;
+  absl::StatusOr<std::unique_ptr<journal::LogWriter>> writer = journal::LogWriter::OpenForAppend(path, good_bytes, policy_);
+  if (!writer.ok()) return absl::Status(writer.status().code(), absl::StrCat(path, ": ", writer.status().message()));
+  log.journal = Track(*std::move(writer));
+  if (log.cut_bytes > 0 || !log.tail_problem.empty()) {
+    absl::MutexLock lock(&mu_);
+    ++stats_.tails_cut;
+  }
+  return log;
 }
 
 void FileSessionStore::SyncDue(absl::Time now) {

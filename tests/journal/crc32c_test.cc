@@ -64,6 +64,21 @@ TEST_P(Crc32cRandomTest, MatchesTheBitwiseDefinitionAndExtendsAtEverySplit) {
 
 INSTANTIATE_TEST_SUITE_P(Lengths, Crc32cRandomTest, ::testing::Values(1, 2, 3, 7, 8, 9, 63, 64, 65, 1000));
 
+// Whichever path Crc32cExtend takes on this machine (the crc32 instruction or the table), it
+// agrees with the table at every length and alignment, extending any CRC.
+TEST(Crc32cTest, TheFastPathEqualsTheTableAtEveryLengthAndAlignment) {
+  std::string bytes(300, '\0');
+  uint32_t x = 12345;
+  for (char& c : bytes) c = static_cast<char>((x = x * 1103515245u + 12345u) >> 24);
+  for (size_t offset = 0; offset < 9; ++offset) {
+    for (size_t length = 0; offset + length <= 260; ++length) {
+      const std::string_view data(bytes.data() + offset, length);
+      ASSERT_EQ(Crc32cExtend(0xDEADBEEFu, data), Crc32cExtendPortable(0xDEADBEEFu, data)) << offset << " " << length;
+    }
+  }
+  EXPECT_EQ(Crc32cExtendPortable(0, "123456789"), 0xE3069283u);
+}
+
 TEST(Crc32cTest, MaskIsTheLevelDbRotationPlusConstantAndUnmaskUndoesIt) {
   // By hand: 0 rotated is 0, + 0xa282ead8; 1 rotated right by 15 is 1 << 17 = 0x20000.
   EXPECT_EQ(MaskCrc(0u), 0xA282EAD8u);

@@ -99,10 +99,10 @@ TEST_F(FileSessionStoreTest, RecordsComeBackInOrderAndAppendingGoesOnAfterThem) 
     EXPECT_EQ(store->stats().records_appended, 2);
   }
   std::unique_ptr<FileSessionStore> store = MustOpen();
-  FileSessionStore::Recovery recovery = store->RecoverAll();
-  ASSERT_EQ(recovery.logs.size(), 1u);
-  EXPECT_TRUE(recovery.unreadable.empty());
-  FileSessionStore::RecoveredLog& log = recovery.logs[0];
+  ASSERT_EQ(store->LogPaths().size(), 1u);
+  absl::StatusOr<FileSessionStore::RecoveredLog> read = store->Read(store->LogPaths()[0]);
+  ASSERT_TRUE(read.ok()) << read.status();
+  FileSessionStore::RecoveredLog& log = *read;
   EXPECT_EQ(log.session_id, kId);
   ASSERT_EQ(log.records.size(), 2u);
   EXPECT_EQ(log.records[0].create().request().run_id(), "run-1");
@@ -115,9 +115,9 @@ TEST_F(FileSessionStoreTest, RecordsComeBackInOrderAndAppendingGoesOnAfterThem) 
   log.journal.reset();
   store.reset();
   store = MustOpen();
-  recovery = store->RecoverAll();
-  ASSERT_EQ(recovery.logs.size(), 1u);
-  EXPECT_EQ(recovery.logs[0].records.size(), 3u);
+  read = store->Read(LogOf(kId).string());
+  ASSERT_TRUE(read.ok()) << read.status();
+  EXPECT_EQ(read->records.size(), 3u);
 }
 
 TEST_F(FileSessionStoreTest, ATornTailIsCutAtTheLastGoodRecordAndCounted) {
@@ -132,11 +132,11 @@ TEST_F(FileSessionStoreTest, ATornTailIsCutAtTheLastGoodRecordAndCounted) {
     out << std::string("\x30\x00\x00\x00\x01\x02", 6);  // a frame header promising 48 bytes, then nothing
   }
   std::unique_ptr<FileSessionStore> store = MustOpen();
-  FileSessionStore::Recovery recovery = store->RecoverAll();
-  ASSERT_EQ(recovery.logs.size(), 1u);
-  EXPECT_EQ(recovery.logs[0].records.size(), 1u);
-  EXPECT_EQ(recovery.logs[0].cut_bytes, 6);
-  EXPECT_FALSE(recovery.logs[0].tail_problem.empty());
+  absl::StatusOr<FileSessionStore::RecoveredLog> read = store->Read(LogOf(kId).string());
+  ASSERT_TRUE(read.ok()) << read.status();
+  EXPECT_EQ(read->records.size(), 1u);
+  EXPECT_EQ(read->cut_bytes, 6);
+  EXPECT_THAT(read->tail_problem, HasSubstr("record 1 at byte"));
   EXPECT_EQ(store->stats().tails_cut, 1);
   EXPECT_EQ(fs::file_size(LogOf(kId)), good);  // cut on disk, ready to append
 }
@@ -145,10 +145,14 @@ TEST_F(FileSessionStoreTest, AnUnreadableLogIsMovedAsideAndReportedNeverDeleted)
   fs::create_directories(dir_ / "sessions");
   std::ofstream(LogOf(kId), std::ios::binary) << "not a session log";
   std::unique_ptr<FileSessionStore> store = MustOpen();
-  FileSessionStore::Recovery recovery = store->RecoverAll();
-  EXPECT_TRUE(recovery.logs.empty());
-  ASSERT_EQ(recovery.unreadable.size(), 1u);
-  EXPECT_THAT(recovery.unreadable[0], HasSubstr(LogOf(kId).string()));
+  RegistryOptions options;
+  options.store = store.get();
+  SessionRegistry registry(options, {});
+  const RecoveryReport report = RecoverSessions(*store, registry, {}, kT0);
+  EXPECT_TRUE(report.sessions.empty());
+  ASSERT_EQ(report.unreadable.size(), 1u);
+  EXPECT_THAT(report.unreadable[0], HasSubstr(LogOf(kId).string()));
+  EXPECT_THAT(report.unreadable[0], HasSubstr("not a Hotfire session log"));
   EXPECT_FALSE(fs::exists(LogOf(kId)));
   EXPECT_TRUE(fs::exists(LogOf(kId).string() + ".unreadable"));
 }
@@ -214,6 +218,34 @@ TEST_F(FileSessionStoreTest, TheRegistryStoresNewSessionsAndAfterACrashRecoversT
   ASSERT_TRUE(registry.Close("acme", id, "done", kT0 + absl::Hours(1)).ok());
   registry.Sweep(kT0 + absl::Hours(1) + options.closed_retention + absl::Seconds(1));
   EXPECT_FALSE(fs::exists(LogOf(id)));
+}
+
+TEST_F(FileSessionStoreTest, ManySessionsRecoveredInParallelKeepTheirCreationOrder) {
+  std::vector<std::string> ids;
+  {
+    std::unique_ptr<FileSessionStore> store = MustOpen();
+    RegistryOptions options;
+    options.store = store.get();
+    SessionRegistry registry(options, {});
+    for (int i = 0; i < 7; ++i) {  // created a second apart, so the order is by time
+      absl::StatusOr<SessionRegistry::CreateResult> created =
+          registry.Create("acme", {}, Request(absl::StrCat("run-", i)), kT0 + absl::Seconds(i));
+      ASSERT_TRUE(created.ok()) << created.status();
+      ids.push_back(created->session->session_id());
+    }
+  }
+  std::unique_ptr<FileSessionStore> store = MustOpen();
+  RegistryOptions options;
+  options.store = store.get();
+  SessionRegistry registry(options, {});
+  const RecoveryReport report = RecoverSessions(*store, registry, {}, kT0, /*threads=*/3);
+  EXPECT_EQ(report.threads, 3);
+  ASSERT_EQ(report.sessions.size(), 7u);
+  v1::ListSessionsRequest request;
+  absl::StatusOr<v1::ListSessionsResponse> list = registry.List("acme", request);
+  ASSERT_TRUE(list.ok()) << list.status();
+  ASSERT_EQ(list->sessions_size(), 7);
+  for (int i = 0; i < 7; ++i) EXPECT_EQ(list->sessions(i).session_id(), ids[6 - i]) << i;  // newest first
 }
 
 }  // namespace

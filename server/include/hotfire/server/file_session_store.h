@@ -3,7 +3,7 @@
 // (hotfire::journal); DIR/LOCK held while the store is open so that two hotfireds never share
 // a directory.
 //
-// At start, RecoverAll reads every log back: a tail that fails its checksum (a torn write at a
+// At start, every log is read back (Read): a tail that fails its checksum (a torn write at a
 // crash) is cut at the last good record and counted; a log that cannot be read at all is moved
 // aside (<id>.log.unreadable) and reported, never deleted.
 //
@@ -30,7 +30,7 @@ namespace hotfire::server {
 
 class FileSessionStore final : public SessionStore {
  public:
-  // The largest session log RecoverAll reads (a 10-minute 1 kHz run of 3 channels is ~40 MB).
+  // The largest session log Read accepts (a 10-minute 1 kHz run of 3 channels is ~40 MB).
   static constexpr int64_t kMaxLogBytes = int64_t{8} << 30;
 
   // Takes DIR/LOCK and makes DIR/sessions. Errors name the directory and what is wrong
@@ -46,12 +46,12 @@ class FileSessionStore final : public SessionStore {
     int64_t cut_bytes = 0;                      // bytes cut from the tail
     std::unique_ptr<SessionJournal> journal;    // appends after the last good record
   };
-  struct Recovery {
-    std::vector<RecoveredLog> logs;           // in creation order (the create record's time)
-    std::vector<std::string> unreadable;      // "<path>: why" for logs moved aside
-  };
-  // Every session log, read back and ready to append to. Call once, before serving.
-  Recovery RecoverAll();
+  // The session logs in the directory (paths), for recovery at start.
+  std::vector<std::string> LogPaths() const;
+  // One log read back and ready to append to (its bad tail cut). DATA_LOSS naming the path when
+  // it cannot be used at all: such a log is moved aside to <path>.unreadable, never deleted.
+  // Thread-safe; logs may be read in parallel.
+  absl::StatusOr<RecoveredLog> Read(const std::string& path);
 
   absl::StatusOr<std::unique_ptr<SessionJournal>> Open(const std::string& session_id,
                                                        const v1::SessionLogRecord& create) override;

@@ -2,7 +2,7 @@
 // read back, its session rebuilt by replaying its inputs (Session::Recover) and adopted by the
 // registry under its own id, so that clients resume exactly as after a broken stream.
 //
-// Call once, before the server serves. Not thread-safe with respect to other uses of the store.
+// Call once, before the server serves.
 #ifndef HOTFIRE_SERVER_SESSION_RECOVERY_H_
 #define HOTFIRE_SERVER_SESSION_RECOVERY_H_
 
@@ -35,10 +35,14 @@ struct RecoveryReport {
   std::vector<RecoveredSession> sessions;
   std::vector<std::string> unreadable;  // logs moved aside, with why
   double seconds = 0;                   // wall time of the whole recovery
+  int64_t log_bytes = 0;                // read, over all logs
+  int threads = 0;
 };
 
+// Logs are read and replayed on `threads` threads (0: one per core), one log at a time each, so
+// memory holds at most `threads` logs at once; sessions are adopted in creation order.
 RecoveryReport RecoverSessions(FileSessionStore& store, SessionRegistry& registry, const SessionLimits& limits,
-                               absl::Time now);
+                               absl::Time now, int threads = 0);
 
 }  // namespace hotfire::server
 

@@ -5,8 +5,10 @@
 // and LevelDB. Check value: Crc32c("123456789") == 0xE3069283. It detects every burst error
 // of up to 32 bits, so any single damaged byte in a record.
 //
-// Written by hand (a 256-entry table built at compile time) because Debian 12's Abseil
-// (20220623) has no absl::crc32c yet; about 0.5 GB/s, far above what one session appends.
+// Written by hand because Debian 12's Abseil (20220623) has no absl::crc32c yet: on x86-64
+// processors with SSE 4.2 (checked at run time) the crc32 instruction, 8 bytes at a time (about
+// 15 GB/s here); elsewhere a 256-entry table built at compile time (about 0.6 GB/s). Recovery
+// checks every byte of every log, so the difference is seconds at start (docs/durability.md).
 //
 // Pure functions of their arguments: thread-safe.
 #ifndef HOTFIRE_JOURNAL_CRC32C_H_
@@ -23,6 +25,9 @@ uint32_t Crc32c(std::string_view data);
 // The CRC-32C of A + `data`, given crc == Crc32c(A): Crc32cExtend(Crc32c(a), b) ==
 // Crc32c(a + b), and Crc32cExtend(0, b) == Crc32c(b).
 uint32_t Crc32cExtend(uint32_t crc, std::string_view data);
+
+// The same with the table, whatever the processor: the reference the fast path is tested against.
+uint32_t Crc32cExtendPortable(uint32_t crc, std::string_view data);
 
 // The stored form of a CRC (LevelDB's mask): rotated right by 15 bits plus a constant. A CRC
 // computed over bytes that themselves contain CRCs (a log copied into a record, a file of
