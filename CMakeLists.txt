@@ -20,6 +20,9 @@ find_package(gRPC 1.51 REQUIRED CONFIG)
 find_package(OpenSSL REQUIRED)
 find_package(prometheus-cpp CONFIG REQUIRED)
 find_package(civetweb 1.15 REQUIRED CONFIG)  # the dashboard's HTTP server (libcivetweb-dev)
+# The run archive's database (libsqlite3-dev). Here, not in server/archive/, so that the archive's
+# tests, which read the database with the C API, see the imported target too.
+find_package(SQLite3 REQUIRED)
 
 add_subdirectory(proto)
 add_subdirectory(core)

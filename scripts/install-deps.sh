@@ -15,6 +15,7 @@ packages=(
   libcivetweb-dev chromium
   nginx
   clang-14 libfuzzer-14-dev
+  libsqlite3-dev sqlite3
 )
 # --build-only (the container image's build stage, deploy/Dockerfile): only what compiling and
 # installing the programs needs, and npm ci of the page only; no test, plotting, Prometheus or
@@ -22,7 +23,7 @@ packages=(
 npm_dirs=(clients/dashboard/web tests/dashboard)
 if [[ ${1:-} == --build-only ]]; then
   packages=(cmake ninja-build g++ pkg-config ccache libeigen3-dev libabsl-dev libprotobuf-dev protobuf-compiler
-            libgrpc++-dev protobuf-compiler-grpc libssl-dev prometheus-cpp-dev libcivetweb-dev)
+            libgrpc++-dev protobuf-compiler-grpc libssl-dev prometheus-cpp-dev libcivetweb-dev libsqlite3-dev)
   npm_dirs=(clients/dashboard/web)
 fi
 # npm for the dashboard's front-end packages: Debian's unless a node with npm is already there.

@@ -8,6 +8,7 @@ target_link_libraries(hotfire_server
 add_subdirectory(service)
 add_subdirectory(metrics)
 add_subdirectory(journal)
+add_subdirectory(archive)
 
 # The build's version: the project version and, in a git checkout, the commit.
 execute_process(COMMAND git describe --always --dirty --match "v*"

@@ -51,6 +51,8 @@ hotfire_add_tests(client hotfire::client hotfire::formats hotfire::core hotfire:
 hotfire_add_tests(cli hotfire::formats hotfire::core hotfire::eval)
 hotfire_add_tests(dashboard hotfire::dashboard hotfire::proto)
 hotfire_add_tests(journal hotfire::journal absl::strings absl::str_format)
+# SQLite::SQLite3: the tests check the alarm_events table with plain SQL, as people will.
+hotfire_add_tests(archive hotfire::archive hotfire::proto SQLite::SQLite3 absl::strings)
 
 # The Python tools (figures, reports) under Debian's /usr/bin/python3, which has numpy and
 # matplotlib. Each tests/python/test_*.py is one ctest test.
