@@ -313,7 +313,12 @@ absl::StatusOr<std::unique_ptr<RunArchive>> RunArchive::Open(const std::string& 
   // A sqlite3 shell reading or backing up the file holds locks briefly; wait for them.
   sqlite3_busy_timeout(db.get(), 5000);
 
-  // The first read of the file: a file that is not a database fails here.
+  // The first reads of the file: one that is not a database, or whose schema page is damaged,
+  // fails here rather than at the first Store.
+  if (absl::StatusOr<int64_t> tables = QueryInt(db.get(), path, "SELECT count(*) FROM sqlite_schema", "reading the schema");
+      !tables.ok()) {
+    return tables.status();
+  }
   absl::StatusOr<int64_t> version = QueryInt(db.get(), path, "PRAGMA user_version", "reading the schema version");
   if (!version.ok()) return version.status();
   if (*version > kSchemaVersion) {
