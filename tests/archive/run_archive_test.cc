@@ -530,6 +530,37 @@ TEST_F(RunArchiveTest, ReopeningFindsTheRunsStoredBefore) {
   EXPECT_THAT(Ids(*archive->List("acme", {}, 0, "")), ElementsAre("s-3", "s-2", "s-1"));
 }
 
+// What `sqlite3 archive.sqlite3 ".backup copy.sqlite3"` does (the online backup API), while the
+// archive is open and holds runs only in its WAL: the copy is a whole database on its own.
+TEST_F(RunArchiveTest, AnOnlineBackupWhileOpenIsACompleteArchive) {
+  std::unique_ptr<RunArchive> archive = OpenWithFourRuns();
+  ASSERT_NE(archive, nullptr);
+  ASSERT_GT(std::filesystem::file_size(path_ + "-wal"), 0u);  // the runs are in the WAL, not yet checkpointed
+  std::string copy_dir = dir_ + "/copy";
+  ASSERT_TRUE(std::filesystem::create_directory(copy_dir));
+  {
+    sqlite3* source = nullptr;
+    sqlite3* target = nullptr;
+    ASSERT_EQ(sqlite3_open_v2(path_.c_str(), &source, SQLITE_OPEN_READONLY, nullptr), SQLITE_OK);
+    ASSERT_EQ(sqlite3_open_v2((copy_dir + "/archive.sqlite3").c_str(), &target,
+                              SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE, nullptr),
+              SQLITE_OK);
+    sqlite3_backup* backup = sqlite3_backup_init(target, "main", source, "main");
+    ASSERT_NE(backup, nullptr);
+    EXPECT_EQ(sqlite3_backup_step(backup, -1), SQLITE_DONE);
+    EXPECT_EQ(sqlite3_backup_finish(backup), SQLITE_OK);
+    sqlite3_close_v2(target);
+    sqlite3_close_v2(source);
+  }
+  EXPECT_TRUE(archive->Store(ClosedRun("acme", "s-4", "p5", v1::SESSION_STATE_CLOSED, kMarch1At10 + 3 * kHour,
+                                       kMarch1At10 + 4 * kHour)).ok());  // still writable
+  absl::StatusOr<std::unique_ptr<RunArchive>> copy = RunArchive::Open(copy_dir, {});
+  ASSERT_TRUE(copy.ok()) << copy.status();
+  EXPECT_EQ((*copy)->run_count(), 4);
+  EXPECT_TRUE(Equal(*(*copy)->Get("acme", "s-1"), FourRuns()[0]));
+  EXPECT_EQ(archive->run_count(), 5);
+}
+
 TEST_F(RunArchiveTest, StoresAndListsFromSeveralThreadsAtOnce) {
   std::unique_ptr<RunArchive> archive = OpenOrDie();
   ASSERT_NE(archive, nullptr);
