@@ -218,6 +218,9 @@ void SampleStreamer::Run() {
   mu_.Lock();
   while (true) {
     mu_.Unlock();
+    // The channel keeps its own reconnect backoff; after ours it must try at once, or the two
+    // compound (a 1 s outage took 10 s to come back from).
+    grpc::experimental::ChannelResetConnectionBackoff(channel_.get());
     absl::Status status = RunStream();
     mu_.Lock();
     if (not_durable_ && fatal_.ok() && !stop_requested_) {
@@ -265,8 +268,23 @@ void SampleStreamer::Run() {
     handler_->OnDisconnected(status, delay);
     mu_.Lock();
     const absl::Time until = absl::Now() + delay;
-    while (!stop_requested_ && absl::Now() < until) {
-      mu_.AwaitWithDeadline(absl::Condition(&stop_requested_), until);
+    mu_.Unlock();
+    const bool reconnecting = channel_->GetState(/*try_to_connect=*/false) != GRPC_CHANNEL_READY;
+    mu_.Lock();
+    if (reconnecting) {
+      // The server could not be reached: wait out the backoff, but go as soon as the channel is
+      // connected again (the server is back), checking for Stop every 100 ms.
+      while (!stop_requested_ && absl::Now() < until) {
+        mu_.Unlock();
+        const bool connected =
+            channel_->WaitForConnected(absl::ToChronoTime(std::min(until, absl::Now() + absl::Milliseconds(100))));
+        mu_.Lock();
+        if (connected) break;
+      }
+    } else {
+      while (!stop_requested_ && absl::Now() < until) {
+        mu_.AwaitWithDeadline(absl::Condition(&stop_requested_), until);
+      }
     }
   }
   stopped_ = true;
