@@ -1280,14 +1280,20 @@ TEST(SessionWatchTest, HistoryComesFromTheRingAndSaysWhenItIsTruncated) {
 // ---------------------------------------------------------------------------------------------
 // Create
 
-std::string Sha256OfDeterministicBytes(const google::protobuf::MessageLite& message) {
+// The bytes of protobuf's deterministic serialisation (map order fixed).
+std::string Bytes(const google::protobuf::MessageLite& message) {
   std::string bytes;
   {
     google::protobuf::io::StringOutputStream out(&bytes);
-    google::protobuf::io::CodedOutputStream coded(&out);
+    google::protobuf::io::CodedOutputStream coded(&out);  // flushed when it goes
     coded.SetSerializationDeterministic(true);
     message.SerializeToCodedStream(&coded);
   }
+  return bytes;
+}
+
+std::string Sha256OfDeterministicBytes(const google::protobuf::MessageLite& message) {
+  const std::string bytes = Bytes(message);
   unsigned char digest[32];
   unsigned int length = 0;
   EVP_Digest(bytes.data(), bytes.size(), digest, &length, EVP_sha256(), nullptr);
@@ -1452,15 +1458,6 @@ v1::SessionLogRecord CreateRecord(const v1::CreateSessionRequest& request) {
   record.mutable_create()->set_tenant("tenant");
   *record.mutable_create()->mutable_request() = request;
   return record;
-}
-
-std::string Bytes(const google::protobuf::MessageLite& message) {
-  std::string bytes;
-  google::protobuf::io::StringOutputStream stream(&bytes);
-  google::protobuf::io::CodedOutputStream coded(&stream);
-  coded.SetSerializationDeterministic(true);
-  message.SerializeToCodedStream(&coded);
-  return bytes;
 }
 
 // What belongs to one life of the server, not to the run (docs/durability.md): the stream
