@@ -43,7 +43,9 @@
 #include "hotfire/metrics/service_metrics.h"
 #include "hotfire/metrics/stream_activity_collector.h"
 #include "hotfire/journal/log_file.h"
+#include "hotfire/archive/run_archive.h"
 #include "hotfire/server/file_session_store.h"
+#include "hotfire/server/housekeeper.h"
 #include "hotfire/server/session_recovery.h"
 #include "hotfire/server/session_registry.h"
 #include "hotfire/server/tenants.h"
@@ -99,6 +101,10 @@ ABSL_FLAG(std::string, data_dir, "",
           "open sessions are recovered from it at start (docs/durability.md); empty: sessions live in memory only");
 ABSL_FLAG(std::string, fsync, "batch",
           "when the session logs reach the disk: batch (before every acknowledgement), interval:N ms, or none");
+ABSL_FLAG(absl::Duration, archive_max_age, absl::Hours(24 * 366),
+          "with --data_dir: closed runs are kept in the run archive this long after their close (docs/archive.md)");
+ABSL_FLAG(int64_t, archive_max_bytes, int64_t{10} << 30,
+          "with --data_dir: the run archive's size bound in bytes; past it the oldest runs are deleted");
 ABSL_FLAG(std::string, log_level, "info", "debug, info, warning or error");
 ABSL_FLAG(std::string, metrics_listen, "127.0.0.1:9464",
           "address:port of the Prometheus /metrics endpoint (port 0: any free port; empty: no metrics)");
@@ -160,6 +166,38 @@ absl::StatusOr<std::string> InstanceName(const std::string& flag) {
     }
   }
   return name;
+}
+
+void LogHousekeeping(StructuredLog& log, const hotfire::server::Housekeeper::Pass& pass,
+                     const hotfire::archive::RunArchive* archive) {
+  for (const auto& session : pass.expired) {
+    const hotfire::v1::Session s = session->Snapshot();
+    log.Info("session_expired", {{"tenant", s.tenant()},
+                                 {"session", s.session_id()},
+                                 {"run_id", s.run_id()},
+                                 {"samples_processed", s.counts().samples_processed()},
+                                 {"alarms_raised", s.counts().alarms_raised()}});
+  }
+  for (const auto& session : pass.archived) {
+    log.Info("run_archived", {{"tenant", session->tenant()}, {"session", session->session_id()},
+                              {"run_id", session->run_id()}});
+  }
+  for (const auto& [session_id, status] : pass.archive_failures) {
+    log.Error("run_archive_refused", {{"session", session_id},
+                                      {"reason", std::string(status.message())},
+                                      {"archive", archive->path()},
+                                      {"kept", "in memory and in its log; tried again every second"}});
+  }
+  if (pass.retention_ran) {
+    if (!pass.retention_deleted.ok()) {
+      log.Error("archive_retention_failed", {{"archive", archive->path()},
+                                             {"reason", std::string(pass.retention_deleted.status().message())}});
+    } else if (*pass.retention_deleted > 0) {
+      log.Info("archive_retention", {{"archive", archive->path()},
+                                     {"runs_deleted", *pass.retention_deleted},
+                                     {"runs_kept", archive->run_count()}});
+    }
+  }
 }
 
 void LogRecovery(StructuredLog& log, const hotfire::server::FileSessionStore& store,
@@ -277,6 +315,7 @@ int main(int argc, char** argv) {
   }
   registry_options.instance_name = *instance_name;
   std::unique_ptr<hotfire::server::FileSessionStore> store;
+  std::unique_ptr<hotfire::archive::RunArchive> archive;
   if (const std::string data_dir = absl::GetFlag(FLAGS_data_dir); !data_dir.empty()) {
     absl::StatusOr<hotfire::journal::FsyncPolicy> policy = hotfire::journal::FsyncPolicy::Parse(absl::GetFlag(FLAGS_fsync));
     if (!policy.ok()) {
@@ -291,6 +330,18 @@ int main(int argc, char** argv) {
     }
     store = *std::move(opened);
     registry_options.store = store.get();
+    // The run archive lives in the same directory, under the same lock.
+    hotfire::archive::ArchiveOptions archive_options;
+    archive_options.max_age = absl::GetFlag(FLAGS_archive_max_age);
+    archive_options.max_bytes = absl::GetFlag(FLAGS_archive_max_bytes);
+    absl::StatusOr<std::unique_ptr<hotfire::archive::RunArchive>> archive_opened =
+        hotfire::archive::RunArchive::Open(data_dir, archive_options);
+    if (!archive_opened.ok()) {
+      std::fprintf(stderr, "hotfired: the run archive: %s\n", std::string(archive_opened.status().message()).c_str());
+      return absl::IsInvalidArgument(archive_opened.status()) ? 2 : 1;
+    }
+    archive = *std::move(archive_opened);
+    registry_options.forget_only_archived = true;
   }
   hotfire::server::SessionRegistry registry(registry_options, limits);
   if (store != nullptr) {
@@ -305,6 +356,7 @@ int main(int argc, char** argv) {
   service_options.max_watchers_total = absl::GetFlag(FLAGS_max_watchers);
   service_options.allow_insecure_tokens_from_any_peer = absl::GetFlag(FLAGS_allow_plaintext_tokens_from_any_peer);
   service_options.require_routing_key = absl::GetFlag(FLAGS_require_routing_key);
+  service_options.archive = archive.get();
   hotfire::service::HotfireService service(service_options, &registry, &tenants, &log);
 
   std::shared_ptr<grpc::ServerCredentials> credentials;
@@ -411,7 +463,11 @@ int main(int argc, char** argv) {
     std::rename((port_file + ".tmp").c_str(), port_file.c_str());
   }
 
-  // Housekeeping: idle sessions expire, old summaries are forgotten.
+  // Housekeeping: idle sessions expire, closed runs go to the archive, old summaries are
+  // forgotten, the archive's retention holds.
+  hotfire::server::HousekeeperOptions housekeeper_options;
+  housekeeper_options.build_version = Version();
+  hotfire::server::Housekeeper housekeeper(&registry, archive.get(), housekeeper_options);
   absl::Notification stop_housekeeping;
   std::atomic<bool> draining{false};
   std::thread housekeeping([&] {
@@ -427,14 +483,7 @@ int main(int argc, char** argv) {
           log.Info("data_dir_writable_again", {{"data_dir", store->data_dir()}});
         }
       }
-      for (const auto& session : registry.Sweep(absl::Now())) {
-        const hotfire::v1::Session s = session->Snapshot();
-        log.Info("session_expired", {{"tenant", s.tenant()},
-                                     {"session", s.session_id()},
-                                     {"run_id", s.run_id()},
-                                     {"samples_processed", s.counts().samples_processed()},
-                                     {"alarms_raised", s.counts().alarms_raised()}});
-      }
+      LogHousekeeping(log, housekeeper.RunOnce(absl::Now()), archive.get());
     }
   });
 

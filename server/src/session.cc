@@ -1236,7 +1236,7 @@ struct Session::State {
   ChangeTracker tracker;  // the last processed sample's flags and states
 
   v1::SessionState state = v1::SESSION_STATE_OPEN;
-  absl::Time create_time;
+  const absl::Time create_time;  // the create request's time (recovery: the logged one)
   absl::Time close_time = absl::InfiniteFuture();
   absl::Time last_activity;
   absl::Time last_sample_time = absl::InfinitePast();
@@ -1482,6 +1482,21 @@ v1::RunExport Session::Export(const std::string& build_version) const {
 const std::string& Session::run_id() const {
   // The request is const after creation: no lock needed for a reference into it.
   return state_->request.run_id();
+}
+
+const std::string& Session::bench() const {
+  // Const after creation, like the run id.
+  return state_->request.record().bench();
+}
+
+absl::Time Session::create_time() const {
+  // Const after creation.
+  return state_->create_time;
+}
+
+v1::SessionState Session::state() const {
+  absl::MutexLock lock(&mu_);
+  return state_->state;
 }
 
 bool Session::open() const {

@@ -12,6 +12,7 @@
 #include "absl/strings/str_format.h"
 #include "absl/strings/strip.h"
 #include "hotfire/server/proto_time.h"
+#include "hotfire/server/session_filter.h"
 #include "hotfire/server/status_reason.h"
 
 namespace hotfire::server {
@@ -181,6 +182,8 @@ absl::StatusOr<v1::ListSessionsResponse> SessionRegistry::List(const std::string
                                                    options_.max_page_size, " (max_page_size)"));
   }
   if (page_size == 0) page_size = options_.default_page_size;
+  absl::StatusOr<SessionFilter> filter = SessionFilter::FromRequest(request, limits_.max_string_length);
+  if (!filter.ok()) return filter.status();
   std::vector<std::shared_ptr<Session>> page;
   bool more = false;
   uint64_t last_listed = 0;
@@ -204,7 +207,9 @@ absl::StatusOr<v1::ListSessionsResponse> SessionRegistry::List(const std::string
       const uint64_t creation = creation_.at(session->session_id());
       if (creation >= before) continue;
       if (session->tenant() != tenant) continue;
-      if (!request.include_closed() && !session->open()) continue;
+      const v1::SessionState state = session->state();
+      if (!request.include_closed() && state != v1::SESSION_STATE_OPEN) continue;
+      if (!filter->Matches(session->bench(), session->create_time(), state)) continue;
       if (static_cast<int32_t>(page.size()) == page_size) {
         more = true;
         break;
@@ -246,7 +251,8 @@ std::vector<std::shared_ptr<Session>> SessionRegistry::Sweep(absl::Time now) {
           idle.push_back(for_how_long);
         }
         kept.push_back(std::move(session));
-      } else if (now - session->close_time() > options_.closed_retention) {
+      } else if (now - session->close_time() > options_.closed_retention &&
+                 (!options_.forget_only_archived || session->archived())) {
         // Forgotten: its run_id may be used again.
         by_tenant_run_.erase(TenantRunKey(session->tenant(), session->run_id()));
         creation_.erase(session->session_id());

@@ -310,6 +310,22 @@ TEST(SessionRegistryTest, SweepExpiresIdleSessionsAndForgetsOldClosedOnes) {
   EXPECT_NE(reused.session->session_id(), idle->session_id());
 }
 
+TEST(SessionRegistryTest, WithAnArchiveAClosedRunIsForgottenOnlyOnceTheArchiveHoldsIt) {
+  RegistryOptions options;
+  options.closed_retention = absl::Hours(1);
+  options.forget_only_archived = true;
+  SessionRegistry registry(options, {});
+  std::shared_ptr<Session> run = MustCreate(registry, "acme", "r1", kT0).session;
+  ASSERT_TRUE(registry.Close("acme", run->session_id(), "done", kT0).ok());
+  registry.Sweep(kT0 + absl::Hours(48));
+  EXPECT_TRUE(registry.Find("acme", run->session_id()).ok()) << "forgotten while only memory held it";
+  run->MarkArchived();
+  registry.Sweep(kT0 + absl::Minutes(30));
+  EXPECT_TRUE(registry.Find("acme", run->session_id()).ok()) << "archived, but its retention has not passed";
+  registry.Sweep(kT0 + absl::Hours(48));
+  EXPECT_EQ(registry.Find("acme", run->session_id()).status().code(), absl::StatusCode::kNotFound);
+}
+
 TEST(SessionRegistryTest, DrainingRefusesNewSessionsAndAbandonAllClosesTheOpenOnes) {
   SessionRegistry registry({}, {});
   std::shared_ptr<Session> open = MustCreate(registry, "acme", "a").session;

@@ -1,5 +1,6 @@
 #include "hotfire/service/hotfire_service.h"
 
+#include <algorithm>
 #include <cstdint>
 #include <string>
 #include <utility>
@@ -11,6 +12,7 @@
 #include "absl/strings/str_format.h"
 #include "absl/time/clock.h"
 #include "hotfire/server/proto_time.h"
+#include "hotfire/server/session_filter.h"
 #include "hotfire/server/status_reason.h"
 #include "hotfire/service/sample_stream_reactor.h"
 #include "hotfire/service/watch_reactor.h"
@@ -53,6 +55,17 @@ grpc::ServerUnaryReactor* Finish(grpc::CallbackServerContext* context, const abs
   grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
   reactor->Finish(ToGrpc(context, status));
   return reactor;
+}
+
+// Whether the registry's failure to find a session may be a run the archive holds: NOT_FOUND
+// (forgotten after --closed_retention), or session-lost (an id from an earlier life of this
+// instance, closed then and not recovered since).
+bool MayBeArchived(const absl::Status& status) {
+  return absl::IsNotFound(status) || server::IsSessionLost(status);
+}
+
+absl::Status ArchiveBusy() {
+  return absl::ResourceExhaustedError("the run archive has too many queries waiting; try again shortly");
 }
 
 }  // namespace
@@ -107,7 +120,12 @@ absl::StatusOr<std::shared_ptr<server::Session>> HotfireService::FindForCall(con
 
 HotfireService::HotfireService(ServiceOptions options, server::SessionRegistry* registry,
                                server::TenantRegistry* tenants, StructuredLog* log)
-    : options_(std::move(options)), registry_(registry), tenants_(tenants), log_(log), start_time_(absl::Now()) {}
+    : options_(std::move(options)), registry_(registry), tenants_(tenants), log_(log), start_time_(absl::Now()) {
+  if (options_.archive != nullptr) {
+    archive_work_ = std::make_unique<BlockingWork>(std::max(1, options_.archive_threads),
+                                                   std::max<size_t>(1, options_.archive_max_queued));
+  }
+}
 
 HotfireService::~HotfireService() = default;
 
@@ -213,9 +231,80 @@ grpc::ServerUnaryReactor* HotfireService::GetSession(grpc::CallbackServerContext
   absl::StatusOr<CallInfo> call = Authorize(context, server::Role::kViewer, "GetSession");
   if (!call.ok()) return Finish(context, call.status());
   absl::StatusOr<std::shared_ptr<server::Session>> session = FindForCall(context, *call, request->session_id());
-  if (!session.ok()) return Finish(context, session.status());
+  if (!session.ok()) {
+    if (options_.archive != nullptr && MayBeArchived(session.status())) {
+      return GetFromArchive(context, *call, request->session_id(), session.status(), response, nullptr);
+    }
+    return Finish(context, session.status());
+  }
   *response = (*session)->Snapshot();
   return Finish(context, absl::OkStatus());
+}
+
+grpc::ServerUnaryReactor* HotfireService::GetFromArchive(grpc::CallbackServerContext* context, const CallInfo& call,
+                                                        const std::string& session_id, absl::Status not_held,
+                                                        v1::Session* session, v1::RunExport* bundle) {
+  grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
+  auto work = [this, context, reactor, tenant = call.principal.tenant, session_id, not_held = std::move(not_held),
+               session, bundle] {
+    const absl::Status status = [&]() -> absl::Status {
+      absl::StatusOr<v1::RunExport> stored = options_.archive->Get(tenant, session_id);
+      if (absl::IsNotFound(stored.status())) return not_held;  // neither here nor there
+      if (!stored.ok()) return stored.status();
+      const v1::Session& s = stored->summary().session();
+      if (absl::Status routed = CheckRoutingKey(context, s.run_id(), absl::StrCat("session ", session_id), false);
+          !routed.ok()) {
+        return routed;
+      }
+      if (session != nullptr) {
+        *session = s;
+        session->set_archived(true);
+      }
+      if (bundle != nullptr) *bundle = *std::move(stored);  // as stored, byte for byte
+      return absl::OkStatus();
+    }();
+    reactor->Finish(ToGrpc(context, status));
+  };
+  if (!archive_work_->Post(std::move(work))) reactor->Finish(ToGrpc(context, ArchiveBusy()));
+  return reactor;
+}
+
+grpc::ServerUnaryReactor* HotfireService::ListArchive(grpc::CallbackServerContext* context, const CallInfo& call,
+                                                     const v1::ListSessionsRequest& request,
+                                                     v1::ListSessionsResponse* response) {
+  if (options_.archive == nullptr) {
+    return Finish(context, absl::FailedPreconditionError(
+                               "archived: this server keeps no run archive (hotfired runs without --data_dir)"));
+  }
+  const server::RegistryOptions& limits = registry_->options();
+  int32_t page_size = request.page_size();
+  if (page_size < 0) {
+    return Finish(context, absl::InvalidArgumentError(absl::StrCat("page_size: must be >= 0, got ", page_size)));
+  }
+  if (page_size > limits.max_page_size) {
+    return Finish(context, absl::InvalidArgumentError(absl::StrCat("page_size: ", page_size, " exceeds the limit of ",
+                                                                   limits.max_page_size, " (max_page_size)")));
+  }
+  if (page_size == 0) page_size = limits.default_page_size;
+  absl::StatusOr<server::SessionFilter> filter =
+      server::SessionFilter::FromRequest(request, registry_->limits().max_string_length);
+  if (!filter.ok()) return Finish(context, filter.status());
+  grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
+  auto work = [this, context, reactor, tenant = call.principal.tenant, filter = *std::move(filter), page_size,
+               token = request.page_token(), response] {
+    const archive::RunArchive::ListFilter by{filter.from, filter.to, filter.bench, filter.state};
+    absl::StatusOr<archive::RunArchive::Page> page = options_.archive->List(tenant, by, page_size, token);
+    if (page.ok()) {
+      for (v1::Session& session : page->sessions) {
+        session.set_archived(true);
+        *response->add_sessions() = std::move(session);
+      }
+      response->set_next_page_token(std::move(page->next_page_token));
+    }
+    reactor->Finish(ToGrpc(context, page.status()));
+  };
+  if (!archive_work_->Post(std::move(work))) reactor->Finish(ToGrpc(context, ArchiveBusy()));
+  return reactor;
 }
 
 grpc::ServerUnaryReactor* HotfireService::ListSessions(grpc::CallbackServerContext* context,
@@ -223,6 +312,7 @@ grpc::ServerUnaryReactor* HotfireService::ListSessions(grpc::CallbackServerConte
                                                       v1::ListSessionsResponse* response) {
   absl::StatusOr<CallInfo> call = Authorize(context, server::Role::kViewer, "ListSessions");
   if (!call.ok()) return Finish(context, call.status());
+  if (request->archived()) return ListArchive(context, *call, *request, response);
   absl::StatusOr<v1::ListSessionsResponse> list = registry_->List(call->principal.tenant, *request);
   if (!list.ok()) return Finish(context, list.status());
   *response = *std::move(list);
@@ -265,7 +355,12 @@ grpc::ServerUnaryReactor* HotfireService::ExportSession(grpc::CallbackServerCont
   absl::StatusOr<CallInfo> call = Authorize(context, server::Role::kViewer, "ExportSession");
   if (!call.ok()) return Finish(context, call.status());
   absl::StatusOr<std::shared_ptr<server::Session>> session = FindForCall(context, *call, request->session_id());
-  if (!session.ok()) return Finish(context, session.status());
+  if (!session.ok()) {
+    if (options_.archive != nullptr && MayBeArchived(session.status())) {
+      return GetFromArchive(context, *call, request->session_id(), session.status(), nullptr, response);
+    }
+    return Finish(context, session.status());
+  }
   *response = (*session)->Export(options_.version);
   return Finish(context, absl::OkStatus());
 }

@@ -16,6 +16,7 @@
 #ifndef HOTFIRE_SERVER_SESSION_H_
 #define HOTFIRE_SERVER_SESSION_H_
 
+#include <atomic>
 #include <cstdint>
 #include <memory>
 #include <span>
@@ -126,6 +127,9 @@ class Session {
   const std::string& session_id() const { return session_id_; }
   const std::string& tenant() const { return tenant_; }
   const std::string& run_id() const;
+  const std::string& bench() const;  // the run record's bench
+  absl::Time create_time() const;
+  v1::SessionState state() const;
   bool open() const;
   absl::Time last_activity() const;  // create, attach, batch or control
   absl::Time close_time() const;     // InfiniteFuture while open
@@ -150,6 +154,10 @@ class Session {
   // open session's idle time starts at `now`. No journal is set: the caller sets it.
   static absl::StatusOr<std::unique_ptr<Session>> Recover(std::span<const v1::SessionLogRecord> records,
                                                           const SessionLimits& limits, absl::Time now);
+  // The run archive (hotfired --data_dir, docs/archive.md) holds this closed run now, so the
+  // registry may forget it after its retention. Set by the housekeeper; never unset.
+  void MarkArchived() { archived_.store(true, std::memory_order_release); }
+  bool archived() const { return archived_.load(std::memory_order_acquire); }
   // The server instance holding the session, reported in Snapshot (set once, by the registry,
   // before the session is shared).
   void SetInstance(std::string instance);
@@ -178,6 +186,7 @@ class Session {
   const std::string tenant_;
   mutable absl::Mutex mu_;
   std::unique_ptr<State> state_ ABSL_GUARDED_BY(mu_);
+  std::atomic<bool> archived_{false};
 };
 
 }  // namespace hotfire::server

@@ -47,6 +47,9 @@ struct RegistryOptions {
   // forgotten session's journal is dropped (null: sessions live in memory only). Not owned;
   // outlives the registry.
   SessionStore* store = nullptr;
+  // With a run archive (docs/archive.md): a closed session is forgotten, and its journal
+  // dropped, only once the archive holds it, so a run is always in one place or the other.
+  bool forget_only_archived = false;
 };
 
 // What a tenant may have open now (from its quotas, capped by the server's limits).
@@ -81,15 +84,18 @@ class SessionRegistry {
   // whether it does not exist or is another tenant's.
   absl::StatusOr<std::shared_ptr<Session>> Find(const std::string& tenant, const std::string& session_id) const;
 
-  // Newest first. page_token is opaque (encodes the position); a bad one: INVALID_ARGUMENT.
-  // page_size 0: default; above the maximum: INVALID_ARGUMENT naming the limit.
+  // Newest first, those passing the request's filter (SessionFilter; open ones only unless
+  // include_closed). page_token is opaque (encodes the position); a bad one: INVALID_ARGUMENT.
+  // page_size 0: default; above the maximum: INVALID_ARGUMENT naming the limit. `archived` is
+  // not the registry's: the service answers it from the run archive.
   absl::StatusOr<v1::ListSessionsResponse> List(const std::string& tenant, const v1::ListSessionsRequest& request) const;
 
   absl::StatusOr<v1::RunSummary> Close(const std::string& tenant, const std::string& session_id,
                                        const std::string& reason, absl::Time now);
 
   // Housekeeping, called periodically: expires sessions idle longer than idle_timeout (state
-  // EXPIRED, summary kept) and forgets closed ones older than closed_retention. Returns the
+  // EXPIRED, summary kept) and forgets closed ones older than closed_retention (with
+  // forget_only_archived, only those the run archive holds: Session::archived). Returns the
   // sessions it expired (for the log and metrics).
   std::vector<std::shared_ptr<Session>> Sweep(absl::Time now);
 

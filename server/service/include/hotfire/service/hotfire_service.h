@@ -23,9 +23,11 @@
 #include "absl/synchronization/mutex.h"
 #include "absl/time/time.h"
 #include "grpcpp/grpcpp.h"
+#include "hotfire/archive/run_archive.h"
 #include "hotfire/server/session_registry.h"
 #include "hotfire/server/tenants.h"
 #include "hotfire/server/token_bucket.h"
+#include "hotfire/service/blocking_work.h"
 #include "hotfire/service/delayed_calls.h"
 #include "hotfire/service/structured_log.h"
 #include "hotfire/v1/session_service.grpc.pb.h"
@@ -43,6 +45,14 @@ struct ServiceOptions {
   // x-hotfire-run-id metadata are refused (INVALID_ARGUMENT), since the proxy could not have
   // routed them to the session's instance. A key that does not match is refused either way.
   bool require_routing_key = false;
+  // The run archive (hotfired --data_dir, docs/archive.md): GetSession and ExportSession fall
+  // back to it for a run the registry no longer holds, and ListSessions lists it when asked
+  // (archived). Null: no archive (ListSessions archived is FAILED_PRECONDITION). Not owned;
+  // outlives the service. Its reads block, so they run on `archive_threads` threads of the
+  // service's own, at most `archive_max_queued` waiting (more: RESOURCE_EXHAUSTED).
+  archive::RunArchive* archive = nullptr;
+  int archive_threads = 2;
+  size_t archive_max_queued = 256;
 };
 
 // Routing metadata (docs/scaling.md): the run a call concerns, which the proxy hashes. (The proxy
@@ -111,6 +121,15 @@ class HotfireService final : public v1::SessionService::CallbackService {
   DelayedCalls& delayed_calls() { return delayed_calls_; }
 
  private:
+  // The archive's answers, on archive_work_'s threads; each finishes `reactor`.
+  // GetSession/ExportSession: `not_held` is the registry's answer, returned when the archive does
+  // not hold the run either.
+  grpc::ServerUnaryReactor* GetFromArchive(grpc::CallbackServerContext* context, const CallInfo& call,
+                                           const std::string& session_id, absl::Status not_held,
+                                           v1::Session* session, v1::RunExport* bundle);
+  grpc::ServerUnaryReactor* ListArchive(grpc::CallbackServerContext* context, const CallInfo& call,
+                                        const v1::ListSessionsRequest& request, v1::ListSessionsResponse* response);
+
   const ServiceOptions options_;
   server::SessionRegistry* const registry_;
   server::TenantRegistry* const tenants_;
@@ -120,6 +139,7 @@ class HotfireService final : public v1::SessionService::CallbackService {
   std::atomic<int> open_streams_{0};
   std::atomic<int> open_watchers_{0};
   DelayedCalls delayed_calls_;
+  std::unique_ptr<BlockingWork> archive_work_;  // null without an archive
   absl::Mutex buckets_mu_;
   absl::flat_hash_map<std::string, std::shared_ptr<server::TokenBucket>> buckets_ ABSL_GUARDED_BY(buckets_mu_);
 };
