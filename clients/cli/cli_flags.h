@@ -11,6 +11,7 @@
 ABSL_DECLARE_FLAG(std::string, recording);  // CSV recording to read
 ABSL_DECLARE_FLAG(std::string, config);     // JSON run configuration
 ABSL_DECLARE_FLAG(std::string, labels);     // CSV labels file
+ABSL_DECLARE_FLAG(std::string, bench);      // the run record's bench (replay), a filter (sessions list)
 ABSL_DECLARE_FLAG(std::string, episodes);   // CSV of alarm episodes (written by detect, read by evaluate)
 ABSL_DECLARE_FLAG(std::string, out_dir);    // directory for a command's outputs
 ABSL_DECLARE_FLAG(uint64_t, seed);          // random seed

@@ -55,7 +55,6 @@ ABSL_FLAG(std::string, mode, "every_sample",
           "(flag changes, events and acknowledgements only)");
 ABSL_FLAG(std::string, progress, "auto", "progress bar on stderr: auto (when stderr is a terminal), always, never");
 ABSL_FLAG(bool, close, true, "close the session at the end (its open episodes end) and print the run's summary");
-ABSL_FLAG(std::string, bench, "", "RunRecord.bench, e.g. mascotte");
 ABSL_FLAG(std::string, operator_name, "", "RunRecord.operator: who runs the test");
 ABSL_FLAG(int64_t, max_unacked_samples, 20'000,
           "samples sent and not yet acknowledged before replay waits (at most half the server's replay buffer)");

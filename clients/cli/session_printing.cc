@@ -59,7 +59,7 @@ void PrintSessionBlock(std::FILE* out, const v1::Session& s) {
   std::fprintf(out, "tenant      %s\n", s.tenant().c_str());
   if (!s.instance().empty()) std::fprintf(out, "instance    %s\n", s.instance().c_str());
   std::fprintf(out, "state       %s%s\n", client::SessionStateName(s.state()).c_str(),
-               s.attached() ? " (a stream is attached)" : "");
+               s.attached() ? " (a stream is attached)" : (s.archived() ? " (from the run archive)" : ""));
   std::fprintf(out, "created     %s\n", TimestampText(s.create_time()).c_str());
   if (s.has_close_time()) std::fprintf(out, "closed      %s\n", TimestampText(s.close_time()).c_str());
   if (!s.record().bench().empty()) std::fprintf(out, "bench       %s\n", s.record().bench().c_str());

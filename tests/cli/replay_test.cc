@@ -362,6 +362,76 @@ TEST_F(ReplayTest, ADataDirThatIsMissingOrHeldByAnotherServerStopsTheStartWithTh
   EXPECT_THAT(bad_policy.log(), HasSubstr("--fsync"));
 }
 
+// The run archive (docs/archive.md): a run closed in one life of hotfired, forgotten after
+// --closed_retention and then killed (SIGKILL) with it, is still there in the next life: `sessions
+// get`, `sessions list --archived` and `sessions export` answer from the archive, the exported
+// configuration reproduces the run offline, and plain SQL on archive.sqlite3 counts its alarms.
+TEST_F(ReplayTest, ARunClosedInAnEarlierLifeIsExportedFromTheArchiveAndSqlSeesItsAlarms) {
+  const fs::path data = dir_ / "data";
+  fs::create_directories(data);
+  const std::vector<std::string> durable = {"--data_dir=" + data.string(), "--closed_retention=1s"};
+  auto life = std::make_unique<Hotfired>(dir_, "life1", 0, durable);
+  ASSERT_GT(life->port(), 0) << life->log();
+  const Result replay = Run(ReplayArgs("archived_run", life->port(), (dir_ / "live").string(), 1000));
+  ASSERT_EQ(replay.exit_code, 0) << replay.err;
+  const std::string marker = "session ";
+  const size_t at = replay.err.find(marker);
+  ASSERT_NE(at, std::string::npos) << replay.err;
+  const std::string session_id =
+      replay.err.substr(at + marker.size(), replay.err.find(' ', at + marker.size()) - at - marker.size());
+  // Archived within a housekeeping pass (1 s), forgotten by the registry a retention later.
+  for (int i = 0; i < 100 && life->log().find("\"event\":\"run_archived\"") == std::string::npos; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+  ASSERT_THAT(life->log(), HasSubstr("\"event\":\"run_archived\""));
+  std::this_thread::sleep_for(std::chrono::milliseconds(3000));
+  life->Kill();
+  EXPECT_FALSE(fs::exists(data / (session_id + ".log"))) << "the log of an archived, forgotten run is dropped";
+
+  life = std::make_unique<Hotfired>(dir_, "life2", 0, durable);
+  ASSERT_GT(life->port(), 0) << life->log();
+  const std::string server = Server(life->port());
+  const Result live_list = Run("sessions list --include_closed " + server);
+  ASSERT_EQ(live_list.exit_code, 0) << live_list.err;
+  EXPECT_THAT(live_list.out, Not(HasSubstr("archived_run")));
+  const Result archived_list = Run("sessions list --archived --state closed " + server);
+  ASSERT_EQ(archived_list.exit_code, 0) << archived_list.err;
+  EXPECT_THAT(archived_list.out, HasSubstr(session_id));
+  const Result get = Run("sessions get " + session_id + " " + server);
+  ASSERT_EQ(get.exit_code, 0) << get.err;
+  EXPECT_THAT(get.out, HasSubstr("state       closed (from the run archive)"));
+  EXPECT_THAT(get.out, HasSubstr("60000 processed"));
+  const Result exported =
+      Run("sessions export --session " + session_id + " --out_dir " + (dir_ / "bundle").string() + " " + server);
+  ASSERT_EQ(exported.exit_code, 0) << exported.err;
+  const std::string detect = kCli + " detect --quiet --recording " + kRecording + " --config " +
+                             (dir_ / "bundle" / "effective_config.json").string() + " --out_dir " +
+                             (dir_ / "offline").string() + " >/dev/null 2>&1";
+  ASSERT_EQ(std::system(detect.c_str()), 0);
+  const std::string episodes = ReadFile(dir_ / "live" / "episodes.csv");
+  EXPECT_EQ(ReadFile(dir_ / "offline" / "episodes.csv"), episodes);
+  // One RAISED event per episode (episodes.csv: a header, then one line per episode).
+  const int episode_count = CountOf(episodes, "\n") - 1;
+  ASSERT_GT(episode_count, 0);
+  const Result sql = hotfire::testing::RunShell(
+      "sqlite3 " + (data / "archive.sqlite3").string() +
+          " \"select count(*) from alarm_events where session_id = '" + session_id + "' and kind = 'RAISED'\"",
+      dir_ / "sql.stdout.txt", dir_ / "sql.stderr.txt");
+  ASSERT_EQ(sql.exit_code, 0) << sql.err;
+  EXPECT_EQ(sql.out, std::to_string(episode_count) + "\n");
+  // Another tenant's token does not see it: the answer is the one for an id of that earlier
+  // life that never existed (session-lost: nothing says the run is there).
+  const std::string never = session_id.substr(0, 11) + "0000000000000000";
+  const Result other = Run("sessions get " + session_id + " " + server, TokenOf("mascotte", "viewer"));
+  const Result made_up = Run("sessions get " + never + " " + server, TokenOf("mascotte", "viewer"));
+  EXPECT_NE(other.exit_code, 0);
+  EXPECT_EQ(other.exit_code, made_up.exit_code);
+  EXPECT_THAT(other.err, HasSubstr("is lost"));
+  const Result other_list = Run("sessions list --archived " + server, TokenOf("mascotte", "viewer"));
+  ASSERT_EQ(other_list.exit_code, 0) << other_list.err;
+  EXPECT_THAT(other_list.out, Not(HasSubstr(session_id)));
+}
+
 TEST_F(ReplayTest, ReplayingARunAlreadyStreamedIsRefusedWithTheSessionNamed) {
   Result first = Run(ReplayArgs("twice", server_->port(), (dir_ / "a").string(), 1000) + " --close=false");
   ASSERT_EQ(first.exit_code, 0) << first.err;
@@ -447,6 +517,20 @@ TEST_F(ReplayTest, BadFlagsAreUsageErrorsNamingTheFlag) {
   r = Run("sessions list --instance 'hotfired 1' " + Server(server_->port()));
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_THAT(r.err, HasSubstr("--instance: 'hotfired 1' has a character outside [A-Za-z0-9_.-]"));
+  r = Run("sessions list --state burning " + Server(server_->port()));
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_THAT(r.err, HasSubstr("--state: open, closed, expired or abandoned, got 'burning'"));
+  r = Run("sessions list --created_after 2026-13-01 " + Server(server_->port()));
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_THAT(r.err, HasSubstr("--created_after: '2026-13-01' is not an RFC 3339 time"));
+  r = Run("sessions list --limit -1 " + Server(server_->port()));
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_THAT(r.err, HasSubstr("--limit: must be >= 0, got -1"));
+  // The suite's server has no --data_dir: no archive to list, and it says so.
+  r = Run("sessions list --archived " + Server(server_->port()));
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_THAT(r.err, HasSubstr("FAILED_PRECONDITION"));
+  EXPECT_THAT(r.err, HasSubstr("--data_dir"));
 }
 
 TEST_F(ReplayTest, ChangesModeWritesDetectsEpisodesWithoutOutputs) {

@@ -243,5 +243,45 @@ class PythonClientTest(unittest.TestCase):
         self.assertEqual(compared.count("leak: first alarm"), 2, compared)
 
 
+class PythonArchiveTest(unittest.TestCase):
+    """A server with --data_dir keeps closed runs in its archive; list_sessions(archived=True)
+    reads them after the live registry has forgotten them."""
+
+    def test_a_forgotten_run_is_listed_from_the_archive_with_its_filters(self):
+        import datetime
+        import time
+        directory = tempfile.mkdtemp(prefix="hotfire_pyarchive_")
+        data = os.path.join(directory, "data")
+        os.mkdir(data)
+        server = harness.Hotfired(directory, ["--data_dir=" + data, "--closed_retention=1s"])
+        try:
+            with hc.Client(server.address, harness.token("mascotte", "writer")) as writer:
+                t_ns, columns = hc.read_recording(harness.RECORDING)
+                with writer.create_session("py_archived", harness.CONFIG) as session:
+                    session.stream(t_ns[:2000], {k: v[:2000] for k, v in columns.items()})
+                for _ in range(100):  # archived within a pass (1 s), forgotten a retention later
+                    live = [s.session_id for s in writer.list_sessions(include_closed=True)]
+                    if session.id not in live:
+                        break
+                    time.sleep(0.1)
+                self.assertNotIn(session.id, live)
+                archived = writer.list_sessions(archived=True)
+                self.assertEqual([s.session_id for s in archived], [session.id])
+                self.assertTrue(archived[0].archived)
+                self.assertEqual(archived[0].counts.samples_processed, 2000)
+                self.assertEqual(len(writer.list_sessions(archived=True, state="closed")), 1)
+                self.assertEqual(writer.list_sessions(archived=True, state="EXPIRED"), [])
+                later = datetime.datetime.now(datetime.timezone.utc) + datetime.timedelta(hours=1)
+                self.assertEqual(writer.list_sessions(archived=True, created_after=later), [])
+                self.assertEqual(len(writer.list_sessions(archived=True, created_before=later)), 1)
+                with self.assertRaises(ValueError):
+                    writer.list_sessions(archived=True, created_after=datetime.datetime.now())
+                again = writer.get_session(session.id)
+                self.assertEqual(again.state, "closed")
+                self.assertTrue(again.info.archived)
+        finally:
+            server.stop()
+
+
 if __name__ == "__main__":
     unittest.main()

@@ -57,16 +57,26 @@ absl::StatusOr<v1::ListSessionsResponse> SessionClient::ListSessions(const v1::L
 }
 
 absl::StatusOr<std::vector<v1::Session>> SessionClient::ListAll(bool include_closed, int32_t page_size) const {
-  std::vector<v1::Session> sessions;
-  std::set<std::string> tokens_seen;
   v1::ListSessionsRequest request;
   request.set_include_closed(include_closed);
   request.set_page_size(page_size);
+  return ListAll(std::move(request));
+}
+
+absl::StatusOr<std::vector<v1::Session>> SessionClient::ListAll(v1::ListSessionsRequest request,
+                                                                int64_t max_sessions) const {
+  std::vector<v1::Session> sessions;
+  std::set<std::string> tokens_seen;
+  request.clear_page_token();
+  const auto full = [&] { return max_sessions > 0 && static_cast<int64_t>(sessions.size()) >= max_sessions; };
   while (true) {
     absl::StatusOr<v1::ListSessionsResponse> page = ListSessions(request);
     if (!page.ok()) return page.status();
-    for (v1::Session& s : *page->mutable_sessions()) sessions.push_back(std::move(s));
-    if (page->next_page_token().empty()) return sessions;
+    for (v1::Session& s : *page->mutable_sessions()) {
+      if (full()) break;
+      sessions.push_back(std::move(s));
+    }
+    if (page->next_page_token().empty() || full()) return sessions;
     if (!tokens_seen.insert(page->next_page_token()).second) {
       return absl::InternalError(absl::StrCat("ListSessions: the server repeated the page token '",
                                               page->next_page_token(), "' after ", sessions.size(), " sessions"));

@@ -194,15 +194,33 @@ class Client:
         return self._unary("GetSession", pb.GetSessionRequest(session_id=session_id), "GetSession %s" % session_id,
                            routing)
 
-    def list_sessions(self, include_closed=False, page_size=0):
-        """Every session of the caller's tenant (all pages), newest first, as hotfire.v1.Session."""
-        sessions, token = [], ""
+    def list_sessions(self, include_closed=False, page_size=0, *, archived=False, bench="", state=None,
+                      created_after=None, created_before=None, limit=0):
+        """The caller's tenant's sessions (all pages, or the first `limit`), newest first, as
+        hotfire.v1.Session.
+
+        archived: the run archive of a server with --data_dir (runs closed long ago) instead of
+        the live sessions. bench, state (a SessionState value or name such as "CLOSED"),
+        created_after and created_before (datetime, timezone-aware) filter either list.
+        """
+        request = pb.ListSessionsRequest(page_size=page_size, include_closed=include_closed, archived=archived,
+                                         bench=bench)
+        if state is not None:
+            request.state = pb.SessionState.Value("SESSION_STATE_" + state.upper()) if isinstance(state, str) else state
+        for field, when in (("created_after", created_after), ("created_before", created_before)):
+            if when is not None:
+                if when.tzinfo is None:
+                    raise ValueError("%s: give a timezone-aware datetime (naive times are ambiguous)" % field)
+                getattr(request, field).FromDatetime(when)
+        sessions = []
         while True:
-            response = self._unary("ListSessions", pb.ListSessionsRequest(
-                page_size=page_size, page_token=token, include_closed=include_closed), "ListSessions")
-            sessions.extend(response.sessions)
-            token = response.next_page_token
-            if not token:
+            response = self._unary("ListSessions", request, "ListSessions")
+            for session in response.sessions:
+                if limit and len(sessions) >= limit:
+                    return sessions
+                sessions.append(session)
+            request.page_token = response.next_page_token
+            if not request.page_token or (limit and len(sessions) >= limit):
                 return sessions
 
     def close_session(self, session_id, reason="", *, routing=()):

@@ -52,6 +52,9 @@ class SessionClient {
   // Every session of the caller's tenant, following next_page_token to the end (newest first).
   // A server that hands back a token it gave before: INTERNAL (rather than looping).
   absl::StatusOr<std::vector<v1::Session>> ListAll(bool include_closed, int32_t page_size = 0) const;
+  // The same for any request (its filters, `archived` for the run archive), from its first page,
+  // stopping once `max_sessions` are listed (0: no limit).
+  absl::StatusOr<std::vector<v1::Session>> ListAll(v1::ListSessionsRequest request, int64_t max_sessions = 0) const;
   absl::StatusOr<v1::RunSummary> CloseSession(std::string_view session_id, std::string_view reason) const;
   absl::StatusOr<v1::RunExport> ExportSession(std::string_view session_id) const;
   absl::StatusOr<v1::AlarmEvent> AcknowledgeAlarm(std::string_view session_id, const v1::Acknowledge& ack) const;
