@@ -39,8 +39,8 @@ RUN --mount=type=cache,target=/root/.cache/ccache \
 
 FROM ${DEBIAN_IMAGE}
 # Runtime libraries of the four programs (their `ldd`, mapped to packages with `dpkg -S`):
-# gRPC, protobuf, Abseil, prometheus-cpp, civetweb (the dashboard's HTTP server), OpenSSL, and
-# what gRPC needs (re2, c-ares, zlib). ca-certificates: the probe and the dashboard verify remote
+# gRPC, protobuf, Abseil, prometheus-cpp, civetweb (the dashboard's HTTP server), OpenSSL,
+# SQLite (hotfired's run archive), and what gRPC needs (re2, c-ares, zlib). ca-certificates: the probe and the dashboard verify remote
 # TLS peers against the system's roots when no CA file is given.
 # civetweb 1.15 dlopen()s "libcrypto.so" by that unversioned name, which only libssl-dev provides
 # (as a symlink); the same symlink here lets the dashboard serve HTTPS without the -dev package.
@@ -48,14 +48,15 @@ RUN apt-get update \
  && DEBIAN_FRONTEND=noninteractive apt-get install -y --no-install-recommends \
       libgrpc++1.51 libgrpc29 libprotobuf32 libabsl20220623 \
       libprometheus-cpp-core1.0 libprometheus-cpp-pull1.0 libcivetweb1 \
-      libssl3 libre2-9 libc-ares2 zlib1g ca-certificates \
+      libssl3 libsqlite3-0 libre2-9 libc-ares2 zlib1g ca-certificates \
  && rm -rf /var/lib/apt/lists/* /var/cache/apt/archives/*.deb \
  && crypto="$(readlink -f /usr/lib/*/libcrypto.so.3)" \
  && ln -s libcrypto.so.3 "$(dirname "$crypto")/libcrypto.so" \
  && groupadd --system --gid 10001 hotfire \
  && useradd --system --uid 10001 --gid 10001 --home-dir /nonexistent --no-create-home \
             --shell /usr/sbin/nologin hotfire \
- && mkdir -p /etc/hotfire/tenants /etc/hotfire/tls /etc/hotfire/flags
+ && mkdir -p /etc/hotfire/tenants /etc/hotfire/tls /etc/hotfire/flags \
+ && install -d -o 10001 -g 10001 -m 0750 /var/lib/hotfire
 COPY --from=build /out/usr/local /usr/local
 
 # The commit and time of the build (build-image.sh passes them; the context has no .git).

@@ -37,6 +37,10 @@ services:
       - --idle_timeout=30m
       # On SIGTERM (docker compose stop/down) open runs may go on for 30 min: a firing finishes.
       - --drain_timeout=30m
+      # Durable sessions and the run archive on the named volume below (docs/durability.md,
+      # docs/archive.md): a restarted hotfired recovers its open runs.
+      - --data_dir=/var/lib/hotfire
+      - --fsync=batch
       - --log_level=info
     # Longer than --drain_timeout plus gRPC's 5 s stop, or the engine kills a draining hotfired
     # (SIGKILL) and the runs it is finishing are lost. A second SIGTERM ends the drain at once:
@@ -65,6 +69,11 @@ services:
         source: ${HOTFIRE_TENANTS_FILE:-./tenants.example.json}
         target: /etc/hotfire/tenants/tenants.json
         read_only: true
+      # --data_dir: the image makes /var/lib/hotfire uid 10001's, and a new named volume takes
+      # that ownership.
+      - type: volume
+        source: hotfired-data
+        target: /var/lib/hotfire
     ports:
       - "127.0.0.1:50051:50051"
     networks: [hotfire]
@@ -163,5 +172,6 @@ networks:
     driver: bridge
 
 volumes:
+  hotfired-data:
   prometheus-data:
   grafana-data:

@@ -5,6 +5,9 @@
 # routing by run (docs/scaling.md) the bench's calls must carry x-hotfire-run-id
 # (--require_routing_key); each pod's instance name is its host name, the StatefulSet's stable
 # pod name (hotfired-0, ...), which deploy/nginx/upstreams.conf maps to its address.
+# --data_dir is the pod's own volume claim (hotfired-statefulset.yaml): every accepted input is
+# logged there before it is acknowledged, a restarted pod recovers its open sessions from it,
+# and closed runs go to its run archive (docs/durability.md, docs/archive.md).
 apiVersion: v1
 kind: ConfigMap
 metadata:
@@ -26,3 +29,7 @@ data:
     --keepalive_time=20s
     --keepalive_timeout=10s
     --max_connection_age_grace=2h
+    --data_dir=/var/lib/hotfire
+    --fsync=batch
+    --archive_max_age=8784h
+    --archive_max_bytes=8589934592

@@ -1,6 +1,11 @@
-# hotfired as a StatefulSet: sessions live in one instance's memory, so each pod needs a stable
-# name (hotfired-0, hotfired-1, ...) that the session-routing nginx lists as an upstream
-# (Debian's nginx 1.22 resolves upstream names only when it starts or reloads).
+# hotfired as a StatefulSet: sessions live in one instance, so each pod needs a stable name
+# (hotfired-0, hotfired-1, ...) that the session-routing nginx lists as an upstream (Debian's
+# nginx 1.22 resolves upstream names only when it starts or reloads), and a volume of its own
+# (the claim template `data`, --data_dir=/var/lib/hotfire): when a pod restarts, on this node or
+# another, it gets its claim back and recovers its open sessions with their ids, sequence
+# numbers, alarms and acknowledgements; benches resume as after a broken stream
+# (docs/durability.md). The claim also holds the run archive (docs/archive.md), 10 GiB at most
+# by --archive_max_bytes (the ConfigMap: 8 GiB), so 20 GiB leaves room for the open runs' logs.
 #
 # Sizing, from docs/service-performance.md (2-core machine, load generator beside the server):
 # one core holds about 150 sessions at 1 kHz with a p99 round trip under 3 ms; a full session
@@ -92,6 +97,9 @@ spec:
             - name: tenants
               mountPath: /etc/hotfire/tenants
               readOnly: true
+            # --data_dir: writable (the root filesystem is not); fsGroup 10001 owns it.
+            - name: data
+              mountPath: /var/lib/hotfire
       volumes:
         - name: flags
           configMap:
@@ -101,3 +109,16 @@ spec:
         - name: tenants
           secret:
             secretName: hotfire-tenants
+  # One claim per pod, kept when the pod goes (and when the StatefulSet is scaled down: delete
+  # a claim by hand only once its runs are exported or backed up, docs/archive.md).
+  volumeClaimTemplates:
+    - metadata:
+        name: data
+        labels:
+          app.kubernetes.io/name: hotfired
+          app.kubernetes.io/part-of: hotfire
+      spec:
+        accessModes: ["ReadWriteOnce"]
+        resources:
+          requests:
+            storage: 20Gi

@@ -155,6 +155,16 @@ class ComposeFileTest(unittest.TestCase):
             self.assertIn(service["restart"], ("unless-stopped", "always"), name)
         self.assertTrue(self.services["prometheus"]["read_only"])
 
+    def test_hotfireds_data_dir_is_a_named_volume_that_survives_the_container(self):
+        data_dir = next(f for f in self.hotfired["command"] if f.startswith("--data_dir=")).split("=", 1)[1]
+        (mount,) = [v for v in self.hotfired["volumes"] if v["target"] == data_dir]
+        self.assertEqual(mount["type"], "volume")
+        self.assertIn(mount["source"], self.compose["volumes"])
+        self.assertFalse(mount.get("read_only", False))
+        with open(os.path.join(DEPLOY, "Dockerfile")) as f:
+            self.assertIn("install -d -o 10001 -g 10001 -m 0750 %s" % data_dir, f.read(),
+                          "the image must give the volume's mount point to hotfired's user")
+
     def test_hotfired_reads_the_mounted_tenants_file(self):
         tenants = flag_value(self.flags, "tenants")
         (mount,) = [v for v in self.hotfired["volumes"] if v["target"] == tenants]
@@ -337,12 +347,14 @@ class RealBinariesTest(unittest.TestCase):
             cls.compose = yaml.safe_load(with_defaults(f.read()))
         cls.work = tempfile.mkdtemp(prefix="hotfire_compose_")
         flags = [f for f in cls.compose["services"]["hotfired"]["command"]
-                 if not f.startswith(("--listen=", "--metrics_listen=", "--tenants="))]
+                 if not f.startswith(("--listen=", "--metrics_listen=", "--tenants=", "--data_dir="))]
+        data_dir = os.path.join(cls.work, "data")  # the named volume's stand-in
+        os.mkdir(data_dir)
         port_file = os.path.join(cls.work, "grpc.port")
         metrics_port_file = os.path.join(cls.work, "metrics.port")
         cls.hotfired = subprocess.Popen(
             [HOTFIRED] + flags + ["--listen=127.0.0.1:0", "--metrics_listen=127.0.0.1:0", "--port_file=" + port_file,
-                                  "--metrics_port_file=" + metrics_port_file,
+                                  "--metrics_port_file=" + metrics_port_file, "--data_dir=" + data_dir,
                                   "--tenants=" + os.path.join(DEPLOY, "tenants.example.json")],
             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
         try:

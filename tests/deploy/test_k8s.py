@@ -96,6 +96,22 @@ class K8sManifestsTest(unittest.TestCase):
         limit_bytes = int(limit[:-2]) * (1 << 30 if limit.endswith("Gi") else 1 << 20)
         self.assertGreater(limit_bytes, sessions * 2539008 + (100 << 20))
 
+    def test_the_data_dir_is_the_pods_own_writable_volume_claim(self):
+        data_dir = next(f for f in self.flags if f.startswith("--data_dir=")).split("=", 1)[1]
+        (mount,) = [m for m in self.container["volumeMounts"] if m["mountPath"] == data_dir]
+        self.assertFalse(mount.get("readOnly", False), "the data directory is mounted read-only")
+        # A claim per pod (not a volume of the pod template, which every pod would share or lose).
+        self.assertNotIn(mount["name"], [v["name"] for v in self.pod["spec"].get("volumes", [])])
+        (claim,) = [c for c in self.sts["spec"]["volumeClaimTemplates"] if c["metadata"]["name"] == mount["name"]]
+        self.assertEqual(claim["spec"]["accessModes"], ["ReadWriteOnce"])
+        storage = claim["spec"]["resources"]["requests"]["storage"]
+        self.assertTrue(storage.endswith("Gi"), storage)
+        archive_bytes = int(next(f for f in self.flags if f.startswith("--archive_max_bytes=")).split("=")[1])
+        self.assertGreater(int(storage[:-2]) << 30, archive_bytes, "the archive's bound does not fit the claim")
+        # The unprivileged user can write it: the pod's fsGroup is hotfired's group.
+        self.assertEqual(self.pod["spec"]["securityContext"]["fsGroup"], 10001)
+        self.assertIn("--fsync=batch", self.flags)
+
     def test_the_configmaps_flag_file_starts_a_real_hotfired(self):
         work = tempfile.mkdtemp(prefix="hotfire_k8s_flags_")
         flagfile = os.path.join(work, "hotfired.flags")
@@ -104,8 +120,11 @@ class K8sManifestsTest(unittest.TestCase):
         port_file = os.path.join(work, "port")
         # The file as the pod reads it, then what only this machine needs: loopback, free ports,
         # the example tenants instead of the Secret's mount (later flags win).
+        data_dir = os.path.join(work, "data")
+        os.mkdir(data_dir)
         proc = subprocess.Popen([HOTFIRED, "--flagfile=" + flagfile, "--listen=127.0.0.1:0",
                                  "--metrics_listen=127.0.0.1:0", "--port_file=" + port_file,
+                                 "--data_dir=" + data_dir,
                                  "--tenants=" + os.path.join(SOURCE, "deploy", "tenants.example.json")],
                                 stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
         try:
