@@ -13,6 +13,7 @@
 #include <algorithm>
 #include <cstdio>
 #include <filesystem>
+#include <functional>
 #include <memory>
 #include <optional>
 #include <span>
@@ -35,6 +36,7 @@
 #include "hotfire/client/recording_batcher.h"
 #include "hotfire/client/replay_pacer.h"
 #include "hotfire/client/sample_streamer.h"
+#include "hotfire/client/retry.h"
 #include "hotfire/client/session_client.h"
 #include "hotfire/formats/episodes_csv.h"
 #include "hotfire/formats/outputs_csv.h"
@@ -279,6 +281,21 @@ struct Attempt {
 };
 
 // `status` described for the terminal (DescribeError), with its code and reason kept.
+// The unary calls of a run (GetServerInfo, CreateSession, CloseSession) are idempotent: retried
+// through a restart of the server or a cut connection, as the stream is, for up to --give_up_s.
+template <typename T>
+absl::StatusOr<T> Retried(const std::shared_ptr<grpc::Channel>& channel, const std::string& what, bool quiet,
+                          const std::function<absl::StatusOr<T>()>& call) {
+  client::BackoffOptions backoff;
+  backoff.give_up_after = absl::Seconds(absl::GetFlag(FLAGS_give_up_s));
+  return client::RetryIdempotent<T>(channel, backoff, call, [&](const absl::Status& status, absl::Duration delay) {
+    if (!quiet) {
+      std::fprintf(stderr, "replay: %s: %s; trying again in %s\n", what.c_str(), status.ToString().c_str(),
+                   absl::FormatDuration(delay).c_str());
+    }
+  });
+}
+
 absl::Status Described(const absl::Status& status, const std::string& what, int* exit_code) {
   *exit_code = ExitCodeFor(status);
   return client::WithMessage(status, DescribeError(status, what));
@@ -303,7 +320,10 @@ absl::Status ReplayOnce(const ReplayFlags& flags, const std::shared_ptr<grpc::Ch
   create.mutable_record()->set_bench(absl::GetFlag(FLAGS_bench));
   create.mutable_record()->set_operator_(absl::GetFlag(FLAGS_operator_name));
   create.mutable_record()->set_description(absl::StrCat("replay of ", std::filesystem::path(flags.recording).filename().string()));
-  absl::StatusOr<v1::CreateSessionResponse> created = client::SessionClient(channel, connection).CreateSession(create);
+  const client::SessionClient creator(channel, connection);
+  absl::StatusOr<v1::CreateSessionResponse> created = Retried<v1::CreateSessionResponse>(
+      channel, absl::StrCat("CreateSession for run '", run_id, "'"), flags.quiet,
+      [&] { return creator.CreateSession(create); });
   if (!created.ok()) return Described(created.status(), absl::StrCat("CreateSession for run '", run_id, "'"), exit_code);
   out->session = created->session();
   const v1::Session& session = out->session;
@@ -398,7 +418,9 @@ absl::Status ReplayOnce(const ReplayFlags& flags, const std::shared_ptr<grpc::Ch
   // else those the stream delivered.
   out->events = handler.events();
   if (flags.close) {
-    absl::StatusOr<v1::RunSummary> closed = sessions.CloseSession(session.session_id(), "replay finished");
+    absl::StatusOr<v1::RunSummary> closed =
+        Retried<v1::RunSummary>(channel, absl::StrCat("CloseSession ", session.session_id()), flags.quiet,
+                                [&] { return sessions.CloseSession(session.session_id(), "replay finished"); });
     if (!closed.ok()) return Described(closed.status(), absl::StrCat("CloseSession ", session.session_id()), exit_code);
     const uint64_t seen = out->events.empty() ? 0 : out->events.back().id();
     for (const v1::AlarmEvent& e : closed->alarms()) {
@@ -447,7 +469,9 @@ int ReplayCommand(const std::vector<std::string>& args) {
   // One channel for the whole run, every attempt included: each call carries its own routing.
   absl::StatusOr<client::SessionClient> sessions = client::SessionClient::Connect(*connection);
   if (!sessions.ok()) return Fail(std::string(sessions.status().message()), kExitUsage);
-  const absl::StatusOr<v1::ServerInfo> info = sessions->GetServerInfo();
+  const absl::StatusOr<v1::ServerInfo> info =
+      Retried<v1::ServerInfo>(sessions->channel(), absl::StrCat("GetServerInfo on ", connection->target), flags->quiet,
+                              [&] { return sessions->GetServerInfo(); });
   if (!info.ok()) return FailStatus(info.status(), absl::StrCat("GetServerInfo on ", connection->target));
   const int32_t max_batch = info->limits().max_batch_samples();
   if (max_batch > 0 && flags->batch_samples > max_batch) {

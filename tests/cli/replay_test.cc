@@ -491,11 +491,33 @@ TEST_F(ReplayTest, AWrongTokenIsUnauthenticatedAndSaysWhatToCheck) {
   EXPECT_EQ(ReadFile(err).find("not-a-token"), std::string::npos) << "the token must never be printed";
 }
 
-TEST_F(ReplayTest, AnUnreachableServerExitsWithFour) {
-  const Result r = Run(ReplayArgs("nowhere", 1, (dir_ / "out").string(), 50) + " --call_timeout_s 2");
+TEST_F(ReplayTest, AnUnreachableServerIsTriedAgainForGiveUpSecondsThenExitsWithFour) {
+  const Result r = Run(ReplayArgs("nowhere", 1, (dir_ / "out").string(), 50) + " --call_timeout_s 2 --give_up_s 1");
   EXPECT_EQ(r.exit_code, 4) << r.err;
   EXPECT_THAT(r.err, HasSubstr("UNAVAILABLE"));
+  EXPECT_THAT(r.err, HasSubstr("replay: GetServerInfo on 127.0.0.1:1: UNAVAILABLE"));
+  EXPECT_THAT(r.err, HasSubstr("trying again in 100ms"));
   EXPECT_FALSE(fs::exists(dir_ / "out" / "outputs.csv"));
+}
+
+// A server that is not up yet when the replay starts (or restarting under it): the first calls
+// are retried like the stream, and the run completes as detect's once the server is there.
+TEST_F(ReplayTest, ARunStartedBeforeItsServerWaitsForItAndCompletes) {
+  int port = 0;
+  {
+    Hotfired probe(dir_, "probe");  // a port that was free a moment ago
+    port = probe.port();
+  }
+  ASSERT_GT(port, 0);
+  Result r;
+  std::thread replay([&] { r = Run(ReplayArgs("late_server", port, (dir_ / "out").string(), 1000)); });
+  std::this_thread::sleep_for(std::chrono::milliseconds(1500));
+  Hotfired late(dir_, "late", port);
+  ASSERT_GT(late.port(), 0) << late.log();
+  replay.join();
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_THAT(r.err, HasSubstr("replay: GetServerInfo on 127.0.0.1:" + std::to_string(port) + ": UNAVAILABLE"));
+  ExpectSameFilesAsDetect(dir_ / "out");
 }
 
 TEST_F(ReplayTest, BadFlagsAreUsageErrorsNamingTheFlag) {
