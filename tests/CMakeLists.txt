@@ -49,6 +49,7 @@ hotfire_add_tests(server hotfire::server hotfire::formats hotfire::core hotfire:
 hotfire_add_tests(service hotfire::service hotfire::server hotfire::client hotfire::formats hotfire::core hotfire::proto)
 hotfire_add_tests(client hotfire::client hotfire::formats hotfire::core hotfire::grpc_service)
 hotfire_add_tests(cli hotfire::formats hotfire::core hotfire::eval)
+target_link_libraries(cli_jepsen_test PRIVATE hotfire::client)  # the operator acknowledging alarms
 hotfire_add_tests(dashboard hotfire::dashboard hotfire::proto)
 hotfire_add_tests(journal hotfire::journal absl::strings absl::str_format)
 # SQLite::SQLite3: the tests check the alarm_events table with plain SQL, as people will.
