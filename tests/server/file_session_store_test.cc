@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <fstream>
 #include <memory>
+#include <random>
 #include <string>
 #include <vector>
 
@@ -18,6 +19,7 @@
 #include "hotfire/server/proto_time.h"
 #include "hotfire/server/session_recovery.h"
 #include "hotfire/server/session_registry.h"
+#include "support/command_result.h"
 
 namespace hotfire::server {
 namespace {
@@ -246,6 +248,108 @@ TEST_F(FileSessionStoreTest, ManySessionsRecoveredInParallelKeepTheirCreationOrd
   ASSERT_TRUE(list.ok()) << list.status();
   ASSERT_EQ(list->sessions_size(), 7);
   for (int i = 0; i < 7; ++i) EXPECT_EQ(list->sessions(i).session_id(), ids[6 - i]) << i;  // newest first
+}
+
+// A log damaged at a random place, as a crash mid-write or a bad sector would leave it: cut
+// short at a random byte, or with one byte flipped. Recovery must keep exactly the records
+// before the damage (never more: nothing invented; never fewer: nothing good dropped), never
+// crash, and the run, resumed by re-sending what was cut, must end with the same alarm episodes
+// as a run that was never damaged. A damaged create record leaves no session, and the file is
+// kept.
+TEST_F(FileSessionStoreTest, ALogCutOrFlippedAtRandomKeepsExactlyTheRecordsBeforeTheDamage) {
+  class Sink : public StreamSink {
+    void Send(v1::StreamResponse) override {}
+    void End(absl::Status) override {}
+  } sink;
+  constexpr int64_t kBatch = 30, kSamples = 300;
+  const auto stream = [&](Session& session, int64_t from, const absl::Time at) {
+    v1::Attach attach;
+    attach.set_session_id(session.session_id());
+    absl::StatusOr<uint64_t> attachment = session.Attach(attach, &sink, Caller{}, at);
+    EXPECT_TRUE(attachment.ok()) << attachment.status();
+    for (int64_t first = from; first < kSamples; first += kBatch) {
+      EXPECT_TRUE(session.ProcessBatch(*attachment, Batch(first, kBatch), at + absl::Seconds(first)).ok());
+    }
+    session.Detach(*attachment);
+  };
+  const auto episodes = [](const v1::RunSummary& summary) {
+    std::vector<std::string> out;
+    for (const v1::AlarmEvent& e : summary.alarms()) {
+      out.push_back(absl::StrCat(e.id(), " ", v1::AlarmEvent::Kind_Name(e.kind()), " ", e.detector(), " ",
+                                 e.direction(), " ", e.start_ns(), " ", e.end_ns()));
+    }
+    return out;
+  };
+
+  // The undamaged run, and its log with the end of every record noted.
+  std::string id, pristine;
+  std::vector<uintmax_t> record_ends;  // [0]: the create record; [k]: batch k
+  std::vector<std::string> reference;
+  {
+    std::unique_ptr<FileSessionStore> store = MustOpen();
+    RegistryOptions options;
+    options.store = store.get();
+    SessionRegistry registry(options, {});
+    absl::StatusOr<SessionRegistry::CreateResult> created = registry.Create("acme", {}, Request("run-1"), kT0);
+    ASSERT_TRUE(created.ok()) << created.status();
+    Session& session = *created->session;
+    id = session.session_id();
+    record_ends.push_back(fs::file_size(LogOf(id)));
+    v1::Attach attach;
+    attach.set_session_id(id);
+    absl::StatusOr<uint64_t> attachment = session.Attach(attach, &sink, Caller{}, kT0);
+    ASSERT_TRUE(attachment.ok());
+    for (int64_t first = 0; first < kSamples; first += kBatch) {
+      ASSERT_TRUE(session.ProcessBatch(*attachment, Batch(first, kBatch), kT0 + absl::Seconds(first)).ok());
+      record_ends.push_back(fs::file_size(LogOf(id)));
+    }
+    session.Detach(*attachment);
+    pristine = hotfire::testing::ReadFile(LogOf(id));
+    reference = episodes(session.Close(v1::SESSION_STATE_CLOSED, "done", kT0 + absl::Hours(1)));
+  }
+  ASSERT_EQ(pristine.size(), record_ends.back());
+  ASSERT_FALSE(reference.empty()) << "the step at sample 100 alarms";
+
+  std::mt19937_64 random(13);
+  for (int trial = 0; trial < 60; ++trial) {
+    const bool flip = trial % 2 == 1;
+    const uintmax_t at = std::uniform_int_distribution<uintmax_t>(0, pristine.size() - 1)(random);
+    SCOPED_TRACE(absl::StrCat(flip ? "byte flipped at " : "cut at ", at));
+    std::string damaged = pristine;
+    if (flip) {
+      damaged[at] = static_cast<char>(damaged[at] ^ (1 + random() % 255));
+    } else {
+      damaged.resize(at);
+    }
+    // The records wholly before the damage are the ones that must come back.
+    size_t intact = 0;
+    while (intact < record_ends.size() && record_ends[intact] <= at) ++intact;
+    fs::remove_all(dir_);
+    fs::create_directories(dir_ / "sessions");
+    {
+      std::ofstream out(LogOf(id), std::ios::binary);
+      out << damaged;
+    }
+    std::unique_ptr<FileSessionStore> store = MustOpen();
+    RegistryOptions options;
+    options.store = store.get();
+    SessionRegistry registry(options, {});
+    const RecoveryReport report = RecoverSessions(*store, registry, {}, kT0 + absl::Hours(1));
+    absl::StatusOr<std::shared_ptr<Session>> found = registry.Find("acme", id);
+    if (intact == 0) {  // the create record itself is damaged: no session, the file kept
+      EXPECT_FALSE(found.ok());
+      EXPECT_TRUE(fs::exists(LogOf(id)) || fs::exists(fs::path(LogOf(id).string() + ".unreadable")));
+      continue;
+    }
+    ASSERT_TRUE(found.ok()) << found.status();
+    const int64_t kept = static_cast<int64_t>(intact - 1) * kBatch;
+    ASSERT_EQ((*found)->Snapshot().next_sequence(), kept) << "records after the damage came back, or good ones went";
+    ASSERT_EQ(report.sessions.size(), 1u);
+    EXPECT_EQ(report.sessions[0].cut_bytes, static_cast<int64_t>(damaged.size() - record_ends[intact - 1]));
+    // The client re-sends what was cut, then closes: the run ends as the undamaged one did.
+    stream(**found, kept, kT0 + absl::Hours(1));
+    EXPECT_EQ(episodes((*found)->Close(v1::SESSION_STATE_CLOSED, "done", kT0 + absl::Hours(2))), reference);
+  }
 }
 
 }  // namespace
