@@ -5,6 +5,8 @@
 #include <random>
 
 #include "absl/strings/match.h"
+#include "absl/strings/str_cat.h"
+#include "grpcpp/generic/generic_stub.h"
 #include "gtest/gtest.h"
 #include "test_server.h"
 #include "test_stream.h"
@@ -98,6 +100,70 @@ TEST(SampleStreamTest, ViewerCannotStream) {
   TestStream stream(server.stub(), kViewerToken);
   ASSERT_TRUE(stream.Attach(session.session_id()) || true);
   EXPECT_EQ(stream.Finish().error_code(), grpc::StatusCode::PERMISSION_DENIED);
+}
+
+// A frame on the bench stream that is not a StreamRequest at all (bytes a broken client or a
+// corrupting middlebox sends): the stream ends with INVALID_ARGUMENT naming the frame, nothing
+// of it or after it is processed, and the session is untouched for the next attach. The frames
+// are written raw, through a generic stub, since a typed stub cannot send such bytes.
+TEST(SampleStreamTest, AFrameThatDoesNotParseEndsTheStreamWithInvalidArgumentNamingIt) {
+  const ReferenceRun& run = ReferenceRun::Get();
+  TestServer server;
+  const v1::Session session = server.CreateReference("garbage");
+  grpc::GenericStub generic(grpc::CreateChannel(absl::StrCat("127.0.0.1:", server.port()),
+                                                grpc::InsecureChannelCredentials()));
+  grpc::CompletionQueue cq;
+  auto context = TestServer::Context(kWriterToken);
+  std::unique_ptr<grpc::GenericClientAsyncReaderWriter> call =
+      generic.PrepareCall(context.get(), "/hotfire.v1.SessionService/StreamSamples", &cq);
+  const auto wait = [&cq](intptr_t tag) {
+    void* got = nullptr;
+    bool ok = false;
+    EXPECT_TRUE(cq.Next(&got, &ok));
+    EXPECT_EQ(reinterpret_cast<intptr_t>(got), tag);
+    return ok;
+  };
+  const auto frame = [](const std::string& bytes) {
+    grpc::Slice slice(bytes);
+    return grpc::ByteBuffer(&slice, 1);
+  };
+  call->StartCall(reinterpret_cast<void*>(1));
+  ASSERT_TRUE(wait(1));
+  v1::StreamRequest attach;
+  attach.mutable_attach()->set_session_id(session.session_id());
+  attach.mutable_attach()->set_has_received_outputs(true);
+  attach.mutable_attach()->set_received_outputs_through(-1);
+  v1::StreamRequest batch;
+  *batch.mutable_batch() = run.Batch(0, 100, 0);
+  // 0xff...: field 15 of wire type 7, which no protobuf message has.
+  for (const std::string& bytes : {attach.SerializeAsString(), std::string("\xff\xff\xff\xff", 4),
+                                   batch.SerializeAsString()}) {
+    grpc::ByteBuffer buffer = frame(bytes);
+    call->Write(buffer, reinterpret_cast<void*>(2));
+    if (!wait(2)) break;  // the server may have ended the call already
+  }
+  call->WritesDone(reinterpret_cast<void*>(3));
+  wait(3);
+  for (;;) {  // drain what the server sent (Attached) until the end
+    grpc::ByteBuffer response;
+    call->Read(&response, reinterpret_cast<void*>(4));
+    if (!wait(4)) break;
+  }
+  grpc::Status status;
+  call->Finish(&status, reinterpret_cast<void*>(5));
+  ASSERT_TRUE(wait(5));
+  EXPECT_EQ(status.error_code(), grpc::StatusCode::INVALID_ARGUMENT) << status.error_message();
+  EXPECT_TRUE(absl::StrContains(status.error_message(), "message 2 of the stream is not a hotfire.v1.StreamRequest"))
+      << status.error_message();
+  cq.Shutdown();
+  // The batch after it was not processed, and the session takes the next attach.
+  absl::StatusOr<std::shared_ptr<server::Session>> held = server.registry().Find("bench", session.session_id());
+  ASSERT_TRUE(held.ok());
+  EXPECT_EQ((*held)->Snapshot().next_sequence(), 0);
+  EXPECT_FALSE((*held)->Snapshot().attached());
+  TestStream again(server.stub(), kWriterToken);
+  ASSERT_TRUE(again.Attach(session.session_id()));
+  StreamAll(again, 100, 100);
 }
 
 TEST(SampleStreamTest, BadBatchesAreRejectedInBandAndLaterOutputsAreUnaffected) {

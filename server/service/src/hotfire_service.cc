@@ -386,7 +386,7 @@ grpc::ServerUnaryReactor* HotfireService::AcknowledgeAlarm(grpc::CallbackServerC
   return Finish(context, absl::OkStatus());
 }
 
-grpc::ServerBidiReactor<v1::StreamRequest, v1::StreamResponse>* HotfireService::StreamSamples(
+grpc::ServerBidiReactor<grpc::ByteBuffer, grpc::ByteBuffer>* HotfireService::StreamSamples(
     grpc::CallbackServerContext* context) {
   return new SampleStreamReactor(this, context);
 }

@@ -45,7 +45,7 @@ SampleStreamReactor::SampleStreamReactor(HotfireService* service, grpc::Callback
     absl::MutexLock lock(&mu_);
     reading_ = true;
   }
-  StartRead(&request_);
+  StartRead(&read_buffer_);
 }
 
 SampleStreamReactor::~SampleStreamReactor() = default;
@@ -58,7 +58,7 @@ void SampleStreamReactor::Send(v1::StreamResponse response) {
     absl::MutexLock lock(&mu_);
     if (writes_.Push(std::move(response))) start = writes_.in_flight();
   }
-  if (start != nullptr) StartWrite(start);
+  if (start != nullptr) StartWriteOf(*start);
 }
 
 void SampleStreamReactor::End(absl::Status status) {
@@ -90,8 +90,34 @@ void SampleStreamReactor::OnReadDone(bool ok) {
     RequestFinish(grpc::Status::OK, /*drop_queue=*/false);
     return;
   }
+  ++frames_read_;
+  if (!grpc::SerializationTraits<v1::StreamRequest>::Deserialize(&read_buffer_, &request_).ok()) {
+    // Nothing of it is processed, and nothing after it: the bench must know, not guess.
+    if (session_ != nullptr) session_->Detach(attachment_);
+    service_->log()->Warning("stream_frame_refused", {{"request_id", call_->request_id},
+                                                      {"session", session_id_},
+                                                      {"frame", frames_read_}});
+    RequestFinish(grpc::Status(grpc::StatusCode::INVALID_ARGUMENT,
+                               absl::StrCat("StreamSamples: message ", frames_read_,
+                                            " of the stream is not a hotfire.v1.StreamRequest (it does not parse); "
+                                            "it and everything after it are unprocessed: attach again and resend")),
+                  /*drop_queue=*/false);
+    return;
+  }
   const absl::Duration wait = Handle(request_);
   ScheduleNextRead(wait);
+}
+
+void SampleStreamReactor::StartWriteOf(const v1::StreamResponse& message) {
+  bool own_buffer = false;
+  write_buffer_.Clear();  // the previous write is done: its bytes can go
+  const grpc::Status serialized =
+      grpc::SerializationTraits<v1::StreamResponse>::Serialize(message, &write_buffer_, &own_buffer);
+  if (!serialized.ok()) {  // only a message over 2 GiB: the session never makes one
+    Finish(grpc::Status(grpc::StatusCode::INTERNAL, "a response could not be serialised"));
+    return;
+  }
+  StartWrite(&write_buffer_);
 }
 
 absl::Duration SampleStreamReactor::Handle(const v1::StreamRequest& request) {
@@ -207,7 +233,7 @@ void SampleStreamReactor::ScheduleNextRead(absl::Duration wait) {
     });
     return;
   }
-  StartRead(&request_);
+  StartRead(&read_buffer_);
 }
 
 void SampleStreamReactor::OnWriteDone(bool ok) {
@@ -225,7 +251,7 @@ void SampleStreamReactor::OnWriteDone(bool ok) {
       resume = true;
     }
   }
-  if (start != nullptr) StartWrite(start);
+  if (start != nullptr) StartWriteOf(*start);
   if (next.finish) Finish(next.status);
   if (resume) ScheduleNextRead(bucket_ ? bucket_->Wait(absl::Now()) : absl::ZeroDuration());
 }

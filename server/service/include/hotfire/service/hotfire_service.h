@@ -59,7 +59,16 @@ struct ServiceOptions {
 // also reads x-hotfire-instance; hotfired does not.)
 inline constexpr char kRunIdMetadata[] = "x-hotfire-run-id";
 
-class HotfireService final : public v1::SessionService::CallbackService {
+// The callback service, but StreamSamples raw (SampleStreamReactor parses its frames itself).
+using SessionServiceBase = v1::SessionService::WithCallbackMethod_CreateSession<
+    v1::SessionService::WithCallbackMethod_GetSession<v1::SessionService::WithCallbackMethod_ListSessions<
+        v1::SessionService::WithCallbackMethod_CloseSession<v1::SessionService::WithCallbackMethod_ExportSession<
+            v1::SessionService::WithCallbackMethod_AcknowledgeAlarm<
+                v1::SessionService::WithRawCallbackMethod_StreamSamples<
+                    v1::SessionService::WithCallbackMethod_WatchSession<
+                        v1::SessionService::WithCallbackMethod_GetServerInfo<v1::SessionService::Service>>>>>>>>>;
+
+class HotfireService final : public SessionServiceBase {
  public:
   static constexpr std::string_view kApiVersion = "hotfire.v1.0";
 
@@ -80,7 +89,7 @@ class HotfireService final : public v1::SessionService::CallbackService {
   grpc::ServerUnaryReactor* AcknowledgeAlarm(grpc::CallbackServerContext* context,
                                              const v1::AcknowledgeAlarmRequest* request,
                                              v1::AlarmEvent* response) override;
-  grpc::ServerBidiReactor<v1::StreamRequest, v1::StreamResponse>* StreamSamples(
+  grpc::ServerBidiReactor<grpc::ByteBuffer, grpc::ByteBuffer>* StreamSamples(
       grpc::CallbackServerContext* context) override;
   grpc::ServerWriteReactor<v1::WatchResponse>* WatchSession(grpc::CallbackServerContext* context,
                                                             const v1::WatchRequest* request) override;

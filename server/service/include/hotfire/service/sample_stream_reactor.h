@@ -7,6 +7,10 @@
 // outputs. The tenant's sample-rate quota delays the next read with a timer (DelayedCalls):
 // backpressure again, never a refusal.
 //
+// Frames arrive as raw bytes and are parsed here, so that one that is not a StreamRequest ends
+// the stream with INVALID_ARGUMENT naming it (gRPC's typed reader would report it as the end of
+// the client's stream, and the stream would end OK with the bench's later batches unread).
+//
 // Nothing blocks inside a reaction. Lock order: session, then this reactor's mutex; the reactor
 // never calls into the session with its mutex held, and never in OnWriteDone.
 // Owned by gRPC: deletes itself in OnDone.
@@ -27,7 +31,7 @@
 
 namespace hotfire::service {
 
-class SampleStreamReactor final : public grpc::ServerBidiReactor<v1::StreamRequest, v1::StreamResponse>,
+class SampleStreamReactor final : public grpc::ServerBidiReactor<grpc::ByteBuffer, grpc::ByteBuffer>,
                                   public server::StreamSink {
  public:
   SampleStreamReactor(HotfireService* service, grpc::CallbackServerContext* context);
@@ -52,6 +56,8 @@ class SampleStreamReactor final : public grpc::ServerBidiReactor<v1::StreamReque
   // After a read is handled or a write completes: read on, pause, or wait for the quota.
   void ScheduleNextRead(absl::Duration wait);
   void LogResponse(const v1::StreamResponse& response);
+  // Serialises `message` (the queue's in-flight one) into write_buffer_ and starts its write.
+  void StartWriteOf(const v1::StreamResponse& message);
   // Events of the replay that follows Attached, not to be logged again. Send (hence LogResponse)
   // is called by the session under its lock, one call at a time.
   int32_t replayed_events_to_skip_ = 0;
@@ -62,7 +68,11 @@ class SampleStreamReactor final : public grpc::ServerBidiReactor<v1::StreamReque
   std::shared_ptr<server::Session> session_;      // set by the attach (reaction thread only)
   std::shared_ptr<server::TokenBucket> bucket_;
   uint64_t attachment_ = 0;
-  v1::StreamRequest request_;  // the read buffer
+  grpc::ByteBuffer read_buffer_;  // the frame being read (reaction thread only)
+  v1::StreamRequest request_;     // read_buffer_ parsed
+  int64_t frames_read_ = 0;       // for the error naming a bad frame
+  // The in-flight write's bytes: one write at a time (WriteQueue), so one writer at a time.
+  grpc::ByteBuffer write_buffer_;
   absl::Time last_throttle_notice_ = absl::InfinitePast();  // reaction thread only
 
   absl::Mutex mu_;
