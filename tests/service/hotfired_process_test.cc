@@ -130,6 +130,25 @@ class HotfiredProcessTest : public ::testing::Test {
   Hotfired hotfired_{dir_};
 };
 
+// docs/tenants.md: a tenant without a max_open_sessions quota may hold 100 open sessions by
+// default (--max_tenant_open_sessions), not the server's whole --max_sessions.
+TEST_F(HotfiredProcessTest, ATenantWithoutAQuotaHoldsAtMostOneHundredOpenSessionsByDefault) {
+  hotfired_.WriteTenants(BenchTokens());
+  ASSERT_TRUE(hotfired_.Start());
+  auto stub = v1::SessionService::NewStub(hotfired_.Channel());
+  for (int i = 0; i < 100; ++i) {
+    v1::CreateSessionResponse created;
+    const grpc::Status status =
+        stub->CreateSession(Context(kWriterToken).get(), ReferenceRequest(absl::StrCat("quota-", i)), &created);
+    ASSERT_TRUE(status.ok()) << i << ": " << status.error_message();
+  }
+  v1::CreateSessionResponse refused;
+  const grpc::Status status =
+      stub->CreateSession(Context(kWriterToken).get(), ReferenceRequest("quota-100"), &refused);
+  EXPECT_EQ(status.error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED);
+  EXPECT_THAT(status.error_message(), ::testing::HasSubstr("has 100 open, the limit is 100"));
+}
+
 TEST_F(HotfiredProcessTest, HealthProbeExitsZeroWhenServingOneForAnUnknownServiceTwoWhenUnreachable) {
   hotfired_.WriteTenants(BenchTokens());
   ASSERT_TRUE(hotfired_.Start());
