@@ -47,7 +47,39 @@ TEST(SessionMergeTest, ReportsAFailedBackendAndStillListsTheOthers) {
   listings.push_back({1, "b", std::vector<v1::Session>{MakeSession("s-1", 1)}});
   const MergedSessions merged = MergeSessionLists(listings, 100);
   EXPECT_EQ(Ids(merged), (std::vector<std::string>{"1:s-1"}));
-  EXPECT_EQ(merged.errors, (std::vector<std::string>{"10.0.0.1:50051: connection refused"}));
+  EXPECT_EQ(merged.errors, (std::vector<std::string>{"10.0.0.1:50051: unreachable (connection refused)"}));
+}
+
+TEST(SessionMergeTest, SaysABackendWithoutAnArchiveHasNoneRatherThanThatItIsUnreachable) {
+  std::vector<BackendListing> listings;
+  listings.push_back({0, "a:1", absl::FailedPreconditionError("archived: this server keeps no run archive"),
+                      /*archived=*/true});
+  listings.push_back({1, "b:1", absl::DeadlineExceededError("deadline exceeded"), /*archived=*/true});
+  listings.push_back({2, "c:1", std::vector<v1::Session>{MakeSession("s-1", 1)}, /*archived=*/true});
+  const MergedSessions merged = MergeSessionLists(listings, 100);
+  EXPECT_EQ(Ids(merged), (std::vector<std::string>{"2:s-1"}));
+  EXPECT_EQ(merged.errors,
+            (std::vector<std::string>{"a:1: keeps no run archive (hotfired runs without --data_dir)",
+                                      "b:1: unreachable (deadline exceeded)"}));
+}
+
+TEST(SessionMergeTest, PassesOtherErrorsOnAsHotfiredWordedThem) {
+  // FAILED_PRECONDITION means "no archive" only for an archive listing; elsewhere, and for any
+  // other code, hotfired's message is the clearest text there is.
+  EXPECT_EQ(ListingErrorText("a:1", absl::FailedPreconditionError("draining"), /*archived=*/false), "a:1: draining");
+  EXPECT_EQ(ListingErrorText("a:1", absl::UnauthenticatedError("unknown token"), /*archived=*/true),
+            "a:1: unknown token");
+  EXPECT_EQ(ListingErrorText("a:1", absl::InvalidArgumentError("bench: too long"), /*archived=*/true),
+            "a:1: bench: too long");
+}
+
+TEST(SessionMergeTest, ReportsTruncatedWhenABackendHadMoreThanItWasAskedFor) {
+  std::vector<BackendListing> listings;
+  listings.push_back({0, "a", std::vector<v1::Session>{MakeSession("s-1", 1)}, /*archived=*/true, /*truncated=*/true});
+  listings.push_back({1, "b", std::vector<v1::Session>{MakeSession("s-2", 2)}, /*archived=*/true});
+  const MergedSessions merged = MergeSessionLists(listings, 100);
+  EXPECT_EQ(Ids(merged), (std::vector<std::string>{"1:s-2", "0:s-1"}));
+  EXPECT_TRUE(merged.truncated);
 }
 
 TEST(SessionMergeTest, KeepsTheNewestWithinTheLimit) {

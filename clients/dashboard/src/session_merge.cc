@@ -17,9 +17,10 @@ MergedSessions MergeSessionLists(const std::vector<BackendListing>& listings, si
   std::set<std::string> seen;
   for (const BackendListing* l : order) {
     if (!l->sessions.ok()) {
-      merged.errors.push_back(absl::StrCat(l->address, ": ", l->sessions.status().message()));
+      merged.errors.push_back(ListingErrorText(l->address, l->sessions.status(), l->archived));
       continue;
     }
+    if (l->truncated) merged.truncated = true;
     for (const v1::Session& s : *l->sessions) {
       if (!seen.insert(s.session_id()).second) continue;
       merged.sessions.push_back({l->backend, s});
@@ -37,6 +38,23 @@ MergedSessions MergeSessionLists(const std::vector<BackendListing>& listings, si
     merged.truncated = true;
   }
   return merged;
+}
+
+std::string ListingErrorText(const std::string& address, const absl::Status& status, bool archived) {
+  switch (status.code()) {
+    case absl::StatusCode::kUnavailable:
+    case absl::StatusCode::kDeadlineExceeded:
+      return absl::StrCat(address, ": unreachable (", status.message(), ")");
+    case absl::StatusCode::kFailedPrecondition:
+      // hotfired's only FAILED_PRECONDITION for a listing: the archive was asked of a server
+      // started without --data_dir. Saying so keeps it from reading as a broken instance; its
+      // own message says the same at twice the length, too long for the page's narrow list.
+      if (archived) return absl::StrCat(address, ": keeps no run archive (hotfired runs without --data_dir)");
+      break;
+    default:
+      break;
+  }
+  return absl::StrCat(address, ": ", status.message());
 }
 
 }  // namespace hotfire::dashboard

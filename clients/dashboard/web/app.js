@@ -126,7 +126,9 @@ async function refreshSessions() {
     const closed = $('show-closed').checked ? 1 : 0;
     const data = await api(`/api/sessions?closed=${closed}`);
     ui.sessions = data.sessions;
-    $('sessions-error').textContent = data.errors.length ? `unreachable: ${data.errors.join('; ')}` : '';
+    // Each line names the instance and what is wrong with it ("unreachable (...)", "keeps no
+    // run archive (...)"), worded by the dashboard (ListingErrorText).
+    $('sessions-error').textContent = data.errors.join('; ');
     renderSessions();
     autoSelect();
   } catch (e) {
