@@ -112,5 +112,18 @@ TEST(WatchJsonTest, SessionDetailsGiveLambdaPerDetectorAndNoneForRedlines) {
   EXPECT_NE(text.find(R"("t0_utc":null)"), std::string::npos) << text;
 }
 
+TEST(WatchJsonTest, SessionSaysWhetherItCameFromTheRunArchive) {
+  v1::Session s;
+  s.set_session_id("s-9");
+  s.set_state(v1::SESSION_STATE_CLOSED);
+  for (bool archived : {false, true}) {
+    s.set_archived(archived);
+    JsonWriter json;
+    WriteSessionJson(s, 0, /*details=*/false, json);
+    const std::string expected = archived ? R"("state":"closed","archived":true,)" : R"("state":"closed","archived":false,)";
+    EXPECT_NE(json.str().find(expected), std::string::npos) << json.str();
+  }
+}
+
 }  // namespace
 }  // namespace hotfire::dashboard

@@ -152,6 +152,8 @@ void WriteSessionJson(const v1::Session& s, int backend, bool details, JsonWrite
       .String(s.tenant())
       .Key("state")
       .String(client::SessionStateName(s.state()))
+      .Key("archived")
+      .Bool(s.archived())
       .Key("bench")
       .String(s.record().bench())
       .Key("operator")
