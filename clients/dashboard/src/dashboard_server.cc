@@ -36,6 +36,8 @@ namespace hotfire::dashboard {
 namespace {
 
 constexpr char kCookieName[] = "hfd_session";
+// /api/sessions?archived=1 lists at most this many archived runs per --hotfired (newest first).
+constexpr int kArchivedPerBackend = 100;
 
 std::string Sv(absl::string_view s) { return std::string(s.data(), s.size()); }
 
@@ -519,11 +521,28 @@ int DashboardServer::Impl::Me(mg_connection* conn) {
 int DashboardServer::Impl::Sessions(mg_connection* conn) {
   std::optional<BrowserSession> login = CurrentLogin(conn);
   if (!login) return SendError(conn, 401, "not logged in");
-  const bool closed = QueryVar(mg_get_request_info(conn), "closed") != "0";
+  const mg_request_info* ri = mg_get_request_info(conn);
+  const bool closed = QueryVar(ri, "closed") != "0";
+  const bool archived = QueryVar(ri, "archived") == "1";
   std::vector<BackendListing> listings;
   for (size_t b = 0; b < channels_.size(); ++b) {
-    listings.push_back({static_cast<int>(b), options_.hotfired[b],
-                        ClientFor(static_cast<int>(b), login->token).ListAll(closed, 100)});
+    const client::SessionClient client = ClientFor(static_cast<int>(b), login->token);
+    BackendListing listing{static_cast<int>(b), options_.hotfired[b], std::vector<v1::Session>{}, archived};
+    if (archived) {
+      // The archive holds every run ever closed: list the newest kArchivedPerBackend, asking for
+      // one more to know whether there were more (the page then says the list is cut).
+      v1::ListSessionsRequest request;
+      request.set_archived(true);
+      request.set_page_size(kArchivedPerBackend + 1);
+      listing.sessions = client.ListAll(std::move(request), kArchivedPerBackend + 1);
+      if (listing.sessions.ok() && listing.sessions->size() > static_cast<size_t>(kArchivedPerBackend)) {
+        listing.sessions->resize(kArchivedPerBackend);
+        listing.truncated = true;
+      }
+    } else {
+      listing.sessions = client.ListAll(closed, 100);
+    }
+    listings.push_back(std::move(listing));
   }
   const MergedSessions merged = MergeSessionLists(listings, static_cast<size_t>(options_.max_listed_sessions));
   JsonWriter json;
