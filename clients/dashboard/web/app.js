@@ -24,9 +24,11 @@ const el = (tag, attrs = {}, ...children) => {
 const ui = {
   me: null,
   sessions: [],
-  selected: null,       // {backend, session_id}
+  selected: null,       // {backend, session_id, archived}
   run: null,            // the followed run's data, see newRun()
   es: null,
+  viewSeq: 0,           // counts the views shown; an answer for an earlier one is dropped
+  listSeq: 0,           // the same for session lists (the archive box toggled meanwhile)
   charts: [],
   lanes: null,
   follow: true,
@@ -120,18 +122,26 @@ $('logout').addEventListener('click', async () => {
 // ---------------------------------------------------------------------------------------------
 // Session list
 
+function archiveMode() { return $('show-archived').checked; }
+
 async function refreshSessions() {
   if (!ui.me) return;
+  const seq = ++ui.listSeq;
+  const archived = archiveMode();
   try {
-    const closed = $('show-closed').checked ? 1 : 0;
-    const data = await api(`/api/sessions?closed=${closed}`);
+    const query = archived ? 'archived=1' : `closed=${$('show-closed').checked ? 1 : 0}`;
+    const data = await api(`/api/sessions?${query}`);
+    if (seq !== ui.listSeq) return;  // a newer list was asked for (the archive box changed)
     ui.sessions = data.sessions;
     // Each line names the instance and what is wrong with it ("unreachable (...)", "keeps no
     // run archive (...)"), worded by the dashboard (ListingErrorText).
     $('sessions-error').textContent = data.errors.join('; ');
+    $('sessions-note').textContent = archived && data.truncated
+      ? 'Only the newest archived runs are listed (100 per instance); older ones: hotfire sessions list --archived.' : '';
     renderSessions();
     autoSelect();
   } catch (e) {
+    if (seq !== ui.listSeq) return;
     if (e.status === 401) return showLogin('Your login expired; log in again.');
     $('sessions-error').textContent = e.message;
   }
@@ -144,26 +154,36 @@ function renderSessions() {
   list.innerHTML = '';
   const multi = ui.me && ui.me.backends && ui.me.backends.length > 1;
   for (const s of ui.sessions) {
-    const li = el('li', { 'data-session': s.session_id, 'data-state': s.state });
+    const li = el('li', { 'data-session': s.session_id, 'data-state': s.state, 'data-archived': String(!!s.archived) });
     if (sameSession(s, ui.selected)) li.classList.add('selected');
     const created = s.create_time ? s.create_time.replace('T', ' ').slice(0, 19) : '';
-    li.append(el('div', { class: 'rid', text: s.run_id }, ' ', el('span', { class: `badge ${s.state}`, text: s.state === 'open' ? 'live' : s.state })));
+    const rid = el('div', { class: 'rid', text: s.run_id }, ' ', el('span', { class: `badge ${s.state}`, text: s.state === 'open' ? 'live' : s.state }));
+    if (s.archived) rid.append(' ', el('span', { class: 'badge archived', text: 'archived' }));
+    li.append(rid);
     const meta = `${created} UTC · ${s.samples_processed.toLocaleString()} samples · ${s.alarms_raised} alarm${s.alarms_raised === 1 ? '' : 's'}`;
     li.append(el('div', { class: 'meta', text: meta + (multi ? ` · ${ui.me.backends[s.backend]}` : '') }));
     li.addEventListener('click', () => { $('follow-newest').checked = false; select(s); });
     list.append(li);
   }
-  if (!ui.sessions.length) list.append(el('li', { class: 'meta', text: 'No runs yet.' }));
+  if (!ui.sessions.length) list.append(el('li', { class: 'meta', text: archiveMode() ? 'No archived runs.' : 'No runs yet.' }));
 }
 
 function autoSelect() {
-  if (!$('follow-newest').checked) return;
+  // The archive holds no live run: following the newest live one would leave the archive view.
+  if (!$('follow-newest').checked || archiveMode()) return;
   const newest = ui.sessions.find((s) => s.state === 'open');
   if (newest && !sameSession(newest, ui.selected)) select(newest);
 }
 
 $('show-closed').addEventListener('change', refreshSessions);
 $('follow-newest').addEventListener('change', autoSelect);
+$('show-archived').addEventListener('change', () => {
+  // "recent" and "follow newest live" are about the live list: greyed out while the archive shows.
+  $('show-closed').disabled = $('follow-newest').disabled = archiveMode();
+  ui.sessions = [];
+  renderSessions();
+  refreshSessions();
+});
 
 // ---------------------------------------------------------------------------------------------
 // Following one run
@@ -179,13 +199,25 @@ function newRun(session) {
 }
 
 function select(s) {
-  ui.selected = { backend: s.backend, session_id: s.session_id };
+  ui.selected = { backend: s.backend, session_id: s.session_id, archived: !!s.archived };
   renderSessions();
-  openWatch(true);
+  if (s.archived) openRecord(); else openWatch(true);
 }
 
+// Ends the view shown (its watch, or a record still loading).
 function closeWatch() {
+  ui.viewSeq++;
   if (ui.es) { ui.es.close(); ui.es = null; }
+}
+
+// A run from the archive may be gone from hotfired's live registry, where a watch would fail
+// (NOT_FOUND): its record is read at once, from ExportSession, which falls back to the archive.
+function openRecord() {
+  closeWatch();
+  if (!ui.selected) return;
+  ui.run = null; destroyCharts();
+  $('empty').hidden = true; $('run').hidden = false;
+  loadRecord(ui.viewSeq);
 }
 
 function openWatch(fresh) {
@@ -205,7 +237,7 @@ function openWatch(fresh) {
   on('notice', (n) => { if (ui.run) { ui.run.notices.push(n); renderHeader(); } });
   on('end', (e) => {
     es.close();
-    if (!ui.run && e.code === 'FAILED_PRECONDITION') return loadRecord(es);  // a closed run
+    if (!ui.run && e.code === 'FAILED_PRECONDITION') return loadRecord(ui.viewSeq);  // a closed run
     if (!ui.run) return;
     ui.run.ended = e;
     renderAll();
@@ -221,18 +253,23 @@ function openWatch(fresh) {
   };
 }
 
-// A closed run cannot be watched: its record (configuration and alarm events) is shown instead.
-async function loadRecord(es) {
+// A closed or archived run cannot be watched: its record (configuration and alarm events) is
+// shown instead. `seq` is the view it is for (ui.viewSeq).
+async function loadRecord(seq) {
   const sel = ui.selected;
   try {
     const rec = await api(`/api/alarms?backend=${sel.backend}&session=${encodeURIComponent(sel.session_id)}`);
-    if (ui.es !== es) return;
+    if (ui.viewSeq !== seq) return;
     onSession(rec.session);
     for (const a of rec.alarms) onAlarm(a);
     ui.run.ended = { code: 'OK', message: '' };
     ui.run.closedRecord = true;
+    // The export is the one stored at archiving, byte for byte: it does not say it came from the
+    // archive, the list entry it was opened from does.
+    ui.run.archived = sel.archived;
     renderAll();
   } catch (e) {
+    if (ui.viewSeq !== seq) return;
     $('run-facts').textContent = e.message;
   }
 }
@@ -312,8 +349,9 @@ function detectorStatus(k) {
   const last = list[list.length - 1];
   const open = run.session.state === 'open';
   const stalled = open && Date.now() - run.lastDataWall > STALL_MS;
-  if (!last) return { status: 'off', text: 'NO DATA YET — not monitoring' };
+  // A run's record (closed, archived) has no samples: it has ended, not "no data yet".
   if (!open) return { status: 'ended', text: `RUN ${run.session.state.toUpperCase()} — not monitoring` };
+  if (!last) return { status: 'off', text: 'NO DATA YET — not monitoring' };
   if (stalled) return { status: 'stalled', text: `STREAM STALLED — no data for ${Math.round((Date.now() - run.lastDataWall) / 1000)} s` };
   if (last.state !== 'monitoring') return { status: 'off', text: `NOT MONITORING — ${STATE_LABEL[last.state] || last.state}` };
   const info = run.session.detectors[k];
@@ -503,6 +541,17 @@ function buildLanes() {
     hooks: { ...syncHooks(), draw: [drawLanes] },
   };
   ui.lanes = new uPlot(opts, [[], []], box);
+  // The alarm table beside the lanes takes the width its rows need (style.css), so the lanes'
+  // room changes as alarms arrive, not only with the window: they follow their box.
+  if (!ui.lanesObserver) {
+    let width = box.clientWidth;
+    ui.lanesObserver = new ResizeObserver(() => {
+      if (!ui.lanes || box.clientWidth === width) return;
+      width = box.clientWidth;
+      ui.lanes.setSize({ width: Math.max(300, width), height: ui.lanes.height });
+    });
+    ui.lanesObserver.observe(box);
+  }
   attachPanZoom(ui.lanes);
 }
 
@@ -696,7 +745,11 @@ function renderHeader() {
   fact('rate', `${s.sample_rate_hz} Hz`);
   fact('open alarms', String([...run.episodes.values()].filter((e) => e.end == null).length));
   if (run.ended && run.ended.code !== 'OK') fact('watch', `ended: ${run.ended.message}`);
-  if (run.closedRecord) fact('view', 'the run was closed before this page followed it: its alarms are shown; per-sample outputs are in its export');
+  if (run.archived) {
+    fact('view', 'from the run archive: hotfired keeps this run there, not live; its alarms and acknowledgements are shown, not its samples');
+  } else if (run.closedRecord) {
+    fact('view', 'the run was closed before this page followed it: its alarms are shown; per-sample outputs are in its export');
+  }
   const last = run.notices[run.notices.length - 1];
   if (last && s.state === 'open') fact('notice', `${last.kind}${last.message ? ': ' + last.message : ''}`);
 }
@@ -731,6 +784,8 @@ function renderAlarms() {
     const ack = el('td', { class: 'ack' });
     if (ep.acks.length) {
       ack.append(ep.acks.map((a) => `✔ ${a.by}${a.note ? ` (${a.note})` : ''}`).join('; '));
+    } else if (run.archived) {
+      ack.append(el('span', { class: 'quiet', text: 'not acknowledged', title: 'an archived run is a record: it takes no acknowledgement' }));
     } else {
       const b = el('button', { type: 'button', text: 'Acknowledge', 'data-ack': String(ep.id) });
       b.addEventListener('click', () => openAck(ep));
