@@ -115,6 +115,13 @@ if(HOTFIRE_NODE)
            COMMAND ${HOTFIRE_NODE} ${CMAKE_CURRENT_SOURCE_DIR}/dashboard/dashboard_multi.mjs ${PROJECT_SOURCE_DIR}
                    $<TARGET_FILE:hotfired> $<TARGET_FILE:hotfire> $<TARGET_FILE:hotfire-dashboard>)
   set_tests_properties(dashboard.multi_instance PROPERTIES TIMEOUT 300 LABELS e2e)
+  # A run hotfired archived and forgot (--data_dir, --closed_retention=1s), listed and read in
+  # the browser with "archive" ticked; an instance without an archive named as having none.
+  add_test(NAME dashboard.archive
+           COMMAND ${HOTFIRE_NODE} ${CMAKE_CURRENT_SOURCE_DIR}/dashboard/dashboard_archive.mjs ${PROJECT_SOURCE_DIR}
+                   ${CMAKE_CURRENT_BINARY_DIR}/dashboard-artifacts $<TARGET_FILE:hotfired> $<TARGET_FILE:hotfire>
+                   $<TARGET_FILE:hotfire-dashboard>)
+  set_tests_properties(dashboard.archive PROPERTIES TIMEOUT 300 LABELS e2e)
 else()
   message(WARNING "node not found: the dashboard's browser test is not registered (scripts/install-deps.sh)")
 endif()
