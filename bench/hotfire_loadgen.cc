@@ -33,6 +33,7 @@
 #include <cerrno>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <map>
 #include <memory>
@@ -83,7 +84,9 @@ ABSL_FLAG(double, fault_period_s, 4, "paced: a pulse every this long, s");
 ABSL_FLAG(double, fault_on_s, 2, "paced: each pulse lasts this long, s");
 ABSL_FLAG(int32_t, scheduler_threads, 1, "paced: threads walking the send timetable");
 ABSL_FLAG(int64_t, memory_samples, 31'000, "memory: samples streamed into each session (> replay buffer)");
-ABSL_FLAG(std::string, targets, "noop,hotfire", "servers to run against: noop, hotfire or both");
+ABSL_FLAG(std::string, targets, "noop,hotfire",
+          "servers to run against, a list of: noop, hotfire (sessions in memory), durable (hotfired with --data_dir "
+          "in the work directory, --fsync from --server_args, default batch)");
 ABSL_FLAG(std::string, hotfired, HOTFIRE_HOTFIRED_PATH, "hotfired executable");
 ABSL_FLAG(std::string, noop_server, HOTFIRE_NOOP_SERVER_PATH, "hotfire_noop_server executable");
 ABSL_FLAG(std::string, recording, HOTFIRE_SOURCE_DIR "/tests/data/reference_run/recording.csv", "samples to loop");
@@ -203,7 +206,8 @@ class Runner {
       const std::string port_file = absl::StrCat(work_dir_, "/", name, ".port");
       const std::string log = absl::StrCat(work_dir_, "/", name, ".log");
       std::vector<std::string> argv;
-      if (name == "hotfire") {
+      const bool hotfired = name == "hotfire" || name == "durable";
+      if (hotfired) {
         v1::TenantsFile file;
         for (int t = 0; t < tenants; ++t) {
           target.tokens.push_back(RandomToken());
@@ -230,6 +234,14 @@ class Runner {
                 absl::StrCat("--port_file=", port_file),
                 absl::StrCat("--tenants=", tenants_path), "--max_sessions=100000", "--idle_timeout=1h",
                 "--closed_retention=1s", "--drain_timeout=1s"};
+        if (name == "durable") {
+          const std::string data_dir = absl::StrCat(work_dir_, "/data");
+          std::error_code error;
+          std::filesystem::create_directories(data_dir, error);
+          if (error) return absl::InternalError(absl::StrCat("cannot create ", data_dir, ": ", error.message()));
+          argv.push_back(absl::StrCat("--data_dir=", data_dir));
+          argv.push_back(absl::StrCat("--instance_name=durable"));
+        }
         for (absl::string_view extra : absl::StrSplit(absl::GetFlag(FLAGS_server_args), ' ', absl::SkipEmpty())) {
           argv.emplace_back(extra);
         }
@@ -241,15 +253,16 @@ class Runner {
       absl::StatusOr<std::unique_ptr<ServerProcess>> process = ServerProcess::Start(name, argv, log, port_file);
       if (!process.ok()) return process.status();
       target.process = *std::move(process);
-      if (name == "hotfire") {
+      if (hotfired) {
         // The per-tenant sample-rate cap: sessions are spread over tenants to stay under it.
         v1::ServerInfo info;
         auto stub = v1::SessionService::NewStub(NewChannel(target.address()));
         grpc::Status status = stub->GetServerInfo(Context(target.tokens[0]).get(), {}, &info);
         if (!status.ok()) return absl::UnavailableError(absl::StrCat("GetServerInfo: ", status.error_message()));
         target.tenant_rate_cap = info.limits().max_samples_per_second();
-        std::printf("hotfired %s on port %d (pid %d); per-tenant sample-rate cap %.0f samples/s\n",
-                    info.version().c_str(), target.process->port(), target.process->pid(), target.tenant_rate_cap);
+        std::printf("hotfired (%s) %s on port %d (pid %d); per-tenant sample-rate cap %.0f samples/s\n",
+                    name.c_str(), info.version().c_str(), target.process->port(), target.process->pid(),
+                    target.tenant_rate_cap);
       } else {
         std::printf("hotfire_noop_server on port %d (pid %d)\n", target.process->port(), target.process->pid());
       }
@@ -577,8 +590,8 @@ std::string Mib(int64_t bytes) { return bytes < 0 ? "-" : absl::StrFormat("%.1f"
 
 void PrintTable(const std::vector<CellResult>& results, const std::string& mode) {
   if (mode == "throughput") {
-    std::printf("\n%-7s %-8s %16s %16s %7s   (median of the repeats)\n", "batch", "sessions", "hotfire samp/s",
-                "noop samp/s", "ratio");
+    std::printf("\n%-7s %-8s %16s %16s %16s %9s %9s %9s   (median of the repeats)\n", "batch", "sessions",
+                "hotfire samp/s", "durable samp/s", "noop samp/s", "mem/noop", "dur/noop", "dur/mem");
     std::vector<std::pair<int, int>> keys;
     for (const CellResult& r : results) {
       if (std::find(keys.begin(), keys.end(), std::make_pair(r.batch, r.sessions)) == keys.end()) {
@@ -587,8 +600,10 @@ void PrintTable(const std::vector<CellResult>& results, const std::string& mode)
     }
     for (auto [batch, sessions] : keys) {
       const double h = MedianRate(results, "hotfire", mode, sessions, batch);
+      const double d = MedianRate(results, "durable", mode, sessions, batch);
       const double n = MedianRate(results, "noop", mode, sessions, batch);
-      std::printf("%-7d %-8d %16.0f %16.0f %7s\n", batch, sessions, h, n, Ratio(h, n).c_str());
+      std::printf("%-7d %-8d %16.0f %16.0f %16.0f %9s %9s %9s\n", batch, sessions, h, d, n, Ratio(h, n).c_str(),
+                  Ratio(d, n).c_str(), Ratio(d, h).c_str());
     }
   } else if (mode == "paced") {
     std::printf("\n%-8s %-8s %9s %9s %9s %9s %11s %8s %10s %10s %9s %5s\n", "target", "sessions", "p50 ms", "p99 ms",
@@ -681,8 +696,9 @@ int Main() {
   if (sweep) sessions = ParseList(absl::GetFlag(FLAGS_sweep_sessions), "sweep_sessions");
   std::vector<std::string> names;
   for (absl::string_view t : absl::StrSplit(absl::GetFlag(FLAGS_targets), ',', absl::SkipEmpty())) {
-    if (t != "noop" && t != "hotfire") {
-      std::fprintf(stderr, "hotfire_loadgen: --targets: unknown '%s' (noop, hotfire)\n", std::string(t).c_str());
+    if (t != "noop" && t != "hotfire" && t != "durable") {
+      std::fprintf(stderr, "hotfire_loadgen: --targets: unknown '%s' (noop, hotfire, durable)\n",
+                   std::string(t).c_str());
       return 2;
     }
     names.emplace_back(t);
@@ -816,6 +832,10 @@ int Main() {
             mf["sessions"] = Number(n);
             const double h = MedianRate(results, "hotfire", mode, n, batch);
             const double o = MedianRate(results, "noop", mode, n, batch);
+            const double d = MedianRate(results, "durable", mode, n, batch);
+            mf["durable_samples_per_s"] = Number(d);
+            mf["durable_ratio_to_noop"] = Number(o > 0 ? d / o : NAN);
+            mf["durable_ratio_to_memory"] = Number(h > 0 ? d / h : NAN);
             mf["hotfire_samples_per_s"] = Number(h);
             mf["noop_samples_per_s"] = Number(o);
             mf["ratio"] = Number(o > 0 ? h / o : NAN);
