@@ -23,13 +23,22 @@ constexpr char kLogSuffix[] = ".log";
 struct FileSessionStore::Writer {
   absl::Mutex mu;
   std::unique_ptr<journal::LogWriter> log ABSL_GUARDED_BY(mu);
+  uint64_t appended ABSL_GUARDED_BY(mu) = 0;  // records in the log
+  // The journal's synced callback; reset when the journal goes (a copy may still be running).
+  std::shared_ptr<SessionJournal::SyncedCallback> callback ABSL_GUARDED_BY(mu);
+  bool queued = false;  // in the store's sync_queue_ (guarded by the store's sync_mu_)
 };
 
-// What a session holds: appends serialised records; the store syncs it on the interval policy.
+// What a session holds: appends serialised records; the store syncs it (the interval policy's
+// periodic sync, or the batch policy's group commit).
 class FileSessionStore::FileJournal final : public SessionJournal {
  public:
   FileJournal(FileSessionStore* store, std::shared_ptr<Writer> writer)
       : store_(store), writer_(std::move(writer)) {}
+  ~FileJournal() override {
+    absl::MutexLock lock(&writer_->mu);
+    writer_->callback.reset();
+  }
 
   absl::Status Append(const v1::SessionLogRecord& record) override {
     const std::string payload = record.SerializeAsString();
@@ -37,9 +46,37 @@ class FileSessionStore::FileJournal final : public SessionJournal {
     {
       absl::MutexLock lock(&writer_->mu);
       status = writer_->log->Append(payload);
+      if (status.ok()) ++writer_->appended;
     }
     store_->CountAppend(status, static_cast<int64_t>(payload.size()));
     return status;
+  }
+
+  bool group_commit() const override { return store_->group_commit_; }
+  uint64_t appended() const override {
+    absl::MutexLock lock(&writer_->mu);
+    return writer_->appended;
+  }
+  void SetSyncedCallback(SyncedCallback callback) override {
+    absl::MutexLock lock(&writer_->mu);
+    writer_->callback = std::make_shared<SyncedCallback>(std::move(callback));
+  }
+  void RequestSync() override {
+    if (store_->group_commit_) store_->QueueSync(writer_);
+  }
+  absl::StatusOr<uint64_t> SyncNow() override {
+    absl::Status status;
+    uint64_t through = 0;
+    {
+      absl::MutexLock lock(&writer_->mu);
+      status = writer_->log->Sync();
+      through = writer_->appended;
+    }
+    if (!status.ok()) {
+      store_->CountAppend(status, 0);
+      return status;
+    }
+    return through;
   }
 
  private:
@@ -66,19 +103,98 @@ FileSessionStore::FileSessionStore(std::string data_dir, journal::FsyncPolicy po
     : data_dir_(std::move(data_dir)),
       sessions_dir_(data_dir_ + "/sessions"),
       policy_(policy),
-      lock_(std::move(lock)) {}
+      lock_(std::move(lock)),
+      group_commit_(policy.mode == journal::FsyncMode::kBatch) {
+  if (group_commit_) syncer_ = std::thread([this] { SyncLoop(); });
+}
 
-FileSessionStore::~FileSessionStore() = default;
+FileSessionStore::~FileSessionStore() {
+  if (!syncer_.joinable()) return;
+  {
+    absl::MutexLock lock(&sync_mu_);
+    stop_syncer_ = true;
+  }
+  syncer_.join();
+}
+
+void FileSessionStore::QueueSync(const std::shared_ptr<Writer>& writer) {
+  absl::MutexLock lock(&sync_mu_);
+  if (writer->queued) return;
+  writer->queued = true;
+  sync_queue_.push_back(writer);
+}
+
+// One round makes every record appended to the queued logs until then durable, with one
+// fdatasync per log: while it runs, the sessions go on appending, and the next round covers all
+// of that at once. (One syncfs(2) for many logs was tried: it also writes back everything else
+// dirty on the file system, and with the bench's own files there it made rounds slower.)
+void FileSessionStore::SyncLoop() {
+  struct Pending {
+    std::shared_ptr<Writer> writer;
+    journal::LogWriter::SyncTicket ticket;
+    uint64_t through = 0;
+    std::shared_ptr<SessionJournal::SyncedCallback> callback;
+    absl::Status synced;
+  };
+  for (;;) {
+    std::vector<Pending> round;
+    {
+      absl::MutexLock lock(&sync_mu_);
+      sync_mu_.Await(absl::Condition(
+          +[](FileSessionStore* self) ABSL_NO_THREAD_SAFETY_ANALYSIS {
+            return self->stop_syncer_ || !self->sync_queue_.empty();
+          },
+          this));
+      if (sync_queue_.empty()) return;  // stopping
+      for (std::shared_ptr<Writer>& w : sync_queue_) {
+        w->queued = false;
+        Pending& p = round.emplace_back();
+        p.writer = std::move(w);
+      }
+      sync_queue_.clear();
+    }
+    for (Pending& p : round) {
+      absl::MutexLock lock(&p.writer->mu);
+      p.ticket = p.writer->log->BeginSync();
+      p.through = p.writer->appended;
+      p.callback = p.writer->callback;
+    }
+    // The waits, with no lock held: the sessions append meanwhile.
+    for (Pending& p : round) p.synced = journal::LogWriter::WaitForDisk(p.ticket);
+    for (Pending& p : round) {
+      {
+        absl::MutexLock lock(&p.writer->mu);
+        p.writer->log->EndSync(p.ticket, p.synced);
+      }
+      {
+        absl::MutexLock lock(&mu_);
+        if (p.synced.ok()) {
+          ++stats_.group_syncs;
+        } else {
+          failing_ = true;
+          ++stats_.append_errors;
+        }
+      }
+      if (p.callback != nullptr) (*p.callback)(p.through, p.synced);  // holding none of the store's locks
+    }
+  }
+}
 
 std::string FileSessionStore::LogPath(const std::string& session_id) const {
   return absl::StrCat(sessions_dir_, "/", session_id, kLogSuffix);
 }
 
-std::unique_ptr<SessionJournal> FileSessionStore::Track(std::unique_ptr<journal::LogWriter> log) {
+journal::FsyncPolicy FileSessionStore::WriterPolicy() const {
+  // Group commit: the syncer thread syncs, not the append.
+  return group_commit_ ? journal::FsyncPolicy{journal::FsyncMode::kNone} : policy_;
+}
+
+std::unique_ptr<SessionJournal> FileSessionStore::Track(std::unique_ptr<journal::LogWriter> log, uint64_t records) {
   auto writer = std::make_shared<Writer>();
   {
     absl::MutexLock lock(&writer->mu);
     writer->log = std::move(log);
+    writer->appended = records;
   }
   {
     absl::MutexLock lock(&mu_);
@@ -107,7 +223,7 @@ absl::StatusOr<std::unique_ptr<SessionJournal>> FileSessionStore::Open(const std
   if (!SessionRegistry::BootIdOf(session_id).has_value()) {
     return absl::InternalError(absl::StrCat("session store: '", session_id, "' is not a session id"));
   }
-  absl::StatusOr<std::unique_ptr<journal::LogWriter>> log = journal::LogWriter::Create(LogPath(session_id), policy_);
+  absl::StatusOr<std::unique_ptr<journal::LogWriter>> log = journal::LogWriter::Create(LogPath(session_id), WriterPolicy());
   if (!log.ok()) {
     CountAppend(log.status(), 0);
     return log.status();
@@ -122,7 +238,7 @@ absl::StatusOr<std::unique_ptr<SessionJournal>> FileSessionStore::Open(const std
     std::filesystem::remove(LogPath(session_id), ignored);
     return status;
   }
-  return Track(*std::move(log));
+  return Track(*std::move(log), /*records=*/1);
 }
 
 void FileSessionStore::Forget(const std::string& session_id) {
@@ -175,9 +291,9 @@ absl::StatusOr<FileSessionStore::RecoveredLog> FileSessionStore::Read(const std:
     return set_aside(log.records.empty() ? "no readable create record" : "its first record is not this session's create");
   }
   log.cut_bytes = decoded->file_bytes - good_bytes;
-  absl::StatusOr<std::unique_ptr<journal::LogWriter>> writer = journal::LogWriter::OpenForAppend(path, good_bytes, policy_);
+  absl::StatusOr<std::unique_ptr<journal::LogWriter>> writer = journal::LogWriter::OpenForAppend(path, good_bytes, WriterPolicy());
   if (!writer.ok()) return absl::Status(writer.status().code(), absl::StrCat(path, ": ", writer.status().message()));
-  log.journal = Track(*std::move(writer));
+  log.journal = Track(*std::move(writer), log.records.size());
   if (log.cut_bytes > 0 || !log.tail_problem.empty()) {
     absl::MutexLock lock(&mu_);
     ++stats_.tails_cut;

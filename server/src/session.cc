@@ -311,7 +311,51 @@ struct Session::State {
   }
 
   void SendToStream(v1::StreamResponse response) {
-    if (sink != nullptr) sink->Send(std::move(response));
+    if (sink == nullptr) return;
+    if (GroupCommit() && (appended_records > durable_through || !held.empty())) {
+      held.push_back(Held{appended_records, std::move(response)});
+      if (held.size() > kMaxHeld) (void)SyncAndRelease();
+      return;
+    }
+    sink->Send(std::move(response));
+  }
+
+  bool GroupCommit() const { return journal != nullptr && !replaying && journal->group_commit(); }
+
+  // The syncer's report (or SyncNow's): records [0, through) are on disk, or the sync failed.
+  void OnSynced(uint64_t through, const absl::Status& status) {
+    if (!status.ok()) {
+      if (journal_failure.ok()) {
+        journal_failure = absl::Status(status.code(), absl::StrCat("the session log could not be synced (",
+                                                                   status.message(), ")"));
+      }
+      // What is held may not be on disk: it is never told. The run resumes from what the disk
+      // has once hotfired restarts (docs/durability.md).
+      held.clear();
+      if (sink != nullptr) {
+        sink->End(absl::UnavailableError(absl::StrCat(
+            "session ", session_id, ": ", journal_failure.message(),
+            "; nothing after the last acknowledgement is kept: restart hotfired to recover the run from its log")));
+        sink = nullptr;
+      }
+      return;
+    }
+    durable_through = std::max(durable_through, through);
+    while (!held.empty() && held.front().through <= durable_through) {
+      if (sink != nullptr) sink->Send(std::move(held.front().response));
+      held.pop_front();
+    }
+  }
+
+  // Waits here for every appended record to reach the disk, then sends what was held: for the
+  // answers that cannot wait for the syncer (an attach, an out-of-band acknowledgement, close).
+  absl::Status SyncAndRelease() {
+    if (!GroupCommit()) return absl::OkStatus();
+    if (!journal_failure.ok()) return journal_failure;
+    if (durable_through >= appended_records && held.empty()) return absl::OkStatus();
+    absl::StatusOr<uint64_t> through = journal->SyncNow();
+    OnSynced(through.ok() ? *through : 0, through.status());
+    return journal_failure;
   }
 
   void SendAck() {
@@ -502,10 +546,16 @@ struct Session::State {
   template <typename Fill>
   absl::Status Journal(absl::Time now, Fill fill) {
     if (journal == nullptr || replaying) return absl::OkStatus();
+    if (!journal_failure.ok()) return journal_failure;
     v1::SessionLogRecord record;
     *record.mutable_time() = TimestampFromTime(now);
     fill(record);
-    return journal->Append(record);
+    absl::Status appended = journal->Append(record);
+    if (appended.ok()) {
+      ++appended_records;
+      if (journal->group_commit()) journal->RequestSync();
+    }
+    return appended;
   }
 
   static std::string NotStored(absl::string_view what, const absl::Status& status) {
@@ -847,6 +897,10 @@ struct Session::State {
         !stored.ok()) {
       return absl::Status(stored.code(), NotStored("acknowledgement", stored));
     }
+    // The caller is answered at once: on disk first (group commit waits here).
+    if (absl::Status synced = SyncAndRelease(); !synced.ok()) {
+      return absl::Status(synced.code(), NotStored("acknowledgement", synced));
+    }
     last_activity = now;
     v1::AlarmEvent event;
     event.set_id(next_event_id++);
@@ -1000,6 +1054,11 @@ struct Session::State {
           last_event_id, " (limit max_events_per_session=", limits.max_events_per_session, ")"));
     }
 
+    // A resume replays processed samples: they are on disk before anyone is told of them.
+    if (absl::Status synced = SyncAndRelease(); !synced.ok()) {
+      return absl::UnavailableError(absl::StrCat("session ", session_id, ": ", synced.message()));
+    }
+    held.clear();  // (empty now) the new stream starts from the replay buffer
     const bool took_over = sink != nullptr;
     if (took_over) {
       sink->End(absl::AbortedError(absl::StrCat("taken over by a new attach from ", attach.client())));
@@ -1137,6 +1196,8 @@ struct Session::State {
         r.mutable_close()->set_reason(reason);
       });
     }
+    (void)SyncAndRelease();  // the last batches' answers go before the close notice
+    held.clear();
     journal.reset();
     engine_events.clear();
     monitor->Finish(&engine_events);
@@ -1280,6 +1341,19 @@ struct Session::State {
   // at close. `replaying` while Recover feeds the journal's own records back.
   std::unique_ptr<SessionJournal> journal;
   bool replaying = false;
+  // Group commit (session_journal.h): what the stream is to be told about records not yet on
+  // disk waits in `held`, each message with the number of records appended when it was made,
+  // and goes out in order once the syncer reports those records durable. Bounded: past
+  // kMaxHeld messages the session waits for the disk itself (SyncAndRelease).
+  struct Held {
+    uint64_t through;
+    v1::StreamResponse response;
+  };
+  static constexpr size_t kMaxHeld = 4096;
+  std::deque<Held> held;
+  uint64_t appended_records = 0;  // in the journal
+  uint64_t durable_through = 0;   // of those, known to be on disk
+  absl::Status journal_failure;   // a failed sync: nothing more is told or accepted
 
   // Monitoring (ObserveBatch); empty without an observer.
   std::unique_ptr<SessionObserver> observer;
@@ -1362,9 +1436,19 @@ absl::StatusOr<std::unique_ptr<Session>> Session::Create(std::string session_id,
 }
 
 Session::Session(std::string session_id, std::string tenant, std::unique_ptr<State> state)
-    : session_id_(std::move(session_id)), tenant_(std::move(tenant)), state_(std::move(state)) {}
+    : session_id_(std::move(session_id)),
+      tenant_(std::move(tenant)),
+      state_(std::move(state)),
+      sync_relay_(std::make_shared<SyncRelay>()) {
+  absl::MutexLock lock(&sync_relay_->mu);
+  sync_relay_->session = this;
+}
 
-Session::~Session() = default;
+Session::~Session() {
+  // A sync report that is running waits for this; one that comes later finds no session.
+  absl::MutexLock lock(&sync_relay_->mu);
+  sync_relay_->session = nullptr;
+}
 
 bool Session::SameRequest(const v1::CreateSessionRequest& request) const {
   absl::MutexLock lock(&mu_);
@@ -1383,7 +1467,9 @@ absl::StatusOr<uint64_t> Session::Attach(const v1::Attach& attach, StreamSink* s
 
 void Session::Detach(uint64_t attachment) {
   absl::MutexLock lock(&mu_);
-  if (state_->attachment == attachment) state_->sink = nullptr;
+  if (state_->attachment != attachment) return;
+  state_->sink = nullptr;
+  state_->held.clear();  // the next attach replays from the buffer what this stream was not told
 }
 
 absl::Status Session::ProcessBatch(uint64_t attachment, const v1::SampleBatch& batch, absl::Time now) {
@@ -1528,7 +1614,21 @@ void Session::SetInstance(std::string instance) {
 
 void Session::SetJournal(std::unique_ptr<SessionJournal> journal) {
   absl::MutexLock lock(&mu_);
-  state_->journal = std::move(journal);
+  State& s = *state_;
+  s.journal = std::move(journal);
+  if (s.journal == nullptr) return;
+  // What the journal holds when it is handed over is on disk (Open and OpenForAppend sync).
+  s.appended_records = s.journal->appended();
+  s.durable_through = s.appended_records;
+  s.journal->SetSyncedCallback([relay = sync_relay_](uint64_t through, const absl::Status& status) {
+    absl::MutexLock relay_lock(&relay->mu);
+    if (relay->session != nullptr) relay->session->OnJournalSynced(through, status);
+  });
+}
+
+void Session::OnJournalSynced(uint64_t through, const absl::Status& status) {
+  absl::MutexLock lock(&mu_);
+  if (state_->journal != nullptr) state_->OnSynced(through, status);
 }
 
 absl::StatusOr<std::unique_ptr<Session>> Session::Recover(std::span<const v1::SessionLogRecord> records,

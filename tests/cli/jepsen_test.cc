@@ -113,11 +113,13 @@ TEST(JepsenTest, TwentyRunsSurviveThirtySigkillsWithEveryFileAlarmAndAcknowledge
   std::mutex acked_mu;
   std::map<std::string, std::set<uint64_t>> acked;  // session id -> RAISED event ids
   int ack_failures = 0;
+  int export_failures = 0;
+  std::string last_export_failure;
   std::thread operator_thread([&] {
     hotfire::client::ConnectionOptions options;
     options.target = server;
     options.token = token;
-    options.call_timeout = absl::Seconds(2);
+    options.call_timeout = absl::Seconds(5);
     absl::StatusOr<hotfire::client::SessionClient> client = hotfire::client::SessionClient::Connect(options);
     if (!client.ok()) return;
     while (!done.load()) {
@@ -125,7 +127,13 @@ TEST(JepsenTest, TwentyRunsSurviveThirtySigkillsWithEveryFileAlarmAndAcknowledge
         const std::string session = SessionIdIn(ReadFile(dir / absl::StrCat("run", i) / "stderr.txt"));
         if (session.empty()) continue;
         absl::StatusOr<hotfire::v1::RunExport> bundle = client->ExportSession(session);
-        if (!bundle.ok() || bundle->summary().session().state() != hotfire::v1::SESSION_STATE_OPEN) continue;
+        if (!bundle.ok()) {  // during a kill
+          std::lock_guard<std::mutex> lock(acked_mu);
+          ++export_failures;
+          last_export_failure = bundle.status().ToString();
+          continue;
+        }
+        if (bundle->summary().session().state() != hotfire::v1::SESSION_STATE_OPEN) continue;
         std::set<uint64_t> already;
         for (const auto& e : bundle->summary().alarms()) {
           if (e.kind() == hotfire::v1::AlarmEvent::KIND_ACKNOWLEDGED) already.insert(e.episode_event_id());
@@ -218,7 +226,9 @@ TEST(JepsenTest, TwentyRunsSurviveThirtySigkillsWithEveryFileAlarmAndAcknowledge
     EXPECT_THAT(err, ::testing::Not(HasSubstr("again from its recording")));
   }
   EXPECT_GT(recovered, kRuns) << "the kills hit no open run";
-  EXPECT_GT(acknowledgements_checked, 0) << "the operator acknowledged nothing: the test checked no acknowledgement";
+  EXPECT_GT(acknowledgements_checked, 0) << "the operator acknowledged nothing: the test checked no acknowledgement ("
+                                         << export_failures << " exports failed, the last: " << last_export_failure
+                                         << ")";
   std::printf("[ jepsen   ] %d kills, %d sessions recovered, %d acknowledgements kept, %d refused during kills\n",
               kKills, recovered, acknowledgements_checked, ack_failures);
   if (!::testing::Test::HasFailure()) fs::remove_all(dir);

@@ -13,6 +13,8 @@
 
 #include "absl/status/status.h"
 #include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
+#include "absl/strings/str_join.h"
 #include "absl/time/time.h"
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
@@ -121,6 +123,62 @@ TEST_F(FileSessionStoreTest, RecordsComeBackInOrderAndAppendingGoesOnAfterThem) 
   ASSERT_TRUE(read.ok()) << read.status();
   EXPECT_EQ(read->records.size(), 3u);
 }
+
+// --fsync batch is a group commit: an append returns once written, and the store's syncer
+// reports, from its own thread, how many records of each log are on disk (2 and 12 sessions).
+class GroupCommitTest : public FileSessionStoreTest, public ::testing::WithParamInterface<int> {};
+
+TEST_P(GroupCommitTest, TheSyncerReportsEveryAppendedRecordOfEveryLogDurable) {
+  const int sessions = GetParam();
+  std::unique_ptr<FileSessionStore> store = MustOpen();  // batch, the default policy
+  std::vector<std::string> ids;
+  std::vector<std::unique_ptr<SessionJournal>> journals;
+  for (int j = 0; j < sessions; ++j) {
+    ids.push_back(absl::StrFormat("s-0000abcd-%016x", j + 1));
+    absl::StatusOr<std::unique_ptr<SessionJournal>> journal = store->Open(ids.back(), CreateRecord(ids.back()));
+    ASSERT_TRUE(journal.ok()) << journal.status();
+    ASSERT_TRUE((*journal)->group_commit());
+    EXPECT_EQ((*journal)->appended(), 1u);
+    journals.push_back(*std::move(journal));
+  }
+  absl::Mutex mu;
+  std::vector<uint64_t> durable(sessions, 0);
+  for (int j = 0; j < sessions; ++j) {
+    journals[j]->SetSyncedCallback([&, j](uint64_t through, const absl::Status& status) {
+      EXPECT_TRUE(status.ok()) << status;
+      absl::MutexLock lock(&mu);
+      durable[j] = std::max(durable[j], through);
+    });
+  }
+  for (int64_t first = 0; first < 200; first += 10) {
+    for (auto& journal : journals) {
+      v1::SessionLogRecord record;
+      *record.mutable_batch() = Batch(first, 10);
+      ASSERT_TRUE(journal->Append(record).ok());
+      journal->RequestSync();
+    }
+  }
+  {
+    absl::MutexLock lock(&mu);
+    const auto all = [&]() ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu) {
+      return std::all_of(durable.begin(), durable.end(), [](uint64_t d) { return d == 21; });
+    };
+    EXPECT_TRUE(mu.AwaitWithTimeout(absl::Condition(&all), absl::Seconds(30)))
+        << "durable through " << absl::StrJoin(durable, ", ") << " of 21 records";
+  }
+  EXPECT_GT(store->stats().group_syncs, 0);
+  EXPECT_EQ(*journals[0]->SyncNow(), 21u);
+  journals.clear();
+  store.reset();
+  store = MustOpen();
+  for (const std::string& id : ids) {
+    absl::StatusOr<FileSessionStore::RecoveredLog> read = store->Read(LogOf(id).string());
+    ASSERT_TRUE(read.ok()) << read.status();
+    EXPECT_EQ(read->records.size(), 21u);
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(Sessions, GroupCommitTest, ::testing::Values(2, 12));
 
 TEST_F(FileSessionStoreTest, ATornTailIsCutAtTheLastGoodRecordAndCounted) {
   {

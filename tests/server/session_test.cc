@@ -1627,6 +1627,134 @@ TEST(SessionRecoveryTest, AnInputTheJournalCannotStoreIsRefusedAndHasNoEffect) {
   EXPECT_EQ(RecordBytes(**back), RecordBytes(*session));
 }
 
+// A group-commit journal (--fsync batch) whose disk the test drives: appends are "written" at
+// once, and become durable only when the test reports a sync, as the store's syncer does. What
+// it records lives in a Disk the test owns (the session destroys the journal at close).
+struct Disk {
+  std::vector<v1::SessionLogRecord> records;
+  SessionJournal::SyncedCallback synced;
+  int sync_requests = 0;
+  int syncs_now = 0;
+  absl::Status sync_failure;
+};
+class GroupCommitJournal : public SessionJournal {
+ public:
+  explicit GroupCommitJournal(Disk* disk) : disk_(disk) {}
+  absl::Status Append(const v1::SessionLogRecord& record) override {
+    disk_->records.push_back(record);
+    return absl::OkStatus();
+  }
+  bool group_commit() const override { return true; }
+  uint64_t appended() const override { return disk_->records.size(); }
+  void SetSyncedCallback(SyncedCallback callback) override { disk_->synced = std::move(callback); }
+  void RequestSync() override { ++disk_->sync_requests; }
+  absl::StatusOr<uint64_t> SyncNow() override {
+    ++disk_->syncs_now;
+    if (!disk_->sync_failure.ok()) return disk_->sync_failure;
+    return appended();
+  }
+
+ private:
+  Disk* const disk_;
+};
+
+// A session over a GroupCommitJournal on `disk`, its create record on disk.
+std::unique_ptr<Session> GroupCommitSession(Disk* disk) {
+  std::unique_ptr<Session> session = NewSession();
+  disk->records.push_back(CreateRecord(ReferenceRequest()));
+  session->SetJournal(std::make_unique<GroupCommitJournal>(disk));
+  return session;
+}
+
+// The promise of session_journal.h under group commit: nothing the stream is told about a batch
+// (its outputs, its acknowledgement) goes out before the batch's record is on disk, and then
+// everything goes, in order.
+TEST(SessionGroupCommitTest, NothingAboutABatchReachesTheStreamBeforeItsRecordIsOnDisk) {
+  Disk disk;
+  Disk* journal = &disk;
+  std::unique_ptr<Session> session = GroupCommitSession(&disk);
+  ASSERT_TRUE(journal->synced != nullptr);
+  FakeStream stream;
+  const uint64_t attachment = MustAttach(*session, AttachFresh(), &stream);
+  EXPECT_EQ(journal->syncs_now, 0) << "nothing was waiting for the disk at the attach";
+  const size_t after_attach = stream.messages.size();
+  ASSERT_TRUE(session->ProcessBatch(attachment, MakeBatch(Ref().recording, 0, 100), kNow).ok());
+  ASSERT_TRUE(session->ProcessBatch(attachment, MakeBatch(Ref().recording, 100, 100), kNow).ok());
+  EXPECT_EQ(journal->records.size(), 3u);
+  EXPECT_EQ(journal->sync_requests, 2);
+  EXPECT_EQ(stream.messages.size(), after_attach) << "told about batches that are not on disk";
+  // The processing itself went on: the session is at 200, the stream does not know yet.
+  EXPECT_EQ(session->Snapshot().next_sequence(), 200);
+
+  journal->synced(2, absl::OkStatus());  // the create and the first batch
+  EXPECT_EQ(AckedThrough(stream.messages), 99);
+  EXPECT_EQ(CollectOutputs(stream.messages, ReferenceOffline().detectors).t_ns.size(), 100u);
+  journal->synced(3, absl::OkStatus());
+  EXPECT_EQ(AckedThrough(stream.messages), 199);
+  EXPECT_EQ(CollectOutputs(stream.messages, ReferenceOffline().detectors).t_ns.size(), 200u);
+  journal->synced(3, absl::OkStatus());  // a late report changes nothing
+  EXPECT_EQ(CollectOutputs(stream.messages, ReferenceOffline().detectors).t_ns.size(), 200u);
+}
+
+TEST(SessionGroupCommitTest, AnAttachAnAcknowledgementAndACloseWaitForTheDiskThemselves) {
+  Disk disk;
+  Disk* journal = &disk;
+  std::unique_ptr<Session> session = GroupCommitSession(&disk);
+  FakeStream first;
+  const uint64_t attachment = MustAttach(*session, AttachFresh(), &first);
+  std::vector<v1::AlarmEvent> events;
+  for (int64_t done = 0; events.empty() && done < 50'000; done += 5'000) {
+    ASSERT_TRUE(session->ProcessBatch(attachment, MakeBatch(Ref().recording, done, 5'000), kNow).ok());
+    journal->synced(journal->records.size(), absl::OkStatus());
+    events = CollectEvents(first.messages);
+  }
+  ASSERT_FALSE(events.empty());
+  const int64_t next = session->Snapshot().next_sequence();
+  // Unsynced, then a resume from another stream: the attach syncs before it replays.
+  ASSERT_TRUE(session->ProcessBatch(attachment, MakeBatch(Ref().recording, next, 100), kNow).ok());
+  FakeStream second;
+  v1::Attach resume = AttachFresh();
+  resume.set_received_outputs_through(next - 1);
+  resume.set_received_event_id(events.back().id());
+  MustAttach(*session, resume, &second);
+  EXPECT_EQ(journal->syncs_now, 1);
+  EXPECT_EQ(CollectOutputs(second.messages, ReferenceOffline().detectors).t_ns.size(), 100u) << "the resume replays the synced batch";
+  // An out-of-band acknowledgement is on disk before it is answered.
+  v1::Acknowledge ack;
+  ack.set_event_id(events[0].id());
+  ack.set_by("operator-1");
+  ASSERT_TRUE(session->Acknowledge(ack, Caller{}, kNow).ok());
+  EXPECT_EQ(journal->syncs_now, 2);
+  // So is the close.
+  session->Close(v1::SESSION_STATE_CLOSED, "done", kNow);
+  EXPECT_EQ(journal->syncs_now, 3);
+  EXPECT_TRUE(journal->records.back().has_close());
+}
+
+TEST(SessionGroupCommitTest, AFailedSyncEndsTheStreamTellsNothingItHeldAndRefusesWhatFollows) {
+  Disk disk;
+  Disk* journal = &disk;
+  std::unique_ptr<Session> session = GroupCommitSession(&disk);
+  FakeStream stream;
+  const uint64_t attachment = MustAttach(*session, AttachFresh(), &stream);
+  ASSERT_TRUE(session->ProcessBatch(attachment, MakeBatch(Ref().recording, 0, 100), kNow).ok());
+  journal->synced(1, absl::DataLossError("/data/sessions/s-1.log: fdatasync: Input/output error"));
+  ASSERT_TRUE(stream.ended.has_value());
+  EXPECT_EQ(stream.ended->code(), absl::StatusCode::kUnavailable);
+  EXPECT_THAT(stream.ended->message(), HasSubstr("Input/output error"));
+  EXPECT_LT(AckedThrough(stream.messages), 0) << "acknowledged what may not be on disk";
+  EXPECT_TRUE(CollectOutputs(stream.messages, ReferenceOffline().detectors).t_ns.empty());
+  // Nothing more is accepted in this life: a new attach is refused, naming the log.
+  FakeStream again;
+  absl::StatusOr<uint64_t> refused = session->Attach(AttachFresh(), &again, Caller{}, kNow);
+  EXPECT_EQ(refused.status().code(), absl::StatusCode::kUnavailable);
+  EXPECT_THAT(refused.status().message(), HasSubstr("could not be synced"));
+  v1::Acknowledge ack;
+  ack.set_event_id(1);
+  ack.set_by("operator-1");
+  EXPECT_FALSE(session->Acknowledge(ack, Caller{}, kNow).ok());
+}
+
 TEST(SessionRecoveryTest, RecordsThatDoNotMakeASessionAreDataLoss) {
   EXPECT_EQ(Session::Recover({}, SessionLimits{}, kNow).status().code(), absl::StatusCode::kDataLoss);
   std::vector<v1::SessionLogRecord> records{CreateRecord(ReferenceRequest()), v1::SessionLogRecord()};

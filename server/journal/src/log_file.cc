@@ -309,6 +309,23 @@ absl::Status LogWriter::SyncIfDue(absl::Time now) {
 
 absl::Status LogWriter::Sync() { return SyncAt(absl::Now()); }
 
+absl::Status LogWriter::WaitForDisk(const SyncTicket& ticket) {
+  if (ticket.fd < 0) return absl::FailedPreconditionError(absl::StrCat("session log ", ticket.path, ": sync after Close"));
+  const int e = ticket.fault_errno != 0 ? ticket.fault_errno : Retrying(fdatasync, ticket.fd);
+  if (e == 0) return absl::OkStatus();
+  const std::string message = absl::StrCat("session log ", ticket.path, ": fdatasync: ", ErrnoText(e),
+                                           " (records appended since the last successful sync may not be on the "
+                                           "device)");
+  return IsOutOfSpace(e) ? absl::ResourceExhaustedError(message) : absl::DataLossError(message);
+}
+
+void LogWriter::EndSync(const SyncTicket& ticket, const absl::Status& waited) {
+  if (!waited.ok() || ticket.fd != fd_) return;
+  ++syncs_;
+  last_sync_ = absl::Now();
+  if (bytes_ == ticket.bytes) dirty_ = false;  // else: appended since, still to sync
+}
+
 absl::Status LogWriter::Close() {
   if (fd_ < 0) return absl::OkStatus();
   absl::Status status = SyncAt(absl::Now());

@@ -3,6 +3,9 @@
 // (hotfire::journal); DIR/LOCK held while the store is open so that two hotfireds never share
 // a directory.
 //
+// --fsync batch is a group commit: appends return once written, and one syncer thread makes
+// them durable, many per fdatasync, then tells each journal (SessionJournal::SetSyncedCallback).
+//
 // At start, every log is read back (Read): a tail that fails its checksum (a torn write at a
 // crash) is cut at the last good record and counted; a log that cannot be read at all is moved
 // aside (<id>.log.unreadable) and reported, never deleted.
@@ -14,6 +17,7 @@
 #include <cstdint>
 #include <memory>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "absl/base/thread_annotations.h"
@@ -67,6 +71,7 @@ class FileSessionStore final : public SessionStore {
     int64_t append_errors = 0;   // every failed append (ENOSPC, EIO): the input was refused
     int64_t tails_cut = 0;       // logs whose tail was cut at recovery
     int64_t open_journals = 0;
+    int64_t group_syncs = 0;     // --fsync batch: the syncer's fdatasync calls (each covers many appends)
   };
   Stats stats() const;
   // True while the last append failed and none succeeded since: health reports NOT_SERVING for
@@ -83,8 +88,13 @@ class FileSessionStore final : public SessionStore {
   class FileJournal;
   FileSessionStore(std::string data_dir, journal::FsyncPolicy policy, journal::DataDirLock lock);
   std::string LogPath(const std::string& session_id) const;
-  std::unique_ptr<SessionJournal> Track(std::unique_ptr<journal::LogWriter> writer);
+  // A journal over `writer`, whose log holds `records` records.
+  std::unique_ptr<SessionJournal> Track(std::unique_ptr<journal::LogWriter> writer, uint64_t records);
+  journal::FsyncPolicy WriterPolicy() const;
   void CountAppend(const absl::Status& status, int64_t bytes);
+  // Group commit (--fsync batch): the syncer thread, and the queue of writers it is asked to sync.
+  void QueueSync(const std::shared_ptr<Writer>& writer);
+  void SyncLoop();
 
   const std::string data_dir_;
   const std::string sessions_dir_;
@@ -94,6 +104,12 @@ class FileSessionStore final : public SessionStore {
   std::vector<std::weak_ptr<Writer>> writers_ ABSL_GUARDED_BY(mu_);
   Stats stats_ ABSL_GUARDED_BY(mu_);
   bool failing_ ABSL_GUARDED_BY(mu_) = false;
+
+  const bool group_commit_;  // policy_ is kBatch
+  absl::Mutex sync_mu_;
+  std::vector<std::shared_ptr<Writer>> sync_queue_ ABSL_GUARDED_BY(sync_mu_);
+  bool stop_syncer_ ABSL_GUARDED_BY(sync_mu_) = false;
+  std::thread syncer_;  // runs SyncLoop while group_commit_
 };
 
 }  // namespace hotfire::server

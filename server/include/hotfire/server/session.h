@@ -145,6 +145,9 @@ class Session {
   // Durability (hotfired --data_dir, docs/durability.md). Set once, by the registry, before the
   // session is shared: every input that changes the session is appended to it before it takes
   // effect, and an input it cannot store is refused (session_journal.h). Released at close.
+  // With a group-commit journal (--fsync batch) the stream's answers about a record wait until
+  // the record is on disk; an attach, an out-of-band acknowledgement and close wait for the
+  // disk themselves.
   void SetJournal(std::unique_ptr<SessionJournal> journal);
   // Rebuilds a session from its journal's records (the first is its create) by feeding every
   // input back through the code that accepted it live, with no stream and no watcher: the same
@@ -184,9 +187,19 @@ class Session {
 
   const std::string session_id_;
   const std::string tenant_;
+  // The journal's group-commit report, from the store's syncer thread (session_journal.h).
+  void OnJournalSynced(uint64_t through, const absl::Status& status);
+
   mutable absl::Mutex mu_;
   std::unique_ptr<State> state_ ABSL_GUARDED_BY(mu_);
   std::atomic<bool> archived_{false};
+  // How the journal's syncer reaches this session: null once it is destroyed. Lock order: the
+  // relay's mutex, then the session's (the destructor holds only the relay's).
+  struct SyncRelay {
+    absl::Mutex mu;
+    Session* session ABSL_GUARDED_BY(mu) = nullptr;
+  };
+  const std::shared_ptr<SyncRelay> sync_relay_;
 };
 
 }  // namespace hotfire::server

@@ -8,12 +8,22 @@
 // ok = false, AcknowledgeAlarm with the append's error) and has no effect: nothing the client is
 // told was processed can be missing from the journal.
 //
+// Group commit (hotfired --fsync batch, docs/durability.md): Append writes the record and
+// returns without waiting for the disk; the store's syncer thread makes many appends durable
+// with one fdatasync and then calls the journal's synced callback. The session holds back what
+// it would tell the bench stream about those records (outputs, acknowledgements, rejections,
+// control results) until that callback says they are on disk, so the promise above holds while
+// the stream's next batch is read and processed during the wait.
+//
 // Thread-safety: a SessionJournal is called by one session, under that session's lock; an
-// implementation that is also touched from elsewhere (a periodic sync) locks for itself. A
-// SessionStore is thread-safe.
+// implementation that is also touched from elsewhere (a periodic sync, the group-commit syncer)
+// locks for itself, and calls the synced callback holding none of its own locks. A SessionStore
+// is thread-safe.
 #ifndef HOTFIRE_SERVER_SESSION_JOURNAL_H_
 #define HOTFIRE_SERVER_SESSION_JOURNAL_H_
 
+#include <cstdint>
+#include <functional>
 #include <memory>
 #include <string>
 
@@ -30,6 +40,21 @@ class SessionJournal {
   // disk). RESOURCE_EXHAUSTED: no space; other codes: I/O errors. On error nothing of the
   // record remains and a later Append may succeed.
   virtual absl::Status Append(const v1::SessionLogRecord& record) = 0;
+
+  // Group commit. False (the default): Append is as durable as the policy says when it returns.
+  virtual bool group_commit() const { return false; }
+  // Records appended so far (the create included): the ticket of the last one.
+  virtual uint64_t appended() const { return 0; }
+  // Called from the syncer thread once records [0, through) are on disk, or with the error of
+  // a failed fdatasync (then what was appended since the last OK sync may be lost: the caller
+  // must not tell anyone about it). Set once, before the first Append that needs it.
+  using SyncedCallback = std::function<void(uint64_t through, const absl::Status& status)>;
+  virtual void SetSyncedCallback(SyncedCallback callback) { (void)callback; }
+  // Asks the syncer for a sync soon (after an Append whose answer is held).
+  virtual void RequestSync() {}
+  // Waits here until every appended record is on disk (for the answers that cannot wait for the
+  // syncer: an attach, AcknowledgeAlarm, close). Returns appended() on success.
+  virtual absl::StatusOr<uint64_t> SyncNow() { return appended(); }
 };
 
 class SessionStore {

@@ -110,6 +110,23 @@ class LogWriter {
   // fdatasync now if dirty, whatever the policy.
   absl::Status Sync();
 
+  // Group commit: the fdatasync waited for on another thread than the appends, without the lock
+  // the caller holds around this writer. Under that lock, BeginSync says what is written now;
+  // WaitForDisk (no lock: it only reads the ticket) waits for it to reach the device; under the
+  // lock again, EndSync records an OK sync (the writer stays dirty if records were appended
+  // meanwhile). The file stays open while a ticket is out only if the caller keeps the writer
+  // alive until EndSync (it closes in its destructor).
+  struct SyncTicket {
+    int fd = -1;
+    int64_t bytes = 0;  // bytes() at BeginSync: what an OK wait makes durable
+    std::string path;
+    int fault_errno = 0;  // InjectFaultForTesting's sync_errno
+  };
+  SyncTicket BeginSync() const { return SyncTicket{fd_, bytes_, path_, fault_.sync_errno}; }
+  // DATA_LOSS (or RESOURCE_EXHAUSTED for ENOSPC/EDQUOT) naming the path and strerror.
+  static absl::Status WaitForDisk(const SyncTicket& ticket);
+  void EndSync(const SyncTicket& ticket, const absl::Status& waited);
+
   // Syncs if dirty and closes the file; later calls fail with FAILED_PRECONDITION. Idempotent.
   absl::Status Close();
 
