@@ -30,9 +30,12 @@
 #include <gtest/gtest.h>
 
 #include "absl/strings/str_cat.h"
+#include "absl/time/clock.h"
+#include "absl/time/time.h"
 #include "hotfire/client/connection.h"
 #include "hotfire/client/session_client.h"
 #include "support/command_result.h"
+#include "support/example_tokens.h"
 #include "support/loopback_hotfired.h"
 
 namespace {
@@ -48,15 +51,6 @@ const std::string kConfig = kSource + "/configs/reference_run.json";
 
 constexpr int kRuns = 20;
 constexpr int kKills = 30;
-
-std::string DemoWriterToken() {
-  std::istringstream lines(ReadFile(kSource + "/deploy/tenants.example.tokens.txt"));
-  std::string tenant, role, token;
-  while (lines >> tenant >> role >> token) {
-    if (tenant == "demo" && role == "writer") return token;
-  }
-  return "";
-}
 
 // The session id a replay printed on stderr ("session s-... for run ..."), once it has.
 std::string SessionIdIn(const std::string& err) {
@@ -81,7 +75,7 @@ TEST(JepsenTest, TwentyRunsSurviveThirtySigkillsWithEveryFileAlarmAndAcknowledge
   const fs::path dir = fs::temp_directory_path() / ("hotfire_jepsen_" + std::to_string(::getpid()));
   fs::remove_all(dir);
   fs::create_directories(dir / "data");
-  const std::string token = DemoWriterToken();
+  const std::string token = hotfire::testing::ExampleToken("demo", "writer");
   ASSERT_FALSE(token.empty());
   const std::string detect = kCli + " detect --quiet --recording " + kRecording + " --config " + kConfig +
                              " --out_dir " + (dir / "detect").string() + " >/dev/null 2>&1";
@@ -126,6 +120,9 @@ TEST(JepsenTest, TwentyRunsSurviveThirtySigkillsWithEveryFileAlarmAndAcknowledge
       for (int i = 0; i < kRuns && !done.load(); ++i) {
         const std::string session = SessionIdIn(ReadFile(dir / absl::StrCat("run", i) / "stderr.txt"));
         if (session.empty()) continue;
+        // Between kills the server is up for a second or less: ask the channel to connect now
+        // rather than fail fast while its reconnect backoff runs (as the replay's retries do).
+        if (!client->channel()->WaitForConnected(absl::ToChronoTime(absl::Now() + absl::Seconds(2)))) continue;
         absl::StatusOr<hotfire::v1::RunExport> bundle = client->ExportSession(session);
         if (!bundle.ok()) {  // during a kill
           std::lock_guard<std::mutex> lock(acked_mu);

@@ -34,6 +34,7 @@
 #include "hotfire/formats/run_config_proto.h"
 #include "hotfire/run_monitor.h"
 #include "support/command_result.h"
+#include "support/example_tokens.h"
 #include "support/loopback_hotfired.h"
 #include "support/loopback_proxy.h"
 
@@ -45,14 +46,7 @@ const std::string kSource = HOTFIRE_SOURCE_DIR;
 
 using hotfire::testing::ReadFile;
 
-std::string DemoWriterToken() {
-  std::istringstream lines(ReadFile(kSource + "/deploy/tenants.example.tokens.txt"));
-  std::string tenant, role, token;
-  while (lines >> tenant >> role >> token) {
-    if (tenant == "demo" && role == "writer") return token;
-  }
-  return "";
-}
+std::string DemoWriterToken() { return hotfire::testing::ExampleToken("demo", "writer"); }
 
 // ---------------------------------------------------------------------------------------------
 // The scenarios file.

@@ -22,6 +22,7 @@
 #include "hotfire/formats/run_config_json.h"
 #include "hotfire/formats/run_config_proto.h"
 #include "support/command_result.h"
+#include "support/example_tokens.h"
 #include "support/loopback_hotfired.h"
 
 namespace hotfire::client {
@@ -35,14 +36,7 @@ using hotfire::testing::ReadFile;
 // The hotfired of this build (CMake passes its path and builds it first).
 fs::path HotfiredPath() { return HOTFIRE_HOTFIRED_PATH; }
 
-std::string DemoWriterToken() {
-  std::istringstream lines(ReadFile(kSource + "/deploy/tenants.example.tokens.txt"));
-  std::string tenant, role, token;
-  while (lines >> tenant >> role >> token) {
-    if (tenant == "demo" && role == "writer") return token;
-  }
-  return "";
-}
+std::string DemoWriterToken() { return hotfire::testing::ExampleToken("demo", "writer"); }
 
 // Counts what a stream delivers; thread-safe for the test's reads.
 class CountingHandler final : public StreamHandler {

@@ -19,30 +19,16 @@ import http from 'node:http';
 import path from 'node:path';
 import { chromium } from 'playwright-core';
 
-import { makeHarness } from './harness.mjs';
+import { exampleTokens, makeHarness, request as httpRequest } from './harness.mjs';
 
 const [source, artifacts, hotfiredBin, hotfireBin, dashboardBin] = process.argv.slice(2);
 if (!dashboardBin) { console.error('usage: node dashboard_archive.mjs SOURCE ARTIFACTS HOTFIRED HOTFIRE DASHBOARD'); process.exit(2); }
 const { tmp, check, start, waitForFile, run } = makeHarness('hotfire-dashboard-archive-');
 fs.mkdirSync(artifacts, { recursive: true });
 
-const tokens = {};
-for (const f of fs.readFileSync(path.join(source, 'deploy/tenants.example.tokens.txt'), 'utf8').split('\n')
-  .map((l) => l.trim().split(/\s+/)).filter((f) => f.length === 3 && !f[0].startsWith('#'))) tokens[`${f[0]}/${f[1]}`] = f[2];
+const tokens = exampleTokens(source);
 
-function request(options, body) {
-  return new Promise((resolve, reject) => {
-    const req = http.request({ host: '127.0.0.1', timeout: 30000, ...options }, (res) => {
-      let data = '';
-      res.on('data', (d) => { data += d; });
-      res.on('end', () => resolve({ status: res.statusCode, headers: res.headers, body: data }));
-    });
-    req.on('error', reject);
-    req.on('timeout', () => req.destroy(new Error('timed out')));
-    if (body) req.write(body);
-    req.end();
-  });
-}
+const request = (options, body) => httpRequest(http, { host: '127.0.0.1', ...options }, body);
 
 // The replay closes the run at its end (--close's default), so that hotfired archives it.
 function replay(port, runId, token) {

@@ -13,29 +13,15 @@ import fs from 'node:fs';
 import http from 'node:http';
 import path from 'node:path';
 
-import { makeHarness, running } from './harness.mjs';
+import { exampleTokens, makeHarness, running, request as httpRequest } from './harness.mjs';
 
 const [source, hotfiredBin, hotfireBin, dashboardBin] = process.argv.slice(2);
 if (!dashboardBin) { console.error('usage: node dashboard_multi.mjs SOURCE HOTFIRED HOTFIRE DASHBOARD'); process.exit(2); }
 const { tmp, check, start, waitForFile, run } = makeHarness('hotfire-dashboard-multi-');
 
-function request(options, body) {
-  return new Promise((resolve, reject) => {
-    const req = http.request({ host: '127.0.0.1', timeout: 30000, ...options }, (res) => {
-      let data = '';
-      res.on('data', (d) => { data += d; });
-      res.on('end', () => resolve({ status: res.statusCode, headers: res.headers, body: data }));
-    });
-    req.on('error', reject);
-    req.on('timeout', () => req.destroy(new Error('timed out')));
-    if (body) req.write(body);
-    req.end();
-  });
-}
+const request = (options, body) => httpRequest(http, { host: '127.0.0.1', ...options }, body);
 
-const tokens = {};
-for (const f of fs.readFileSync(path.join(source, 'deploy/tenants.example.tokens.txt'), 'utf8').split('\n')
-  .map((l) => l.trim().split(/\s+/)).filter((f) => f.length === 3 && !f[0].startsWith('#'))) tokens[`${f[0]}/${f[1]}`] = f[2];
+const tokens = exampleTokens(source);
 
 function replay(port, runId, token) {
   execFileSync(hotfireBin, ['replay', '--speed', '0', '--progress', 'never', '--close=false', '--server', `127.0.0.1:${port}`,

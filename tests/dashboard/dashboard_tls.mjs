@@ -12,25 +12,13 @@ import http from 'node:http';
 import https from 'node:https';
 import path from 'node:path';
 
-import { makeHarness, running } from './harness.mjs';
+import { makeHarness, request as httpRequest, running } from './harness.mjs';
 
 const [source, hotfiredBin, dashboardBin] = process.argv.slice(2);
 if (!dashboardBin) { console.error('usage: node dashboard_tls.mjs SOURCE HOTFIRED DASHBOARD'); process.exit(2); }
 const { tmp, check, start, waitForFile, run } = makeHarness('hotfire-dashboard-tls-');
 
-function request(mod, options, body) {
-  return new Promise((resolve, reject) => {
-    const req = mod.request({ timeout: 10000, ...options }, (res) => {
-      let data = '';
-      res.on('data', (d) => { data += d; });
-      res.on('end', () => resolve({ status: res.statusCode, headers: res.headers, body: data }));
-    });
-    req.on('error', reject);
-    req.on('timeout', () => req.destroy(new Error('timed out')));
-    if (body) req.write(body);
-    req.end();
-  });
-}
+const request = (mod, options, body) => httpRequest(mod, { timeout: 10000, ...options }, body);
 
 async function main() {
   const cert = path.join(tmp, 'cert.pem'), key = path.join(tmp, 'key.pem');

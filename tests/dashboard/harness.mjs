@@ -11,6 +11,32 @@ export function running(child) {
   return child.exitCode === null && child.signalCode === null;
 }
 
+// One HTTP(S) request through `mod` (node:http or node:https); resolves with the status, the
+// headers and the body as text. `timeout` (ms) defaults to 30 s.
+export function request(mod, options, body) {
+  return new Promise((resolve, reject) => {
+    const req = mod.request({ timeout: 30000, ...options }, (res) => {
+      let data = '';
+      res.on('data', (d) => { data += d; });
+      res.on('end', () => resolve({ status: res.statusCode, headers: res.headers, body: data }));
+    });
+    req.on('error', reject);
+    req.on('timeout', () => req.destroy(new Error('timed out')));
+    if (body) req.write(body);
+    req.end();
+  });
+}
+
+// The example tenants' tokens (deploy/tenants.example.tokens.txt), by "tenant/role".
+export function exampleTokens(source) {
+  const tokens = {};
+  for (const f of fs.readFileSync(path.join(source, 'deploy/tenants.example.tokens.txt'), 'utf8').split('\n')
+    .map((l) => l.trim().split(/\s+/)).filter((f) => f.length === 3 && !f[0].startsWith('#'))) {
+    tokens[`${f[0]}/${f[1]}`] = f[2];
+  }
+  return tokens;
+}
+
 export function makeHarness(prefix) {
   const tmp = fs.mkdtempSync(path.join(os.tmpdir(), prefix));
   const children = [];

@@ -24,6 +24,7 @@
 #include "google/protobuf/io/zero_copy_stream_impl_lite.h"
 #include "google/protobuf/util/json_util.h"
 #include "gtest/gtest.h"
+#include "support/proto_bytes.h"
 #include "hotfire/formats/outputs_proto.h"
 #include "hotfire/formats/recording_csv.h"
 #include "hotfire/formats/run_config_proto.h"
@@ -1280,20 +1281,10 @@ TEST(SessionWatchTest, HistoryComesFromTheRingAndSaysWhenItIsTruncated) {
 // ---------------------------------------------------------------------------------------------
 // Create
 
-// The bytes of protobuf's deterministic serialisation (map order fixed).
-std::string Bytes(const google::protobuf::MessageLite& message) {
-  std::string bytes;
-  {
-    google::protobuf::io::StringOutputStream out(&bytes);
-    google::protobuf::io::CodedOutputStream coded(&out);  // flushed when it goes
-    coded.SetSerializationDeterministic(true);
-    message.SerializeToCodedStream(&coded);
-  }
-  return bytes;
-}
+using hotfire::testing::DeterministicBytes;
 
 std::string Sha256OfDeterministicBytes(const google::protobuf::MessageLite& message) {
-  const std::string bytes = Bytes(message);
+  const std::string bytes = DeterministicBytes(message);
   unsigned char digest[32];
   unsigned int length = 0;
   EVP_Digest(bytes.data(), bytes.size(), digest, &length, EVP_sha256(), nullptr);
@@ -1546,7 +1537,8 @@ TEST(SessionRecoveryTest, RecoveredSessionEqualsTheLiveOneAndGoesOnBitForBit) {
     stream->messages[0].mutable_attached()->clear_took_over();  // the live one still had its stream
   }
   for (size_t i = 0; i < live_resumed.messages.size(); ++i) {
-    EXPECT_EQ(Bytes(live_resumed.messages[i]), Bytes(back_resumed.messages[i])) << "message " << i;
+    EXPECT_EQ(DeterministicBytes(live_resumed.messages[i]), DeterministicBytes(back_resumed.messages[i]))
+        << "message " << i;
   }
   // And the run goes on identically in both.
   live_resumed.messages.clear();
@@ -1562,7 +1554,8 @@ TEST(SessionRecoveryTest, RecoveredSessionEqualsTheLiveOneAndGoesOnBitForBit) {
   back.Close(v1::SESSION_STATE_CLOSED, "done", now);
   ASSERT_EQ(live_resumed.messages.size(), back_resumed.messages.size());
   for (size_t i = 0; i < live_resumed.messages.size(); ++i) {
-    ASSERT_EQ(Bytes(live_resumed.messages[i]), Bytes(back_resumed.messages[i])) << "message " << i;
+    ASSERT_EQ(DeterministicBytes(live_resumed.messages[i]), DeterministicBytes(back_resumed.messages[i]))
+        << "message " << i;
   }
   EXPECT_EQ(RecordBytes(back), RecordBytes(*live));
   // The live session's journal ends with the close: recovering it gives the closed run.

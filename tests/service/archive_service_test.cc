@@ -11,29 +11,18 @@
 #include "absl/strings/str_format.h"
 #include "absl/strings/str_replace.h"
 #include "absl/time/clock.h"
-#include "google/protobuf/io/coded_stream.h"
-#include "google/protobuf/io/zero_copy_stream_impl_lite.h"
 #include "gtest/gtest.h"
 #include "hotfire/archive/run_archive.h"
 #include "hotfire/server/housekeeper.h"
 #include "hotfire/server/proto_time.h"
+#include "support/proto_bytes.h"
 #include "test_server.h"
 #include "test_stream.h"
 
 namespace hotfire::service::testing {
 namespace {
 
-// Protobuf's deterministic serialisation, to compare two messages byte for byte.
-std::string Bytes(const google::protobuf::MessageLite& message) {
-  std::string bytes;
-  {
-    google::protobuf::io::StringOutputStream out(&bytes);
-    google::protobuf::io::CodedOutputStream coded(&out);  // flushed when it goes
-    coded.SetSerializationDeterministic(true);
-    message.SerializeToCodedStream(&coded);
-  }
-  return bytes;
-}
+using hotfire::testing::DeterministicBytes;
 
 std::string MakeTempDir() {
   std::string pattern = ::testing::TempDir() + "/archive_service_XXXXXX";
@@ -146,7 +135,7 @@ TEST_F(ArchiveServiceTest, AForgottenRunIsStillAnsweredFromTheArchiveWithTheBund
 
   v1::RunExport archived;
   ASSERT_TRUE(Export(kViewerToken, id, &archived).ok());
-  EXPECT_EQ(Bytes(archived), Bytes(live)) << "the archive's bundle is the one the run had at its close";
+  EXPECT_EQ(DeterministicBytes(archived), DeterministicBytes(live)) << "the archive's bundle is the one the run had at its close";
   EXPECT_EQ(archived.summary().alarms_size(), summary.alarms_size());
 }
 
