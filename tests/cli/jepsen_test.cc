@@ -19,7 +19,6 @@
 #include <memory>
 #include <mutex>
 #include <random>
-#include <regex>
 #include <set>
 #include <sstream>
 #include <string>
@@ -52,21 +51,28 @@ const std::string kConfig = kSource + "/configs/reference_run.json";
 constexpr int kRuns = 20;
 constexpr int kKills = 30;
 
-// The session id a replay printed on stderr ("session s-... for run ..."), once it has.
+// The session id a replay printed on stderr ("session s-<8 hex>-<16 hex> for run ..."), once it
+// has. (No std::regex: GCC 12 warns falsely inside it under the sanitizer build's -O2.)
 std::string SessionIdIn(const std::string& err) {
-  static const std::regex pattern("session (s-[0-9a-f]{8}-[0-9a-f]{16}) for run");
-  std::smatch match;
-  return std::regex_search(err, match, pattern) ? match[1].str() : "";
+  constexpr size_t kIdLength = 2 + 8 + 1 + 16;
+  for (size_t at = err.find("session s-"); at != std::string::npos; at = err.find("session s-", at + 1)) {
+    const std::string id = err.substr(at + 8, kIdLength);
+    if (id.size() == kIdLength && err.compare(at + 8 + kIdLength, 9, " for run ") == 0) return id;
+  }
+  return "";
 }
 
-// The event ids a replay printed, one per alarm event line ("... event 7").
+// The event ids a replay printed, one per alarm event line ("... event 7" at the line's end).
 std::vector<uint64_t> EventIdsIn(const std::string& out) {
-  static const std::regex pattern("event ([0-9]+)$");
   std::vector<uint64_t> ids;
   std::istringstream lines(out);
   for (std::string line; std::getline(lines, line);) {
-    std::smatch match;
-    if (std::regex_search(line, match, pattern)) ids.push_back(std::stoull(match[1].str()));
+    const size_t at = line.rfind(" event ");
+    if (at == std::string::npos) continue;
+    const std::string digits = line.substr(at + 7);
+    if (!digits.empty() && digits.find_first_not_of("0123456789") == std::string::npos) {
+      ids.push_back(std::stoull(digits));
+    }
   }
   return ids;
 }
