@@ -89,10 +89,13 @@ absl::StatusOr<SessionRegistry::CreateResult> SessionRegistry::Create(const std:
   }
   int32_t tenant_open = 0;
   int32_t total_open = 0;
+  double tenant_rate = 0;  // declared samples per second of the tenant's open sessions
   for (const std::shared_ptr<Session>& session : order_) {
     if (!session->open()) continue;
     ++total_open;
-    tenant_open += session->tenant() == tenant;
+    if (session->tenant() != tenant) continue;
+    ++tenant_open;
+    tenant_rate += session->sample_rate_hz();
   }
   if (tenant_open >= allowance.max_open_sessions) {
     return absl::ResourceExhaustedError(absl::StrCat("open sessions: tenant '", tenant, "' has ", tenant_open,
@@ -113,6 +116,11 @@ absl::StatusOr<SessionRegistry::CreateResult> SessionRegistry::Create(const std:
   absl::StatusOr<std::unique_ptr<Session>> created = Session::Create(id, tenant, request, limits, now);
   if (!created.ok()) return created.status();
   std::shared_ptr<Session> session = *std::move(created);
+  if (tenant_rate + session->sample_rate_hz() > allowance.max_samples_per_second) {
+    return absl::ResourceExhaustedError(absl::StrFormat(
+        "samples per second: tenant '%s' has %g declared by its open sessions, this run declares %g, the limit is %g",
+        tenant, tenant_rate, session->sample_rate_hz(), allowance.max_samples_per_second));
+  }
   if (options_.store != nullptr) {
     // Stored before anyone hears of the session: a created run is a recoverable run.
     v1::SessionLogRecord record;

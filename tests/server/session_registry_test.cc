@@ -1,9 +1,11 @@
 #include "hotfire/server/session_registry.h"
 
+#include <atomic>
 #include <memory>
 #include <optional>
 #include <set>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "absl/status/status.h"
@@ -182,6 +184,38 @@ TEST(SessionRegistryTest, OpenSessionLimitsAreResourceExhaustedNamingTheLimit) {
   EXPECT_EQ(registry.open_sessions(), 4);
   EXPECT_EQ(registry.open_sessions("acme"), 2);
   EXPECT_TRUE(registry.Create("acme", allowance, Request("a3"), kT0).ok());
+}
+
+// The sample-rate quota is the registry's, under its lock: 8 creates at once against an
+// allowance that fits exactly 2 of their 1 kHz runs (the default rate) let exactly 2 through.
+TEST(SessionRegistryTest, TheSampleRateAllowanceHoldsAgainstConcurrentCreates) {
+  SessionRegistry registry({}, {});
+  TenantAllowance allowance;
+  allowance.max_open_sessions = 1000;
+  allowance.max_samples_per_second = 2500;
+  std::atomic<int> created{0};
+  std::atomic<int> refused{0};
+  std::vector<std::thread> threads;
+  for (int i = 0; i < 8; ++i) {
+    threads.emplace_back([&, i] {
+      absl::StatusOr<SessionRegistry::CreateResult> result =
+          registry.Create("acme", allowance, Request(absl::StrCat("rate-", i)), kT0);
+      if (result.ok()) {
+        ++created;
+      } else {
+        EXPECT_EQ(result.status().code(), absl::StatusCode::kResourceExhausted) << result.status();
+        EXPECT_THAT(std::string(result.status().message()),
+                    HasSubstr("samples per second: tenant 'acme' has 2000 declared by its open sessions, this run "
+                              "declares 1000, the limit is 2500"));
+        ++refused;
+      }
+    });
+  }
+  for (std::thread& t : threads) t.join();
+  EXPECT_EQ(created.load(), 2);
+  EXPECT_EQ(refused.load(), 6);
+  // Another tenant has its own allowance.
+  EXPECT_TRUE(registry.Create("other", allowance, Request("rate-0"), kT0).ok());
 }
 
 TEST(SessionRegistryTest, TheTenantsDetectorQuotaLowersTheServersLimit) {

@@ -182,27 +182,10 @@ grpc::ServerUnaryReactor* HotfireService::CreateSession(grpc::CallbackServerCont
   }
   if (draining()) return Finish(context, absl::UnavailableError("the server is draining; create the session elsewhere"));
 
-  // The sample-rate quota, checked at create: the declared rates of the tenant's open sessions
-  // plus this one's must fit. (An existing session with this run id is not counted twice.)
-  const double declared = request->config().has_sample_rate_hz() ? request->config().sample_rate_hz() : 1000.0;
-  double open_rate = 0;
-  bool exists = false;
-  registry_->ForEach([&](const std::shared_ptr<server::Session>& s) {
-    if (s->tenant() != who.tenant) return;
-    if (s->run_id() == request->run_id()) exists = true;
-    if (!s->open() || s->run_id() == request->run_id()) return;
-    open_rate += s->sample_rate_hz();
-  });
-  if (!exists && open_rate + declared > who.quotas.max_samples_per_second) {
-    return Finish(context, absl::ResourceExhaustedError(absl::StrFormat(
-                               "samples per second: tenant '%s' has %g declared by its open sessions, this run "
-                               "declares %g, the limit is %g",
-                               who.tenant, open_rate, declared, who.quotas.max_samples_per_second)));
-  }
-
   server::TenantAllowance allowance;
   allowance.max_open_sessions = who.quotas.max_open_sessions;
   allowance.max_detectors_per_session = who.quotas.max_detectors_per_session;
+  allowance.max_samples_per_second = who.quotas.max_samples_per_second;
   absl::StatusOr<server::SessionRegistry::CreateResult> result =
       registry_->Create(who.tenant, allowance, *request, absl::Now());
   if (!result.ok()) {

@@ -9,6 +9,7 @@
 
 #include <cstdint>
 #include <functional>
+#include <limits>
 #include <memory>
 #include <optional>
 #include <string>
@@ -56,6 +57,9 @@ struct RegistryOptions {
 struct TenantAllowance {
   int32_t max_open_sessions = 100;
   int32_t max_detectors_per_session = 32;
+  // The declared sample rates (RunConfig.sample_rate_hz) of the tenant's open sessions, this one
+  // included, must not exceed this; samples per second.
+  double max_samples_per_second = std::numeric_limits<double>::infinity();
 };
 
 class SessionRegistry {
@@ -68,7 +72,9 @@ class SessionRegistry {
   };
   // Same tenant + run_id + same request: the existing session (created = false), also when it is
   // closed. Different request: ALREADY_EXISTS naming the run_id. Past the tenant's or the
-  // server's open-session limit: RESOURCE_EXHAUSTED naming the limit and its value. While
+  // server's open-session limit, or the tenant's sample-rate allowance: RESOURCE_EXHAUSTED naming
+  // the limit and its value. Every quota is checked here, under the registry's lock, so two
+  // concurrent creates cannot both pass one. While
   // draining: UNAVAILABLE. Validation errors from Session::Create.
   absl::StatusOr<CreateResult> Create(const std::string& tenant, const TenantAllowance& allowance,
                                       const v1::CreateSessionRequest& request, absl::Time now);
