@@ -166,14 +166,11 @@ void FileSessionStore::SyncLoop() {
         absl::MutexLock lock(&p.writer->mu);
         p.writer->log->EndSync(p.ticket, p.synced);
       }
-      {
+      if (p.synced.ok()) {
         absl::MutexLock lock(&mu_);
-        if (p.synced.ok()) {
-          ++stats_.group_syncs;
-        } else {
-          failing_ = true;
-          ++stats_.append_errors;
-        }
+        ++stats_.group_syncs;
+      } else {
+        CountAppend(p.synced, 0);
       }
       if (p.callback != nullptr) (*p.callback)(p.through, p.synced);  // holding none of the store's locks
     }

@@ -1058,7 +1058,6 @@ struct Session::State {
     if (absl::Status synced = SyncAndRelease(); !synced.ok()) {
       return absl::UnavailableError(absl::StrCat("session ", session_id, ": ", synced.message()));
     }
-    held.clear();  // (empty now) the new stream starts from the replay buffer
     const bool took_over = sink != nullptr;
     if (took_over) {
       sink->End(absl::AbortedError(absl::StrCat("taken over by a new attach from ", attach.client())));
@@ -1196,8 +1195,7 @@ struct Session::State {
         r.mutable_close()->set_reason(reason);
       });
     }
-    (void)SyncAndRelease();  // the last batches' answers go before the close notice
-    held.clear();
+    (void)SyncAndRelease();  // the last batches' answers go before the close notice (held is empty after)
     journal.reset();
     engine_events.clear();
     monitor->Finish(&engine_events);

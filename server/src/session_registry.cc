@@ -181,15 +181,20 @@ absl::StatusOr<std::shared_ptr<Session>> SessionRegistry::Find(const std::string
   return absl::NotFoundError(NotFound(session_id));
 }
 
-absl::StatusOr<v1::ListSessionsResponse> SessionRegistry::List(const std::string& tenant,
-                                                               const v1::ListSessionsRequest& request) const {
-  int32_t page_size = request.page_size();
-  if (page_size < 0) return absl::InvalidArgumentError(absl::StrCat("page_size: must be >= 0, got ", page_size));
-  if (page_size > options_.max_page_size) {
-    return absl::InvalidArgumentError(absl::StrCat("page_size: ", page_size, " exceeds the limit of ",
+absl::StatusOr<int32_t> SessionRegistry::PageSize(int32_t requested) const {
+  if (requested < 0) return absl::InvalidArgumentError(absl::StrCat("page_size: must be >= 0, got ", requested));
+  if (requested > options_.max_page_size) {
+    return absl::InvalidArgumentError(absl::StrCat("page_size: ", requested, " exceeds the limit of ",
                                                    options_.max_page_size, " (max_page_size)"));
   }
-  if (page_size == 0) page_size = options_.default_page_size;
+  return requested == 0 ? options_.default_page_size : requested;
+}
+
+absl::StatusOr<v1::ListSessionsResponse> SessionRegistry::List(const std::string& tenant,
+                                                               const v1::ListSessionsRequest& request) const {
+  absl::StatusOr<int32_t> size = PageSize(request.page_size());
+  if (!size.ok()) return size.status();
+  const int32_t page_size = *size;
   absl::StatusOr<SessionFilter> filter = SessionFilter::FromRequest(request, limits_.max_string_length);
   if (!filter.ok()) return filter.status();
   std::vector<std::shared_ptr<Session>> page;

@@ -30,6 +30,14 @@ absl::string_view Absl(std::string_view text) { return absl::string_view(text.da
 
 bool IsOutOfSpace(int e) { return e == ENOSPC || e == EDQUOT; }
 
+// A failed fdatasync of the log at `path`: what it leaves unknown, and the code a caller acts on.
+absl::Status SyncError(const std::string& path, int e) {
+  const std::string message = absl::StrCat("session log ", path, ": fdatasync: ", ErrnoText(e),
+                                           " (records appended since the last successful sync may not be on "
+                                           "the device)");
+  return IsOutOfSpace(e) ? absl::ResourceExhaustedError(message) : absl::DataLossError(message);
+}
+
 std::string DirectoryOf(const std::string& path) {
   const size_t slash = path.rfind('/');
   if (slash == std::string::npos) return ".";
@@ -289,12 +297,7 @@ absl::Status LogWriter::Append(std::string_view payload) {
 absl::Status LogWriter::SyncAt(absl::Time now) {
   if (fd_ < 0) return absl::FailedPreconditionError(absl::StrCat("session log ", path_, ": sync after Close"));
   if (!dirty_) return absl::OkStatus();
-  if (const int e = DataSync(); e != 0) {
-    const std::string message = absl::StrCat("session log ", path_, ": fdatasync: ", ErrnoText(e),
-                                             " (records appended since the last successful sync may not be on "
-                                             "the device)");
-    return IsOutOfSpace(e) ? absl::ResourceExhaustedError(message) : absl::DataLossError(message);
-  }
+  if (const int e = DataSync(); e != 0) return SyncError(path_, e);
   dirty_ = false;
   last_sync_ = now;
   ++syncs_;
@@ -312,11 +315,7 @@ absl::Status LogWriter::Sync() { return SyncAt(absl::Now()); }
 absl::Status LogWriter::WaitForDisk(const SyncTicket& ticket) {
   if (ticket.fd < 0) return absl::FailedPreconditionError(absl::StrCat("session log ", ticket.path, ": sync after Close"));
   const int e = ticket.fault_errno != 0 ? ticket.fault_errno : Retrying(fdatasync, ticket.fd);
-  if (e == 0) return absl::OkStatus();
-  const std::string message = absl::StrCat("session log ", ticket.path, ": fdatasync: ", ErrnoText(e),
-                                           " (records appended since the last successful sync may not be on the "
-                                           "device)");
-  return IsOutOfSpace(e) ? absl::ResourceExhaustedError(message) : absl::DataLossError(message);
+  return e == 0 ? absl::OkStatus() : SyncError(ticket.path, e);
 }
 
 void LogWriter::EndSync(const SyncTicket& ticket, const absl::Status& waited) {

@@ -259,22 +259,14 @@ grpc::ServerUnaryReactor* HotfireService::ListArchive(grpc::CallbackServerContex
     return Finish(context, absl::FailedPreconditionError(
                                "archived: this server keeps no run archive (hotfired runs without --data_dir)"));
   }
-  const server::RegistryOptions& limits = registry_->options();
-  int32_t page_size = request.page_size();
-  if (page_size < 0) {
-    return Finish(context, absl::InvalidArgumentError(absl::StrCat("page_size: must be >= 0, got ", page_size)));
-  }
-  if (page_size > limits.max_page_size) {
-    return Finish(context, absl::InvalidArgumentError(absl::StrCat("page_size: ", page_size, " exceeds the limit of ",
-                                                                   limits.max_page_size, " (max_page_size)")));
-  }
-  if (page_size == 0) page_size = limits.default_page_size;
+  absl::StatusOr<int32_t> page_size = registry_->PageSize(request.page_size());
+  if (!page_size.ok()) return Finish(context, page_size.status());
   absl::StatusOr<server::SessionFilter> filter =
       server::SessionFilter::FromRequest(request, registry_->limits().max_string_length);
   if (!filter.ok()) return Finish(context, filter.status());
   grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
-  auto work = [this, context, reactor, tenant = call.principal.tenant, filter = *std::move(filter), page_size,
-               token = request.page_token(), response] {
+  auto work = [this, context, reactor, tenant = call.principal.tenant, filter = *std::move(filter),
+               page_size = *page_size, token = request.page_token(), response] {
     const archive::RunArchive::ListFilter by{filter.from, filter.to, filter.bench, filter.state};
     absl::StatusOr<archive::RunArchive::Page> page = options_.archive->List(tenant, by, page_size, token);
     if (page.ok()) {

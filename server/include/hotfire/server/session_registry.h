@@ -95,6 +95,9 @@ class SessionRegistry {
   // page_size 0: default; above the maximum: INVALID_ARGUMENT naming the limit. `archived` is
   // not the registry's: the service answers it from the run archive.
   absl::StatusOr<v1::ListSessionsResponse> List(const std::string& tenant, const v1::ListSessionsRequest& request) const;
+  // A ListSessions page_size as the registry (and the run archive's listing) applies it: 0 is
+  // default_page_size; negative or above max_page_size is INVALID_ARGUMENT naming the limit.
+  absl::StatusOr<int32_t> PageSize(int32_t requested) const;
 
   absl::StatusOr<v1::RunSummary> Close(const std::string& tenant, const std::string& session_id,
                                        const std::string& reason, absl::Time now);
