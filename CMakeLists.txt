@@ -24,6 +24,7 @@ find_package(civetweb 1.15 REQUIRED CONFIG)  # the dashboard's HTTP server (libc
 # tests, which read the database with the C API, see the imported target too.
 find_package(SQLite3 REQUIRED)
 
+add_subdirectory(version)
 add_subdirectory(proto)
 add_subdirectory(core)
 add_subdirectory(sim)
