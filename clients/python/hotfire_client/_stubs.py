@@ -1,47 +1,22 @@
-"""Finds and imports the generated stubs of proto/hotfire/v1 (hotfire.v1.*_pb2, *_pb2_grpc).
+"""The generated stubs of proto/hotfire/v1 (messages and the SessionService client), as the
+package's own modules: hotfire_client._proto.hotfire.v1.*_pb2 and *_pb2_grpc.
 
-The stubs are generated, never committed: by the CMake target `hotfire_python_stubs` into
-build/clients/python/generated, or by clients/python/generate_stubs.sh into any directory. They
-are found, in this order: already importable (PYTHONPATH), the directory named by the
-environment variable HOTFIRE_PYTHON_STUBS, then the repository's default build directory.
+They are generated, never committed: clients/python/build_wheel.py (the CMake target
+hotfire_python_wheel, part of the normal build) writes them into the wheel, inside this package,
+so an installed hotfire-client needs no PYTHONPATH and installs no top-level `hotfire` package.
+The source tree (clients/python/hotfire_client) has none: install the wheel (clients/python/README.md).
 """
 
-import importlib
 import os
-import sys
 
-_HERE = os.path.dirname(os.path.abspath(__file__))
-_DEFAULT_DIR = os.path.normpath(os.path.join(_HERE, "..", "..", "..", "build", "clients", "python",
-                                             "generated"))
-
-
-def _import_all():
-    run_config = importlib.import_module("hotfire.v1.run_config_pb2")
-    service = importlib.import_module("hotfire.v1.session_service_pb2")
-    service_grpc = importlib.import_module("hotfire.v1.session_service_pb2_grpc")
-    return run_config, service, service_grpc
-
-
-def _load():
-    try:
-        return _import_all()
-    except ImportError:
-        pass
-    tried = []
-    for directory in (os.environ.get("HOTFIRE_PYTHON_STUBS"), _DEFAULT_DIR):
-        if not directory:
-            continue
-        tried.append(directory)
-        if os.path.isfile(os.path.join(directory, "hotfire", "v1", "session_service_pb2.py")):
-            sys.path.insert(0, directory)
-            importlib.invalidate_caches()
-            return _import_all()
+try:
+    from ._proto.hotfire.v1 import run_config_pb2, session_service_pb2, session_service_pb2_grpc
+except ImportError as e:  # the sources imported directly, not the built package
     raise ImportError(
-        "hotfire_client: the generated stubs (hotfire/v1/session_service_pb2.py) were not found "
-        "on sys.path nor in " + (", ".join(tried) or "HOTFIRE_PYTHON_STUBS (unset)") +
-        ". Generate them with `cmake --build build --target hotfire_python_stubs` or "
-        "`clients/python/generate_stubs.sh DIR`, then set HOTFIRE_PYTHON_STUBS=DIR or add DIR "
-        "to PYTHONPATH.")
+        "hotfire_client: the generated stubs (hotfire_client._proto.hotfire.v1) are missing from %s: "
+        "this is the source tree, not the built package. Build the wheel (`cmake --build build`, or "
+        "clients/python/build_wheel.py) and install it into a virtual environment: `pip install --no-deps "
+        "--no-index build/clients/python/dist/hotfire_client-*.whl` (clients/python/README.md). (%s)"
+        % (os.path.dirname(os.path.abspath(__file__)), e)) from None
 
-
-run_config_pb2, session_service_pb2, session_service_pb2_grpc = _load()
+__all__ = ["run_config_pb2", "session_service_pb2", "session_service_pb2_grpc"]

@@ -15,12 +15,16 @@ the gRPC code and the server's message.
 A Client (its grpc.Channel) is thread-safe and shared by any number of sessions and streamers.
 """
 
+from __future__ import annotations
+
 import dataclasses
 import datetime
 import os
-from typing import List, Optional, Union
+from types import TracebackType
+from typing import Any, Iterator, List, Literal, Mapping, Optional, Sequence, Tuple, Type, Union
 
 import grpc
+from numpy.typing import ArrayLike
 
 from ._stubs import session_service_pb2 as pb
 from ._stubs import session_service_pb2_grpc as pb_grpc
@@ -30,15 +34,19 @@ from .errors import HotfireError, invalid_argument
 # several hotfired instances hashes, and the instance holding its session once known.
 RUN_ID_METADATA = "x-hotfire-run-id"
 INSTANCE_METADATA = "x-hotfire-instance"
-from .events import AlarmEvent, episodes_from_events
+from .events import AlarmEvent, Episode, episodes_from_events
 from .files import load_config
-from .streamer import Streamer
+from .files import ConfigLike
+from .streamer import StreamResult, Streamer
+
+# gRPC metadata pairs, such as Session.routing()'s.
+Metadata = Sequence[Tuple[str, str]]
 
 _STATES = {pb.SESSION_STATE_OPEN: "open", pb.SESSION_STATE_CLOSED: "closed",
            pb.SESSION_STATE_EXPIRED: "expired", pb.SESSION_STATE_ABANDONED: "abandoned"}
 
 
-def _pem(value, what):
+def _pem(value: Union[bytes, str, None], what: str) -> Optional[bytes]:
     if value is None:
         return None
     if isinstance(value, bytes):
@@ -81,25 +89,26 @@ class DetectorInfo:
 @dataclasses.dataclass
 class RunSummary:
     """CloseSession's answer: the session as closed and every event of the run (id order)."""
-    session: object       # hotfire.v1.Session
+    session: pb.Session
     events: List[AlarmEvent]
     first_t_ns: int
     last_t_ns: int
     close_reason: str
 
     @property
-    def episodes(self):
+    def episodes(self) -> List[Episode]:
         return episodes_from_events(self.events)
 
     @classmethod
-    def from_proto(cls, summary):
+    def from_proto(cls, summary: pb.RunSummary) -> RunSummary:
         return cls(summary.session, [AlarmEvent.from_proto(e) for e in summary.alarms], summary.first_t_ns,
                    summary.last_t_ns, summary.close_reason)
 
 
 class Client:
-    def __init__(self, address="127.0.0.1:50051", token=None, *, tls=None, call_timeout_s=10.0,
-                 keepalive_s=10.0, max_message_bytes=64 << 20, channel_options=()):
+    def __init__(self, address: str = "127.0.0.1:50051", token: Optional[str] = None, *,
+                 tls: Optional[TlsOptions] = None, call_timeout_s: float = 10.0, keepalive_s: float = 10.0,
+                 max_message_bytes: int = 64 << 20, channel_options: Sequence[Tuple[str, Any]] = ()) -> None:
         if not address:
             raise invalid_argument("address: must not be empty")
         if not call_timeout_s > 0:
@@ -110,8 +119,8 @@ class Client:
             token = os.environ.get("HOTFIRE_TOKEN")
         self.address = address
         self.call_timeout_s = call_timeout_s
-        self._metadata = (("authorization", "Bearer " + token),) if token else ()
-        options = [
+        self._metadata: Tuple[Tuple[str, str], ...] = (("authorization", "Bearer " + token),) if token else ()
+        options: List[Tuple[str, Any]] = [
             ("grpc.keepalive_time_ms", int(keepalive_s * 1000)),
             ("grpc.keepalive_timeout_ms", 10000),
             ("grpc.keepalive_permit_without_calls", 0),
@@ -133,19 +142,19 @@ class Client:
             if tls.server_name_override:
                 options.append(("grpc.ssl_target_name_override", tls.server_name_override))
             self._channel = grpc.secure_channel(address, credentials, options=options + list(channel_options))
-        self._stub = pb_grpc.SessionServiceStub(self._channel)
+        self._stub = pb_grpc.SessionServiceStub(self._channel)  # type: ignore[no-untyped-call]
 
-    def close(self):
+    def close(self) -> None:
         self._channel.close()
 
-    def __enter__(self):
+    def __enter__(self) -> Client:
         return self
 
-    def __exit__(self, *exc):
+    def __exit__(self, *exc: object) -> Literal[False]:
         self.close()
         return False
 
-    def _unary(self, method, request, what, routing=()):
+    def _unary(self, method: str, request: Any, what: str, routing: Metadata = ()) -> Any:
         try:
             return getattr(self._stub, method)(request, timeout=self.call_timeout_s,
                                                metadata=self._metadata + tuple(routing))
@@ -154,14 +163,15 @@ class Client:
 
     # -- sessions -------------------------------------------------------------------------------
 
-    def server_info(self, *, routing=()):
+    def server_info(self, *, routing: Metadata = ()) -> pb.ServerInfo:
         """hotfire.v1.ServerInfo: version, instance, the caller's tenant and role, the limits.
         Behind a proxy, `routing` (e.g. (("x-hotfire-run-id", run_id),)) says which instance
         answers: the one the run would be routed to."""
         return self._unary("GetServerInfo", pb.GetServerInfoRequest(), "GetServerInfo", routing)
 
-    def create_session(self, run_id, config, *, bench="", description="", operator="", t0_ns=None,
-                       t0_utc=None, close_on_exit=True):
+    def create_session(self, run_id: Optional[str], config: ConfigLike, *, bench: str = "", description: str = "",
+                       operator: str = "", t0_ns: Optional[int] = None, t0_utc: Optional[datetime.datetime] = None,
+                       close_on_exit: bool = True) -> Session:
         """Opens (or, same run_id and request, finds again) the session of a run. `config`: a
         RunConfig, a dict, JSON text or a path; the session's copy gets run_id as its run_id
         (the server wants them equal); run_id None takes the configuration's. The returned
@@ -186,16 +196,18 @@ class Client:
         session.created = response.created
         return session
 
-    def get_session(self, session_id, *, close_on_exit=False):
+    def get_session(self, session_id: str, *, close_on_exit: bool = False) -> Session:
         """The Session of an id (its own tenant's only); by default not closed on exit."""
         return Session(self, self._get(session_id), close_on_exit=close_on_exit)
 
-    def _get(self, session_id, routing=()):
+    def _get(self, session_id: str, routing: Metadata = ()) -> pb.Session:
         return self._unary("GetSession", pb.GetSessionRequest(session_id=session_id), "GetSession %s" % session_id,
                            routing)
 
-    def list_sessions(self, include_closed=False, page_size=0, *, archived=False, bench="", state=None,
-                      created_after=None, created_before=None, limit=0):
+    def list_sessions(self, include_closed: bool = False, page_size: int = 0, *, archived: bool = False,
+                      bench: str = "", state: Union[str, int, None] = None,
+                      created_after: Optional[datetime.datetime] = None,
+                      created_before: Optional[datetime.datetime] = None, limit: int = 0) -> List[pb.Session]:
         """The caller's tenant's sessions (all pages, or the first `limit`), newest first, as
         hotfire.v1.Session.
 
@@ -212,7 +224,7 @@ class Client:
                 if when.tzinfo is None:
                     raise ValueError("%s: give a timezone-aware datetime (naive times are ambiguous)" % field)
                 getattr(request, field).FromDatetime(when)
-        sessions = []
+        sessions: List[pb.Session] = []
         while True:
             response = self._unary("ListSessions", request, "ListSessions")
             for session in response.sessions:
@@ -223,18 +235,19 @@ class Client:
             if not request.page_token or (limit and len(sessions) >= limit):
                 return sessions
 
-    def close_session(self, session_id, reason="", *, routing=()):
+    def close_session(self, session_id: str, reason: str = "", *, routing: Metadata = ()) -> RunSummary:
         """Ends the run (open episodes end) and returns its RunSummary; again: the same summary."""
         response = self._unary("CloseSession", pb.CloseSessionRequest(session_id=session_id, reason=reason),
                                "CloseSession %s" % session_id, routing)
         return RunSummary.from_proto(response.summary)
 
-    def export_session(self, session_id, *, routing=()):
+    def export_session(self, session_id: str, *, routing: Metadata = ()) -> pb.RunExport:
         """hotfire.v1.RunExport: the post-test bundle (effective configuration, controls, alarms)."""
         return self._unary("ExportSession", pb.ExportSessionRequest(session_id=session_id),
                            "ExportSession %s" % session_id, routing)
 
-    def acknowledge(self, session_id, event_id, by, note="", *, routing=()):
+    def acknowledge(self, session_id: str, event_id: int, by: str, note: str = "", *,
+                    routing: Metadata = ()) -> AlarmEvent:
         """Acknowledges an alarm out of band (an operator's token); returns the ACKNOWLEDGED event."""
         if not by:
             raise invalid_argument("by: must not be empty (who acknowledges the alarm)")
@@ -244,7 +257,8 @@ class Client:
                                                  "AcknowledgeAlarm %s event %d" % (session_id, event_id),
                                                  routing))
 
-    def watch(self, session_id, max_points_per_second=2.0, history_s=0.0, include_inputs=False, *, routing=()):
+    def watch(self, session_id: str, max_points_per_second: float = 2.0, history_s: float = 0.0,
+              include_inputs: bool = False, *, routing: Metadata = ()) -> Watch:
         """A Watch of a live session (any role): iterate it for (kind, value) pairs."""
         return Watch(self, pb.WatchRequest(session_id=session_id, max_points_per_second=max_points_per_second,
                                            history_s=history_s, include_inputs=include_inputs), routing)
@@ -257,11 +271,11 @@ class Watch:
     watch (the session closed, the watcher dropped) or on cancel(); a failed watch raises
     HotfireError. A context manager that cancels on exit."""
 
-    def __init__(self, client, request, routing=()):
+    def __init__(self, client: Client, request: pb.WatchRequest, routing: Metadata = ()) -> None:
         self._call = client._stub.WatchSession(request, metadata=client._metadata + tuple(routing))
         self._session_id = request.session_id
 
-    def __iter__(self):
+    def __iter__(self) -> Iterator[Tuple[str, Any]]:
         try:
             for response in self._call:
                 kind = response.WhichOneof("message")
@@ -274,13 +288,13 @@ class Watch:
                 return
             raise HotfireError.from_rpc_error(e, "WatchSession %s" % self._session_id) from None
 
-    def cancel(self):
+    def cancel(self) -> None:
         self._call.cancel()
 
-    def __enter__(self):
+    def __enter__(self) -> Watch:
         return self
 
-    def __exit__(self, *exc):
+    def __exit__(self, *exc: object) -> Literal[False]:
         self.cancel()
         return False
 
@@ -289,40 +303,40 @@ class Session:
     """One session of a run. `info` is the latest hotfire.v1.Session (refresh() asks again).
     As a context manager it closes the session on exit unless close_on_exit is False."""
 
-    def __init__(self, client, info, close_on_exit=True):
+    def __init__(self, client: Client, info: pb.Session, close_on_exit: bool = True) -> None:
         self.client = client
         self.info = info
         self.close_on_exit = close_on_exit
         self.created = False
-        self.summary = None
+        self.summary: Optional[RunSummary] = None
 
     @property
-    def id(self):
+    def id(self) -> str:
         return self.info.session_id
 
     @property
-    def run_id(self):
+    def run_id(self) -> str:
         return self.info.run_id
 
     @property
-    def state(self):
+    def state(self) -> str:
         return _STATES.get(self.info.state, "unknown")
 
     @property
-    def channels(self):
+    def channels(self) -> List[str]:
         return [c.name for c in self.info.config.channels]
 
     @property
-    def detectors(self):
+    def detectors(self) -> List[DetectorInfo]:
         return [DetectorInfo(d.name, d.kind, d.s1_flag, d.s2_flag, d.residual_unit, d.evidence, d.s1_meaning,
                              d.s2_meaning) for d in self.info.detectors]
 
     @property
-    def instance(self):
+    def instance(self) -> str:
         """The server instance holding the session (hotfired --instance_name)."""
         return self.info.instance
 
-    def routing(self):
+    def routing(self) -> Tuple[Tuple[str, str], ...]:
         """The routing metadata of this session's calls: its run id (a proxy's hash key) and,
         once known, its instance (docs/scaling.md)."""
         routing = [(RUN_ID_METADATA, self.info.run_id)] if self.info.run_id else []
@@ -330,45 +344,48 @@ class Session:
             routing.append((INSTANCE_METADATA, self.info.instance))
         return tuple(routing)
 
-    def refresh(self):
+    def refresh(self) -> Session:
         self.info = self.client._get(self.id, self.routing())
         return self
 
-    def keep_open(self):
+    def keep_open(self) -> Session:
         """Leaving the `with` block will not close the session."""
         self.close_on_exit = False
         return self
 
-    def __enter__(self):
+    def __enter__(self) -> Session:
         return self
 
-    def __exit__(self, exc_type, exc, tb):
+    def __exit__(self, exc_type: Optional[Type[BaseException]], exc: Optional[BaseException],
+                 tb: Optional[TracebackType]) -> Literal[False]:
         if self.close_on_exit and self.summary is None:
             self.close("closed by the Python client" if exc_type is None
                        else "closed by the Python client after %s" % exc_type.__name__)
         return False
 
-    def close(self, reason=""):
+    def close(self, reason: str = "") -> RunSummary:
         self.summary = self.client.close_session(self.id, reason, routing=self.routing())
         self.info = self.summary.session
         return self.summary
 
-    def export(self):
+    def export(self) -> pb.RunExport:
         return self.client.export_session(self.id, routing=self.routing())
 
-    def acknowledge(self, event_id, by, note=""):
+    def acknowledge(self, event_id: int, by: str, note: str = "") -> AlarmEvent:
         return self.client.acknowledge(self.id, event_id, by, note, routing=self.routing())
 
-    def watch(self, max_points_per_second=2.0, history_s=0.0, include_inputs=False):
+    def watch(self, max_points_per_second: float = 2.0, history_s: float = 0.0,
+              include_inputs: bool = False) -> Watch:
         return self.client.watch(self.id, max_points_per_second, history_s, include_inputs, routing=self.routing())
 
-    def streamer(self, **options):
+    def streamer(self, **options: Any) -> Streamer:
         """A started Streamer on this session (Streamer's keyword options). A context manager:
         finish() on a normal exit, stop() on an exception."""
         options.setdefault("routing", self.routing())
         return Streamer(self.client, self.id, **options).start()
 
-    def stream(self, t_ns, columns, batch_samples=500, **options):
+    def stream(self, t_ns: ArrayLike, columns: Mapping[str, ArrayLike], batch_samples: int = 500,
+               **options: Any) -> StreamResult:
         """Streams whole arrays (t_ns and {channel: values}) in batches and returns the
         StreamResult once every sample is processed: outputs, events, stats."""
         with self.streamer(**options) as streamer:

@@ -6,6 +6,8 @@ the client before anything is sent (a bad batch, a bad option) are HotfireError 
 INVALID_ARGUMENT too, so that callers catch one type.
 """
 
+from __future__ import annotations
+
 import grpc
 
 
@@ -17,15 +19,15 @@ REASON_TRAILER = "hotfire-reason"
 SESSION_LOST = "session-lost"
 
 
-def reason_of(error):
+def reason_of(error: object) -> str:
     """The hotfire-reason trailer of a grpc.RpcError; "" when there is none."""
     try:
-        trailers = error.trailing_metadata() or ()
+        trailers = error.trailing_metadata() or ()  # type: ignore[attr-defined]
     except Exception:  # not a call's error (e.g. a channel that never connected)
         return ""
     for key, value in trailers:
         if key == REASON_TRAILER:
-            return (value.decode("utf-8", "replace") if isinstance(value, bytes) else value)[:64]
+            return str(value.decode("utf-8", "replace") if isinstance(value, bytes) else value)[:64]
     return ""
 
 
@@ -33,31 +35,31 @@ class HotfireError(Exception):
     """A gRPC status: `code` (grpc.StatusCode), `message` (the server's details) and `reason`
     (the server's hotfire-reason, "" when none)."""
 
-    def __init__(self, code, message, reason=""):
+    def __init__(self, code: grpc.StatusCode, message: str, reason: str = "") -> None:
         super().__init__("%s: %s" % (code.name, message))
         self.code = code
         self.message = message
         self.reason = reason
 
     @property
-    def session_lost(self):
+    def session_lost(self) -> bool:
         """True when the session is gone with its server instance (start the run again)."""
-        return self.code == grpc.StatusCode.UNAVAILABLE and self.reason == SESSION_LOST
+        return bool(self.code == grpc.StatusCode.UNAVAILABLE and self.reason == SESSION_LOST)
 
     @classmethod
-    def from_rpc_error(cls, error, context=""):
+    def from_rpc_error(cls, error: BaseException, context: str = "") -> HotfireError:
         """The HotfireError of a grpc.RpcError (a call that ended with a status)."""
         code = error.code() if hasattr(error, "code") else grpc.StatusCode.UNKNOWN
         details = error.details() if hasattr(error, "details") else str(error)
-        message = details or ""
+        message = str(details or "")
         if context:
             message = "%s: %s" % (context, message)
         return cls(code or grpc.StatusCode.UNKNOWN, message, reason_of(error))
 
 
-def invalid_argument(message):
+def invalid_argument(message: str) -> HotfireError:
     return HotfireError(grpc.StatusCode.INVALID_ARGUMENT, message)
 
 
-def failed_precondition(message):
+def failed_precondition(message: str) -> HotfireError:
     return HotfireError(grpc.StatusCode.FAILED_PRECONDITION, message)

@@ -7,9 +7,11 @@ first and last flagged sample. episodes_from_events builds them from a run's eve
 detect writes them, so that the two compare equal.
 """
 
+from __future__ import annotations
+
 import dataclasses
 import datetime
-from typing import Optional, Tuple
+from typing import Dict, Iterable, List, Optional, Tuple, Union
 
 from ._stubs import session_service_pb2 as pb
 
@@ -37,8 +39,8 @@ class AlarmEvent:
     time: Optional[datetime.datetime] = None  # UTC wall clock when the server produced it
 
     @classmethod
-    def from_proto(cls, event):
-        time = None
+    def from_proto(cls, event: pb.AlarmEvent) -> AlarmEvent:
+        time: Optional[datetime.datetime] = None
         if event.HasField("time"):
             time = event.time.ToDatetime().replace(tzinfo=datetime.timezone.utc)
         return cls(id=event.id, kind=_KINDS.get(event.kind, "unknown"), detector=event.detector,
@@ -61,21 +63,21 @@ class Episode:
     acknowledged_by: Tuple[str, ...] = dataclasses.field(default=(), compare=False)
 
     @property
-    def duration_s(self):
+    def duration_s(self) -> float:
         return (self.end_ns - self.start_ns) / 1e9
 
 
-def episodes_from_events(events):
+def episodes_from_events(events: Iterable[Union[AlarmEvent, pb.AlarmEvent]]) -> List[Episode]:
     """The ended episodes of `events` (AlarmEvent or proto), in detect's order: one per cleared
     event, in event order, then stably sorted by start time. Acknowledgements are attached."""
-    events = [e if isinstance(e, AlarmEvent) else AlarmEvent.from_proto(e) for e in events]
-    acknowledged = {}
-    for e in events:
+    converted: List[AlarmEvent] = [e if isinstance(e, AlarmEvent) else AlarmEvent.from_proto(e) for e in events]
+    acknowledged: Dict[int, List[str]] = {}
+    for e in converted:
         if e.kind == "acknowledged":
             acknowledged.setdefault(e.episode_event_id, []).append(e.acknowledged_by)
     episodes = [Episode(e.detector_name, e.direction, e.flag, e.start_ns, e.end_ns,
                         raised_event_id=e.episode_event_id,
                         acknowledged_by=tuple(acknowledged.get(e.episode_event_id, ())))
-                for e in events if e.kind == "cleared" and e.direction in ("s1", "s2")]
+                for e in converted if e.kind == "cleared" and e.direction in ("s1", "s2")]
     episodes.sort(key=lambda ep: ep.start_ns)  # list.sort is stable
     return episodes

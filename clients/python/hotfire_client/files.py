@@ -6,17 +6,24 @@ Numbers are parsed with Python's float(), which rounds correctly, as the C++ rea
 samples streamed are the very doubles `hotfire detect` reads from the same file.
 """
 
+from __future__ import annotations
+
 import csv
 import json
 import os
+from typing import Any, Dict, List, Tuple, Union
 
 import numpy as np
+from numpy.typing import NDArray
 from google.protobuf import json_format
 
 from ._stubs import run_config_pb2
 
+# What load_config accepts: a path, JSON text, a dict of the JSON, or the message itself.
+ConfigLike = Union[str, "os.PathLike[str]", Dict[str, Any], run_config_pb2.RunConfig]
 
-def load_config(config):
+
+def load_config(config: ConfigLike) -> run_config_pb2.RunConfig:
     """A hotfire.v1.RunConfig from a path to a JSON file, a JSON string, a dict, or a RunConfig."""
     if isinstance(config, run_config_pb2.RunConfig):
         return config
@@ -34,7 +41,7 @@ def load_config(config):
         raise ValueError("%s: %s" % (source, e)) from None
 
 
-def _time_s_to_ns(cell, path, line):
+def _time_s_to_ns(cell: str, path: Union[str, "os.PathLike[str]"], line: int) -> int:
     text = cell.strip()
     negative = text.startswith("-")
     digits = text.lstrip("+-")
@@ -48,7 +55,7 @@ def _time_s_to_ns(cell, path, line):
         raise ValueError("%s:%d:1: '%s' is not a time in seconds" % (path, line, cell)) from None
 
 
-def read_recording(path):
+def read_recording(path: Union[str, "os.PathLike[str]"]) -> Tuple[NDArray[np.int64], Dict[str, NDArray[np.float64]]]:
     """(t_ns int64 array, {channel: float64 array}) from a CSV recording."""
     with open(path, newline="", encoding="utf-8") as f:
         first = f.readline()
@@ -58,7 +65,8 @@ def read_recording(path):
             raise ValueError("%s:1:1: the first column must be time_ns or time_s, got '%s'"
                              % (path, header[0] if header else ""))
         names = header[1:]
-        times, rows = [], []
+        times: List[int] = []
+        rows: List[List[float]] = []
         for number, cells in enumerate(csv.reader(f, delimiter=separator), start=2):
             if not cells or (len(cells) == 1 and not cells[0].strip()):
                 continue
@@ -72,7 +80,7 @@ def read_recording(path):
                                      % (path, number, cells[0])) from None
             else:
                 times.append(_time_s_to_ns(cells[0], path, number))
-            row = []
+            row: List[float] = []
             for column, cell in enumerate(cells[1:], start=2):
                 cell = cell.strip()
                 try:
@@ -84,5 +92,6 @@ def read_recording(path):
     return np.array(times, dtype=np.int64), {name: values[:, i].copy() for i, name in enumerate(names)}
 
 
-def config_to_dict(config):
-    return json.loads(json_format.MessageToJson(config))
+def config_to_dict(config: run_config_pb2.RunConfig) -> Dict[str, Any]:
+    result: Dict[str, Any] = json.loads(json_format.MessageToJson(config))
+    return result

@@ -23,18 +23,31 @@ controls in order, one write in flight. send() blocks while more than max_unacke
 samples would be held (a larger batch still goes, alone). All public methods are thread-safe.
 """
 
+from __future__ import annotations
+
 import random
 import threading
 import time
+from types import TracebackType
+from typing import (TYPE_CHECKING, Any, Callable, Dict, Iterator, List, Literal, Mapping, Optional, Sequence, Tuple,
+                    Type)
 
 import grpc
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from ._stubs import session_service_pb2 as pb
 from .errors import SESSION_LOST, HotfireError, failed_precondition, invalid_argument, reason_of
-from .events import AlarmEvent
+from .events import AlarmEvent, Episode
 from .outputs import OutputsCollector
 from .resume import Batch, DeliveryCursor, UnackedBatches
+from ._version import __version__
+
+if TYPE_CHECKING:
+    import pandas
+
+    from .client import Client
+    from .outputs import RunOutputs
 
 _RETRYABLE = {grpc.StatusCode.OK, grpc.StatusCode.UNAVAILABLE, grpc.StatusCode.CANCELLED,
               grpc.StatusCode.INTERNAL, grpc.StatusCode.DEADLINE_EXCEEDED}
@@ -46,7 +59,7 @@ MODES = {"every_sample": pb.OUTPUT_MODE_EVERY_SAMPLE, "changes": pb.OUTPUT_MODE_
 class StreamStats:
     """Counts of a streamer's life; read with Streamer.stats()."""
 
-    def __init__(self):
+    def __init__(self) -> None:
         self.attaches = 0
         self.reconnects = 0
         self.batches_written = 0
@@ -57,7 +70,7 @@ class StreamStats:
         self.duplicate_samples_dropped = 0
         self.duplicate_events_dropped = 0
 
-    def __repr__(self):
+    def __repr__(self) -> str:
         return "StreamStats(%s)" % ", ".join("%s=%r" % kv for kv in sorted(vars(self).items()))
 
 
@@ -66,7 +79,9 @@ class StreamResult:
     (changes mode: hotfire.v1.DetectorChange list), events (AlarmEvent list, id order),
     rejections (hotfire.v1.BatchRejected list), control results, stats."""
 
-    def __init__(self, outputs, changes, events, rejections, controls, attached, stats):
+    def __init__(self, outputs: Optional[RunOutputs], changes: List[pb.DetectorChange], events: List[AlarmEvent],
+                 rejections: List[pb.BatchRejected], controls: List[pb.ControlResult], attached: Optional[pb.Attached],
+                 stats: StreamStats) -> None:
         self.outputs = outputs
         self.changes = changes
         self.events = events
@@ -76,15 +91,17 @@ class StreamResult:
         self.stats = stats
 
     @property
-    def episodes(self):
+    def episodes(self) -> List[Episode]:
         from .events import episodes_from_events
         return episodes_from_events(self.events)
 
-    def to_dataframe(self):
+    def to_dataframe(self) -> pandas.DataFrame:
+        if self.outputs is None:
+            raise failed_precondition("no outputs: the stream ran in \"changes\" mode or with collect=False")
         return self.outputs.to_dataframe()
 
 
-def _trim_outputs(outputs, count):
+def _trim_outputs(outputs: pb.Outputs, count: int) -> None:
     del outputs.t_ns[:count]
     for series in outputs.detectors:
         for f in _OUTPUT_FIELDS:
@@ -93,15 +110,15 @@ def _trim_outputs(outputs, count):
 
 
 class _Backoff:
-    def __init__(self, initial_s, max_s, give_up_after_s):
+    def __init__(self, initial_s: float, max_s: float, give_up_after_s: float) -> None:
         self.initial_s, self.max_s, self.give_up_after_s = initial_s, max_s, give_up_after_s
         self.reset()
 
-    def reset(self):
+    def reset(self) -> None:
         self._next = self.initial_s
-        self._down_since = None
+        self._down_since: Optional[float] = None
 
-    def next_delay(self):
+    def next_delay(self) -> Optional[float]:
         now = time.monotonic()
         if self._down_since is None:
             self._down_since = now
@@ -113,7 +130,7 @@ class _Backoff:
 
 
 class _Control:
-    def __init__(self, request, position):
+    def __init__(self, request: pb.StreamRequest, position: int) -> None:
         self.request = request
         self.position = position  # written once the batches before this sequence are
         self.written = False
@@ -123,11 +140,17 @@ class Streamer:
     """See the module's documentation. Made by Session.streamer(); a context manager that
     finish()es on a normal exit and stop()s on an exception."""
 
-    def __init__(self, client, session_id, *, mode="every_sample", max_unacked_samples=None,
-                 max_batch_samples=0, received_outputs_through=-1, received_event_id=0,
-                 client_name="hotfire-python/0.1", give_up_after_s=300.0, finish_timeout_s=30.0,
-                 backoff_initial_s=0.1, backoff_max_s=5.0, on_attached=None, on_outputs=None,
-                 on_changes=None, on_event=None, on_disconnected=None, collect=True, routing=()):
+    def __init__(self, client: Client, session_id: str, *, mode: str = "every_sample",
+                 max_unacked_samples: Optional[int] = None, max_batch_samples: int = 0,
+                 received_outputs_through: int = -1, received_event_id: int = 0,
+                 client_name: str = "hotfire-python/" + __version__, give_up_after_s: float = 300.0,
+                 finish_timeout_s: float = 30.0, backoff_initial_s: float = 0.1, backoff_max_s: float = 5.0,
+                 on_attached: Optional[Callable[[pb.Attached], None]] = None,
+                 on_outputs: Optional[Callable[[pb.Outputs], None]] = None,
+                 on_changes: Optional[Callable[[List[pb.DetectorChange]], None]] = None,
+                 on_event: Optional[Callable[[AlarmEvent], None]] = None,
+                 on_disconnected: Optional[Callable[[HotfireError, float], None]] = None, collect: bool = True,
+                 routing: Sequence[Tuple[str, str]] = ()) -> None:
         if mode not in MODES:
             raise invalid_argument("mode: %r is not one of %s" % (mode, ", ".join(MODES)))
         if max_unacked_samples is not None and max_unacked_samples < 1:
@@ -154,31 +177,34 @@ class Streamer:
         self._backoff = _Backoff(backoff_initial_s, backoff_max_s, give_up_after_s)
         self._unacked = UnackedBatches()
         self._cursor = DeliveryCursor(received_outputs_through, received_event_id)
-        self._controls = []
-        self._channels = None
-        self._attached = None
+        self._controls: List[_Control] = []
+        self._channels: List[str] = []
+        self._attached: Optional[pb.Attached] = None
         self._ever_attached = False
         self._write_cursor = 0
         self._resend_until = 0
-        self._call = None
+        self._call: Any = None
         self._stream_id = 0          # which stream the request generator belongs to
         self._broken = True          # the current stream's reads have ended
         self._attach_done = False    # the current stream's Attached has been applied
-        self._session_closed = None  # Notice SESSION_CLOSED's message
+        self._session_closed: Optional[str] = None  # Notice SESSION_CLOSED's message
         self._finish_requested = False
         self._stop_requested = False
         self._stopped = False
-        self._fatal = None
-        self._terminal = None        # HotfireError, or None for OK, once stopped
+        self._fatal: Optional[HotfireError] = None
+        self._terminal: Optional[HotfireError] = None  # HotfireError, or None for OK, once stopped
         self._stats = StreamStats()
 
-        self._collector = None
-        self._changes, self._events, self._rejections, self._control_results = [], [], [], []
+        self._collector: Optional[OutputsCollector] = None
+        self._changes: List[pb.DetectorChange] = []
+        self._events: List[AlarmEvent] = []
+        self._rejections: List[pb.BatchRejected] = []
+        self._control_results: List[pb.ControlResult] = []
         self._worker = threading.Thread(target=self._run, name="hotfire-streamer", daemon=True)
 
     # -- lifecycle ------------------------------------------------------------------------------
 
-    def start(self):
+    def start(self) -> Streamer:
         """Attaches (retrying while the server is unavailable); raises what stopped it.
         max_unacked_samples None: half the server's replay buffer (GetServerInfo), at most
         20 000, as `hotfire replay` does, so that what this client has not read yet when a
@@ -189,24 +215,24 @@ class Streamer:
         self._worker.start()
         with self._cond:
             self._cond.wait_for(lambda: self._ever_attached or self._stopped)
-            if not self._ever_attached:
-                failed = self._terminal
+            failed = self._terminal
         if not self._ever_attached:
             self._worker.join()
-            raise failed
+            raise failed or self._error(grpc.StatusCode.INTERNAL, "the streamer stopped before attaching")
         return self
 
-    def __enter__(self):
+    def __enter__(self) -> Streamer:
         return self
 
-    def __exit__(self, exc_type, exc, tb):
+    def __exit__(self, exc_type: Optional[Type[BaseException]], exc: Optional[BaseException],
+                 tb: Optional[TracebackType]) -> Literal[False]:
         if exc_type is None:
             self.finish()
         else:
             self.stop()
         return False
 
-    def finish(self):
+    def finish(self) -> StreamResult:
         """Waits until every batch is acknowledged and every control answered (through
         reconnects), closes the write side and waits for the server to end the stream. Returns
         the StreamResult; raises why it stopped otherwise. Idempotent."""
@@ -219,7 +245,7 @@ class Streamer:
                 raise self._terminal
         return self.result()
 
-    def stop(self):
+    def stop(self) -> None:
         """Cancels the stream now; held batches are dropped. Idempotent."""
         with self._cond:
             if not self._stopped:
@@ -230,7 +256,7 @@ class Streamer:
         if self._worker.is_alive():
             self._worker.join()
 
-    def result(self):
+    def result(self) -> StreamResult:
         with self._cond:
             outputs = self._collector.result() if self._collector is not None else None
             return StreamResult(outputs, list(self._changes), list(self._events), list(self._rejections),
@@ -238,51 +264,53 @@ class Streamer:
 
     # -- what the caller sends ------------------------------------------------------------------
 
-    def send(self, t_ns, columns):
+    def send(self, t_ns: ArrayLike, columns: Mapping[str, ArrayLike]) -> int:
         """Queues one batch: t_ns (int64 ns, increasing) and {channel: values} with every channel
         of the session, each as long as t_ns. Returns the sequence number of its first sample.
         Blocks while the unacknowledged samples would exceed the bound."""
         t = np.ascontiguousarray(t_ns, dtype=np.int64).reshape(-1)
         cols = {str(k): np.ascontiguousarray(v, dtype=np.float64).reshape(-1) for k, v in columns.items()}
         with self._cond:
+            if not self._ever_attached:
+                raise failed_precondition("send before start(): Session.streamer() gives a started Streamer")
             self._check_batch(t, cols)
             n = len(t)
             self._cond.wait_for(lambda: self._stopped or self._stop_requested or self._unacked.empty()
-                                or self._unacked.samples + n <= self._max_unacked)
+                                or self._unacked.samples + n <= (self._max_unacked or 0))
             if self._stopped:
                 raise self._terminal or failed_precondition("the stream has finished")
             if self._stop_requested:
                 raise HotfireError(grpc.StatusCode.CANCELLED, "the streamer was stopped")
             if self._finish_requested:
                 raise failed_precondition("send after finish")
-            sequence = self._unacked.push(Batch(0, t, {c: cols[c] for c in self._channels}))
+            sequence: int = self._unacked.push(Batch(0, t, {c: cols[c] for c in self._channels}))
             self._cond.notify_all()
             return sequence
 
-    def send_all(self, t_ns, columns, batch_samples=500):
+    def send_all(self, t_ns: ArrayLike, columns: Mapping[str, ArrayLike], batch_samples: int = 500) -> Optional[int]:
         """Sends whole arrays in batches of batch_samples; returns the first sequence number."""
         if batch_samples < 1:
             raise invalid_argument("batch_samples: must be >= 1, got %d" % batch_samples)
         t = np.asarray(t_ns, dtype=np.int64)
-        first = None
+        first: Optional[int] = None
         for start in range(0, len(t), batch_samples):
             end = start + batch_samples
             sequence = self.send(t[start:end], {k: np.asarray(v)[start:end] for k, v in columns.items()})
             first = sequence if first is None else first
         return first
 
-    def arm(self, detector, armed):
+    def arm(self, detector: str, armed: bool) -> None:
         """Arms or disarms a detector ("" for all) from the next sample on."""
         request = pb.StreamRequest(arm=pb.Arm(detector=detector, armed=armed))
         self._queue_control(request)
 
-    def acknowledge(self, event_id, by, note=""):
+    def acknowledge(self, event_id: int, by: str, note: str = "") -> None:
         if not by:
             raise invalid_argument("by: must not be empty (who acknowledges the alarm)")
         request = pb.StreamRequest(acknowledge=pb.Acknowledge(event_id=event_id, by=by, note=note))
         self._queue_control(request)
 
-    def stats(self):
+    def stats(self) -> StreamStats:
         with self._cond:
             s = StreamStats()
             s.__dict__.update(vars(self._stats))
@@ -292,19 +320,19 @@ class Streamer:
             return s
 
     @property
-    def attached(self):
+    def attached(self) -> Optional[pb.Attached]:
         """The latest hotfire.v1.Attached."""
         with self._cond:
             return self._attached
 
     @property
-    def next_sequence(self):
+    def next_sequence(self) -> int:
         with self._cond:
             return self._unacked.next_sequence
 
     # -- internals ------------------------------------------------------------------------------
 
-    def _check_batch(self, t, cols):
+    def _check_batch(self, t: NDArray[np.int64], cols: Dict[str, NDArray[np.float64]]) -> None:
         n = len(t)
         if n == 0:
             raise invalid_argument("batch: no samples (t_ns is empty)")
@@ -320,7 +348,7 @@ class Streamer:
             if name not in cols:
                 raise invalid_argument("batch: no column for channel '%s'" % name)
 
-    def _queue_control(self, request):
+    def _queue_control(self, request: pb.StreamRequest) -> None:
         with self._cond:
             if self._stopped:
                 raise self._terminal or failed_precondition("the stream has finished")
@@ -331,13 +359,13 @@ class Streamer:
             self._controls.append(_Control(request, self._unacked.next_sequence))
             self._cond.notify_all()
 
-    def _all_done(self):
+    def _all_done(self) -> bool:
         return self._ever_attached and self._unacked.empty() and not self._controls
 
-    def _error(self, code, message):
+    def _error(self, code: grpc.StatusCode, message: str) -> HotfireError:
         return HotfireError(code, "session %s: %s" % (self._session_id, message))
 
-    def _run(self):
+    def _run(self) -> None:
         try:
             self._run_loop()
         except BaseException as e:  # a bug or a callback's exception: stop, never hang the caller
@@ -347,7 +375,7 @@ class Streamer:
                 self._cond.notify_all()
             raise
 
-    def _run_loop(self):
+    def _run_loop(self) -> None:
         with self._cond:
             while True:
                 self._cond.release()
@@ -395,7 +423,7 @@ class Streamer:
             self._stopped = True
             self._cond.notify_all()
 
-    def _run_stream(self):
+    def _run_stream(self) -> Tuple[grpc.StatusCode, str, str]:
         """One stream from attach to its end: (grpc.StatusCode, details, hotfire-reason)."""
         with self._cond:
             if self._stop_requested:
@@ -457,7 +485,7 @@ class Streamer:
                 self._call = None
                 self._cond.notify_all()
 
-    def _apply_attached(self, attached):
+    def _apply_attached(self, attached: pb.Attached) -> None:
         nxt = attached.next_sequence
         if not self._ever_attached:
             self._channels = [c.name for c in attached.session.config.channels]
@@ -485,7 +513,7 @@ class Streamer:
         self._backoff.reset()
         self._attach_done = True
 
-    def _writer_can_proceed(self, stream_id):
+    def _writer_can_proceed(self, stream_id: int) -> bool:
         if self._broken or self._stream_id != stream_id or self._stop_requested or self._fatal is not None:
             return True
         if not self._attach_done:
@@ -496,7 +524,7 @@ class Streamer:
             return True
         return self._finish_requested and self._all_done()
 
-    def _requests(self, stream_id, attach_request):
+    def _requests(self, stream_id: int, attach_request: pb.StreamRequest) -> Iterator[pb.StreamRequest]:
         """The request iterator gRPC pulls from: the attach, then held batches and controls in
         order; returning ends the write side (WritesDone)."""
         yield attach_request
@@ -530,7 +558,7 @@ class Streamer:
                     return  # finish requested and everything done: close the write side
             yield request
 
-    def _dispatch(self, response, call):
+    def _dispatch(self, response: pb.StreamResponse, call: Any) -> None:
         kind = response.WhichOneof("message")
         if kind == "outputs":
             outputs = response.outputs
@@ -540,7 +568,7 @@ class Streamer:
                     return
                 if skip:
                     _trim_outputs(outputs, skip)
-                if self._collect:
+                if self._collect and self._collector is not None:
                     self._collector.add(outputs)
             if self._on_outputs is not None:
                 self._on_outputs(outputs)
