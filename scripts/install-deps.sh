@@ -11,6 +11,7 @@ packages=(
   python3-matplotlib python3-numpy
   prometheus-cpp-dev prometheus
   python3-grpcio python3-protobuf python3-pandas openssl
+  python3-setuptools python3-wheel python3-build python3-packaging python3-venv python3-pip mypy
   yamllint python3-yaml
   libcivetweb-dev chromium
   nginx
