@@ -81,19 +81,38 @@ add_test(NAME metrics.promtool
          WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}/deploy/prometheus)
 set_tests_properties(metrics.promtool PROPERTIES TIMEOUT 120 LABELS e2e)
 
-# The Python client (clients/python) against a real hotfired, under Debian's /usr/bin/python3
-# (python3-grpcio, python3-protobuf, numpy, pandas). Each tests/python_client/test_*.py is one
-# ctest test; the stubs come from the hotfire_python_stubs target.
-if(TARGET hotfire_python_stubs)
+# The Python client (clients/python) as a bench host uses it: its wheel (hotfire_python_wheel)
+# installed into a fresh virtual environment with Debian's site packages (python3-grpcio,
+# python3-protobuf, numpy, pandas), no PYTHONPATH. python_client.install_wheel makes the venv (the
+# fixture the others require, so `ctest -R python_client.test_tls` makes it too); each
+# tests/python_client/test_*.py is then one ctest test run by the venv's interpreter, against a
+# real hotfired; python_client.mypy type-checks the installed package and a caller of it.
+if(TARGET hotfire_python_wheel)
+  set(HOTFIRE_PYTHON_VENV ${CMAKE_CURRENT_BINARY_DIR}/python-venv)
+  add_test(NAME python_client.install_wheel
+           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/python_client/install_wheel.sh ${HOTFIRE_SYSTEM_PYTHON}
+                   ${HOTFIRE_PYTHON_VENV} ${HOTFIRE_PYTHON_WHEEL})
+  set_tests_properties(python_client.install_wheel PROPERTIES TIMEOUT 300 LABELS e2e
+                       FIXTURES_SETUP hotfire_python_venv)
+  set(HOTFIRE_PYTHON_CLIENT_ENV "HOTFIRE_SOURCE_DIR=${PROJECT_SOURCE_DIR};HOTFIRE_CLI_PATH=$<TARGET_FILE:hotfire>;HOTFIRE_HOTFIRED_PATH=$<TARGET_FILE:hotfired>;HOTFIRE_PYTHON_WHEEL=${HOTFIRE_PYTHON_WHEEL};HOTFIRE_PROJECT_VERSION=${PROJECT_VERSION};PYTHONDONTWRITEBYTECODE=1")
   file(GLOB HOTFIRE_PYTHON_CLIENT_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/python_client/test_*.py)
   foreach(test_file ${HOTFIRE_PYTHON_CLIENT_TESTS})
     get_filename_component(name ${test_file} NAME_WE)
     add_test(NAME python_client.${name}
-             COMMAND /usr/bin/python3 -m unittest -v ${name}
+             COMMAND ${HOTFIRE_PYTHON_VENV}/bin/python -m unittest -v ${name}
              WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/python_client)
     set_tests_properties(python_client.${name} PROPERTIES TIMEOUT 900 LABELS e2e
-      ENVIRONMENT "HOTFIRE_SOURCE_DIR=${PROJECT_SOURCE_DIR};HOTFIRE_CLI_PATH=$<TARGET_FILE:hotfire>;HOTFIRE_HOTFIRED_PATH=$<TARGET_FILE:hotfired>;HOTFIRE_PYTHON_STUBS=${HOTFIRE_PYTHON_STUBS_DIR};PYTHONDONTWRITEBYTECODE=1")
+      FIXTURES_REQUIRED hotfire_python_venv ENVIRONMENT "${HOTFIRE_PYTHON_CLIENT_ENV}")
   endforeach()
+  find_program(HOTFIRE_MYPY mypy)  # Debian's mypy, optional
+  if(HOTFIRE_MYPY)
+    add_test(NAME python_client.mypy
+             COMMAND ${HOTFIRE_SYSTEM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/python_client/type_check.py
+                     ${HOTFIRE_MYPY} ${HOTFIRE_PYTHON_VENV}/bin/python ${PROJECT_SOURCE_DIR}/clients/python/pyproject.toml
+                     ${HOTFIRE_PYTHON_PACKAGE_DIR})
+    set_tests_properties(python_client.mypy PROPERTIES TIMEOUT 300 LABELS e2e
+                         FIXTURES_REQUIRED hotfire_python_venv)
+  endif()
 endif()
 
 # The dashboard in a real browser (tests/dashboard/dashboard_e2e.mjs): real hotfired, the
@@ -142,12 +161,12 @@ endforeach()
 # Scaling past one machine (tests/scaling/test_nginx_scaling.py): three real hotfired behind
 # Debian's nginx with deploy/nginx/'s configuration, thirty concurrent replays of 100 s each
 # through it, an instance killed mid-run and returned. About four minutes.
-if(TARGET hotfire_python_stubs AND EXISTS /usr/sbin/nginx)
-  add_test(NAME scaling.nginx
-           COMMAND /usr/bin/python3 -m unittest -v test_nginx_scaling
+if(TARGET hotfire_python_wheel AND EXISTS /usr/sbin/nginx)
+  add_test(NAME scaling.nginx  # the Python client from the wheel's venv (python_client.install_wheel)
+           COMMAND ${HOTFIRE_PYTHON_VENV}/bin/python -m unittest -v test_nginx_scaling
            WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/scaling)
-  set_tests_properties(scaling.nginx PROPERTIES TIMEOUT 1200 LABELS e2e
-    ENVIRONMENT "HOTFIRE_SOURCE_DIR=${PROJECT_SOURCE_DIR};HOTFIRE_CLI_PATH=$<TARGET_FILE:hotfire>;HOTFIRE_HOTFIRED_PATH=$<TARGET_FILE:hotfired>;HOTFIRE_PYTHON_STUBS=${HOTFIRE_PYTHON_STUBS_DIR};PYTHONDONTWRITEBYTECODE=1")
+  set_tests_properties(scaling.nginx PROPERTIES TIMEOUT 1200 LABELS e2e FIXTURES_REQUIRED hotfire_python_venv
+    ENVIRONMENT "HOTFIRE_SOURCE_DIR=${PROJECT_SOURCE_DIR};HOTFIRE_CLI_PATH=$<TARGET_FILE:hotfire>;HOTFIRE_HOTFIRED_PATH=$<TARGET_FILE:hotfired>;PYTHONDONTWRITEBYTECODE=1")
 elseif(NOT EXISTS /usr/sbin/nginx)
   message(WARNING "nginx not found: the scaling test is not registered (scripts/install-deps.sh)")
 endif()

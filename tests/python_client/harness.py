@@ -2,8 +2,10 @@
 example tenants of deploy/), the example tokens, and the offline truth (`hotfire detect` on the
 reference run, its outputs.csv and episodes.csv read back exactly).
 
-CMake passes, by environment: HOTFIRE_SOURCE_DIR, HOTFIRE_HOTFIRED_PATH, HOTFIRE_CLI_PATH and
-HOTFIRE_PYTHON_STUBS (the generated stubs); the package is imported from clients/python.
+CMake passes, by environment: HOTFIRE_SOURCE_DIR, HOTFIRE_HOTFIRED_PATH, HOTFIRE_CLI_PATH,
+HOTFIRE_PYTHON_WHEEL and HOTFIRE_PROJECT_VERSION. The tests run under the interpreter of a virtual
+environment the wheel is installed in (tests/python_client/install_wheel.sh): hotfire_client is
+the installed package, never the source tree (test_wheel.py checks which one was imported).
 """
 
 import csv
@@ -11,13 +13,11 @@ import ctypes
 import os
 import signal
 import subprocess
-import sys
 import tempfile
 import time
 
 SOURCE = os.environ.get("HOTFIRE_SOURCE_DIR") or os.path.normpath(
     os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", ".."))
-sys.path.insert(0, os.path.join(SOURCE, "clients", "python"))
 
 import numpy as np  # noqa: E402
 

@@ -1,10 +1,9 @@
-#!/usr/bin/python3
+#!/usr/bin/env python3
 """Runs two detector configurations on the same recording through hotfired and compares them:
 per detector, the samples flagged, the episodes (start, end, duration) and, with --labels, how
 long after each labelled fault's start the first alarm came.
 
-    HOTFIRE_PYTHON_STUBS=build/clients/python/generated PYTHONPATH=clients/python \\
-        /usr/bin/python3 clients/python/examples/compare_configs.py \\
+    venv/bin/python clients/python/examples/compare_configs.py \\
         --recording tests/data/reference_run/recording.csv --labels tests/data/reference_run/labels.csv \\
         configs/paper/rls_std_tdet3.json configs/paper/rls_max_theta10.json
 
@@ -16,8 +15,6 @@ import argparse
 import csv
 import os
 import sys
-
-sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
 
 import hotfire_client as hc  # noqa: E402
 

@@ -1,9 +1,8 @@
-#!/usr/bin/python3
+#!/usr/bin/env python3
 """Streams a recording to hotfired and draws paper-style figures from the outputs it returns.
 
     export HOTFIRE_TOKEN=...        # a writer token of a tenant
-    HOTFIRE_PYTHON_STUBS=build/clients/python/generated PYTHONPATH=clients/python \\
-        /usr/bin/python3 clients/python/examples/stream_recording.py \\
+    venv/bin/python clients/python/examples/stream_recording.py \\
         --server 127.0.0.1:50051 --recording tests/data/reference_run/recording.csv \\
         --config configs/reference_run.json --labels tests/data/reference_run/labels.csv \\
         --out_dir out/python-figures
@@ -19,8 +18,6 @@ import argparse
 import csv
 import os
 import sys
-
-sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
 
 import matplotlib  # noqa: E402
 
