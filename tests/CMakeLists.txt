@@ -95,11 +95,14 @@ if(TARGET hotfire_python_wheel)
   set_tests_properties(python_client.install_wheel PROPERTIES TIMEOUT 300 LABELS e2e
                        FIXTURES_SETUP hotfire_python_venv)
   set(HOTFIRE_PYTHON_CLIENT_ENV "HOTFIRE_SOURCE_DIR=${PROJECT_SOURCE_DIR};HOTFIRE_CLI_PATH=$<TARGET_FILE:hotfire>;HOTFIRE_HOTFIRED_PATH=$<TARGET_FILE:hotfired>;HOTFIRE_PYTHON_WHEEL=${HOTFIRE_PYTHON_WHEEL};HOTFIRE_PROJECT_VERSION=${PROJECT_VERSION};PYTHONDONTWRITEBYTECODE=1")
+  # Through env: the venv's interpreter exists only once the fixture has run, and ctest looks a
+  # test's executable up when it lists the tests.
+  set(HOTFIRE_VENV_PYTHON /usr/bin/env ${HOTFIRE_PYTHON_VENV}/bin/python)
   file(GLOB HOTFIRE_PYTHON_CLIENT_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/python_client/test_*.py)
   foreach(test_file ${HOTFIRE_PYTHON_CLIENT_TESTS})
     get_filename_component(name ${test_file} NAME_WE)
     add_test(NAME python_client.${name}
-             COMMAND ${HOTFIRE_PYTHON_VENV}/bin/python -m unittest -v ${name}
+             COMMAND ${HOTFIRE_VENV_PYTHON} -m unittest -v ${name}
              WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/python_client)
     set_tests_properties(python_client.${name} PROPERTIES TIMEOUT 900 LABELS e2e
       FIXTURES_REQUIRED hotfire_python_venv ENVIRONMENT "${HOTFIRE_PYTHON_CLIENT_ENV}")
@@ -163,7 +166,7 @@ endforeach()
 # through it, an instance killed mid-run and returned. About four minutes.
 if(TARGET hotfire_python_wheel AND EXISTS /usr/sbin/nginx)
   add_test(NAME scaling.nginx  # the Python client from the wheel's venv (python_client.install_wheel)
-           COMMAND ${HOTFIRE_PYTHON_VENV}/bin/python -m unittest -v test_nginx_scaling
+           COMMAND ${HOTFIRE_VENV_PYTHON} -m unittest -v test_nginx_scaling
            WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/scaling)
   set_tests_properties(scaling.nginx PROPERTIES TIMEOUT 1200 LABELS e2e FIXTURES_REQUIRED hotfire_python_venv
     ENVIRONMENT "HOTFIRE_SOURCE_DIR=${PROJECT_SOURCE_DIR};HOTFIRE_CLI_PATH=$<TARGET_FILE:hotfire>;HOTFIRE_HOTFIRED_PATH=$<TARGET_FILE:hotfired>;PYTHONDONTWRITEBYTECODE=1")
