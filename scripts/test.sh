@@ -18,7 +18,7 @@ echo "== tests"
 
 echo "== build (ASan + UBSan)"
 cmake -S . -B build-asan -G Ninja -DHOTFIRE_SANITIZE=ON -DHOTFIRE_BUILD_BENCHMARKS=OFF >/dev/null
-cmake --build build-asan -j"$jobs"
+cmake --build build-asan -j"$jobs" --target hotfire_unit_tests  # only what the pass below runs
 echo "== in-process tests under sanitizers"
 (cd build-asan && ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1 \
   ctest --output-on-failure -j"$jobs" -L unit)

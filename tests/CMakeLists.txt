@@ -1,5 +1,9 @@
 include(GoogleTest)
 
+# Every "unit" test executable (the sanitizer pass of scripts/test.sh builds just these, not the
+# programs and end-to-end tests that run only once).
+add_custom_target(hotfire_unit_tests)
+
 # One GoogleTest executable per *_test.cc file in DIR, linked against LIBS.
 function(hotfire_add_tests dir)
   file(GLOB test_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/*_test.cc)
@@ -34,6 +38,9 @@ function(hotfire_add_tests dir)
     set(tier unit)
     if(dir STREQUAL "cli" OR name MATCHES "^(streamer_test|resume_scenarios_test|hotfired_process_test|prometheus_test)$")
       set(tier e2e)
+    endif()
+    if(tier STREQUAL "unit")
+      add_dependencies(hotfire_unit_tests ${target})
     endif()
     gtest_discover_tests(${target} TEST_PREFIX "${dir}." DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 900
                          LABELS ${tier})
