@@ -25,6 +25,7 @@ find_package(civetweb 1.15 REQUIRED CONFIG)  # the dashboard's HTTP server (libc
 find_package(SQLite3 REQUIRED)
 
 add_subdirectory(version)
+add_subdirectory(cmdline)
 add_subdirectory(proto)
 add_subdirectory(core)
 add_subdirectory(sim)
