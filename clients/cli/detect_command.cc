@@ -21,6 +21,7 @@
 #include "commands.h"
 #include "hotfire/formats/episodes_csv.h"
 #include "hotfire/formats/outputs_csv.h"
+#include "hotfire/formats/plausibility.h"
 #include "hotfire/formats/recording_csv.h"
 #include "hotfire/formats/run_config_json.h"
 #include "hotfire/run_monitor.h"
@@ -68,6 +69,9 @@ absl::StatusOr<DetectResult> Detect(const std::string& recording_path, const std
   if (!recording.ok()) return recording.status();
   absl::StatusOr<std::vector<int>> columns = MapChannels(*config, *recording, recording_path, config_path);
   if (!columns.ok()) return columns.status();
+  for (const std::string& line : formats::PlausibilityLines(formats::CheckPlausibility(*config, *recording))) {
+    std::fprintf(stderr, "warning: %s: %s\n", recording_path.c_str(), line.c_str());  // advisory: the run goes on
+  }
 
   formats::OutputColumnsSpec spec;
   for (int d = 0; d < monitor->detector_count(); ++d) {

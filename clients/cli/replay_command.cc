@@ -41,6 +41,7 @@
 #include "hotfire/formats/episodes_csv.h"
 #include "hotfire/formats/outputs_csv.h"
 #include "hotfire/formats/outputs_proto.h"
+#include "hotfire/formats/plausibility.h"
 #include "hotfire/formats/recording_csv.h"
 #include "hotfire/formats/run_config_json.h"
 #include "hotfire/formats/run_config_proto.h"
@@ -454,6 +455,9 @@ int ReplayCommand(const std::vector<std::string>& args) {
   absl::StatusOr<Recording> recording = formats::ReadRecordingCsv(flags->recording);
   if (!recording.ok()) return Fail(std::string(recording.status().message()));
   if (recording->size() == 0) return Fail(absl::StrCat(flags->recording, ": no samples"));
+  for (const std::string& line : formats::PlausibilityLines(formats::CheckPlausibility(*config, *recording))) {
+    std::fprintf(stderr, "warning: %s: %s\n", flags->recording.c_str(), line.c_str());  // advisory: the run goes on
+  }
   absl::StatusOr<client::RecordingBatcher> batcher =
       client::RecordingBatcher::Create(*recording, *config, flags->batch_samples);
   if (!batcher.ok()) return Fail(absl::StrCat(flags->recording, ": ", batcher.status().message()));

@@ -16,6 +16,7 @@ namespace {
 
 namespace fs = std::filesystem;
 using ::testing::HasSubstr;
+using ::testing::Not;
 
 const std::string kCli = HOTFIRE_CLI_PATH;
 const std::string kSource = HOTFIRE_SOURCE_DIR;
@@ -80,6 +81,27 @@ TEST_F(CliTest, DetectNamesAMissingChannel) {
   EXPECT_EQ(r.exit_code, 1);
   EXPECT_THAT(r.err, HasSubstr("no column 'p_out'"));
   EXPECT_TRUE(fs::is_empty(dir_ / "out"));
+}
+
+TEST_F(CliTest, DetectWarnsOfARecordingInPascalsDeclaredInBarAndStillRuns) {
+  // The reference configuration with p_in declared in bar; the recording's p_in is in Pa (~1e5).
+  std::string config = ReadFile(kReferenceConfig);
+  const std::string declared = R"({"name": "p_in", "unit": "Pa")";
+  ASSERT_NE(config.find(declared), std::string::npos);
+  config.replace(config.find(declared), declared.size(), R"({"name": "p_in", "unit": "bar")");
+  std::ofstream(dir_ / "bar.json") << config;
+  std::ifstream reference(kReferenceRecording);
+  std::ofstream recording(dir_ / "recording.csv");
+  std::string line;
+  for (int i = 0; i < 300 && std::getline(reference, line); ++i) recording << line << "\n";
+  recording.close();
+  const Result r = Run("detect --quiet --recording " + (dir_ / "recording.csv").string() + " --config " +
+                       (dir_ / "bar.json").string() + " --out_dir " + dir_.string());
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_THAT(r.err, HasSubstr("warning: " + (dir_ / "recording.csv").string() + ": channel p_in declared in bar has median 1"));
+  EXPECT_THAT(r.err, HasSubstr("outside the plausible pressure range 100 to 1e+08 Pa (0.001 to 1000 bar): is it in Pa?"));
+  EXPECT_THAT(r.err, Not(HasSubstr("channel p_out")));  // declared in Pa, as recorded
+  EXPECT_TRUE(fs::exists(dir_ / "episodes.csv"));
 }
 
 TEST_F(CliTest, SimulateIsDeterministicForASeed) {
