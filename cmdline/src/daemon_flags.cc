@@ -136,8 +136,11 @@ class Checker {
 
 std::vector<absl::CommandLineFlag*> OwnFlags(const Program& program) {
   std::vector<absl::CommandLineFlag*> own;
+  // Filename() is the defining file's __FILE__ after the usage config's normalize_filename
+  // (ParseDaemonCommandLine's keeps the base name; Abseil's default, a suffix): a suffix of it.
   for (const auto& [name, flag] : absl::GetAllFlags()) {
-    if (!flag->IsRetired() && flag->Filename() == program.flags_file) own.push_back(flag);
+    const std::string file = flag->Filename();
+    if (!flag->IsRetired() && !file.empty() && absl::EndsWith(Absl(program.flags_file), file)) own.push_back(flag);
   }
   std::sort(own.begin(), own.end(), [](auto* a, auto* b) { return a->Name() < b->Name(); });
   return own;
