@@ -232,8 +232,8 @@ class Runner {
         std::ofstream(tenants_path) << json;
         argv = {absl::GetFlag(FLAGS_hotfired), "--listen=127.0.0.1:0", "--metrics_listen=127.0.0.1:0",
                 absl::StrCat("--port_file=", port_file),
-                absl::StrCat("--tenants=", tenants_path), "--max_sessions=100000", "--idle_timeout=1h",
-                "--closed_retention=1s", "--drain_timeout=1s", "--max_tenant_open_sessions=100000"};
+                absl::StrCat("--tenants=", tenants_path), "--max_sessions=100000", "--idle_timeout_s=3600",
+                "--closed_retention_s=1", "--drain_timeout_s=1", "--max_tenant_open_sessions=100000"};
         if (name == "durable") {
           const std::string data_dir = absl::StrCat(work_dir_, "/data");
           std::error_code error;

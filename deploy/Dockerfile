@@ -82,7 +82,7 @@ USER 10001:10001
 # instance is not restarted). hotfire-healthcheck finds the port from HOTFIRE_LISTEN and maps the
 # probe's exit code 2 (unreachable) to 1, as Docker reserves 2.
 HEALTHCHECK --interval=10s --timeout=5s --start-period=20s --retries=3 CMD ["/usr/local/bin/hotfire-healthcheck"]
-# SIGTERM drains (docs/operations.md): give `docker/podman stop` a timeout above --drain_timeout.
+# SIGTERM drains (docs/operations.md): give `docker/podman stop` a timeout above --drain_timeout_s.
 STOPSIGNAL SIGTERM
 # hotfired with the container's defaults (all interfaces, metrics on 9464, the mounted tenants
 # file), then HOTFIRE_<FLAG> environment variables, then the command's arguments: later wins.

@@ -34,15 +34,15 @@ services:
       # Memory: 300 full sessions x 2.4 MiB + ~100 MiB fit mem_limit (docs/service-performance.md).
       - --max_sessions=300
       - --replay_buffer_samples=10000
-      - --idle_timeout=30m
+      - --idle_timeout_s=1800
       # On SIGTERM (docker compose stop/down) open runs may go on for 30 min: a firing finishes.
-      - --drain_timeout=30m
+      - --drain_timeout_s=1800
       # Durable sessions and the run archive on the named volume below (docs/durability.md,
       # docs/archive.md): a restarted hotfired recovers its open runs.
       - --data_dir=/var/lib/hotfire
       - --fsync=batch
       - --log_level=info
-    # Longer than --drain_timeout plus gRPC's 5 s stop, or the engine kills a draining hotfired
+    # Longer than --drain_timeout_s plus gRPC's 5 s stop, or the engine kills a draining hotfired
     # (SIGKILL) and the runs it is finishing are lost. A second SIGTERM ends the drain at once:
     #   docker compose kill -s TERM hotfired
     stop_grace_period: 32m

@@ -39,7 +39,7 @@ echo "== simulating the reference run (60 s at 1 kHz, a 0.5 % leak from 37 s to 
 mkdir -p "$out/live"
 rm -f "$out/hotfired.port" "$out/dashboard.port" "$out/metrics.port"
 "$hotfired" --listen 127.0.0.1:0 --port_file "$out/hotfired.port" --tenants deploy/tenants.example.json \
-  --replay_buffer_samples 100000 --drain_timeout 5s \
+  --replay_buffer_samples 100000 --drain_timeout_s 5 \
   --metrics_listen 127.0.0.1:0 --metrics_port_file "$out/metrics.port" 2>"$out/hotfired.log" &
 hotfired_pid=$!
 dashboard_pid=

@@ -22,14 +22,14 @@ endif()
 add_executable(hotfired hotfired_main.cc)
 hotfire_configure_target(hotfired)
 target_compile_definitions(hotfired PRIVATE HOTFIRE_VERSION="${HOTFIRE_VERSION}")
-target_link_libraries(hotfired PRIVATE hotfire::service hotfire::metrics prometheus-cpp::pull gRPC::grpc++_reflection absl::flags absl::flags_parse
-                      absl::flags_usage absl::synchronization absl::time)
+target_link_libraries(hotfired PRIVATE hotfire::service hotfire::metrics hotfire::cmdline prometheus-cpp::pull
+                      gRPC::grpc++_reflection absl::flags absl::synchronization absl::time)
 
 # hotfire-health-probe: grpc.health.v1 Check as an exit code, for HEALTHCHECK and people.
 add_executable(hotfire-health-probe health_probe_main.cc)
 hotfire_configure_target(hotfire-health-probe)
-target_link_libraries(hotfire-health-probe PRIVATE hotfire::grpc_std gRPC::grpc++ absl::flags absl::flags_parse
-                      absl::flags_usage absl::strings absl::time)
+target_link_libraries(hotfire-health-probe PRIVATE hotfire::grpc_std gRPC::grpc++ hotfire::cmdline absl::flags
+                      absl::strings absl::time)
 
 # Installed (cmake --install; the container image, deploy/Dockerfile) into <prefix>/bin.
 install(TARGETS hotfired hotfire-health-probe RUNTIME DESTINATION bin)

@@ -4,11 +4,12 @@
 //
 //   exit 0  SERVING
 //   exit 1  NOT_SERVING, SERVICE_UNKNOWN (Check's NOT_FOUND) or UNKNOWN: reachable, not healthy
-//   exit 2  unreachable (connection refused, TLS handshake failed, --timeout passed) or another
-//           error (no health service, bad TLS files, --tls_cert without --tls_key)
+//   exit 2  unreachable (connection refused, TLS handshake failed, --timeout_s passed) or another
+//           error (no health service, bad TLS files, --tls_cert without --tls_key), or a
+//           malformed command line (an unknown flag, an unparsable --timeout_s: its message on
+//           stderr, hotfire/cmdline/daemon_flags.h)
 //
-// It prints one line on stdout saying which. Abseil's flag parser exits 1 on a malformed command
-// line (an unknown flag, an unparsable --timeout), with its message on stderr.
+// It prints one line on stdout saying which.
 //
 // The names hotfired serves (docs/operations.md): "" and "hotfire.v1.SessionService" are
 // readiness (NOT_SERVING while draining); "hotfire.liveness" is SERVING while the process runs.
@@ -20,13 +21,13 @@
 #include <string>
 
 #include "absl/flags/flag.h"
-#include "absl/flags/parse.h"
-#include "absl/flags/usage.h"
 #include "absl/strings/str_cat.h"
 #include "absl/time/clock.h"
 #include "absl/time/time.h"
 #include "grpc/health/v1/health.grpc.pb.h"
 #include "grpcpp/grpcpp.h"
+#include "hotfire/cmdline/daemon_flags.h"
+#include "hotfire/cmdline/seconds_flag.h"
 
 ABSL_FLAG(std::string, addr, "127.0.0.1:50051", "host:port of the server");
 ABSL_FLAG(std::string, service, "", "the health service name to ask about (\"\": the whole server)");
@@ -34,7 +35,7 @@ ABSL_FLAG(std::string, tls_ca, "", "PEM CA bundle to verify the server with; any
 ABSL_FLAG(std::string, tls_cert, "", "PEM client certificate chain (servers that require client certificates)");
 ABSL_FLAG(std::string, tls_key, "", "PEM private key of --tls_cert");
 ABSL_FLAG(std::string, tls_server_name, "", "name to verify the server certificate against, if not the host of --addr");
-ABSL_FLAG(absl::Duration, timeout, absl::Seconds(2), "deadline of the whole check, connection included");
+ABSL_FLAG(double, timeout_s, 2, "deadline of the whole check in seconds, connection included");
 
 namespace {
 
@@ -82,12 +83,21 @@ std::shared_ptr<grpc::ChannelCredentials> Credentials(std::string* error) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  absl::SetProgramUsageMessage(
-      "hotfire-health-probe [--addr 127.0.0.1:50051] [--service hotfire.liveness] "
-      "[--tls_ca F [--tls_cert C --tls_key K] [--tls_server_name N]] [--timeout 2s]\n"
-      "Exit 0: SERVING; 1: NOT_SERVING or SERVICE_UNKNOWN; 2: unreachable or error.");
-  absl::ParseCommandLine(argc, argv);
+  hotfire::cmdline::ParseDaemonCommandLine(
+      argc, argv,
+      {.name = "hotfire-health-probe",
+       .usage = "hotfire-health-probe [--addr 127.0.0.1:50051] [--service hotfire.liveness] "
+                "[--tls_ca F [--tls_cert C --tls_key K] [--tls_server_name N]] [--timeout_s 2]\n"
+                "Asks a gRPC server's grpc.health.v1 Check about one service name.\n"
+                "Exit 0: SERVING; 1: NOT_SERVING or SERVICE_UNKNOWN; 2: unreachable, error or a bad command line.",
+       .flags_file = __FILE__});
   const std::string addr = absl::GetFlag(FLAGS_addr), service = absl::GetFlag(FLAGS_service);
+  const absl::StatusOr<absl::Duration> timeout =
+      hotfire::cmdline::SecondsFlag("timeout_s", absl::GetFlag(FLAGS_timeout_s), 0.001);
+  if (!timeout.ok()) {
+    std::fprintf(stderr, "hotfire-health-probe: %s\n", std::string(timeout.status().message()).c_str());
+    return kError;
+  }
 
   std::string error;
   std::shared_ptr<grpc::ChannelCredentials> credentials = Credentials(&error);
@@ -101,7 +111,7 @@ int main(int argc, char** argv) {
   grpc::ClientContext context;
   // Not wait_for_ready: a refused connection or a failed handshake is reported at once, with
   // gRPC's reason, rather than as a deadline; HEALTHCHECK and probes retry on their own.
-  context.set_deadline(absl::ToChronoTime(absl::Now() + absl::GetFlag(FLAGS_timeout)));
+  context.set_deadline(absl::ToChronoTime(absl::Now() + *timeout));
   grpc::health::v1::HealthCheckRequest request;
   request.set_service(service);
   grpc::health::v1::HealthCheckResponse response;

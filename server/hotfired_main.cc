@@ -4,13 +4,14 @@
 // Signals: SIGHUP reloads the tenants file (a bad file is refused and the old tenants stay);
 // TLS certificates are re-read by a file watcher every --tls_refresh_s seconds. SIGTERM (or
 // SIGINT) drains: health goes NOT_SERVING, no new sessions, every stream is told, open streams
-// are kept until their runs close or --drain_timeout passes; then what was still open is logged
+// are kept until their runs close or --drain_timeout_s passes; then what was still open is logged
 // as lost and the process exits. A second SIGTERM skips the wait.
 #include <signal.h>
 #include <unistd.h>
 
 #include <algorithm>
 #include <atomic>
+#include <limits>
 #include <cstdio>
 #include <fstream>
 #include <memory>
@@ -19,8 +20,6 @@
 #include <vector>
 
 #include "absl/flags/flag.h"
-#include "absl/flags/parse.h"
-#include "absl/flags/usage.h"
 #include "absl/status/statusor.h"
 #include "absl/strings/ascii.h"
 #include "absl/strings/str_cat.h"
@@ -37,6 +36,8 @@
 #include "grpcpp/security/server_credentials.h"
 #include "grpcpp/security/tls_certificate_provider.h"
 #include "grpcpp/security/tls_credentials_options.h"
+#include "hotfire/cmdline/daemon_flags.h"
+#include "hotfire/cmdline/seconds_flag.h"
 #include "hotfire/metrics/build_info.h"
 #include "hotfire/metrics/grpc_metrics_interceptor.h"
 #include "hotfire/metrics/process_collector.h"
@@ -56,6 +57,9 @@
 ABSL_FLAG(std::string, listen, "127.0.0.1:50051", "address:port to serve gRPC on (port 0: any free port)");
 ABSL_FLAG(std::string, port_file, "", "if set, the chosen port is written to this file once listening");
 ABSL_FLAG(std::string, tenants, "", "tenants file (JSON, see docs/tenants.md); required");
+ABSL_FLAG(std::string, check_tenants, "",
+          "validate this tenants file as a start would (JSON, token hashes, quotas, with the --max_* flags given), "
+          "print 'FILE: OK' and exit 0, or the first error and exit 1; starts no server, touches no --data_dir");
 ABSL_FLAG(std::string, tls_cert, "", "PEM certificate chain; with --tls_key, serve TLS only");
 ABSL_FLAG(std::string, tls_key, "", "PEM private key of --tls_cert");
 ABSL_FLAG(std::string, tls_client_ca, "", "PEM CA bundle: require and verify client certificates");
@@ -86,31 +90,32 @@ ABSL_FLAG(double, max_tenant_samples_per_second, 2'000'000,
           "cap on a tenant's samples per second (its quota, summed over its open sessions)");
 ABSL_FLAG(int32_t, max_page_size, 500, "largest ListSessions page");
 ABSL_FLAG(int32_t, max_stream_queue, 64, "responses queued to a bench stream before the server stops reading it");
-ABSL_FLAG(absl::Duration, idle_timeout, absl::Minutes(30), "an open session with no activity this long is closed");
-ABSL_FLAG(absl::Duration, closed_retention, absl::Hours(24), "how long closed sessions' summaries are kept");
-ABSL_FLAG(absl::Duration, keepalive_time, absl::Seconds(20), "the server pings an idle connection this often");
-ABSL_FLAG(absl::Duration, keepalive_timeout, absl::Seconds(10), "a ping unanswered this long closes the connection");
-ABSL_FLAG(absl::Duration, min_ping_interval, absl::Seconds(5), "clients may ping at most this often");
-ABSL_FLAG(absl::Duration, max_connection_age, absl::InfiniteDuration(),
-          "connections are asked to reconnect after this long (inf: never)");
-ABSL_FLAG(absl::Duration, max_connection_age_grace, absl::Hours(2),
-          "after max_connection_age, open streams get this long to end (longer than a firing)");
-ABSL_FLAG(absl::Duration, drain_timeout, absl::Minutes(15), "on SIGTERM, how long open runs may go on");
+ABSL_FLAG(double, idle_timeout_s, 30 * 60, "an open session with no activity this many seconds is closed");
+ABSL_FLAG(double, closed_retention_s, 24 * 3600, "how long closed sessions' summaries are kept, seconds");
+ABSL_FLAG(double, keepalive_s, 20, "the server pings an idle connection every this many seconds");
+ABSL_FLAG(double, keepalive_timeout_s, 10, "a ping unanswered this many seconds closes the connection");
+ABSL_FLAG(double, min_ping_interval_s, 5, "clients may ping at most every this many seconds");
+ABSL_FLAG(double, max_connection_age_s, std::numeric_limits<double>::infinity(),
+          "connections are asked to reconnect after this many seconds (inf: never)");
+ABSL_FLAG(double, max_connection_age_grace_s, 2 * 3600,
+          "after max_connection_age_s, open streams get this many seconds to end (longer than a firing)");
+ABSL_FLAG(double, drain_timeout_s, 15 * 60, "on SIGTERM, how many seconds open runs may go on");
 ABSL_FLAG(std::string, data_dir, "",
           "durable sessions: every session's inputs are logged here before they are acknowledged, and the "
           "open sessions are recovered from it at start (docs/durability.md); empty: sessions live in memory only");
 ABSL_FLAG(std::string, fsync, "batch",
           "when the session logs reach the disk: batch (before every acknowledgement), interval:N ms, or none");
-ABSL_FLAG(absl::Duration, archive_max_age, absl::Hours(24 * 366),
-          "with --data_dir: closed runs are kept in the run archive this long after their close (docs/archive.md)");
+ABSL_FLAG(double, archive_max_age_s, 366 * 24 * 3600,
+          "with --data_dir: closed runs are kept in the run archive this many seconds after their close "
+          "(docs/archive.md; 31622400: 366 days)");
 ABSL_FLAG(int64_t, archive_max_bytes, int64_t{10} << 30,
           "with --data_dir: the run archive's size bound in bytes; past it the oldest runs are deleted");
 ABSL_FLAG(std::string, log_level, "info", "debug, info, warning or error");
 ABSL_FLAG(std::string, metrics_listen, "127.0.0.1:9464",
           "address:port of the Prometheus /metrics endpoint (port 0: any free port; empty: no metrics)");
 ABSL_FLAG(std::string, metrics_port_file, "", "if set, the metrics port is written to this file once listening");
-ABSL_FLAG(absl::Duration, metrics_stall_after, absl::Seconds(10),
-          "an attached stream that sent nothing this long counts as stalled (hotfire_streams_stalled)");
+ABSL_FLAG(double, metrics_stall_after_s, 10,
+          "an attached stream that sent nothing this many seconds counts as stalled (hotfire_streams_stalled)");
 ABSL_FLAG(double, metrics_rate_tolerance, 0.05,
           "relative difference of observed and declared sample rate counted as off rate (hotfire_sessions_off_rate)");
 ABSL_FLAG(int64_t, metrics_nis_window, 1000, "samples of the EKF NIS window mean (docs/metrics.md)");
@@ -166,6 +171,66 @@ absl::StatusOr<std::string> InstanceName(const std::string& flag) {
     }
   }
   return name;
+}
+
+// Every duration flag is a double number of seconds ("_s"), checked once here.
+struct Durations {
+  absl::Duration idle_timeout, closed_retention, keepalive, keepalive_timeout, min_ping_interval, max_connection_age,
+      max_connection_age_grace, drain_timeout, archive_max_age, metrics_stall_after;
+};
+
+absl::StatusOr<Durations> DurationFlags() {
+  using hotfire::cmdline::Infinity;
+  Durations d;
+  const struct {
+    const char* name;
+    double seconds;
+    double min_seconds;
+    Infinity infinity;
+    absl::Duration* out;
+  } flags[] = {
+      {"idle_timeout_s", absl::GetFlag(FLAGS_idle_timeout_s), 0, Infinity::kAllowed, &d.idle_timeout},
+      {"closed_retention_s", absl::GetFlag(FLAGS_closed_retention_s), 0, Infinity::kAllowed, &d.closed_retention},
+      {"keepalive_s", absl::GetFlag(FLAGS_keepalive_s), 0.001, Infinity::kRefused, &d.keepalive},
+      {"keepalive_timeout_s", absl::GetFlag(FLAGS_keepalive_timeout_s), 0.001, Infinity::kRefused,
+       &d.keepalive_timeout},
+      {"min_ping_interval_s", absl::GetFlag(FLAGS_min_ping_interval_s), 0, Infinity::kRefused, &d.min_ping_interval},
+      {"max_connection_age_s", absl::GetFlag(FLAGS_max_connection_age_s), 0.001, Infinity::kAllowed,
+       &d.max_connection_age},
+      {"max_connection_age_grace_s", absl::GetFlag(FLAGS_max_connection_age_grace_s), 0, Infinity::kAllowed,
+       &d.max_connection_age_grace},
+      {"drain_timeout_s", absl::GetFlag(FLAGS_drain_timeout_s), 0, Infinity::kAllowed, &d.drain_timeout},
+      {"archive_max_age_s", absl::GetFlag(FLAGS_archive_max_age_s), 0, Infinity::kRefused, &d.archive_max_age},
+      {"metrics_stall_after_s", absl::GetFlag(FLAGS_metrics_stall_after_s), 0.001, Infinity::kRefused,
+       &d.metrics_stall_after},
+  };
+  for (const auto& f : flags) {
+    absl::StatusOr<absl::Duration> duration = hotfire::cmdline::SecondsFlag(f.name, f.seconds, f.min_seconds, f.infinity);
+    if (!duration.ok()) return duration.status();
+    *f.out = *duration;
+  }
+  return d;
+}
+
+// The server's quota caps and defaults, from the flags (the tenants file is checked against them).
+hotfire::server::QuotaDefaults QuotaDefaultsFromFlags() {
+  hotfire::server::QuotaDefaults quota_defaults;
+  quota_defaults.max_detectors_per_session = absl::GetFlag(FLAGS_max_detectors);
+  quota_defaults.max_open_sessions =
+      std::min(absl::GetFlag(FLAGS_max_tenant_open_sessions), absl::GetFlag(FLAGS_max_sessions));
+  quota_defaults.max_samples_per_second = absl::GetFlag(FLAGS_max_tenant_samples_per_second);
+  return quota_defaults;
+}
+
+// --check_tenants FILE: what a start would say of the file, and nothing else.
+int CheckTenants(const std::string& path) {
+  hotfire::server::TenantRegistry tenants(QuotaDefaultsFromFlags());
+  if (absl::Status s = tenants.Load(path); !s.ok()) {
+    std::fprintf(stderr, "hotfired: %s\n", std::string(s.message()).c_str());
+    return 1;
+  }
+  std::printf("%s: OK\n", path.c_str());
+  return 0;
 }
 
 void LogHousekeeping(StructuredLog& log, const hotfire::server::Housekeeper::Pass& pass,
@@ -238,10 +303,20 @@ void LogRecovery(StructuredLog& log, const hotfire::server::FileSessionStore& st
 }  // namespace
 
 int main(int argc, char** argv) {
-  absl::SetProgramUsageMessage(
-      "hotfired --tenants FILE [--listen 127.0.0.1:50051] [--tls_cert C --tls_key K [--tls_client_ca CA]]\n"
-      "The Hotfire service: detector sessions for test runs over gRPC (advisory: never the interlock).");
-  absl::ParseCommandLine(argc, argv);
+  hotfire::cmdline::ParseDaemonCommandLine(
+      argc, argv,
+      {.name = "hotfired",
+       .usage = "hotfired --tenants FILE [--listen 127.0.0.1:50051] [--tls_cert C --tls_key K [--tls_client_ca CA]]\n"
+                "       hotfired --check_tenants FILE\n"
+                "The Hotfire service: detector sessions for test runs over gRPC (advisory: never the interlock).\n"
+                "Flags and signals: docs/operations.md; the tenants file: docs/tenants.md.",
+       .flags_file = __FILE__});
+  if (const std::string path = absl::GetFlag(FLAGS_check_tenants); !path.empty()) return CheckTenants(path);
+  const absl::StatusOr<Durations> durations = DurationFlags();
+  if (!durations.ok()) {
+    std::fprintf(stderr, "hotfired: %s\n", std::string(durations.status().message()).c_str());
+    return hotfire::cmdline::kUsageExit;
+  }
   // Debian's Abseil is built without NDEBUG, so every Mutex::Lock would also run the deadlock
   // detector's graph bookkeeping (4-6 % of the service's instructions under load). The lock order
   // is documented and tested instead.
@@ -263,12 +338,7 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "hotfired: --tenants is required (see docs/tenants.md)\n");
     return 2;
   }
-  hotfire::server::QuotaDefaults quota_defaults;
-  quota_defaults.max_detectors_per_session = absl::GetFlag(FLAGS_max_detectors);
-  quota_defaults.max_open_sessions =
-      std::min(absl::GetFlag(FLAGS_max_tenant_open_sessions), absl::GetFlag(FLAGS_max_sessions));
-  quota_defaults.max_samples_per_second = absl::GetFlag(FLAGS_max_tenant_samples_per_second);
-  hotfire::server::TenantRegistry tenants(quota_defaults);
+  hotfire::server::TenantRegistry tenants(QuotaDefaultsFromFlags());
   if (absl::Status s = tenants.Load(tenants_path); !s.ok()) {
     std::fprintf(stderr, "hotfired: %s\n", std::string(s.message()).c_str());
     return 2;
@@ -304,8 +374,8 @@ int main(int argc, char** argv) {
 
   hotfire::server::RegistryOptions registry_options;
   registry_options.observers = metrics.get();
-  registry_options.idle_timeout = absl::GetFlag(FLAGS_idle_timeout);
-  registry_options.closed_retention = absl::GetFlag(FLAGS_closed_retention);
+  registry_options.idle_timeout = durations->idle_timeout;
+  registry_options.closed_retention = durations->closed_retention;
   registry_options.max_sessions_total = absl::GetFlag(FLAGS_max_sessions);
   registry_options.max_page_size = absl::GetFlag(FLAGS_max_page_size);
   absl::StatusOr<std::string> instance_name = InstanceName(absl::GetFlag(FLAGS_instance_name));
@@ -332,7 +402,7 @@ int main(int argc, char** argv) {
     registry_options.store = store.get();
     // The run archive lives in the same directory, under the same lock.
     hotfire::archive::ArchiveOptions archive_options;
-    archive_options.max_age = absl::GetFlag(FLAGS_archive_max_age);
+    archive_options.max_age = durations->archive_max_age;
     archive_options.max_bytes = absl::GetFlag(FLAGS_archive_max_bytes);
     absl::StatusOr<std::unique_ptr<hotfire::archive::RunArchive>> archive_opened =
         hotfire::archive::RunArchive::Open(data_dir, archive_options);
@@ -402,7 +472,7 @@ int main(int argc, char** argv) {
       return 1;
     }
     hotfire::metrics::StreamActivityOptions activity_options;
-    activity_options.stall_after = absl::GetFlag(FLAGS_metrics_stall_after);
+    activity_options.stall_after = durations->metrics_stall_after;
     activity_options.rate_tolerance = absl::GetFlag(FLAGS_metrics_rate_tolerance);
     process_collector = std::make_shared<hotfire::metrics::ProcessCollector>();
     activity_collector = std::make_shared<hotfire::metrics::StreamActivityCollector>(&registry, activity_options);
@@ -426,15 +496,15 @@ int main(int argc, char** argv) {
   }
   builder.SetMaxReceiveMessageSize(static_cast<int>(service_options.max_message_bytes));
   builder.SetMaxSendMessageSize(64 << 20);
-  builder.AddChannelArgument(GRPC_ARG_KEEPALIVE_TIME_MS, ToMs(absl::GetFlag(FLAGS_keepalive_time)));
-  builder.AddChannelArgument(GRPC_ARG_KEEPALIVE_TIMEOUT_MS, ToMs(absl::GetFlag(FLAGS_keepalive_timeout)));
+  builder.AddChannelArgument(GRPC_ARG_KEEPALIVE_TIME_MS, ToMs(durations->keepalive));
+  builder.AddChannelArgument(GRPC_ARG_KEEPALIVE_TIMEOUT_MS, ToMs(durations->keepalive_timeout));
   builder.AddChannelArgument(GRPC_ARG_KEEPALIVE_PERMIT_WITHOUT_CALLS, 1);
   builder.AddChannelArgument(GRPC_ARG_HTTP2_MIN_RECV_PING_INTERVAL_WITHOUT_DATA_MS,
-                             ToMs(absl::GetFlag(FLAGS_min_ping_interval)));
+                             ToMs(durations->min_ping_interval));
   builder.AddChannelArgument(GRPC_ARG_HTTP2_MAX_PING_STRIKES, 2);
-  builder.AddChannelArgument(GRPC_ARG_MAX_CONNECTION_AGE_MS, ToMs(absl::GetFlag(FLAGS_max_connection_age)));
+  builder.AddChannelArgument(GRPC_ARG_MAX_CONNECTION_AGE_MS, ToMs(durations->max_connection_age));
   builder.AddChannelArgument(GRPC_ARG_MAX_CONNECTION_AGE_GRACE_MS,
-                             ToMs(absl::GetFlag(FLAGS_max_connection_age_grace)));
+                             ToMs(durations->max_connection_age_grace));
   std::unique_ptr<grpc::Server> server = builder.BuildAndStart();
   if (server == nullptr || port == 0) {
     std::fprintf(stderr, "hotfired: cannot listen on %s\n", absl::GetFlag(FLAGS_listen).c_str());
@@ -513,7 +583,7 @@ int main(int argc, char** argv) {
     break;
   }
 
-  const absl::Time deadline = absl::Now() + absl::GetFlag(FLAGS_drain_timeout);
+  const absl::Time deadline = absl::Now() + durations->drain_timeout;
   draining.store(true);
   for (const char* name : kReadiness) health->SetServingStatus(name, false);
   service.StartDraining(deadline);

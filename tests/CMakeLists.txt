@@ -26,13 +26,18 @@ function(hotfire_add_tests dir)
       if(name STREQUAL "hotfired_process_test")  # a client of grpc.health.v1 and reflection
         target_link_libraries(${target} PRIVATE hotfire::grpc_std)
       endif()
+      if(name STREQUAL "daemon_command_line_test")  # the three programs' help, version and typos
+        target_compile_definitions(${target} PRIVATE HOTFIRE_DASHBOARD_PATH="$<TARGET_FILE:hotfire-dashboard>")
+        add_dependencies(${target} hotfire-dashboard)
+        target_link_libraries(${target} PRIVATE hotfire::version)
+      endif()
     endif()
     # Tiers (scripts/test.sh): "e2e" tests start real processes (hotfired, the CLI, Prometheus) and
     # run once; "unit" tests run in process and run again under the sanitizers. Test names start
     # with the folder, like the Python ones ("journal.RecordCodecTest.X"), so `ctest -R journal`
     # selects a folder; a label cannot carry it (gtest_discover_tests splits a list of labels).
     set(tier unit)
-    if(dir STREQUAL "cli" OR name MATCHES "^(streamer_test|resume_scenarios_test|hotfired_process_test|prometheus_test)$")
+    if(dir STREQUAL "cli" OR name MATCHES "^(streamer_test|resume_scenarios_test|hotfired_process_test|daemon_command_line_test|prometheus_test)$")
       set(tier e2e)
     endif()
     gtest_discover_tests(${target} TEST_PREFIX "${dir}." DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 900
@@ -45,6 +50,7 @@ hotfire_add_tests(sim hotfire::sim hotfire::core)
 hotfire_add_tests(eval hotfire::eval hotfire::core)
 hotfire_add_tests(tune hotfire::tune hotfire::core)
 hotfire_add_tests(formats hotfire::formats hotfire::core hotfire::proto)
+hotfire_add_tests(cmdline hotfire::cmdline hotfire::suggest absl::flags absl::flags_reflection)
 hotfire_add_tests(server hotfire::server hotfire::formats hotfire::core hotfire::proto)
 hotfire_add_tests(service hotfire::service hotfire::server hotfire::client hotfire::formats hotfire::core hotfire::proto)
 hotfire_add_tests(client hotfire::client hotfire::formats hotfire::core hotfire::grpc_service)
@@ -116,7 +122,7 @@ if(HOTFIRE_NODE)
            COMMAND ${HOTFIRE_NODE} ${CMAKE_CURRENT_SOURCE_DIR}/dashboard/dashboard_multi.mjs ${PROJECT_SOURCE_DIR}
                    $<TARGET_FILE:hotfired> $<TARGET_FILE:hotfire> $<TARGET_FILE:hotfire-dashboard>)
   set_tests_properties(dashboard.multi_instance PROPERTIES TIMEOUT 300 LABELS e2e)
-  # A run hotfired archived and forgot (--data_dir, --closed_retention=1s), listed and read in
+  # A run hotfired archived and forgot (--data_dir, --closed_retention_s=1), listed and read in
   # the browser with "archive" ticked; an instance without an archive named as having none.
   add_test(NAME dashboard.archive
            COMMAND ${HOTFIRE_NODE} ${CMAKE_CURRENT_SOURCE_DIR}/dashboard/dashboard_archive.mjs ${PROJECT_SOURCE_DIR}

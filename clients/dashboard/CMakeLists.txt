@@ -25,8 +25,8 @@ hotfire_configure_target(hotfire-dashboard)
 set(HOTFIRE_DASHBOARD_WEB_ROOT "${CMAKE_CURRENT_SOURCE_DIR}/web" CACHE PATH
     "hotfire-dashboard's default --web_root (the installed page: <prefix>/share/hotfire/dashboard)")
 target_compile_definitions(hotfire-dashboard PRIVATE HOTFIRE_DASHBOARD_WEB_DIR="${HOTFIRE_DASHBOARD_WEB_ROOT}")
-target_link_libraries(hotfire-dashboard PRIVATE hotfire::dashboard hotfire_libssl_compat absl::flags absl::flags_parse
-                      absl::flags_usage absl::strings)
+target_link_libraries(hotfire-dashboard PRIVATE hotfire::dashboard hotfire_libssl_compat hotfire::cmdline absl::flags
+                      absl::strings)
 # Linked although no symbol of it is used directly: civetweb reaches it through dlopen.
 target_link_options(hotfire-dashboard PRIVATE -Wl,--no-as-needed)
 

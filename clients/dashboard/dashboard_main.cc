@@ -10,10 +10,9 @@
 #include <vector>
 
 #include "absl/flags/flag.h"
-#include "absl/flags/parse.h"
-#include "absl/flags/usage.h"
 #include "absl/strings/str_split.h"
 #include "absl/strings/strip.h"
+#include "hotfire/cmdline/daemon_flags.h"
 #include "hotfire/dashboard/dashboard_server.h"
 
 ABSL_FLAG(std::string, listen, "127.0.0.1:8080", "host:port to serve the page on (port 0: any free port)");
@@ -31,8 +30,12 @@ ABSL_FLAG(int32_t, max_browser_sessions, 64, "logins held at once (the idlest is
 ABSL_FLAG(int32_t, max_watches, 32, "hotfired watches held at once over all logins");
 
 int main(int argc, char** argv) {
-  absl::SetProgramUsageMessage("hotfire-dashboard --hotfired=HOST:PORT[,HOST:PORT...] [--listen=127.0.0.1:8080]");
-  absl::ParseCommandLine(argc, argv);
+  hotfire::cmdline::ParseDaemonCommandLine(
+      argc, argv,
+      {.name = "hotfire-dashboard",
+       .usage = "hotfire-dashboard --hotfired=HOST:PORT[,HOST:PORT...] [--listen=127.0.0.1:8080]\n"
+                "The live web dashboard of hotfired sessions (docs/dashboard.md). Stops on SIGINT/SIGTERM.",
+       .flags_file = __FILE__});
   hotfire::dashboard::DashboardOptions options;
   options.listen = absl::GetFlag(FLAGS_listen);
   options.tls_cert_file = absl::GetFlag(FLAGS_tls_cert);

@@ -8,8 +8,8 @@
 #      health check's settings, healthcheck.sh)
 #   3. then the container's arguments (the CMD): `--flagfile=...` or any flag.
 # A later flag wins over an earlier one (Abseil's parser), so arguments beat the environment and
-# both beat the defaults. A variable that names no flag stops hotfired with exit 1, as a misspelt
-# flag does: configuration mistakes fail at start, not at the first firing.
+# both beat the defaults. A variable that names no flag stops hotfired with exit 2, as a misspelt
+# flag does (with the nearest flag suggested): configuration mistakes fail at start, not at the first firing.
 # hotfired replaces this shell (exec), so it is PID 1 and gets podman/docker stop's SIGTERM.
 # HOTFIRED_BINARY (not a flag: no HOTFIRE_ prefix) names another hotfired; the tests use it.
 set -euo pipefail

@@ -15,7 +15,7 @@ if [[ -z $addr ]]; then
   listen="${HOTFIRE_LISTEN:-0.0.0.0:50051}"
   addr="127.0.0.1:${listen##*:}"
 fi
-args=(--addr "$addr" --service hotfire.liveness --timeout "${HOTFIRE_HEALTHCHECK_TIMEOUT:-3s}")
+args=(--addr "$addr" --service hotfire.liveness --timeout_s "${HOTFIRE_HEALTHCHECK_TIMEOUT_S:-3}")
 [[ -n ${HOTFIRE_HEALTHCHECK_TLS_CA:-} ]] && args+=(--tls_ca "$HOTFIRE_HEALTHCHECK_TLS_CA")
 [[ -n ${HOTFIRE_HEALTHCHECK_TLS_CERT:-} ]] && args+=(--tls_cert "$HOTFIRE_HEALTHCHECK_TLS_CERT")
 [[ -n ${HOTFIRE_HEALTHCHECK_TLS_KEY:-} ]] && args+=(--tls_key "$HOTFIRE_HEALTHCHECK_TLS_KEY")

@@ -219,7 +219,7 @@ tls_probe() { "${podman[@]}" exec "$tls_hotfired" hotfire-health-probe --addr "1
 wait_for 60 tls_probe || { "${podman[@]}" logs "$tls_hotfired" >&2; fail "hotfired with TLS did not answer"; }
 "${podman[@]}" healthcheck run "$tls_hotfired" 2>>"$tmp/podman.err" || fail "the HEALTHCHECK fails against the TLS hotfired"
 plain="$("${podman[@]}" exec "$tls_hotfired" hotfire-health-probe --addr "127.0.0.1:$tls_grpc_port" \
-  --service hotfire.liveness --timeout 2s 2>&1 || true)"
+  --service hotfire.liveness --timeout_s 2 2>&1 || true)"
 [[ $plain == UNREACHABLE* ]] || fail "a plaintext probe of the TLS hotfired said '$plain'"
 HOTFIRE_TOKEN="$token" "$cli" sessions list --server "127.0.0.1:$tls_grpc_port" --tls_ca "$tmp/tls/ca.pem" \
   >"$tmp/tls-sessions.txt" 2>&1 || { cat "$tmp/tls-sessions.txt" >&2; fail "hotfire sessions list over TLS failed"; }

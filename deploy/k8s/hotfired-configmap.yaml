@@ -24,12 +24,12 @@ data:
     --require_routing_key
     --max_sessions=300
     --replay_buffer_samples=10000
-    --idle_timeout=30m
-    --drain_timeout=30m
-    --keepalive_time=20s
-    --keepalive_timeout=10s
-    --max_connection_age_grace=2h
+    --idle_timeout_s=1800
+    --drain_timeout_s=1800
+    --keepalive_s=20
+    --keepalive_timeout_s=10
+    --max_connection_age_grace_s=7200
     --data_dir=/var/lib/hotfire
     --fsync=batch
-    --archive_max_age=8784h
+    --archive_max_age_s=31622400
     --archive_max_bytes=8589934592

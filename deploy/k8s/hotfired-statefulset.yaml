@@ -33,7 +33,7 @@ spec:
         app.kubernetes.io/part-of: hotfire
     spec:
       # SIGTERM starts a drain: not ready (no new sessions), open runs go on until they close or
-      # --drain_timeout (30 min) passes. The grace period covers that drain and a margin, so a
+      # --drain_timeout_s (30 min) passes. The grace period covers that drain and a margin, so a
       # node drain never cuts a firing short.
       terminationGracePeriodSeconds: 1920
       securityContext:

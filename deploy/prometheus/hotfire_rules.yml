@@ -37,7 +37,7 @@ groups:
         annotations:
           summary: "{{ $labels.tenant }}: {{ $value }} bench stream(s) attached but silent"
           description: >-
-            An attached stream has sent no batch for longer than hotfired's --metrics_stall_after:
+            An attached stream has sent no batch for longer than hotfired's --metrics_stall_after_s:
             the acquisition or its network stopped, and the detectors are not watching.
 
       - alert: HotfireInputsRejected

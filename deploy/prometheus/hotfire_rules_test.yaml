@@ -68,7 +68,7 @@ tests:
             exp_annotations:
               summary: "demo: 1 bench stream(s) attached but silent"
               description: >-
-                An attached stream has sent no batch for longer than hotfired's --metrics_stall_after:
+                An attached stream has sent no batch for longer than hotfired's --metrics_stall_after_s:
                 the acquisition or its network stopped, and the detectors are not watching.
       - eval_time: 2m
         alertname: HotfireInputsRejected

@@ -363,13 +363,13 @@ TEST_F(ReplayTest, ADataDirThatIsMissingOrHeldByAnotherServerStopsTheStartWithTh
 }
 
 // The run archive (docs/archive.md): a run closed in one life of hotfired, forgotten after
-// --closed_retention and then killed (SIGKILL) with it, is still there in the next life: `sessions
+// --closed_retention_s and then killed (SIGKILL) with it, is still there in the next life: `sessions
 // get`, `sessions list --archived` and `sessions export` answer from the archive, the exported
 // configuration reproduces the run offline, and plain SQL on archive.sqlite3 counts its alarms.
 TEST_F(ReplayTest, ARunClosedInAnEarlierLifeIsExportedFromTheArchiveAndSqlSeesItsAlarms) {
   const fs::path data = dir_ / "data";
   fs::create_directories(data);
-  const std::vector<std::string> durable = {"--data_dir=" + data.string(), "--closed_retention=1s"};
+  const std::vector<std::string> durable = {"--data_dir=" + data.string(), "--closed_retention_s=1"};
   auto life = std::make_unique<Hotfired>(dir_, "life1", 0, durable);
   ASSERT_GT(life->port(), 0) << life->log();
   const Result replay = Run(ReplayArgs("archived_run", life->port(), (dir_ / "live").string(), 1000));

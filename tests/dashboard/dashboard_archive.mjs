@@ -1,7 +1,7 @@
 // The dashboard's view of the run archive (run by ctest as dashboard.archive): a run closed long
 // enough ago that hotfired's live registry has forgotten it, listed and read from
 // DIR/archive.sqlite3 in a real browser. Real processes on loopback: hotfired A with
-// `--data_dir --closed_retention=1s`, hotfired B without a data directory (no archive), the
+// `--data_dir --closed_retention_s=1`, hotfired B without a data directory (no archive), the
 // dashboard in front of both, `hotfire replay` streaming the reference run into A and closing it.
 // Once A has archived the run and forgotten it (gone from the live list), it checks through the
 // HTTP API that the archive list has it (archived, on A), that B is reported as having no archive
@@ -107,11 +107,11 @@ async function layoutProblems(page) {
 async function main() {
   fs.mkdirSync(path.join(tmp, 'data'));  // hotfired writes into a data directory, it does not make one
   const withArchive = start(hotfiredBin, ['--listen=127.0.0.1:0', '--metrics_listen=', `--port_file=${tmp}/hotfired-a.port`,
-    `--tenants=${path.join(source, 'deploy/tenants.example.json')}`, '--drain_timeout=1s',
-    `--data_dir=${tmp}/data`, '--closed_retention=1s'], 'hotfired-a');
+    `--tenants=${path.join(source, 'deploy/tenants.example.json')}`, '--drain_timeout_s=1',
+    `--data_dir=${tmp}/data`, '--closed_retention_s=1'], 'hotfired-a');
   const portA = await waitForFile(`${tmp}/hotfired-a.port`, withArchive, 'hotfired-a');
   const noArchive = start(hotfiredBin, ['--listen=127.0.0.1:0', '--metrics_listen=', `--port_file=${tmp}/hotfired-b.port`,
-    `--tenants=${path.join(source, 'deploy/tenants.example.json')}`, '--drain_timeout=1s'], 'hotfired-b');
+    `--tenants=${path.join(source, 'deploy/tenants.example.json')}`, '--drain_timeout_s=1'], 'hotfired-b');
   const portB = await waitForFile(`${tmp}/hotfired-b.port`, noArchive, 'hotfired-b');
   const addresses = [`127.0.0.1:${portA}`, `127.0.0.1:${portB}`];
   const dashboard = start(dashboardBin, ['--listen=127.0.0.1:0', `--port_file=${tmp}/dashboard.port`,
@@ -128,7 +128,7 @@ async function main() {
 
   const viewer = await loginCookie(port, tokens['mascotte/viewer']);
   // Archived once closed, then forgotten by the live registry about a second later
-  // (--closed_retention=1s): only then does the page depend on the archive to show it.
+  // (--closed_retention_s=1): only then does the page depend on the archive to show it.
   const sessionId = await until('hotfired logs the run as archived', () => archivedInLog('hotfired-a').get(runId));
   check('hotfired logs run_archived for the run', true);
   await until('the live registry forgets the run', async () =>

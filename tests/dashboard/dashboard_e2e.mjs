@@ -50,7 +50,7 @@ async function main() {
   const hotfiredPort = path.join(tmp, 'hotfired.port');
   const hotfired = start(hotfiredBin, ['--listen=127.0.0.1:0', '--metrics_listen=127.0.0.1:0', `--port_file=${hotfiredPort}`,
     `--tenants=${path.join(source, 'deploy/tenants.example.json')}`, '--replay_buffer_samples=100000',
-    '--drain_timeout=1s'], 'hotfired');
+    '--drain_timeout_s=1'], 'hotfired');
   const grpcPort = await waitForFile(hotfiredPort, hotfired, 'hotfired');
   const dashPort = path.join(tmp, 'dashboard.port');
   const dashboard = start(dashboardBin, ['--listen=127.0.0.1:0', `--port_file=${dashPort}`,

@@ -35,7 +35,7 @@ async function main() {
   const servers = [];
   for (const name of ['hotfired-a', 'hotfired-b']) {
     const child = start(hotfiredBin, ['--listen=127.0.0.1:0', '--metrics_listen=', `--port_file=${tmp}/${name}.port`,
-      `--tenants=${path.join(source, 'deploy/tenants.example.json')}`, '--drain_timeout=1s'], name);
+      `--tenants=${path.join(source, 'deploy/tenants.example.json')}`, '--drain_timeout_s=1'], name);
     servers.push(child);
     ports.push(await waitForFile(`${tmp}/${name}.port`, child, name));
   }

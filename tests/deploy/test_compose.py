@@ -47,7 +47,7 @@ def flag_value(args, name):
 
 
 def seconds(duration):
-    """A Compose or Abseil duration ('32m', '30m', '1h30m', '90s') in seconds."""
+    """A Compose duration ('32m', '30m', '1h30m', '90s') in seconds."""
     total, units = 0, {"h": 3600, "m": 60, "s": 1}
     matched = re.findall(r"(\d+)([hms])", duration)
     if not matched or "".join(n + u for n, u in matched) != duration:
@@ -177,7 +177,7 @@ class ComposeFileTest(unittest.TestCase):
         self.assertFalse(any(f.startswith("--tls_") for f in self.flags))
 
     def test_the_stop_grace_period_outlasts_the_drain_timeout(self):
-        drain = seconds(flag_value(self.flags, "drain_timeout"))
+        drain = float(flag_value(self.flags, "drain_timeout_s"))  # hotfired's durations are seconds
         self.assertGreaterEqual(drain, 15 * 60)  # a firing's length, at least
         # gRPC's own stop takes up to 5 s after the drain.
         self.assertGreater(seconds(self.hotfired["stop_grace_period"]), drain + 5)

@@ -209,12 +209,12 @@ class EntrypointTest(unittest.TestCase):
             self.assertEqual(len(listening), 1, server.stderr())
             self.assertIn('"address":"127.0.0.1:0"', listening[0])
 
-    def test_a_variable_naming_no_flag_stops_hotfired_with_exit_1_naming_it(self):
+    def test_a_variable_naming_no_flag_stops_hotfired_with_exit_2_naming_it_and_the_nearest_flag(self):
         with tempfile.TemporaryDirectory() as tmp:
             server = self.start(tmp, {"HOTFIRE_MAX_SESIONS": "3"}, [])
             server.proc.wait(timeout=60)
-            self.assertEqual(server.stop(), 1)
-            self.assertIn("max_sesions", server.stderr())
+            self.assertEqual(server.stop(), 2)
+            self.assertIn("unknown flag --max_sesions (did you mean --max_sessions?)", server.stderr())
 
     def test_healthcheck_finds_the_port_from_hotfire_listen_and_reports_unreachable_as_1(self):
         with tempfile.TemporaryDirectory() as tmp:

@@ -4,7 +4,6 @@ hotfired (a misspelt flag would crash every pod)."""
 
 import glob
 import os
-import re
 import signal
 import subprocess
 import tempfile
@@ -25,14 +24,6 @@ def manifests():
             for doc in yaml.safe_load_all(f):
                 docs[(doc["kind"], doc["metadata"]["name"])] = doc
     return docs
-
-
-def seconds(duration):
-    """An Abseil duration flag value ('30m', '2h', '90s') in seconds."""
-    total, units = 0, {"h": 3600, "m": 60, "s": 1}
-    for number, unit in re.findall(r"(\d+)([hms])", duration):
-        total += int(number) * units[unit]
-    return total
 
 
 class K8sManifestsTest(unittest.TestCase):
@@ -85,8 +76,8 @@ class K8sManifestsTest(unittest.TestCase):
         self.assertEqual(live["port"], ready["port"])
 
     def test_the_grace_period_outlasts_the_drain_timeout(self):
-        drain = next(f for f in self.flags if f.startswith("--drain_timeout="))
-        self.assertGreater(self.pod["spec"]["terminationGracePeriodSeconds"], seconds(drain.split("=", 1)[1]))
+        drain = next(f for f in self.flags if f.startswith("--drain_timeout_s="))
+        self.assertGreater(self.pod["spec"]["terminationGracePeriodSeconds"], float(drain.split("=", 1)[1]))
 
     def test_memory_limit_holds_max_sessions_at_the_measured_size(self):
         # docs/service-performance.md: 2.4 MiB per full session (2,539,008 bytes).

@@ -143,14 +143,14 @@ class NginxConfigurationTest(unittest.TestCase):
             probe = None
             for _ in range(100):
                 probe = subprocess.run([PROBE, "--addr=127.0.0.1:%d" % port, "--service=hotfire.liveness",
-                                        "--tls_ca=" + os.path.join(tls, "ca.crt"), "--timeout=5s"],
+                                        "--tls_ca=" + os.path.join(tls, "ca.crt"), "--timeout_s=5"],
                                        capture_output=True, text=True)
                 if probe.returncode == 0:
                     break
                 time.sleep(0.2)
             self.assertEqual(probe.returncode, 0, probe.stdout + probe.stderr)
             self.assertIn("SERVING", probe.stdout + probe.stderr)
-            plain = subprocess.run([PROBE, "--addr=127.0.0.1:%d" % port, "--service=hotfire.liveness", "--timeout=3s"],
+            plain = subprocess.run([PROBE, "--addr=127.0.0.1:%d" % port, "--service=hotfire.liveness", "--timeout_s=3"],
                                    capture_output=True, text=True)
             self.assertEqual(plain.returncode, 2, plain.stdout + plain.stderr)
         finally:

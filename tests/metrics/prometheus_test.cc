@@ -118,7 +118,7 @@ class PrometheusTest : public ::testing::Test {
       auto started = ChildProcess::Start(
           {HOTFIRE_HOTFIRED_PATH, "--listen=127.0.0.1:0", "--port_file=" + (dir / "grpc.port").string(),
            "--metrics_listen=127.0.0.1:0", "--metrics_port_file=" + (dir / "metrics.port").string(),
-           "--metrics_stall_after=2s", "--tenants=" + kTenants, "--drain_timeout=1s"},
+           "--metrics_stall_after_s=2", "--tenants=" + kTenants, "--drain_timeout_s=1"},
           (dir / "hotfired.out").string(), (dir / "hotfired.log").string());
       if (!started.ok()) return std::string(started.status().message());
       hotfired = *std::move(started);

@@ -55,7 +55,7 @@ class Hotfired:
         self._log = open(self.log_path, "wb")
         self._process = subprocess.Popen(
             [HOTFIRED, "--listen=127.0.0.1:0", "--metrics_listen=127.0.0.1:0", "--port_file=" + port_file, "--tenants=" + TENANTS,
-             "--drain_timeout=1s", *extra_args], stdout=self._log, stderr=subprocess.STDOUT,
+             "--drain_timeout_s=1", *extra_args], stdout=self._log, stderr=subprocess.STDOUT,
             preexec_fn=_die_with_parent)
         self.port = 0
         for _ in range(600):  # up to 60 s: sanitizer builds start slowly

@@ -253,7 +253,7 @@ class PythonArchiveTest(unittest.TestCase):
         directory = tempfile.mkdtemp(prefix="hotfire_pyarchive_")
         data = os.path.join(directory, "data")
         os.mkdir(data)
-        server = harness.Hotfired(directory, ["--data_dir=" + data, "--closed_retention=1s"])
+        server = harness.Hotfired(directory, ["--data_dir=" + data, "--closed_retention_s=1"])
         try:
             with hc.Client(server.address, harness.token("mascotte", "writer")) as writer:
                 t_ns, columns = hc.read_recording(harness.RECORDING)

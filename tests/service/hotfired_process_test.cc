@@ -327,7 +327,7 @@ TEST_F(HotfiredProcessTest, SighupReloadsTheTenantsFileAndABadFileKeepsTheOldTok
 
 TEST_F(HotfiredProcessTest, SigtermDrainsTheOpenRunAndExitsZeroOnceItIsClosed) {
   hotfired_.WriteTenants(BenchTokens());
-  ASSERT_TRUE(hotfired_.Start({"--drain_timeout=10m"}));
+  ASSERT_TRUE(hotfired_.Start({"--drain_timeout_s=600"}));
   auto stub = v1::SessionService::NewStub(hotfired_.Channel());
   v1::CreateSessionResponse created;
   ASSERT_TRUE(stub->CreateSession(Context(kWriterToken).get(), ReferenceRequest("drained"), &created).ok());
@@ -360,7 +360,7 @@ TEST_F(HotfiredProcessTest, SigtermDrainsTheOpenRunAndExitsZeroOnceItIsClosed) {
 
   ASSERT_TRUE(CloseSession(*stub, session_id).ok());
   EXPECT_TRUE(stream.Finish().ok());
-  // Well before --drain_timeout (10 minutes).
+  // Well before --drain_timeout_s (10 minutes).
   EXPECT_EQ(hotfired_.process().Wait(absl::Seconds(60)), std::optional<int>(0));
   EXPECT_TRUE(hotfired_.Events("session_lost_on_shutdown").empty());
   const std::vector<LogLine> stopped = hotfired_.Events("stopped");
@@ -370,7 +370,7 @@ TEST_F(HotfiredProcessTest, SigtermDrainsTheOpenRunAndExitsZeroOnceItIsClosed) {
 
 TEST_F(HotfiredProcessTest, AtTheDrainTimeoutTheOpenRunIsLoggedAsLostAndTheServerExits) {
   hotfired_.WriteTenants(BenchTokens());
-  ASSERT_TRUE(hotfired_.Start({"--drain_timeout=2s"}));
+  ASSERT_TRUE(hotfired_.Start({"--drain_timeout_s=2"}));
   auto stub = v1::SessionService::NewStub(hotfired_.Channel());
   v1::CreateSessionResponse created;
   ASSERT_TRUE(stub->CreateSession(Context(kWriterToken).get(), ReferenceRequest("left-open"), &created).ok());

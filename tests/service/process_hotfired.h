@@ -247,7 +247,7 @@ class Hotfired {
   int Probe(const std::string& service, const std::vector<std::string>& flags = {}, std::string* out = nullptr,
             const std::string& address = "") const {
     std::vector<std::string> argv = {HOTFIRE_HEALTH_PROBE_PATH, "--addr=" + (address.empty() ? this->address() : address),
-                                     "--service=" + service, "--timeout=10s"};
+                                     "--service=" + service, "--timeout_s=10"};
     argv.insert(argv.end(), flags.begin(), flags.end());
     const std::string probe_out = dir_.File(absl::StrCat(name_, ".probe.", ++probes_, ".out"));
     ProcessResult result = RunProcess(argv, probe_out, dir_.File(absl::StrCat(name_, ".probe.err")));

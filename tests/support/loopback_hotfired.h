@@ -41,7 +41,7 @@ class LoopbackHotfired {
         "--port_file=" + port_file.string(),
         "--tenants=" + std::string(HOTFIRE_SOURCE_DIR) + "/deploy/tenants.example.json",
         "--instance_name=" + options_.name,
-        "--drain_timeout=1s",
+        "--drain_timeout_s=1",
     };
     args.insert(args.end(), options_.extra_args.begin(), options_.extra_args.end());
     pid_ = ::fork();

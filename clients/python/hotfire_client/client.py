@@ -9,7 +9,7 @@ Every call carries `authorization: Bearer <token>`. Plaintext unless `tls` is gi
 (TlsOptions: root certificates, optionally a client certificate and key, a server name override);
 hotfired accepts a token over plaintext only from loopback. Unary calls have a deadline
 (call_timeout_s); streams have none, and the channel pings an open stream every keepalive_s
-(at least hotfired's --min_ping_interval, 5 s by default). Failed calls raise HotfireError with
+(at least hotfired's --min_ping_interval_s, 5 s by default). Failed calls raise HotfireError with
 the gRPC code and the server's message.
 
 A Client (its grpc.Channel) is thread-safe and shared by any number of sessions and streamers.

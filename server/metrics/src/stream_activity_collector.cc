@@ -36,7 +36,7 @@ std::vector<prometheus::MetricFamily> StreamActivityCollector::Collect() const {
   });
   prometheus::MetricFamily stalled{"hotfire_streams_stalled",
                                    "Open sessions whose attached stream sent nothing for longer than the stall "
-                                   "threshold (hotfired --metrics_stall_after)",
+                                   "threshold (hotfired --metrics_stall_after_s)",
                                    prometheus::MetricType::Gauge,
                                    {}};
   prometheus::MetricFamily off_rate{"hotfire_sessions_off_rate",

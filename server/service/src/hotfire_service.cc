@@ -58,7 +58,7 @@ grpc::ServerUnaryReactor* Finish(grpc::CallbackServerContext* context, const abs
 }
 
 // Whether the registry's failure to find a session may be a run the archive holds: NOT_FOUND
-// (forgotten after --closed_retention), or session-lost (an id from an earlier life of this
+// (forgotten after --closed_retention_s), or session-lost (an id from an earlier life of this
 // instance, closed then and not recovered since).
 bool MayBeArchived(const absl::Status& status) {
   return absl::IsNotFound(status) || server::IsSessionLost(status);

@@ -6,7 +6,7 @@
 // tls_ca_file. Keepalive: the client pings every keepalive_time while a call is open, so that a
 // half-open connection (a cable pulled at the bench) is noticed within keepalive_time +
 // keepalive_timeout rather than at the next TCP retransmission timeout. The server refuses pings
-// more frequent than its minimum ping interval (hotfired --keepalive_min_ping_interval) by
+// more frequent than its minimum ping interval (hotfired --min_ping_interval_s) by
 // closing the connection with "too_many_pings": keepalive_time must be at least that interval.
 //
 // ConnectionOptions is a plain struct. MakeChannel and NewContext are thread-safe; a
