@@ -17,7 +17,7 @@ enum class Infinity { kRefused, kAllowed };  // kAllowed: "inf" means never
 
 // `seconds` as a Duration, or INVALID_ARGUMENT naming the flag, the range and the value
 // ("--drain_timeout_s: must be a number of seconds >= 0, got -1"): NaN, below `min_seconds`,
-// or infinite when refused. Values are rounded to the nanosecond.
+// or infinite when refused. Abseil keeps a quarter of a nanosecond.
 absl::StatusOr<absl::Duration> SecondsFlag(std::string_view flag, double seconds, double min_seconds,
                                            Infinity infinity = Infinity::kRefused);
 
