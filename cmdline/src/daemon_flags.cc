@@ -45,6 +45,15 @@ class Checker {
   // `where`: "" for the command line, "FILE:LINE: " for a flag file's line (set per argument).
   absl::StatusOr<Request> CheckList(const std::vector<std::string>& args, const std::vector<std::string>& where,
                                     int depth) {
+    // --undefok=a,b lets unknown flags a and b through wherever it stands, as in Abseil.
+    for (const std::string& arg : args) {
+      for (absl::string_view prefix : {"--undefok=", "-undefok="}) {
+        if (!absl::StartsWith(arg, prefix)) continue;
+        for (absl::string_view name : absl::StrSplit(absl::string_view(arg).substr(prefix.size()), ',', absl::SkipEmpty())) {
+          undefok_.emplace_back(name);
+        }
+      }
+    }
     for (size_t i = 0; i < args.size(); ++i) {
       const std::string& arg = args[i];
       if (arg == "--") {
@@ -85,6 +94,10 @@ class Checker {
         }
       }
       if (flag == nullptr || flag->IsRetired()) {
+        if (std::find(undefok_.begin(), undefok_.end(), name) != undefok_.end() ||
+            (absl::StartsWith(name, "no") && std::find(undefok_.begin(), undefok_.end(), name.substr(2)) != undefok_.end())) {
+          continue;
+        }
         std::string message = absl::StrCat("unknown flag --", name);
         const std::vector<std::string> near = ClosestMatches(name, ProgramFlagNames(program_));
         if (!near.empty()) {
@@ -132,6 +145,7 @@ class Checker {
   }
 
   const Program& program_;
+  std::vector<std::string> undefok_;
 };
 
 std::vector<absl::CommandLineFlag*> OwnFlags(const Program& program) {

@@ -49,6 +49,8 @@ TEST_F(CheckCommandLineTest, AnUnknownFlagIsNamedWithTheNearestOfTheProgramsFlag
   ASSERT_EQ(r.status().code(), absl::StatusCode::kInvalidArgument);
   EXPECT_EQ(r.status().message(), "unknown flag --drain_timeout (did you mean --drain_timeout_s?)");
   EXPECT_EQ(CheckCommandLine({"--frobnicate"}, kProgram).status().message(), "unknown flag --frobnicate");
+  // Abseil's --undefok lets named unknown flags through, wherever it stands.
+  EXPECT_TRUE(CheckCommandLine({"--frobnicate=1", "--nowhatever", "--undefok=frobnicate,whatever"}, kProgram).ok());
 }
 
 TEST_F(CheckCommandLineTest, HelpAndVersionWinOverWhatFollowsThem) {
