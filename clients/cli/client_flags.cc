@@ -3,39 +3,50 @@
 #include <cmath>
 #include <cstdlib>
 
-#include "absl/flags/flag.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/strip.h"
 #include "absl/strings/ascii.h"
 #include "hotfire/formats/text_file.h"
 
-ABSL_FLAG(std::string, server, "127.0.0.1:50051", "hotfired's address, host:port");
-ABSL_FLAG(std::string, token, "",
-          "bearer token (prefer --token_file or the environment variable HOTFIRE_TOKEN: a flag shows in `ps`)");
-ABSL_FLAG(std::string, token_file, "", "file holding the bearer token (surrounding whitespace ignored)");
-ABSL_FLAG(std::string, tls_ca, "",
-          "PEM CA file: connect with TLS and verify the server against it (plaintext without it: the server "
-          "accepts tokens over plaintext from loopback only)");
-ABSL_FLAG(std::string, tls_cert, "", "PEM client certificate (with --tls_key and --tls_ca), for servers verifying clients");
-ABSL_FLAG(std::string, tls_key, "", "PEM private key of --tls_cert");
-ABSL_FLAG(std::string, tls_server_name, "", "name to check the server's certificate against, if not the host of --server");
-ABSL_FLAG(double, keepalive_s, 10,
-          "seconds between the client's keepalive pings on an open stream; at least the server's minimum ping "
-          "interval, or the server closes the connection");
-ABSL_FLAG(double, call_timeout_s, 10, "deadline of each unary call, s");
-ABSL_FLAG(std::string, session, "", "session id (from `hotfire sessions list` or replay's output)");
-ABSL_FLAG(std::string, instance, "",
-          "behind nginx routing runs over several hotfired (docs/scaling.md): the instance to reach (a session's "
-          "`instance`, e.g. hotfired-1), sent as x-hotfire-instance; sessions and watch only (replay routes by itself)");
-
 namespace hotfire::cli {
 
-absl::StatusOr<client::ConnectionOptions> ConnectionOptionsFromFlags() {
+void AddConnectionFlags(CLI::App& app, ConnectionFlags* flags, bool with_instance) {
+  app.add_option("--server", flags->server, "hotfired's address, host:port")->group("Connection");
+  app.add_option("--token", flags->token,
+                 "bearer token (prefer --token_file or the environment variable HOTFIRE_TOKEN: a flag shows in `ps`)")
+      ->group("Connection");
+  app.add_option("--token_file", flags->token_file, "file holding the bearer token (surrounding whitespace ignored)")
+      ->group("Connection");
+  app.add_option("--tls_ca", flags->tls_ca,
+                 "PEM CA file: connect with TLS and verify the server against it (plaintext without it: the server "
+                 "accepts tokens over plaintext from loopback only)")
+      ->group("Connection");
+  app.add_option("--tls_cert", flags->tls_cert,
+                 "PEM client certificate (with --tls_key and --tls_ca), for servers verifying clients")
+      ->group("Connection");
+  app.add_option("--tls_key", flags->tls_key, "PEM private key of --tls_cert")->group("Connection");
+  app.add_option("--tls_server_name", flags->tls_server_name,
+                 "name to check the server's certificate against, if not the host of --server")
+      ->group("Connection");
+  app.add_option("--keepalive_s", flags->keepalive_s,
+                 "seconds between the client's keepalive pings on an open stream; at least the server's minimum "
+                 "ping interval, or the server closes the connection")
+      ->group("Connection");
+  app.add_option("--call_timeout_s", flags->call_timeout_s, "deadline of each unary call, s")->group("Connection");
+  if (with_instance) {
+    app.add_option("--instance", flags->instance,
+                   "behind nginx routing runs over several hotfired (docs/scaling.md): the instance to reach (a "
+                   "session's `instance`, e.g. hotfired-1), sent as x-hotfire-instance")
+        ->group("Connection");
+  }
+}
+
+absl::StatusOr<client::ConnectionOptions> ConnectionOptionsFromFlags(const ConnectionFlags& flags) {
   client::ConnectionOptions options;
-  options.target = absl::GetFlag(FLAGS_server);
+  options.target = flags.server;
   if (options.target.empty()) return absl::InvalidArgumentError("--server: must not be empty");
-  options.token = absl::GetFlag(FLAGS_token);
-  const std::string token_file = absl::GetFlag(FLAGS_token_file);
+  options.token = flags.token;
+  const std::string token_file = flags.token_file;
   if (options.token.empty() && !token_file.empty()) {
     absl::StatusOr<std::string> text = formats::ReadTextFile(token_file);
     if (!text.ok()) return absl::Status(text.status().code(), absl::StrCat("--token_file: ", text.status().message()));
@@ -45,21 +56,21 @@ absl::StatusOr<client::ConnectionOptions> ConnectionOptionsFromFlags() {
   if (options.token.empty()) {
     if (const char* env = std::getenv("HOTFIRE_TOKEN"); env != nullptr) options.token = std::string(absl::StripAsciiWhitespace(env));
   }
-  options.tls_ca_file = absl::GetFlag(FLAGS_tls_ca);
-  options.tls_cert_file = absl::GetFlag(FLAGS_tls_cert);
-  options.tls_key_file = absl::GetFlag(FLAGS_tls_key);
-  options.tls_server_name = absl::GetFlag(FLAGS_tls_server_name);
-  const double keepalive = absl::GetFlag(FLAGS_keepalive_s);
+  options.tls_ca_file = flags.tls_ca;
+  options.tls_cert_file = flags.tls_cert;
+  options.tls_key_file = flags.tls_key;
+  options.tls_server_name = flags.tls_server_name;
+  const double keepalive = flags.keepalive_s;
   if (!std::isfinite(keepalive) || keepalive <= 0) {
     return absl::InvalidArgumentError(absl::StrCat("--keepalive_s: must be > 0, got ", keepalive));
   }
   options.keepalive_time = absl::Seconds(keepalive);
-  const double timeout = absl::GetFlag(FLAGS_call_timeout_s);
+  const double timeout = flags.call_timeout_s;
   if (!std::isfinite(timeout) || timeout <= 0) {
     return absl::InvalidArgumentError(absl::StrCat("--call_timeout_s: must be > 0, got ", timeout));
   }
   options.call_timeout = absl::Seconds(timeout);
-  options.instance = absl::GetFlag(FLAGS_instance);
+  options.instance = flags.instance;
   if (options.instance.size() > 63) {
     return absl::InvalidArgumentError(absl::StrCat("--instance: at most 63 characters, got ", options.instance.size()));
   }
@@ -86,7 +97,7 @@ int ExitCodeFor(const absl::Status& status) {
   }
 }
 
-std::string DescribeError(const absl::Status& status, const std::string& what) {
+std::string DescribeError(const absl::Status& status, const std::string& what, const std::string& server) {
   std::string line = absl::StrCat(what, ": ", absl::StatusCodeToString(status.code()), ": ", status.message());
   if (client::IsSessionLost(status)) {
     absl::StrAppend(&line, " (the session was lost with the server instance that held it; only a new session "
@@ -95,7 +106,7 @@ std::string DescribeError(const absl::Status& status, const std::string& what) {
   }
   switch (status.code()) {
     case absl::StatusCode::kUnavailable:
-      absl::StrAppend(&line, " (is hotfired running at ", absl::GetFlag(FLAGS_server), "? --server)");
+      absl::StrAppend(&line, " (is hotfired running at ", server, "? --server)");
       break;
     case absl::StatusCode::kUnauthenticated:
       absl::StrAppend(&line, " (check the token: --token_file, --token or HOTFIRE_TOKEN; over plaintext the "

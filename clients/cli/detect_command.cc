@@ -3,31 +3,30 @@
 // Writes <out_dir>/outputs.csv (every sample's outputs for every detector, numbers in shortest
 // round-trip form so two runs compare bit for bit) and <out_dir>/episodes.csv (the alarm
 // episodes), then prints a summary per detector. Nothing partial is written on an error.
+#include <unistd.h>
+
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
+#include <memory>
 #include <optional>
 #include <string>
 #include <utility>
 #include <vector>
 
-#include "absl/flags/flag.h"
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
-#include "cli_flags.h"
+#include "command_line.h"
 #include "commands.h"
+#include "json_text.h"
 #include "hotfire/formats/episodes_csv.h"
 #include "hotfire/formats/outputs_csv.h"
 #include "hotfire/formats/recording_csv.h"
 #include "hotfire/formats/run_config_json.h"
 #include "hotfire/run_monitor.h"
-
-ABSL_FLAG(std::string, detect_outputs, "",
-          "path of the per-sample outputs CSV (default <out_dir>/outputs.csv); 'none' writes no outputs, only the "
-          "episodes (for parameter sweeps)");
 
 namespace hotfire::cli {
 namespace {
@@ -57,8 +56,9 @@ absl::StatusOr<std::vector<int>> MapChannels(const RunConfig& config, const Reco
   return columns;
 }
 
+// `quiet`: nothing on stderr; `progress`: a percentage line redrawn with '\r' (a terminal only).
 absl::StatusOr<DetectResult> Detect(const std::string& recording_path, const std::string& config_path,
-                                    const std::string& outputs_path, bool quiet) {
+                                    const std::string& outputs_path, bool quiet, bool progress) {
   absl::StatusOr<RunConfig> config = formats::ReadRunConfigJson(config_path);
   if (!config.ok()) return config.status();
   absl::StatusOr<RunMonitor> monitor = RunMonitor::Create(*config);
@@ -95,7 +95,7 @@ absl::StatusOr<DetectResult> Detect(const std::string& recording_path, const std
     monitor->Step(recording->time_ns[i], raw, outputs, &events);
     if (writer) writer->Append(recording->time_ns[i], outputs);
     for (int d = 0; d < detectors; ++d) result.flagged_samples[d] += outputs[d].flag_s1 || outputs[d].flag_s2;
-    if (!quiet && (i & 0x3fff) == 0) {
+    if (progress && (i & 0x3fff) == 0) {
       const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
       const int percent = static_cast<int>(100 * i / n);
       if (elapsed > 1.0 && percent != last_percent) {
@@ -132,20 +132,25 @@ absl::StatusOr<DetectResult> Detect(const std::string& recording_path, const std
 }  // namespace
 
 int DetectCommand(const std::vector<std::string>& args) {
-  if (!args.empty()) {
-    std::fprintf(stderr, "hotfire detect: unexpected argument '%s'\n", args[0].c_str());
-    return 2;
-  }
-  const std::string recording = absl::GetFlag(FLAGS_recording);
-  const std::string config = absl::GetFlag(FLAGS_config);
-  const std::string out_dir = absl::GetFlag(FLAGS_out_dir);
-  std::string outputs = absl::GetFlag(FLAGS_detect_outputs);
-  std::string episodes = absl::GetFlag(FLAGS_episodes);
-  if (recording.empty() || config.empty() || (out_dir.empty() && (outputs.empty() || episodes.empty()))) {
-    std::fprintf(stderr,
-                 "hotfire detect: --recording, --config and --out_dir (or --detect_outputs and --episodes) are "
-                 "required\n");
-    return 2;
+  std::unique_ptr<CLI::App> app = NewCommandApp(
+      "hotfire detect", "Runs a configuration's detectors over a CSV recording: writes the per-sample outputs and the "
+                        "alarm episodes, prints a summary per detector.");
+  std::string recording, config, out_dir, outputs, episodes;
+  bool quiet = false;
+  OutputFormat format = OutputFormat::kText;
+  app->add_option("--recording", recording, "CSV recording: a time_ns column, then one column per channel");
+  app->add_option("--config", config, "JSON run configuration (docs/configuration.md)");
+  app->add_option("--out_dir", out_dir, "directory for outputs.csv and episodes.csv (created if missing)");
+  app->add_option("--outputs", outputs,
+                  "path of the per-sample outputs CSV (default <out_dir>/outputs.csv); 'none' writes no outputs, "
+                  "only the episodes (for parameter sweeps)");
+  app->add_option("--episodes", episodes, "path of the episodes CSV (default <out_dir>/episodes.csv)");
+  app->add_flag("--quiet", quiet, "print nothing on stderr but errors");
+  AddFormatFlag(*app, &format);
+  if (std::optional<int> done = ParseCommandLine(*app, args)) return *done;
+  if (std::optional<int> missing = RequireFlags(*app, {"--recording", "--config"})) return *missing;
+  if (out_dir.empty() && (outputs.empty() || episodes.empty())) {
+    return UsageError(*app, "--out_dir (or both --outputs and --episodes) is required");
   }
   if (!out_dir.empty()) {
     std::error_code error;
@@ -158,7 +163,8 @@ int DetectCommand(const std::vector<std::string>& args) {
   }
   if (outputs.empty()) outputs = out_dir + "/outputs.csv";
   if (episodes.empty()) episodes = out_dir + "/episodes.csv";
-  absl::StatusOr<DetectResult> result = Detect(recording, config, outputs, absl::GetFlag(FLAGS_quiet));
+  const bool progress = !quiet && ::isatty(STDERR_FILENO) == 1;
+  absl::StatusOr<DetectResult> result = Detect(recording, config, outputs, quiet, progress);
   if (!result.ok()) {
     std::fprintf(stderr, "hotfire detect: %s\n", std::string(result.status().message()).c_str());
     return 1;
@@ -168,13 +174,28 @@ int DetectCommand(const std::vector<std::string>& args) {
     std::fprintf(stderr, "hotfire detect: %s\n", std::string(s.message()).c_str());
     return 1;
   }
+  std::vector<int64_t> episode_counts;
+  for (const std::string& name : result->detector_names) {
+    episode_counts.push_back(std::count_if(result->episodes.begin(), result->episodes.end(),
+                                           [&name](const formats::AlarmEpisode& e) { return e.detector == name; }));
+  }
+  if (format == OutputFormat::kJson) {
+    std::string json = "{\"detectors\": [";
+    for (size_t d = 0; d < result->detector_names.size(); ++d) {
+      absl::StrAppend(&json, d == 0 ? "\n" : ",\n", "  {\"detector\": ", JsonString(result->detector_names[d]),
+                      ", \"episodes\": ", episode_counts[d], ", \"flagged_samples\": ", result->flagged_samples[d],
+                      ", \"invalid_inputs\": ", result->input_faults[d], "}");
+    }
+    absl::StrAppend(&json, "\n], \"episodes\": ", result->episodes.size(), ", \"episodes_file\": ", JsonString(episodes),
+                    ", \"outputs_file\": ", outputs == "none" ? "null" : JsonString(outputs), "}\n");
+    std::fputs(json.c_str(), stdout);
+    return 0;
+  }
   std::printf("%-28s %9s %16s %15s\n", "detector", "episodes", "flagged_samples", "invalid_inputs");
   for (size_t d = 0; d < result->detector_names.size(); ++d) {
-    const std::string& name = result->detector_names[d];
-    const auto count = std::count_if(result->episodes.begin(), result->episodes.end(),
-                                     [&name](const formats::AlarmEpisode& e) { return e.detector == name; });
-    std::printf("%-28s %9lld %16lld %15lld\n", name.c_str(), static_cast<long long>(count),
-                static_cast<long long>(result->flagged_samples[d]), static_cast<long long>(result->input_faults[d]));
+    std::printf("%-28s %9lld %16lld %15lld\n", result->detector_names[d].c_str(),
+                static_cast<long long>(episode_counts[d]), static_cast<long long>(result->flagged_samples[d]),
+                static_cast<long long>(result->input_faults[d]));
   }
   if (outputs == "none") {
     std::printf("wrote %s (%zu episodes; no per-sample outputs)\n", episodes.c_str(), result->episodes.size());

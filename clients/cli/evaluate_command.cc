@@ -2,11 +2,11 @@
 // pools the scores of many runs as SKAB's leaderboard pools its files.
 //
 //   hotfire evaluate --episodes=episodes.csv --labels=labels.csv --recording=run.csv
-//       [--eval_changepoints=changepoints.csv] [scoring and output flags]
+//       [--changepoints=changepoints.csv] [scoring and output flags]
 //   hotfire evaluate --runs=LIST.txt | --runs_dir=DIR [scoring and output flags]
-//   scoring and output flags: [--eval_scored_from_s=S] [--eval_skip_samples=N] [--eval_grace_s=1]
-//       [--eval_nab_window_s=60] [--eval_nab_function=skab|nab_sigmoid]
-//       [--eval_detector=a,b] [--config=run.json] [--eval_format=text|csv|json]
+//   scoring and output flags: [--scored_from_s=S] [--skip_samples=N] [--grace_s=1]
+//       [--nab_window_s=60] [--nab_function=skab|nab_sigmoid]
+//       [--detector=a,b] [--config=run.json] [--format=text|csv|json]
 //
 // The recording gives the time axis (point-wise scoring and scored time); its channels are not
 // read. Definitions of every number are in docs/evaluation.md and hotfire/eval/episode_scorer.h;
@@ -18,17 +18,18 @@
 #include <cstdio>
 #include <limits>
 #include <map>
+#include <memory>
+#include <optional>
 #include <set>
 #include <string>
 #include <utility>
 #include <vector>
 
-#include "absl/flags/flag.h"
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_split.h"
-#include "cli_flags.h"
+#include "command_line.h"
 #include "commands.h"
 #include "evaluate_report.h"
 #include "evaluate_runs.h"
@@ -43,38 +44,52 @@
 #include "hotfire/formats/run_config_json.h"
 #include "hotfire/labels.h"
 
-ABSL_FLAG(double, eval_scored_from_s, -std::numeric_limits<double>::infinity(),
-          "evaluate: samples, episodes and changepoints before this recording time (s) are not scored");
-ABSL_FLAG(int64_t, eval_skip_samples, 0,
-          "evaluate: the first N samples of the recording are not scored (SKAB: 400); combined with "
-          "--eval_scored_from_s, the later of the two applies");
-ABSL_FLAG(double, eval_grace_s, 1.0,
-          "evaluate: an episode starting up to this long after a fault's end still detects it (s)");
-ABSL_FLAG(double, eval_nab_window_s, 60.0, "evaluate: NAB window to the right of each changepoint (s)");
-ABSL_FLAG(std::string, eval_nab_function, "skab",
-          "evaluate: NAB true-positive curve: skab (SKAB/tsad) or nab_sigmoid (Lavin & Ahmad 2015)");
-ABSL_FLAG(std::string, eval_detector, "",
-          "evaluate: comma-separated detector names to score (default: every detector of --config, or else "
-          "every detector in --episodes); "
-          "a named detector without episodes is scored as silent");
-ABSL_FLAG(std::string, eval_format, "text", "evaluate: output format: text, csv or json");
-
-ABSL_FLAG(std::string, runs, "",
-          "evaluate: score many runs and pool them (instead of --episodes/--labels/--recording): a list file "
-          "with one run per line, `recording labels episodes [changepoints]`, paths separated by spaces or "
-          "tabs (no spaces inside a path), relative to the list file's folder; '#' starts a comment, empty "
-          "lines are skipped; changepoints (optional) is a labels CSV whose fault labels' starts and ends are "
-          "NAB's changepoints instead of the labels'");
-ABSL_FLAG(std::string, runs_dir, "",
-          "evaluate: score many runs and pool them: every subfolder of this folder holding recording.csv, "
-          "labels.csv and episodes.csv (what simulate --out_dir and detect --out_dir write) is a run, "
-          "with changepoints.csv used when present");
-ABSL_FLAG(std::string, eval_changepoints, "",
-          "evaluate (one run): a labels CSV whose fault labels' starts and ends are NAB's changepoints "
-          "instead of --labels' (SKAB's changepoint column as zero-length fault labels)");
-
 namespace hotfire::cli {
 namespace {
+
+struct EvaluateFlags {
+  std::string episodes, labels, recording, changepoints, runs, runs_dir, config, detector;
+  double scored_from_s = -std::numeric_limits<double>::infinity();
+  int64_t skip_samples = 0;
+  double grace_s = 1.0;
+  double nab_window_s = 60.0;
+  std::string nab_function = "skab";
+  std::string format = "text";
+  bool quiet = false;
+};
+
+void AddFlags(CLI::App& app, EvaluateFlags* f) {
+  app.add_option("--episodes", f->episodes, "one run: CSV of alarm episodes (written by `hotfire detect`)");
+  app.add_option("--labels", f->labels, "one run: CSV labels, start_ns,end_ns,kind,name");
+  app.add_option("--recording", f->recording, "one run: the CSV recording (it gives the time axis; channels unread)");
+  app.add_option("--changepoints", f->changepoints,
+                 "one run: a labels CSV whose fault labels' starts and ends are NAB's changepoints instead of "
+                 "--labels' (SKAB's changepoint column as zero-length fault labels)");
+  app.add_option("--runs", f->runs,
+                 "score many runs and pool them (instead of --episodes/--labels/--recording): a list file with one "
+                 "run per line, `recording labels episodes [changepoints]`, paths separated by spaces or tabs (no "
+                 "spaces inside a path), relative to the list file's folder; '#' starts a comment, empty lines are "
+                 "skipped");
+  app.add_option("--runs_dir", f->runs_dir,
+                 "score many runs and pool them: every subfolder of this folder holding recording.csv, labels.csv "
+                 "and episodes.csv (what simulate --out_dir and detect --out_dir write) is a run, with "
+                 "changepoints.csv used when present");
+  app.add_option("--scored_from_s", f->scored_from_s,
+                 "samples, episodes and changepoints before this recording time (s) are not scored");
+  app.add_option("--skip_samples", f->skip_samples,
+                 "the first N samples of each recording are not scored (SKAB: 400); with --scored_from_s, the later "
+                 "of the two applies");
+  app.add_option("--grace_s", f->grace_s, "an episode starting up to this long after a fault's end still detects it (s)");
+  app.add_option("--nab_window_s", f->nab_window_s, "NAB window to the right of each changepoint (s)");
+  app.add_option("--nab_function", f->nab_function,
+                 "NAB true-positive curve: skab (SKAB/tsad) or nab_sigmoid (Lavin & Ahmad 2015)");
+  app.add_option("--detector", f->detector,
+                 "comma-separated detector names to score (default: every detector of --config, or else every "
+                 "detector in the episodes); a named detector without episodes is scored as silent");
+  app.add_option("--config", f->config, "JSON run configuration: its detectors are the ones scored");
+  app.add_option("--format", f->format, "output format: text, csv or json (one JSON document on stdout)");
+  app.add_flag("--quiet", f->quiet, "print nothing on stderr but errors");
+}
 
 // Seconds from a flag as int64 nanoseconds; +-inf saturate (an unbounded scored_from).
 absl::StatusOr<int64_t> SecondsToNs(double seconds, const char* flag) {
@@ -85,7 +100,7 @@ absl::StatusOr<int64_t> SecondsToNs(double seconds, const char* flag) {
   return static_cast<int64_t>(std::llround(seconds * 1e9));
 }
 
-int UsageError(const std::string& message) {
+int Usage(const std::string& message) {
   std::fprintf(stderr, "hotfire evaluate: %s\n", message.c_str());
   return 2;
 }
@@ -98,13 +113,13 @@ int Failure(const absl::Status& status) {
 // What the flags say, checked once: a bad value is a usage error naming the flag.
 struct Settings {
   ReportFormat format = ReportFormat::kText;
-  eval::ScoringOptions options;  // scored_from_ns from --eval_scored_from_s; per run see ScoredFrom
+  eval::ScoringOptions options;  // scored_from_ns from --scored_from_s; per run see ScoredFrom
   int64_t skip_samples = 0;
 };
 
-absl::StatusOr<Settings> SettingsFromFlags() {
+absl::StatusOr<Settings> SettingsFromFlags(const EvaluateFlags& f) {
   Settings s;
-  const std::string format = absl::GetFlag(FLAGS_eval_format);
+  const std::string& format = f.format;
   if (format == "text") {
     s.format = ReportFormat::kText;
   } else if (format == "csv") {
@@ -112,33 +127,33 @@ absl::StatusOr<Settings> SettingsFromFlags() {
   } else if (format == "json") {
     s.format = ReportFormat::kJson;
   } else {
-    return absl::InvalidArgumentError(absl::StrCat("--eval_format: must be text, csv or json, got '", format, "'"));
+    return absl::InvalidArgumentError(absl::StrCat("--format: must be text, csv or json, got '", format, "'"));
   }
-  const std::string function = absl::GetFlag(FLAGS_eval_nab_function);
+  const std::string& function = f.nab_function;
   if (function == "skab") {
     s.options.nab_score_function = eval::NabScoreFunction::kSkab;
   } else if (function == "nab_sigmoid") {
     s.options.nab_score_function = eval::NabScoreFunction::kNabSigmoid;
   } else {
     return absl::InvalidArgumentError(
-        absl::StrCat("--eval_nab_function: must be skab or nab_sigmoid, got '", function, "'"));
+        absl::StrCat("--nab_function: must be skab or nab_sigmoid, got '", function, "'"));
   }
-  s.skip_samples = absl::GetFlag(FLAGS_eval_skip_samples);
+  s.skip_samples = f.skip_samples;
   if (s.skip_samples < 0) {
-    return absl::InvalidArgumentError(absl::StrCat("--eval_skip_samples: must be >= 0, got ", s.skip_samples));
+    return absl::InvalidArgumentError(absl::StrCat("--skip_samples: must be >= 0, got ", s.skip_samples));
   }
-  absl::StatusOr<int64_t> scored_from = SecondsToNs(absl::GetFlag(FLAGS_eval_scored_from_s), "eval_scored_from_s");
-  absl::StatusOr<int64_t> grace = SecondsToNs(absl::GetFlag(FLAGS_eval_grace_s), "eval_grace_s");
-  absl::StatusOr<int64_t> window = SecondsToNs(absl::GetFlag(FLAGS_eval_nab_window_s), "eval_nab_window_s");
+  absl::StatusOr<int64_t> scored_from = SecondsToNs(f.scored_from_s, "scored_from_s");
+  absl::StatusOr<int64_t> grace = SecondsToNs(f.grace_s, "grace_s");
+  absl::StatusOr<int64_t> window = SecondsToNs(f.nab_window_s, "nab_window_s");
   for (const absl::StatusOr<int64_t>* v : {&scored_from, &grace, &window}) {
     if (!v->ok()) return v->status();
   }
   if (*grace < 0) {
-    return absl::InvalidArgumentError(absl::StrCat("--eval_grace_s: must be >= 0, got ", absl::GetFlag(FLAGS_eval_grace_s)));
+    return absl::InvalidArgumentError(absl::StrCat("--grace_s: must be >= 0, got ", f.grace_s));
   }
   if (*window <= 0) {
     return absl::InvalidArgumentError(
-        absl::StrCat("--eval_nab_window_s: must be > 0, got ", absl::GetFlag(FLAGS_eval_nab_window_s)));
+        absl::StrCat("--nab_window_s: must be > 0, got ", f.nab_window_s));
   }
   s.options.scored_from_ns = *scored_from;
   s.options.detection_grace_ns = *grace;
@@ -151,7 +166,7 @@ absl::StatusOr<Settings> SettingsFromFlags() {
   return s;
 }
 
-// The run's scored_from: --eval_scored_from_s, or the time of sample --eval_skip_samples when
+// The run's scored_from: --scored_from_s, or the time of sample --skip_samples when
 // later (each run has its own clock, so with many runs this is per run).
 int64_t ScoredFrom(const Settings& settings, const std::vector<int64_t>& times) {
   int64_t scored_from = settings.options.scored_from_ns;
@@ -165,16 +180,16 @@ int64_t ScoredFrom(const Settings& settings, const std::vector<int64_t>& times) 
   return scored_from;
 }
 
-// The detectors to score when they are named (--eval_detector, else every detector of --config);
+// The detectors to score when they are named (--detector, else every detector of --config);
 // empty when neither flag is given and the episodes decide. A named detector without episodes is
 // scored as silent: a detector that raised nothing must show up as having missed the faults.
-absl::StatusOr<std::set<std::string>> NamedDetectors() {
+absl::StatusOr<std::set<std::string>> NamedDetectors(const EvaluateFlags& f) {
   std::set<std::string> names;
-  const std::string wanted = absl::GetFlag(FLAGS_eval_detector);
+  const std::string& wanted = f.detector;
   for (absl::string_view name : absl::StrSplit(wanted, ',', absl::SkipEmpty())) {
     names.insert(std::string(name.data(), name.size()));
   }
-  const std::string config_path = absl::GetFlag(FLAGS_config);
+  const std::string& config_path = f.config;
   if (wanted.empty() && !config_path.empty()) {
     absl::StatusOr<RunConfig> config = formats::ReadRunConfigJson(config_path);
     if (!config.ok()) return config.status();
@@ -183,7 +198,7 @@ absl::StatusOr<std::set<std::string>> NamedDetectors() {
   return names;
 }
 
-bool DetectorsAreNamed() { return !absl::GetFlag(FLAGS_eval_detector).empty() || !absl::GetFlag(FLAGS_config).empty(); }
+bool DetectorsAreNamed(const EvaluateFlags& f) { return !f.detector.empty() || !f.config.empty(); }
 
 // Every detector of `names` on one run, in name order.
 absl::StatusOr<std::vector<DetectorScore>> ScoreRun(const eval::EpisodeScorer& scorer, const RunInputs& run,
@@ -208,13 +223,12 @@ int FinishOutput() {
   return std::fflush(stdout) == 0 ? 0 : Failure(absl::DataLossError("cannot write to standard output"));
 }
 
-int EvaluateOneRun(const Settings& settings) {
-  eval::RunFiles files{.name = "run", .source = "flags", .recording = absl::GetFlag(FLAGS_recording),
-                       .labels = absl::GetFlag(FLAGS_labels), .episodes = absl::GetFlag(FLAGS_episodes),
-                       .changepoints = absl::GetFlag(FLAGS_eval_changepoints)};
-  if (files.episodes.empty()) return UsageError("--episodes is required (CSV written by `hotfire detect`), or --runs / --runs_dir");
-  if (files.labels.empty()) return UsageError("--labels is required");
-  if (files.recording.empty()) return UsageError("--recording is required (it gives the time axis)");
+int EvaluateOneRun(const EvaluateFlags& f, const Settings& settings) {
+  eval::RunFiles files{.name = "run", .source = "flags", .recording = f.recording, .labels = f.labels,
+                       .episodes = f.episodes, .changepoints = f.changepoints};
+  if (files.episodes.empty()) return Usage("--episodes is required (CSV written by `hotfire detect`), or --runs / --runs_dir");
+  if (files.labels.empty()) return Usage("--labels is required");
+  if (files.recording.empty()) return Usage("--recording is required (it gives the time axis)");
 
   // The readers' messages name the file, so one run's errors need no run prefix.
   RunInputs run;
@@ -232,9 +246,9 @@ int EvaluateOneRun(const Settings& settings) {
   absl::StatusOr<Recording> recording = formats::ReadRecordingCsv(files.recording);
   if (!recording.ok()) return Failure(recording.status());
 
-  absl::StatusOr<std::set<std::string>> names = NamedDetectors();
+  absl::StatusOr<std::set<std::string>> names = NamedDetectors(f);
   if (!names.ok()) return Failure(names.status());
-  const bool named = DetectorsAreNamed();
+  const bool named = DetectorsAreNamed(f);
   for (const formats::AlarmEpisode& e : *episodes) {
     if (named && !names->contains(e.detector)) continue;
     names->insert(e.detector);
@@ -244,26 +258,25 @@ int EvaluateOneRun(const Settings& settings) {
   eval::ScoringOptions options = settings.options;
   options.scored_from_ns = ScoredFrom(settings, recording->time_ns);
   absl::StatusOr<eval::EpisodeScorer> scorer = eval::EpisodeScorer::Create(options);
-  if (!scorer.ok()) return UsageError(absl::StrCat("bad evaluation option: ", scorer.status().message()));
+  if (!scorer.ok()) return Usage(absl::StrCat("bad evaluation option: ", scorer.status().message()));
   absl::StatusOr<std::vector<DetectorScore>> scores = ScoreRun(*scorer, run, recording->time_ns, *names);
   if (!scores.ok()) return Failure(scores.status());
-  if (scores->empty()) {
-    std::fprintf(stderr, "hotfire evaluate: %s has no episodes; name detectors with --eval_detector to score "
+  if (scores->empty() && !f.quiet) {
+    std::fprintf(stderr, "hotfire evaluate: %s has no episodes; name detectors with --detector to score "
                          "them as silent\n", files.episodes.c_str());
   }
   PrintRunReport(settings.format, *scores, scorer->options());
   return FinishOutput();
 }
 
-int EvaluateManyRuns(const Settings& settings, const std::string& list, const std::string& dir) {
+int EvaluateManyRuns(const EvaluateFlags& f, const Settings& settings) {
+  const std::string& list = f.runs;
+  const std::string& dir = f.runs_dir;
   const std::pair<const char*, std::string> one_run_flags[] = {
-      {"episodes", absl::GetFlag(FLAGS_episodes)},
-      {"labels", absl::GetFlag(FLAGS_labels)},
-      {"recording", absl::GetFlag(FLAGS_recording)},
-      {"eval_changepoints", absl::GetFlag(FLAGS_eval_changepoints)}};
+      {"episodes", f.episodes}, {"labels", f.labels}, {"recording", f.recording}, {"changepoints", f.changepoints}};
   for (const auto& [flag, value] : one_run_flags) {
     if (!value.empty()) {
-      return UsageError(absl::StrCat("--", flag, " is for one run; with --runs or --runs_dir each run names its files"));
+      return Usage(absl::StrCat("--", flag, " is for one run; with --runs or --runs_dir each run names its files"));
     }
   }
   absl::StatusOr<std::vector<eval::RunFiles>> files = !list.empty() ? ReadRunList(list) : ListRunFolder(dir);
@@ -277,16 +290,16 @@ int EvaluateManyRuns(const Settings& settings, const std::string& list, const st
     if (!run.ok()) return Failure(run.status());
     inputs.push_back(*std::move(run));
   }
-  absl::StatusOr<std::set<std::string>> names = NamedDetectors();
+  absl::StatusOr<std::set<std::string>> names = NamedDetectors(f);
   if (!names.ok()) return Failure(names.status());
-  if (!DetectorsAreNamed()) {
+  if (!DetectorsAreNamed(f)) {
     for (const RunInputs& run : inputs) {
       for (const auto& [detector, episodes] : run.episodes) names->insert(detector);
     }
   }
   if (names->empty()) {
     return Failure(absl::InvalidArgumentError(
-        "no run has episodes; name detectors with --eval_detector to score them as silent"));
+        "no run has episodes; name detectors with --detector to score them as silent"));
   }
 
   // One recording at a time: only its sample times are kept, and only while it is scored.
@@ -298,7 +311,7 @@ int EvaluateManyRuns(const Settings& settings, const std::string& list, const st
     eval::ScoringOptions options = settings.options;
     options.scored_from_ns = ScoredFrom(settings, *times);
     absl::StatusOr<eval::EpisodeScorer> scorer = eval::EpisodeScorer::Create(options);
-    if (!scorer.ok()) return UsageError(absl::StrCat("bad evaluation option: ", scorer.status().message()));
+    if (!scorer.ok()) return Usage(absl::StrCat("bad evaluation option: ", scorer.status().message()));
     absl::StatusOr<std::vector<DetectorScore>> scores = ScoreRun(*scorer, run, *times, *names);
     if (!scores.ok()) return Failure(RunError(run.files, scores.status()));
     for (const DetectorScore& d : *scores) by_detector[d.detector].push_back(d.score);
@@ -318,14 +331,18 @@ int EvaluateManyRuns(const Settings& settings, const std::string& list, const st
 }  // namespace
 
 int EvaluateCommand(const std::vector<std::string>& args) {
-  if (!args.empty()) return UsageError(absl::StrCat("unexpected argument '", args.front(), "'"));
-  absl::StatusOr<Settings> settings = SettingsFromFlags();
-  if (!settings.ok()) return UsageError(std::string(settings.status().message()));
-  const std::string list = absl::GetFlag(FLAGS_runs);
-  const std::string dir = absl::GetFlag(FLAGS_runs_dir);
-  if (!list.empty() && !dir.empty()) return UsageError("--runs and --runs_dir: give one of them, not both");
-  if (list.empty() && dir.empty()) return EvaluateOneRun(*settings);
-  return EvaluateManyRuns(*settings, list, dir);
+  std::unique_ptr<CLI::App> app = NewCommandApp(
+      "hotfire evaluate",
+      "Scores alarm episodes against labels (detection, delay, false alarms, F1/FAR/MAR, NAB both ways): one run "
+      "(--episodes, --labels, --recording) or many pooled (--runs or --runs_dir). Definitions: docs/evaluation.md.");
+  EvaluateFlags flags;
+  AddFlags(*app, &flags);
+  if (std::optional<int> done = ParseCommandLine(*app, args)) return *done;
+  absl::StatusOr<Settings> settings = SettingsFromFlags(flags);
+  if (!settings.ok()) return Usage(std::string(settings.status().message()));
+  if (!flags.runs.empty() && !flags.runs_dir.empty()) return Usage("--runs and --runs_dir: give one of them, not both");
+  if (flags.runs.empty() && flags.runs_dir.empty()) return EvaluateOneRun(flags, *settings);
+  return EvaluateManyRuns(flags, *settings);
 }
 
 }  // namespace hotfire::cli

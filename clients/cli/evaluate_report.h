@@ -27,7 +27,7 @@ struct DetectorScore {
 
 struct RunReport {
   eval::RunFiles files;
-  int64_t scored_from_ns = 0;          // this run's, after --eval_skip_samples
+  int64_t scored_from_ns = 0;          // this run's, after --skip_samples
   std::vector<DetectorScore> detectors;  // in detector name order, the same names in every run
 };
 

@@ -21,15 +21,15 @@
 #include <utility>
 #include <vector>
 
-#include "absl/flags/flag.h"
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "absl/synchronization/mutex.h"
 #include "absl/time/clock.h"
-#include "cli_flags.h"
 #include "client_flags.h"
+#include "command_line.h"
+#include "json_text.h"
 #include "commands.h"
 #include "hotfire/client/connection.h"
 #include "hotfire/client/episodes_from_events.h"
@@ -46,25 +46,6 @@
 #include "hotfire/formats/run_config_proto.h"
 #include "session_printing.h"
 
-ABSL_FLAG(std::string, run_id, "",
-          "the run's id, the session's idempotency key (default: the configuration's run_id, else the recording's "
-          "file name without extension)");
-ABSL_FLAG(double, speed, 1.0,
-          "1: real time from the recording's timestamps; N: N times faster; 0: as fast as the server takes it");
-ABSL_FLAG(int64_t, batch_samples, 50, "samples per batch");
-ABSL_FLAG(std::string, mode, "every_sample",
-          "what the server sends back: every_sample (every sample's outputs: needed for outputs.csv) or changes "
-          "(flag changes, events and acknowledgements only)");
-ABSL_FLAG(std::string, progress, "auto", "progress bar on stderr: auto (when stderr is a terminal), always, never");
-ABSL_FLAG(bool, close, true, "close the session at the end (its open episodes end) and print the run's summary");
-ABSL_FLAG(std::string, operator_name, "", "RunRecord.operator: who runs the test");
-ABSL_FLAG(int64_t, max_unacked_samples, 20'000,
-          "samples sent and not yet acknowledged before replay waits (at most half the server's replay buffer)");
-ABSL_FLAG(double, give_up_s, 300, "stop reconnecting after the stream has been down this long, s");
-ABSL_FLAG(int32_t, max_restarts, 3,
-          "times the run starts again from the recording as a new session when its session is lost with its "
-          "server instance (behind a proxy spreading runs over instances, docs/scaling.md); 0: never");
-
 namespace hotfire::cli {
 namespace {
 
@@ -73,7 +54,10 @@ constexpr char kCommand[] = "hotfire replay";
 // Progress bar and event lines share the terminal: an event line first wipes the bar.
 class Terminal {
  public:
-  explicit Terminal(bool progress) : progress_(progress) {}
+  // `events`: where alarm events are printed (stdout; stderr when stdout carries --format json).
+  Terminal(bool progress, std::FILE* events) : progress_(progress), events_(events) {}
+
+  std::FILE* events() const { return events_; }
 
   void Line(std::FILE* out, const std::string& text) {
     absl::MutexLock lock(&mu_);
@@ -117,6 +101,7 @@ class Terminal {
   }
 
   const bool progress_;
+  std::FILE* const events_;
   absl::Mutex mu_;
   bool bar_shown_ ABSL_GUARDED_BY(mu_) = false;
   absl::Time last_draw_ ABSL_GUARDED_BY(mu_) = absl::InfinitePast();
@@ -158,7 +143,7 @@ class ReplayHandler final : public client::StreamHandler {
 
   void OnEvent(const v1::AlarmEvent& event) override {
     events_.push_back(event);
-    if (event.kind() != v1::AlarmEvent::KIND_ACKNOWLEDGED) terminal_->Line(stdout, EventLine(event, t0_ns_));
+    if (event.kind() != v1::AlarmEvent::KIND_ACKNOWLEDGED) terminal_->Line(terminal_->events(), EventLine(event, t0_ns_));
   }
 
   void OnAcknowledgement(const v1::Acknowledgement& ack) override { processed_through_ = ack.processed_through(); }
@@ -197,64 +182,92 @@ class ReplayHandler final : public client::StreamHandler {
 };
 
 struct ReplayFlags {
+  // As given on the command line.
   std::string recording;
   std::string config;
   std::string out_dir;
   std::string run_id;
   double speed = 1;
   int64_t batch_samples = 50;
-  v1::OutputMode mode = v1::OUTPUT_MODE_EVERY_SAMPLE;
-  bool progress = false;
+  std::string mode_name = "every_sample";
+  std::string progress_name = "auto";
   bool close = true;
   bool quiet = false;
+  std::string bench;
+  std::string operator_name;
+  int64_t max_unacked_samples = 20'000;
+  double give_up_s = 300;
+  int32_t max_restarts = 3;
+  OutputFormat format = OutputFormat::kText;
+  ConnectionFlags connection;
+  // Derived by CheckFlags / ReplayCommand.
+  v1::OutputMode mode = v1::OUTPUT_MODE_EVERY_SAMPLE;
+  bool progress = false;
   RunConfig config_value;  // read from `config` by ReplayCommand
 };
 
-// Usage errors: a message and exit code 2.
-absl::StatusOr<ReplayFlags> ReadFlags() {
-  ReplayFlags f;
-  f.recording = absl::GetFlag(FLAGS_recording);
-  f.config = absl::GetFlag(FLAGS_config);
+void AddFlags(CLI::App& app, ReplayFlags* f) {
+  app.add_option("--recording", f->recording, "CSV recording to stream: a time_ns column, then one column per channel");
+  app.add_option("--config", f->config, "JSON run configuration of the session (docs/configuration.md)");
+  app.add_option("--out_dir", f->out_dir, "write outputs.csv and episodes.csv here, byte for byte detect's");
+  app.add_option("--run_id", f->run_id,
+                 "the run's id, the session's idempotency key (default: the configuration's run_id, else the "
+                 "recording's file name without extension)");
+  app.add_option("--speed", f->speed,
+                 "1: real time from the recording's timestamps; N: N times faster; 0: as fast as the server takes it");
+  app.add_option("--batch_samples", f->batch_samples, "samples per batch");
+  app.add_option("--mode", f->mode_name,
+                 "what the server sends back: every_sample (every sample's outputs: needed for outputs.csv) or "
+                 "changes (flag changes, events and acknowledgements only)");
+  app.add_option("--progress", f->progress_name,
+                 "progress bar on stderr: auto (when stderr is a terminal), always, never");
+  app.add_flag("--close,!--no_close", f->close,
+               "close the session at the end (its open episodes end) and print the run's summary; --close=false "
+               "or --no_close leaves it open");
+  app.add_flag("--quiet", f->quiet, "print nothing on stderr but errors");
+  app.add_option("--bench", f->bench, "RunRecord.bench, e.g. mascotte");
+  app.add_option("--operator_name", f->operator_name, "RunRecord's operator: who runs the test");
+  app.add_option("--max_unacked_samples", f->max_unacked_samples,
+                 "samples sent and not yet acknowledged before replay waits (at most half the server's replay buffer)");
+  app.add_option("--give_up_s", f->give_up_s, "stop reconnecting after the stream has been down this long, s");
+  app.add_option("--max_restarts", f->max_restarts,
+                 "times the run starts again from the recording as a new session when its session is lost with its "
+                 "server instance (behind a proxy spreading runs over instances, docs/scaling.md); 0: never");
+  AddFormatFlag(app, &f->format);
+  AddConnectionFlags(app, &f->connection, /*with_instance=*/false);
+}
+
+// The values checked and the derived ones set: INVALID_ARGUMENT naming the flag (a usage error).
+absl::Status CheckFlags(ReplayFlags& f) {
   if (f.recording.empty() || f.config.empty()) return absl::InvalidArgumentError("--recording and --config are required");
-  f.out_dir = absl::GetFlag(FLAGS_out_dir);
-  f.run_id = absl::GetFlag(FLAGS_run_id);
-  f.speed = absl::GetFlag(FLAGS_speed);
   if (!(f.speed >= 0) || f.speed > 1e9) {
     return absl::InvalidArgumentError(absl::StrCat("--speed: must be >= 0 (0: as fast as possible), got ", f.speed));
   }
-  f.batch_samples = absl::GetFlag(FLAGS_batch_samples);
   if (f.batch_samples < 1) return absl::InvalidArgumentError(absl::StrCat("--batch_samples: must be >= 1, got ", f.batch_samples));
-  const std::string mode = absl::GetFlag(FLAGS_mode);
-  if (mode == "every_sample") {
+  if (f.mode_name == "every_sample") {
     f.mode = v1::OUTPUT_MODE_EVERY_SAMPLE;
-  } else if (mode == "changes") {
+  } else if (f.mode_name == "changes") {
     f.mode = v1::OUTPUT_MODE_CHANGES;
   } else {
-    return absl::InvalidArgumentError(absl::StrCat("--mode: every_sample or changes, got '", mode, "'"));
+    return absl::InvalidArgumentError(absl::StrCat("--mode: every_sample or changes, got '", f.mode_name, "'"));
   }
-  f.quiet = absl::GetFlag(FLAGS_quiet);
-  const std::string progress = absl::GetFlag(FLAGS_progress);
-  if (progress == "auto") {
+  if (f.progress_name == "auto") {
     f.progress = !f.quiet && ::isatty(STDERR_FILENO) == 1;
-  } else if (progress == "always") {
+  } else if (f.progress_name == "always") {
     f.progress = true;
-  } else if (progress == "never") {
+  } else if (f.progress_name == "never") {
     f.progress = false;
   } else {
-    return absl::InvalidArgumentError(absl::StrCat("--progress: auto, always or never, got '", progress, "'"));
+    return absl::InvalidArgumentError(absl::StrCat("--progress: auto, always or never, got '", f.progress_name, "'"));
   }
-  f.close = absl::GetFlag(FLAGS_close);
-  if (const int32_t r = absl::GetFlag(FLAGS_max_restarts); r < 0 || r > 100) {
-    return absl::InvalidArgumentError(absl::StrCat("--max_restarts: must be in [0, 100], got ", r));
+  if (f.max_restarts < 0 || f.max_restarts > 100) {
+    return absl::InvalidArgumentError(absl::StrCat("--max_restarts: must be in [0, 100], got ", f.max_restarts));
   }
-  if (absl::GetFlag(FLAGS_max_unacked_samples) < 1) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("--max_unacked_samples: must be >= 1, got ", absl::GetFlag(FLAGS_max_unacked_samples)));
+  if (f.max_unacked_samples < 1) {
+    return absl::InvalidArgumentError(absl::StrCat("--max_unacked_samples: must be >= 1, got ", f.max_unacked_samples));
   }
-  if (!(absl::GetFlag(FLAGS_give_up_s) >= 0)) {
-    return absl::InvalidArgumentError(absl::StrCat("--give_up_s: must be >= 0, got ", absl::GetFlag(FLAGS_give_up_s)));
-  }
-  return f;
+  if (!(f.give_up_s >= 0)) return absl::InvalidArgumentError(absl::StrCat("--give_up_s: must be >= 0, got ", f.give_up_s));
+  return absl::OkStatus();
 }
 
 int Fail(const std::string& message, int code = kExitError) {
@@ -262,8 +275,8 @@ int Fail(const std::string& message, int code = kExitError) {
   return code;
 }
 
-int FailStatus(const absl::Status& status, const std::string& what) {
-  return Fail(DescribeError(status, what), ExitCodeFor(status));
+int FailStatus(const absl::Status& status, const std::string& what, const std::string& server) {
+  return Fail(DescribeError(status, what, server), ExitCodeFor(status));
 }
 
 
@@ -284,21 +297,21 @@ struct Attempt {
 // The unary calls of a run (GetServerInfo, CreateSession, CloseSession) are idempotent: retried
 // through a restart of the server or a cut connection, as the stream is, for up to --give_up_s.
 template <typename T>
-absl::StatusOr<T> Retried(const std::shared_ptr<grpc::Channel>& channel, const std::string& what, bool quiet,
-                          const std::function<absl::StatusOr<T>()>& call) {
+absl::StatusOr<T> Retried(const std::shared_ptr<grpc::Channel>& channel, const std::string& what,
+                          const ReplayFlags& flags, const std::function<absl::StatusOr<T>()>& call) {
   client::BackoffOptions backoff;
-  backoff.give_up_after = absl::Seconds(absl::GetFlag(FLAGS_give_up_s));
+  backoff.give_up_after = absl::Seconds(flags.give_up_s);
   return client::RetryIdempotent<T>(channel, backoff, call, [&](const absl::Status& status, absl::Duration delay) {
-    if (!quiet) {
+    if (!flags.quiet) {
       std::fprintf(stderr, "replay: %s: %s; trying again in %s\n", what.c_str(), status.ToString().c_str(),
                    absl::FormatDuration(delay).c_str());
     }
   });
 }
 
-absl::Status Described(const absl::Status& status, const std::string& what, int* exit_code) {
+absl::Status Described(const ReplayFlags& flags, const absl::Status& status, const std::string& what, int* exit_code) {
   *exit_code = ExitCodeFor(status);
-  return client::WithMessage(status, DescribeError(status, what));
+  return client::WithMessage(status, DescribeError(status, what, flags.connection.server));
 }
 
 absl::Status Local(const std::string& message, int code, int* exit_code) {
@@ -317,14 +330,14 @@ absl::Status ReplayOnce(const ReplayFlags& flags, const std::shared_ptr<grpc::Ch
   *create.mutable_config() = formats::RunConfigToProto(flags.config_value);
   create.mutable_config()->set_run_id(run_id);
   create.mutable_record()->set_t0_ns(recording.time_ns[0]);
-  create.mutable_record()->set_bench(absl::GetFlag(FLAGS_bench));
-  create.mutable_record()->set_operator_(absl::GetFlag(FLAGS_operator_name));
+  create.mutable_record()->set_bench(flags.bench);
+  create.mutable_record()->set_operator_(flags.operator_name);
   create.mutable_record()->set_description(absl::StrCat("replay of ", std::filesystem::path(flags.recording).filename().string()));
   const client::SessionClient creator(channel, connection);
   absl::StatusOr<v1::CreateSessionResponse> created = Retried<v1::CreateSessionResponse>(
-      channel, absl::StrCat("CreateSession for run '", run_id, "'"), flags.quiet,
+      channel, absl::StrCat("CreateSession for run '", run_id, "'"), flags,
       [&] { return creator.CreateSession(create); });
-  if (!created.ok()) return Described(created.status(), absl::StrCat("CreateSession for run '", run_id, "'"), exit_code);
+  if (!created.ok()) return Described(flags, created.status(), absl::StrCat("CreateSession for run '", run_id, "'"), exit_code);
   out->session = created->session();
   const v1::Session& session = out->session;
   if (session.state() != v1::SESSION_STATE_OPEN) {
@@ -373,15 +386,15 @@ absl::Status ReplayOnce(const ReplayFlags& flags, const std::shared_ptr<grpc::Ch
   options.client = "hotfire-replay/0.1";
   // What is in flight when a stream breaks is what the server must re-send from its replay
   // buffer on resume: keep it within half that buffer, so a resume never falls off its end.
-  options.max_unacked_samples = absl::GetFlag(FLAGS_max_unacked_samples);
+  options.max_unacked_samples = flags.max_unacked_samples;
   if (const int64_t held = info.limits().replay_buffer_samples(); held > 1) {
     options.max_unacked_samples = std::min<int64_t>(options.max_unacked_samples, held / 2);
   }
   options.max_batch_samples = max_batch;
-  options.backoff.give_up_after = absl::Seconds(absl::GetFlag(FLAGS_give_up_s));
+  options.backoff.give_up_after = absl::Seconds(flags.give_up_s);
   absl::StatusOr<std::unique_ptr<client::SampleStreamer>> streamer =
       client::SampleStreamer::Start(channel, connection, session.session_id(), &handler, options);
-  if (!streamer.ok()) return Described(streamer.status(), "StreamSamples", exit_code);
+  if (!streamer.ok()) return Described(flags, streamer.status(), "StreamSamples", exit_code);
 
   client::SystemClock clock;
   absl::StatusOr<client::ReplayPacer> pacer = client::ReplayPacer::Create(flags.speed, recording.time_ns[0], &clock);
@@ -407,7 +420,7 @@ absl::Status ReplayOnce(const ReplayFlags& flags, const std::shared_ptr<grpc::Ch
   terminal->Progress(sent, stats.processed_through + 1, total, absl::ToDoubleSeconds(absl::Now() - start));
   terminal->EndProgress();
   if (!stream_status.ok()) {
-    return Described(stream_status,
+    return Described(flags, stream_status,
                      absl::StrCat("streaming run '", run_id, "' (", stats.processed_through + 1, " of ", total,
                                   " samples acknowledged; nothing written)"),
                      exit_code);
@@ -419,13 +432,13 @@ absl::Status ReplayOnce(const ReplayFlags& flags, const std::shared_ptr<grpc::Ch
   out->events = handler.events();
   if (flags.close) {
     absl::StatusOr<v1::RunSummary> closed =
-        Retried<v1::RunSummary>(channel, absl::StrCat("CloseSession ", session.session_id()), flags.quiet,
+        Retried<v1::RunSummary>(channel, absl::StrCat("CloseSession ", session.session_id()), flags,
                                 [&] { return sessions.CloseSession(session.session_id(), "replay finished"); });
-    if (!closed.ok()) return Described(closed.status(), absl::StrCat("CloseSession ", session.session_id()), exit_code);
+    if (!closed.ok()) return Described(flags, closed.status(), absl::StrCat("CloseSession ", session.session_id()), exit_code);
     const uint64_t seen = out->events.empty() ? 0 : out->events.back().id();
     for (const v1::AlarmEvent& e : closed->alarms()) {
       if (e.id() > seen && e.kind() != v1::AlarmEvent::KIND_ACKNOWLEDGED) {
-        terminal->Line(stdout, EventLine(e, session.record().t0_ns()));
+        terminal->Line(terminal->events(), EventLine(e, session.record().t0_ns()));
       }
     }
     out->events.assign(closed->alarms().begin(), closed->alarms().end());
@@ -437,10 +450,16 @@ absl::Status ReplayOnce(const ReplayFlags& flags, const std::shared_ptr<grpc::Ch
 }  // namespace
 
 int ReplayCommand(const std::vector<std::string>& args) {
-  if (!args.empty()) return Fail(absl::StrCat("unexpected argument '", args[0], "'"), kExitUsage);
-  absl::StatusOr<ReplayFlags> flags = ReadFlags();
-  if (!flags.ok()) return Fail(std::string(flags.status().message()), kExitUsage);
-  absl::StatusOr<client::ConnectionOptions> connection = ConnectionOptionsFromFlags();
+  std::unique_ptr<CLI::App> app = NewCommandApp(
+      "hotfire replay",
+      "Streams a CSV recording to hotfired as a bench would (real time, N times faster or flat out), prints alarm "
+      "episodes as they arrive, closes the session and prints its summary; --out_dir writes detect's files.");
+  auto flags = std::make_unique<ReplayFlags>();
+  AddFlags(*app, flags.get());
+  if (std::optional<int> done = ParseCommandLine(*app, args)) return *done;
+  if (std::optional<int> missing = RequireFlags(*app, {"--recording", "--config"})) return *missing;
+  if (absl::Status s = CheckFlags(*flags); !s.ok()) return UsageError(*app, s.message());
+  absl::StatusOr<client::ConnectionOptions> connection = ConnectionOptionsFromFlags(flags->connection);
   if (!connection.ok()) {
     return Fail(std::string(connection.status().message()),
                 connection.status().code() == absl::StatusCode::kInvalidArgument ? kExitUsage : kExitError);
@@ -470,9 +489,9 @@ int ReplayCommand(const std::vector<std::string>& args) {
   absl::StatusOr<client::SessionClient> sessions = client::SessionClient::Connect(*connection);
   if (!sessions.ok()) return Fail(std::string(sessions.status().message()), kExitUsage);
   const absl::StatusOr<v1::ServerInfo> info =
-      Retried<v1::ServerInfo>(sessions->channel(), absl::StrCat("GetServerInfo on ", connection->target), flags->quiet,
+      Retried<v1::ServerInfo>(sessions->channel(), absl::StrCat("GetServerInfo on ", connection->target), *flags,
                               [&] { return sessions->GetServerInfo(); });
-  if (!info.ok()) return FailStatus(info.status(), absl::StrCat("GetServerInfo on ", connection->target));
+  if (!info.ok()) return FailStatus(info.status(), absl::StrCat("GetServerInfo on ", connection->target), connection->target);
   const int32_t max_batch = info->limits().max_batch_samples();
   if (max_batch > 0 && flags->batch_samples > max_batch) {
     return Fail(absl::StrCat("--batch_samples: ", flags->batch_samples, " exceeds the server's limit of ", max_batch),
@@ -483,8 +502,9 @@ int ReplayCommand(const std::vector<std::string>& args) {
   // that creating the session and streaming to it reach one instance; once the session exists,
   // its instance as well, so that the run stays there when the proxy's instances change.
   connection->run_id = run_id;
-  const int max_restarts = absl::GetFlag(FLAGS_max_restarts);
-  Terminal terminal(flags->progress);
+  const int max_restarts = flags->max_restarts;
+  const bool json = flags->format == OutputFormat::kJson;
+  Terminal terminal(flags->progress, json ? stderr : stdout);
   Attempt attempt;
   absl::Status failed;
   int exit_code = kExitError;
@@ -523,6 +543,27 @@ int ReplayCommand(const std::vector<std::string>& args) {
     }
   }
 
+  if (json) {
+    // One document on stdout: the counts the text summary prints, and the RunSummary itself.
+    std::string out = absl::StrCat("{\"session_id\": ", JsonString(session.session_id()), ", \"run_id\": ",
+                                   JsonString(run_id), ", \"closed\": ", summary ? "true" : "false",
+                                   ", \"samples_acknowledged\": ", stats.processed_through + 1, ",\n \"detectors\": [");
+    for (int d = 0; d < session.detectors_size(); ++d) {
+      const std::string& name = session.detectors(d).name();
+      const auto count = std::count_if(episodes.begin(), episodes.end(),
+                                       [&name](const formats::AlarmEpisode& e) { return e.detector == name; });
+      absl::StrAppend(&out, d == 0 ? "" : ", ", "{\"detector\": ", JsonString(name), ", \"episodes\": ", count, "}");
+    }
+    absl::StrAppend(&out, "],\n \"episodes\": ", episodes.size(), ", \"restarts\": ", restarts,
+                    ",\n \"stream\": {\"attaches\": ", stats.attaches, ", \"reconnects\": ", stats.reconnects,
+                    ", \"batches_written\": ", stats.batches_written, ", \"batches_resent\": ", stats.batches_resent,
+                    ", \"samples_rejected\": ", stats.samples_rejected, "},\n \"outputs_file\": ",
+                    writer ? JsonString(outputs_path) : "null", ", \"episodes_file\": ",
+                    episodes_path.empty() ? "null" : JsonString(episodes_path), ",\n \"summary\": ",
+                    summary ? MessageJson(*summary) : "null", "}\n");
+    std::fputs(out.c_str(), stdout);
+    return kExitOk;
+  }
   if (summary) {
     PrintSummary(stdout, *summary);
   } else {

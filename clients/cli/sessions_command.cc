@@ -10,50 +10,56 @@
 //          reproduce the session's outputs and episodes
 #include <cstdio>
 #include <filesystem>
+#include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
-#include "absl/flags/flag.h"
 #include "absl/strings/ascii.h"
 #include "absl/strings/str_cat.h"
 #include "absl/time/time.h"
 #include "google/protobuf/util/time_util.h"
-#include "cli_flags.h"
 #include "client_flags.h"
+#include "command_line.h"
 #include "hotfire/formats/text_file.h"
 #include "commands.h"
 #include "hotfire/client/session_client.h"
 #include "session_printing.h"
 
-ABSL_FLAG(bool, include_closed, false, "sessions list: also the closed and expired sessions still kept");
-ABSL_FLAG(bool, archived, false,
-          "sessions list: the run archive (hotfired --data_dir) instead of the live sessions, newest first");
-ABSL_FLAG(std::string, state, "", "sessions list: only sessions in this state (open, closed, expired, abandoned)");
-ABSL_FLAG(std::string, created_after, "", "sessions list: only sessions created at or after this RFC 3339 time");
-ABSL_FLAG(std::string, created_before, "", "sessions list: only sessions created before this RFC 3339 time");
-ABSL_FLAG(int64_t, limit, 1000, "sessions list: at most this many rows (0: all)");
-ABSL_FLAG(std::string, format, "text", "sessions get: text (a readable block) or json (the Session message)");
-ABSL_FLAG(std::string, reason, "closed with hotfire sessions close", "sessions close: the reason recorded");
-
 namespace hotfire::cli {
 namespace {
 
-constexpr char kUsage[] = "usage: hotfire sessions list|get|close|export [--session ID] [--flags]";
+// Every verb's flags (each verb's parser takes only its own, and the connection's).
+struct SessionsFlags {
+  ConnectionFlags connection;
+  std::string session_flag, session_arg;
+  bool include_closed = false;
+  bool archived = false;
+  std::string bench, state, created_after, created_before;
+  int64_t limit = 1000;
+  OutputFormat format = OutputFormat::kText;
+  std::string reason = "closed with hotfire sessions close";
+  std::string out_dir;
+};
+
+void AddSessionFlags(CLI::App& verb, SessionsFlags* f) {
+  verb.add_option("--session", f->session_flag, "session id (from `hotfire sessions list` or replay's output)");
+  verb.add_option("session", f->session_arg, "the session id, if not given as --session");
+}
 
 int Fail(const std::string& message, int code) {
   std::fprintf(stderr, "hotfire sessions: %s\n", message.c_str());
   return code;
 }
 
-int ExportBundle(client::SessionClient& client, const std::string& session_id) {
-  const std::string out_dir = absl::GetFlag(FLAGS_out_dir);
-  if (out_dir.empty()) return Fail("export: --out_dir is required", kExitUsage);
+int ExportBundle(client::SessionClient& client, const std::string& session_id, const SessionsFlags& flags) {
+  const std::string& out_dir = flags.out_dir;
   std::error_code error;
   std::filesystem::create_directories(out_dir, error);
   if (error) return Fail(absl::StrCat("export: cannot create ", out_dir, ": ", error.message()), kExitError);
   absl::StatusOr<v1::RunExport> bundle = client.ExportSession(session_id);
   if (!bundle.ok()) {
-    return Fail(DescribeError(bundle.status(), absl::StrCat("ExportSession ", session_id)), ExitCodeFor(bundle.status()));
+    return Fail(DescribeError(bundle.status(), absl::StrCat("ExportSession ", session_id), flags.connection.server), ExitCodeFor(bundle.status()));
   }
   for (const auto& [name, text] : {std::pair<std::string, std::string>{"export.json", MessageJson(*bundle)},
                                    {"effective_config.json", MessageJson(bundle->effective_config())}}) {
@@ -69,17 +75,17 @@ int ExportBundle(client::SessionClient& client, const std::string& session_id) {
 }
 
 // The list request from the flags; INVALID_ARGUMENT naming the flag.
-absl::StatusOr<v1::ListSessionsRequest> ListRequestFromFlags() {
+absl::StatusOr<v1::ListSessionsRequest> ListRequestFromFlags(const SessionsFlags& f) {
   v1::ListSessionsRequest request;
-  request.set_include_closed(absl::GetFlag(FLAGS_include_closed));
-  request.set_archived(absl::GetFlag(FLAGS_archived));
-  request.set_bench(absl::GetFlag(FLAGS_bench));
-  if (const std::string state = absl::AsciiStrToUpper(absl::GetFlag(FLAGS_state)); !state.empty()) {
+  request.set_include_closed(f.include_closed);
+  request.set_archived(f.archived);
+  request.set_bench(f.bench);
+  if (const std::string state = absl::AsciiStrToUpper(f.state); !state.empty()) {
     v1::SessionState parsed;
     if (!v1::SessionState_Parse(absl::StrCat("SESSION_STATE_", state), &parsed) ||
         parsed == v1::SESSION_STATE_UNSPECIFIED) {
       return absl::InvalidArgumentError(absl::StrCat("--state: open, closed, expired or abandoned, got '",
-                                                     absl::GetFlag(FLAGS_state), "'"));
+                                                     f.state, "'"));
     }
     request.set_state(parsed);
     // A state other than open implies the closed summaries.
@@ -98,12 +104,12 @@ absl::StatusOr<v1::ListSessionsRequest> ListRequestFromFlags() {
     *(into.*field)() = google::protobuf::util::TimeUtil::NanosecondsToTimestamp(absl::ToUnixNanos(time));
     return absl::OkStatus();
   };
-  if (absl::Status s = parse("--created_after", absl::GetFlag(FLAGS_created_after),
+  if (absl::Status s = parse("--created_after", f.created_after,
                              &v1::ListSessionsRequest::mutable_created_after, request);
       !s.ok()) {
     return s;
   }
-  if (absl::Status s = parse("--created_before", absl::GetFlag(FLAGS_created_before),
+  if (absl::Status s = parse("--created_before", f.created_before,
                              &v1::ListSessionsRequest::mutable_created_before, request);
       !s.ok()) {
     return s;
@@ -111,22 +117,59 @@ absl::StatusOr<v1::ListSessionsRequest> ListRequestFromFlags() {
   return request;
 }
 
+// The sessions as one JSON document: {"sessions": [Session, ...]}, each as protobuf's JSON.
+std::string SessionListJson(const std::vector<v1::Session>& sessions) {
+  std::string json = "{\"sessions\": [";
+  for (size_t i = 0; i < sessions.size(); ++i) absl::StrAppend(&json, i == 0 ? "\n" : ",\n", MessageJson(sessions[i]));
+  absl::StrAppend(&json, "]}\n");
+  return json;
+}
+
 }  // namespace
 
 int SessionsCommand(const std::vector<std::string>& args) {
-  if (args.empty()) return Fail(std::string("a subcommand is required\n") + kUsage, kExitUsage);
-  const std::string& verb = args[0];
-  if (verb != "list" && verb != "get" && verb != "close" && verb != "export") {
-    return Fail(absl::StrCat("unknown subcommand '", verb, "'\n", kUsage), kExitUsage);
+  std::unique_ptr<CLI::App> app = NewCommandApp(
+      "hotfire sessions", "Your tenant's sessions on hotfired: list, get, close or export one.");
+  SessionsFlags flags;
+  CLI::App* list = AddVerb(*app, "list", "A table of the sessions, newest first (--format json: the Session messages).");
+  list->add_flag("--include_closed", flags.include_closed, "also the closed and expired sessions still kept");
+  list->add_flag("--archived", flags.archived,
+                 "the run archive (hotfired --data_dir) instead of the live sessions, newest first");
+  list->add_option("--bench", flags.bench, "only that bench's sessions (RunRecord.bench)");
+  list->add_option("--state", flags.state, "only sessions in this state (open, closed, expired, abandoned)");
+  list->add_option("--created_after", flags.created_after, "only sessions created at or after this RFC 3339 time");
+  list->add_option("--created_before", flags.created_before, "only sessions created before this RFC 3339 time");
+  list->add_option("--limit", flags.limit, "at most this many rows (0: all)");
+  AddFormatFlag(*list, &flags.format);
+  CLI::App* get = AddVerb(*app, "get", "One session as a readable block, or --format json (the Session message).");
+  AddSessionFlags(*get, &flags);
+  AddFormatFlag(*get, &flags.format);
+  CLI::App* close = AddVerb(*app, "close", "Closes a session (its open episodes end) and prints the run's summary.");
+  AddSessionFlags(*close, &flags);
+  close->add_option("--reason", flags.reason, "the reason recorded");
+  AddFormatFlag(*close, &flags.format);
+  CLI::App* exporter = AddVerb(
+      *app, "export",
+      "The post-test bundle into --out_dir: export.json (the RunExport) and effective_config.json, which `hotfire "
+      "detect --config` runs on the recording to reproduce the session's outputs and episodes.");
+  AddSessionFlags(*exporter, &flags);
+  exporter->add_option("--out_dir", flags.out_dir, "directory for export.json and effective_config.json");
+  for (CLI::App* verb : {list, get, close, exporter}) AddConnectionFlags(*verb, &flags.connection, /*with_instance=*/true);
+  if (std::optional<int> done = ParseCommandLine(*app, args)) return *done;
+  CLI::App& used = *app->get_subcommands().front();
+  const std::string verb = used.get_name();
+  if (!flags.session_flag.empty() && !flags.session_arg.empty()) {
+    return UsageError(used, absl::StrCat("unexpected argument '", flags.session_arg, "' (--session is given)"));
   }
-  std::string session_id = absl::GetFlag(FLAGS_session);
-  if (args.size() >= 2 && session_id.empty() && verb != "list") session_id = args[1];
-  if (args.size() > (verb == "list" ? 1u : 2u)) return Fail(absl::StrCat("unexpected argument '", args.back(), "'"), kExitUsage);
-  if (verb != "list" && session_id.empty()) return Fail(absl::StrCat(verb, ": --session is required"), kExitUsage);
-  const std::string format = absl::GetFlag(FLAGS_format);
-  if (format != "text" && format != "json") return Fail(absl::StrCat("--format: text or json, got '", format, "'"), kExitUsage);
+  const std::string session_id = flags.session_flag.empty() ? flags.session_arg : flags.session_flag;
+  if (verb != "list" && session_id.empty()) return UsageError(used, "--session is required");
+  if (verb == "export") {
+    if (std::optional<int> missing = RequireFlags(used, {"--out_dir"})) return *missing;
+  }
+  const OutputFormat format = flags.format;
+  const std::string& server = flags.connection.server;
 
-  absl::StatusOr<client::ConnectionOptions> connection = ConnectionOptionsFromFlags();
+  absl::StatusOr<client::ConnectionOptions> connection = ConnectionOptionsFromFlags(flags.connection);
   if (!connection.ok()) {
     return Fail(std::string(connection.status().message()),
                 connection.status().code() == absl::StatusCode::kInvalidArgument ? kExitUsage : kExitError);
@@ -135,21 +178,26 @@ int SessionsCommand(const std::vector<std::string>& args) {
   if (!client.ok()) return Fail(std::string(client.status().message()), kExitUsage);
 
   if (verb == "list") {
-    absl::StatusOr<v1::ListSessionsRequest> request = ListRequestFromFlags();
-    if (!request.ok()) return Fail(std::string(request.status().message()), kExitUsage);
-    const int64_t limit = absl::GetFlag(FLAGS_limit);
-    if (limit < 0) return Fail(absl::StrCat("--limit: must be >= 0, got ", limit), kExitUsage);
+    absl::StatusOr<v1::ListSessionsRequest> request = ListRequestFromFlags(flags);
+    if (!request.ok()) return UsageError(used, request.status().message());
+    const int64_t limit = flags.limit;
+    if (limit < 0) return UsageError(used, absl::StrCat("--limit: must be >= 0, got ", limit));
     absl::StatusOr<std::vector<v1::Session>> sessions = client->ListAll(*std::move(request), limit);
-    if (!sessions.ok()) return Fail(DescribeError(sessions.status(), "ListSessions"), ExitCodeFor(sessions.status()));
-    PrintSessionTable(stdout, *sessions);
+    if (!sessions.ok()) return Fail(DescribeError(sessions.status(), "ListSessions", server), ExitCodeFor(sessions.status()));
+    if (format == OutputFormat::kJson) {
+      std::fputs(SessionListJson(*sessions).c_str(), stdout);
+    } else {
+      PrintSessionTable(stdout, *sessions);
+    }
     return kExitOk;
   }
   if (verb == "get") {
     absl::StatusOr<v1::Session> session = client->GetSession(session_id);
     if (!session.ok()) {
-      return Fail(DescribeError(session.status(), absl::StrCat("GetSession ", session_id)), ExitCodeFor(session.status()));
+      return Fail(DescribeError(session.status(), absl::StrCat("GetSession ", session_id), server),
+                  ExitCodeFor(session.status()));
     }
-    if (format == "json") {
+    if (format == OutputFormat::kJson) {
       std::fputs(MessageJson(*session).c_str(), stdout);
       std::fputs("\n", stdout);
     } else {
@@ -157,10 +205,16 @@ int SessionsCommand(const std::vector<std::string>& args) {
     }
     return kExitOk;
   }
-  if (verb == "export") return ExportBundle(*client, session_id);
-  absl::StatusOr<v1::RunSummary> summary = client->CloseSession(session_id, absl::GetFlag(FLAGS_reason));
+  if (verb == "export") return ExportBundle(*client, session_id, flags);
+  absl::StatusOr<v1::RunSummary> summary = client->CloseSession(session_id, flags.reason);
   if (!summary.ok()) {
-    return Fail(DescribeError(summary.status(), absl::StrCat("CloseSession ", session_id)), ExitCodeFor(summary.status()));
+    return Fail(DescribeError(summary.status(), absl::StrCat("CloseSession ", session_id), server),
+                ExitCodeFor(summary.status()));
+  }
+  if (format == OutputFormat::kJson) {
+    std::fputs(MessageJson(*summary).c_str(), stdout);
+    std::fputs("\n", stdout);
+    return kExitOk;
   }
   PrintSummary(stdout, *summary);
   for (const v1::AlarmEvent& e : summary->alarms()) {

@@ -3,20 +3,22 @@
 // <out_dir>/truth.csv (true_leak_kg_s, true_c, true_p2_pa per sample; plus true_inlet_area_scale
 // and true_p_out_drift_pa when the run has a blockage or a sensor drift) and <out_dir>/circuit.json
 // (the circuit's b = a^2/V, operating point, faults and commanded arming, to complete a run
-// configuration). With no --sim_* flags it is the reference run: 60 s at 1000 Hz, a 0.5% leak
+// configuration). With only --out_dir (and --seed 1) it is the reference run: 60 s at 1000 Hz, a 0.5% leak
 // from 37 s to 48.5 s, stop at 56 s; its recording, labels and truth are byte-identical to
 // tests/data/reference_run/.
+#include <unistd.h>
+
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
 #include <filesystem>
+#include <memory>
 #include <limits>
 #include <optional>
 #include <string>
 #include <system_error>
 #include <vector>
 
-#include "absl/flags/flag.h"
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
 #include "absl/strings/numbers.h"
@@ -25,7 +27,7 @@
 #include "absl/strings/str_join.h"
 #include "absl/strings/str_split.h"
 #include "absl/strings/string_view.h"
-#include "cli_flags.h"
+#include "command_line.h"
 #include "commands.h"
 #include "hotfire/formats/labels_csv.h"
 #include "hotfire/formats/recording_csv.h"
@@ -38,49 +40,79 @@ constexpr double kPaPerBar = 1e5;
 constexpr double kKindDefault = std::numeric_limits<double>::quiet_NaN();
 }  // namespace
 
-ABSL_FLAG(double, sim_duration_s, kReference.duration_s, "length of the simulated run, s");
-ABSL_FLAG(double, sim_sample_rate_hz, kReference.sample_rate_hz, "sample rate of the recording, Hz");
-ABSL_FLAG(double, sim_leak_fraction, kReference.leak_fraction,
-          "leak flow as a fraction of the outlet flow, in [0, 0.2]; 0: a fault-free run");
-ABSL_FLAG(double, sim_leak_onset_s, kReference.leak_onset_s, "time the leak starts opening, s");
-ABSL_FLAG(double, sim_leak_end_s, kReference.leak_end_s, "time the leak has closed again, s");
-ABSL_FLAG(double, sim_noise_scale, kReference.noise_scale,
-          "multiplies every sensor noise std; 0: noise-free readings");
-ABSL_FLAG(double, sim_setpoint_bar, kReference.setpoint_pa / kPaPerBar,
-          "steady supply (inlet) pressure set-point, bar absolute");
-ABSL_FLAG(double, sim_outlet_area_scale, kReference.outlet_area_scale,
-          "scales the outlet orifice area: moves the flow / outlet-pressure operating point");
-ABSL_FLAG(std::string, sim_setpoint_changes, "",
-          "set-point changes as time_s:bar pairs, e.g. \"20:50,28:60\" (each ramps over 1 s)");
-ABSL_FLAG(double, sim_stop_s, kReference.stop_time_s, "time of the stop command, s");
-ABSL_FLAG(std::string, sim_fault, "leak",
-          "the run's fault: leak, blockage, sensor_drift or none (a fault-free run)");
-// The --sim_fault_* flags default to nan, "the kind's default", so that any value given is used
-// (a default equal to some kind's value could not tell "given" from "not given").
-ABSL_FLAG(double, sim_fault_size, kKindDefault,
-          "size of the fault: leak: fraction of the outlet flow (default --sim_leak_fraction); "
-          "blockage: fraction of the cooling channel's flow area removed (default 0.02); "
-          "sensor_drift: p_out drift rate, Pa/s (default 500); nan: the kind's default");
-ABSL_FLAG(double, sim_fault_onset_s, kKindDefault,
-          "time the fault starts, s; nan: --sim_leak_onset_s for a leak, else 37");
-ABSL_FLAG(double, sim_fault_end_s, kKindDefault,
-          "time the fault has ended, s; nan: --sim_leak_end_s for a leak, else 48.5");
-ABSL_FLAG(double, sim_fault_ramp_s, kKindDefault,
-          "leak and blockage: opening time, s (closing takes 0.2 s); nan: 1; a drift has no ramp");
-ABSL_FLAG(double, sim_noise_burst_s, -1.0,
-          "start of a sensor-noise burst (not a fault, labelled nuisance), s; < 0: none");
-ABSL_FLAG(double, sim_noise_burst_duration_s, 1.0, "length of the noise burst, s");
-ABSL_FLAG(std::string, sim_noise_burst_channel, "p_out",
-          "channel of the noise burst: p_in, p_out, q, t_in or t_out");
-ABSL_FLAG(double, sim_noise_burst_factor, 5.0, "the burst multiplies the channel's noise std by this");
-ABSL_FLAG(double, sim_cavity_volume_m3, kReference.circuit.cavity_volume_m3,
-          "cavity (outlet manifold) volume, m^3: sets b = a^2/V");
-ABSL_FLAG(double, sim_heat_load_w, kReference.heat_load_w, "chamber heat load into the water, W");
-
 namespace hotfire::cli {
 namespace {
 
 constexpr double kDefaultBlockageFraction = 0.02;
+
+// The command's flags. The fault's own values default to nan, "the kind's default", so that any
+// value given is used (a default equal to some kind's value could not tell "given" from not).
+struct SimulateFlags {
+  std::string out_dir;
+  uint64_t seed = 1;
+  bool quiet = false;
+  double duration_s = kReference.duration_s;
+  double sample_rate_hz = kReference.sample_rate_hz;
+  double leak_fraction = kReference.leak_fraction;
+  double leak_onset_s = kReference.leak_onset_s;
+  double leak_end_s = kReference.leak_end_s;
+  double noise_scale = kReference.noise_scale;
+  double setpoint_bar = kReference.setpoint_pa / kPaPerBar;
+  double outlet_area_scale = kReference.outlet_area_scale;
+  std::string setpoint_changes;
+  double stop_s = kReference.stop_time_s;
+  std::string fault = "leak";
+  double fault_size = kKindDefault;
+  double fault_onset_s = kKindDefault;
+  double fault_end_s = kKindDefault;
+  double fault_ramp_s = kKindDefault;
+  double noise_burst_s = -1.0;
+  double noise_burst_duration_s = 1.0;
+  std::string noise_burst_channel = "p_out";
+  double noise_burst_factor = 5.0;
+  double cavity_volume_m3 = kReference.circuit.cavity_volume_m3;
+  double heat_load_w = kReference.heat_load_w;
+};
+
+void AddFlags(CLI::App& app, SimulateFlags* f) {
+  app.add_option("--out_dir", f->out_dir, "directory for recording.csv, labels.csv, truth.csv and circuit.json");
+  app.add_option("--seed", f->seed, "random seed of the sensor noise");
+  app.add_flag("--quiet", f->quiet, "print no progress on stderr");
+  app.add_option("--duration_s", f->duration_s, "length of the simulated run, s");
+  app.add_option("--sample_rate_hz", f->sample_rate_hz, "sample rate of the recording, Hz");
+  app.add_option("--leak_fraction", f->leak_fraction,
+                 "leak flow as a fraction of the outlet flow, in [0, 0.2]; 0: a fault-free run");
+  app.add_option("--leak_onset_s", f->leak_onset_s, "time the leak starts opening, s");
+  app.add_option("--leak_end_s", f->leak_end_s, "time the leak has closed again, s");
+  app.add_option("--noise_scale", f->noise_scale, "multiplies every sensor noise std; 0: noise-free readings");
+  app.add_option("--setpoint_bar", f->setpoint_bar, "steady supply (inlet) pressure set-point, bar absolute");
+  app.add_option("--outlet_area_scale", f->outlet_area_scale,
+                 "scales the outlet orifice area: moves the flow / outlet-pressure operating point");
+  app.add_option("--setpoint_changes", f->setpoint_changes,
+                 "set-point changes as time_s:bar pairs, e.g. \"20:50,28:60\" (each ramps over 1 s)");
+  app.add_option("--stop_s", f->stop_s, "time of the stop command, s");
+  app.add_option("--fault", f->fault, "the run's fault: leak, blockage, sensor_drift or none (a fault-free run)");
+  app.add_option("--fault_size", f->fault_size,
+                 "size of the fault: leak: fraction of the outlet flow (default --leak_fraction); blockage: fraction "
+                 "of the cooling channel's flow area removed (default 0.02); sensor_drift: p_out drift rate, Pa/s "
+                 "(default 500)")
+      ->default_str("the kind's");
+  app.add_option("--fault_onset_s", f->fault_onset_s, "time the fault starts, s (default --leak_onset_s for a leak, else 37)")
+      ->default_str("the kind's");
+  app.add_option("--fault_end_s", f->fault_end_s, "time the fault has ended, s (default --leak_end_s for a leak, else 48.5)")
+      ->default_str("the kind's");
+  app.add_option("--fault_ramp_s", f->fault_ramp_s,
+                 "leak and blockage: opening time, s (closing takes 0.2 s; default 1); a drift has no ramp")
+      ->default_str("the kind's");
+  app.add_option("--noise_burst_s", f->noise_burst_s,
+                 "start of a sensor-noise burst (not a fault, labelled nuisance), s; < 0: none");
+  app.add_option("--noise_burst_duration_s", f->noise_burst_duration_s, "length of the noise burst, s");
+  app.add_option("--noise_burst_channel", f->noise_burst_channel,
+                 "channel of the noise burst: p_in, p_out, q, t_in or t_out");
+  app.add_option("--noise_burst_factor", f->noise_burst_factor, "the burst multiplies the channel's noise std by this");
+  app.add_option("--cavity_volume_m3", f->cavity_volume_m3, "cavity (outlet manifold) volume, m^3: sets b = a^2/V");
+  app.add_option("--heat_load_w", f->heat_load_w, "chamber heat load into the water, W");
+}
 constexpr double kDefaultDriftRatePaPerS = 500.0;
 
 // The flag's value, or `fallback` when it is nan (not given).
@@ -88,14 +120,14 @@ double OrDefault(double flag_value, double fallback) {
   return std::isnan(flag_value) ? fallback : flag_value;
 }
 
-// --sim_fault and its --sim_fault_* flags into the options. The leak keeps the older --sim_leak_*
-// flags as its defaults, so scripts written for them still make the same runs.
-absl::Status ApplyFault(sim::ScenarioOptions& o) {
-  const std::string kind_name = absl::GetFlag(FLAGS_sim_fault);
-  const double size = absl::GetFlag(FLAGS_sim_fault_size);
-  const double onset = absl::GetFlag(FLAGS_sim_fault_onset_s);
-  const double end = absl::GetFlag(FLAGS_sim_fault_end_s);
-  const double ramp = absl::GetFlag(FLAGS_sim_fault_ramp_s);
+// --fault and its --fault_* flags into the options. The leak keeps the older --leak_* flags as
+// its defaults, so scripts written for them still make the same runs.
+absl::Status ApplyFault(const SimulateFlags& f, sim::ScenarioOptions& o) {
+  const std::string& kind_name = f.fault;
+  const double size = f.fault_size;
+  const double onset = f.fault_onset_s;
+  const double end = f.fault_end_s;
+  const double ramp = f.fault_ramp_s;
   if (kind_name == "none") {
     o.leak_fraction = 0.0;
     return absl::OkStatus();
@@ -103,7 +135,7 @@ absl::Status ApplyFault(sim::ScenarioOptions& o) {
   const std::optional<sim::FaultKind> kind = sim::ParseFaultKind(kind_name);
   if (!kind) {
     return absl::InvalidArgumentError(absl::StrCat(
-        "--sim_fault: must be leak, blockage, sensor_drift or none, got '", kind_name, "'"));
+        "--fault: must be leak, blockage, sensor_drift or none, got '", kind_name, "'"));
   }
   if (*kind == sim::FaultKind::kLeak) {
     o.leak_fraction = OrDefault(size, o.leak_fraction);
@@ -139,37 +171,33 @@ absl::StatusOr<std::vector<sim::SetpointChange>> ParseSetpointChanges(absl::stri
     if (parts.size() != 2 || !absl::SimpleAtod(parts[0], &time_s) ||
         !absl::SimpleAtod(parts[1], &bar)) {
       return absl::InvalidArgumentError(absl::StrCat(
-          "--sim_setpoint_changes: expected time_s:bar pairs separated by commas, got '", item, "'"));
+          "--setpoint_changes: expected time_s:bar pairs separated by commas, got '", item, "'"));
     }
     changes.push_back({time_s, bar * kPaPerBar});
   }
   return changes;
 }
 
-absl::StatusOr<sim::ScenarioOptions> OptionsFromFlags() {
+absl::StatusOr<sim::ScenarioOptions> OptionsFromFlags(const SimulateFlags& f) {
   sim::ScenarioOptions o;
-  o.duration_s = absl::GetFlag(FLAGS_sim_duration_s);
-  o.sample_rate_hz = absl::GetFlag(FLAGS_sim_sample_rate_hz);
-  o.seed = absl::GetFlag(FLAGS_seed);
-  o.leak_fraction = absl::GetFlag(FLAGS_sim_leak_fraction);
-  o.leak_onset_s = absl::GetFlag(FLAGS_sim_leak_onset_s);
-  o.leak_end_s = absl::GetFlag(FLAGS_sim_leak_end_s);
-  o.noise_scale = absl::GetFlag(FLAGS_sim_noise_scale);
-  o.setpoint_pa = absl::GetFlag(FLAGS_sim_setpoint_bar) * kPaPerBar;
-  o.outlet_area_scale = absl::GetFlag(FLAGS_sim_outlet_area_scale);
-  o.stop_time_s = absl::GetFlag(FLAGS_sim_stop_s);
-  absl::StatusOr<std::vector<sim::SetpointChange>> changes =
-      ParseSetpointChanges(absl::GetFlag(FLAGS_sim_setpoint_changes));
+  o.duration_s = f.duration_s;
+  o.sample_rate_hz = f.sample_rate_hz;
+  o.seed = f.seed;
+  o.leak_fraction = f.leak_fraction;
+  o.leak_onset_s = f.leak_onset_s;
+  o.leak_end_s = f.leak_end_s;
+  o.noise_scale = f.noise_scale;
+  o.setpoint_pa = f.setpoint_bar * kPaPerBar;
+  o.outlet_area_scale = f.outlet_area_scale;
+  o.stop_time_s = f.stop_s;
+  absl::StatusOr<std::vector<sim::SetpointChange>> changes = ParseSetpointChanges(f.setpoint_changes);
   if (!changes.ok()) return changes.status();
   o.setpoint_changes = *std::move(changes);
-  o.circuit.cavity_volume_m3 = absl::GetFlag(FLAGS_sim_cavity_volume_m3);
-  o.heat_load_w = absl::GetFlag(FLAGS_sim_heat_load_w);
-  if (absl::Status s = ApplyFault(o); !s.ok()) return s;
-  if (absl::GetFlag(FLAGS_sim_noise_burst_s) >= 0.0) {
-    o.noise_bursts.push_back({absl::GetFlag(FLAGS_sim_noise_burst_channel),
-                              absl::GetFlag(FLAGS_sim_noise_burst_s),
-                              absl::GetFlag(FLAGS_sim_noise_burst_duration_s),
-                              absl::GetFlag(FLAGS_sim_noise_burst_factor)});
+  o.circuit.cavity_volume_m3 = f.cavity_volume_m3;
+  o.heat_load_w = f.heat_load_w;
+  if (absl::Status s = ApplyFault(f, o); !s.ok()) return s;
+  if (f.noise_burst_s >= 0.0) {
+    o.noise_bursts.push_back({f.noise_burst_channel, f.noise_burst_s, f.noise_burst_duration_s, f.noise_burst_factor});
   }
   if (absl::Status s = sim::ValidateScenario(o); !s.ok()) return s;
   return o;
@@ -297,21 +325,17 @@ absl::Status WriteText(const std::string& path, const std::string& text) {
 }  // namespace
 
 int SimulateCommand(const std::vector<std::string>& args) {
-  if (!args.empty()) {
-    std::fprintf(stderr, "hotfire simulate: unexpected argument '%s' (everything is a --flag)\n",
-                 args[0].c_str());
-    return 2;
-  }
-  const std::string out_dir = absl::GetFlag(FLAGS_out_dir);
-  if (out_dir.empty()) {
-    std::fprintf(stderr, "hotfire simulate: --out_dir is required\n");
-    return 2;
-  }
-  absl::StatusOr<sim::ScenarioOptions> options = OptionsFromFlags();
-  if (!options.ok()) {
-    std::fprintf(stderr, "hotfire simulate: %s\n", std::string(options.status().message()).c_str());
-    return 2;
-  }
+  std::unique_ptr<CLI::App> app = NewCommandApp(
+      "hotfire simulate",
+      "Simulates a run of the water-cooling circuit: recording.csv, labels.csv, truth.csv and circuit.json in "
+      "--out_dir. With only --out_dir it is the reference run (tests/data/reference_run/).");
+  SimulateFlags flags;
+  AddFlags(*app, &flags);
+  if (std::optional<int> done = ParseCommandLine(*app, args)) return *done;
+  if (std::optional<int> missing = RequireFlags(*app, {"--out_dir"})) return *missing;
+  const std::string& out_dir = flags.out_dir;
+  absl::StatusOr<sim::ScenarioOptions> options = OptionsFromFlags(flags);
+  if (!options.ok()) return UsageError(*app, options.status().message());
   std::error_code error;
   std::filesystem::create_directories(out_dir, error);
   if (error) {
@@ -320,7 +344,8 @@ int SimulateCommand(const std::vector<std::string>& args) {
     return 1;
   }
 
-  const bool quiet = absl::GetFlag(FLAGS_quiet);
+  // Progress lines on a terminal only (a log file gets the result line, not ten lines of percent).
+  const bool quiet = flags.quiet || ::isatty(STDERR_FILENO) != 1;
   int last_decile = 0;
   auto progress = [&](double fraction) {
     const int decile = static_cast<int>(std::floor(fraction * 10.0));

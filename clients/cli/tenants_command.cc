@@ -4,12 +4,14 @@
 // shell's history and in `ps`.
 #include <cstdio>
 #include <iostream>
+#include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
-#include "absl/flags/flag.h"
 #include "absl/strings/str_cat.h"
 #include "client_flags.h"
+#include "command_line.h"
 #include "commands.h"
 #include "hotfire/formats/text_file.h"
 #include "hotfire/server/tenants.h"
@@ -30,11 +32,14 @@ std::string StripLineEnd(std::string s) {
 }  // namespace
 
 int TenantsCommand(const std::vector<std::string>& args) {
-  if (args.size() != 1 || args[0] != "hash-token") {
-    return Fail("usage: hotfire tenants hash-token [--token_file F]   (the token on stdin otherwise)", kExitUsage);
-  }
+  std::unique_ptr<CLI::App> app = NewCommandApp("hotfire tenants", "Helpers for hotfired's tenants file (docs/tenants.md).");
+  std::string token_file;
+  CLI::App* hash = AddVerb(*app, "hash-token",
+                           "Prints the SHA-256 a tenants file stores for a token, read from stdin (one line) or "
+                           "--token_file; never from the command line, where `ps` and the history would show it.");
+  hash->add_option("--token_file", token_file, "file holding the token (a trailing newline is not part of it)");
+  if (std::optional<int> done = ParseCommandLine(*app, args)) return *done;
   std::string token;
-  const std::string token_file = absl::GetFlag(FLAGS_token_file);
   if (!token_file.empty()) {
     absl::StatusOr<std::string> text = formats::ReadTextFile(token_file);
     if (!text.ok()) return Fail(std::string(text.status().message()), kExitError);

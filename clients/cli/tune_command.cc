@@ -5,16 +5,15 @@
 //       --target_false_alarms_per_hour F --out TUNED.json [--report REPORT.md]
 //
 // Writes TUNED.json (the base with the chosen values, loadable by `hotfire detect`), and with
-// --report the Markdown report and REPORT.json beside it (same name, .json). Exit codes: 0 tuned;
-// 1 an error, or a detector the data cannot support (the report is still written, TUNED.json is
-// not); 2 a usage error.
+// --report the Markdown report and REPORT.json beside it (same name, .json); --format json prints
+// that JSON report on stdout too. Exit codes: 0 tuned; 1 an error, or a detector the data cannot
+// support (the report is still written, TUNED.json is not); 2 a usage error.
 //
-// --recording is the flag every command shares (cli_flags.h), a single string in Abseil: a
-// repeated flag keeps only its last value. So tune reads every --recording occurrence from the
-// process's command line (/proc/self/cmdline), and each value may also be a comma-separated list.
+// --recording may be repeated, and each value may also be a comma-separated list.
 #include <chrono>
 #include <cstdio>
-#include <fstream>
+#include <memory>
+#include <optional>
 #include <map>
 #include <set>
 #include <sstream>
@@ -22,14 +21,12 @@
 #include <utility>
 #include <vector>
 
-#include "absl/flags/flag.h"
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
-#include "absl/strings/match.h"
 #include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_split.h"
-#include "cli_flags.h"
+#include "command_line.h"
 #include "commands.h"
 #include "hotfire/formats/auto_fields.h"
 #include "hotfire/formats/recording_csv.h"
@@ -39,43 +36,51 @@
 #include "hotfire/tune/tuned_config.h"
 #include "hotfire/tune/tuner.h"
 
-ABSL_FLAG(double, target_false_alarms_per_hour, 0.0,
-          "tune: the false alarms per hour of armed time each CUSUM detector may raise on fault-free data (> 0)");
-ABSL_FLAG(std::string, out, "", "tune: path of the tuned configuration (JSON)");
-ABSL_FLAG(std::string, report, "", "tune: path of the Markdown report (REPORT.json is written beside it)");
-ABSL_FLAG(std::string, design_step, "",
-          "tune: design step in the residual's SI unit: VALUE for every detector, or NAME=VALUE,... (default: 2 "
-          "residual std)");
-ABSL_FLAG(std::string, design_ramp_per_s, "",
-          "tune: design ramp in the residual's SI unit per s: VALUE or NAME=VALUE,... (default: 2 residual std per s)");
-ABSL_FLAG(std::string, keep, "",
-          "tune: fields kept as the base gives them, comma-separated: t_det, lambda, theta, alpha, floor, method, "
-          "forgetting_factor, reference; NAME:FIELD for one detector");
-ABSL_FLAG(int, tune_bootstrap_replicates, 30, "tune: moving-block bootstrap resamples per detector");
-ABSL_FLAG(int, tune_threads, 2, "tune: worker threads");
-
 namespace hotfire::cli {
 namespace {
 
-// Every value of --recording on the command line (repeated flags accumulate), each split on ','.
-std::vector<std::string> RecordingPaths() {
-  std::vector<std::string> values;
-  std::ifstream cmdline("/proc/self/cmdline", std::ios::binary);
-  std::vector<std::string> argv;
-  for (std::string arg; std::getline(cmdline, arg, '\0');) argv.push_back(arg);
-  for (size_t i = 0; i < argv.size(); ++i) {
-    for (const char* prefix : {"--recording", "-recording"}) {
-      if (argv[i] == prefix && i + 1 < argv.size()) {
-        values.push_back(argv[++i]);
-      } else if (absl::StartsWith(argv[i], std::string(prefix) + "=")) {
-        values.push_back(argv[i].substr(std::string(prefix).size() + 1));
-      }
-    }
-  }
-  if (values.empty() && !absl::GetFlag(FLAGS_recording).empty()) values.push_back(absl::GetFlag(FLAGS_recording));
+struct TuneFlags {
+  std::string config, out, report, design_step, design_ramp_per_s, keep;
+  std::vector<std::string> recordings;
+  double target_false_alarms_per_hour = 0.0;
+  int bootstrap_replicates = 30;
+  int threads = 2;
+  uint64_t seed = 1;
+  bool quiet = false;
+  OutputFormat format = OutputFormat::kText;
+};
+
+void AddFlags(CLI::App& app, TuneFlags* f) {
+  app.add_option("--config", f->config, "the base run configuration (JSON; tuning values may be \"auto\")");
+  app.add_option("--recording", f->recordings,
+                 "fault-free CSV recording; repeat the flag (or separate paths with commas) for several")
+      ->delimiter(',')
+      ->allow_extra_args(false)
+      ->multi_option_policy(CLI::MultiOptionPolicy::TakeAll);
+  app.add_option("--target_false_alarms_per_hour", f->target_false_alarms_per_hour,
+                 "the false alarms per hour of armed time each CUSUM detector may raise on fault-free data (> 0)");
+  app.add_option("--out", f->out, "path of the tuned configuration (JSON)");
+  app.add_option("--report", f->report, "path of the Markdown report (REPORT.json is written beside it)");
+  app.add_option("--design_step", f->design_step,
+                 "design step in the residual's SI unit: VALUE for every detector, or NAME=VALUE,... (default: 2 "
+                 "residual std)");
+  app.add_option("--design_ramp_per_s", f->design_ramp_per_s,
+                 "design ramp in the residual's SI unit per s: VALUE or NAME=VALUE,... (default: 2 residual std per s)");
+  app.add_option("--keep", f->keep,
+                 "fields kept as the base gives them, comma-separated: t_det, lambda, theta, alpha, floor, method, "
+                 "forgetting_factor, reference; NAME:FIELD for one detector");
+  app.add_option("--bootstrap_replicates", f->bootstrap_replicates, "moving-block bootstrap resamples per detector");
+  app.add_option("--threads", f->threads, "worker threads");
+  app.add_option("--seed", f->seed, "random seed of the bootstrap");
+  app.add_flag("--quiet", f->quiet, "print nothing on stderr but errors and refusals");
+  AddFormatFlag(app, &f->format);
+}
+
+// Every --recording value, each split on ',' (CLI11 splits; empty pieces dropped here).
+std::vector<std::string> RecordingPaths(const TuneFlags& f) {
   std::vector<std::string> paths;
-  for (const std::string& v : values) {
-    for (absl::string_view p : absl::StrSplit(v, ',', absl::SkipEmpty())) paths.emplace_back(p);
+  for (const std::string& p : f.recordings) {
+    if (!p.empty()) paths.push_back(p);
   }
   return paths;
 }
@@ -126,38 +131,38 @@ std::string JsonPathBeside(const std::string& report) {
 }  // namespace
 
 int TuneCommand(const std::vector<std::string>& args) {
-  if (!args.empty()) {
-    std::fprintf(stderr, "hotfire tune: unexpected argument '%s'\n", args[0].c_str());
-    return 2;
+  std::unique_ptr<CLI::App> app = NewCommandApp(
+      "hotfire tune",
+      "Chooses the CUSUM detectors' settings of a base configuration from fault-free recordings for a target rate "
+      "of false alarms per hour of armed time: writes the tuned configuration and a report (docs/tuning.md).");
+  TuneFlags flags;
+  AddFlags(*app, &flags);
+  if (std::optional<int> done = ParseCommandLine(*app, args)) return *done;
+  const std::vector<std::string> recordings = RecordingPaths(flags);
+  if (std::optional<int> missing = RequireFlags(*app, {"--config", "--recording", "--target_false_alarms_per_hour",
+                                                       "--out"})) {
+    return *missing;
   }
-  const std::string config_path = absl::GetFlag(FLAGS_config);
-  const std::string out = absl::GetFlag(FLAGS_out);
-  const std::string report = absl::GetFlag(FLAGS_report);
-  const std::vector<std::string> recordings = RecordingPaths();
-  const bool quiet = absl::GetFlag(FLAGS_quiet);
-  if (config_path.empty() || recordings.empty() || out.empty() ||
-      absl::GetFlag(FLAGS_target_false_alarms_per_hour) <= 0) {
-    std::fprintf(stderr,
-                 "hotfire tune: --config, --recording (one or more), --target_false_alarms_per_hour (> 0) and --out "
-                 "are required\n");
-    return 2;
+  if (recordings.empty()) return UsageError(*app, "--recording: no path given");
+  if (!(flags.target_false_alarms_per_hour > 0)) {
+    return UsageError(*app, absl::StrCat("--target_false_alarms_per_hour: must be > 0, got ",
+                                         flags.target_false_alarms_per_hour));
   }
+  const std::string& config_path = flags.config;
+  const std::string& out = flags.out;
+  const std::string& report = flags.report;
+  const bool quiet = flags.quiet;
   tune::TuneOptions options;
-  options.target_false_alarms_per_hour = absl::GetFlag(FLAGS_target_false_alarms_per_hour);
-  options.bootstrap_replicates = absl::GetFlag(FLAGS_tune_bootstrap_replicates);
-  options.threads = absl::GetFlag(FLAGS_tune_threads);
-  options.seed = absl::GetFlag(FLAGS_seed);
-  for (absl::string_view k : absl::StrSplit(absl::GetFlag(FLAGS_keep), ',', absl::SkipEmpty())) {
+  options.target_false_alarms_per_hour = flags.target_false_alarms_per_hour;
+  options.bootstrap_replicates = flags.bootstrap_replicates;
+  options.threads = flags.threads;
+  options.seed = flags.seed;
+  for (absl::string_view k : absl::StrSplit(flags.keep, ',', absl::SkipEmpty())) {
     options.keep.insert(std::string(k));
   }
-  absl::StatusOr<std::map<std::string, double>> steps = ParseSizes(absl::GetFlag(FLAGS_design_step), "design_step");
-  absl::StatusOr<std::map<std::string, double>> ramps =
-      ParseSizes(absl::GetFlag(FLAGS_design_ramp_per_s), "design_ramp_per_s");
-  if (!steps.ok() || !ramps.ok()) {
-    std::fprintf(stderr, "hotfire tune: %s\n",
-                 std::string((steps.ok() ? ramps.status() : steps.status()).message()).c_str());
-    return 2;
-  }
+  absl::StatusOr<std::map<std::string, double>> steps = ParseSizes(flags.design_step, "design_step");
+  absl::StatusOr<std::map<std::string, double>> ramps = ParseSizes(flags.design_ramp_per_s, "design_ramp_per_s");
+  if (!steps.ok() || !ramps.ok()) return UsageError(*app, (steps.ok() ? ramps.status() : steps.status()).message());
   options.design_step = *steps;
   options.design_ramp_per_s = *ramps;
 
@@ -199,6 +204,7 @@ int TuneCommand(const std::vector<std::string>& args) {
   }
   const auto tuned = std::chrono::steady_clock::now();
   tune::ReportInputs inputs{config_path, recordings, std::chrono::duration<double>(tuned - start).count()};
+  if (flags.format == OutputFormat::kJson) std::fputs(tune::ReportJson(*result, inputs).c_str(), stdout);
   if (!report.empty()) {
     for (const auto& [path, text] : {std::pair{report, tune::ReportMarkdown(*result, inputs)},
                                      std::pair{JsonPathBeside(report), tune::ReportJson(*result, inputs)}}) {

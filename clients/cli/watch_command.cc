@@ -6,23 +6,21 @@
 #include <signal.h>
 
 #include <cstdio>
+#include <memory>
+#include <optional>
 #include <string>
 #include <thread>
 #include <vector>
 
-#include "absl/flags/flag.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "absl/time/clock.h"
 #include "client_flags.h"
+#include "command_line.h"
 #include "commands.h"
 #include "hotfire/client/session_client.h"
 #include "hotfire/client/state_names.h"
 #include "session_printing.h"
-
-ABSL_FLAG(double, rate, 2, "watch: points per second of sample time per series the server sends (min/max kept)");
-ABSL_FLAG(double, history_s, 0, "watch: start this many seconds of sample time back (within the server's buffer)");
-ABSL_FLAG(double, status_s, 5, "watch: seconds between status lines of the detectors' envelopes; 0: none");
 
 namespace hotfire::cli {
 namespace {
@@ -142,15 +140,26 @@ class WatchPrinter {
 }  // namespace
 
 int WatchCommand(const std::vector<std::string>& args) {
-  std::string session_id = absl::GetFlag(FLAGS_session);
-  if (session_id.empty() && args.size() == 1) session_id = args[0];
-  if (args.size() > 1 || (!args.empty() && !absl::GetFlag(FLAGS_session).empty())) {
-    return Fail(absl::StrCat("unexpected argument '", args.back(), "'"), kExitUsage);
+  std::unique_ptr<CLI::App> app = NewCommandApp(
+      "hotfire watch",
+      "Follows a live session on hotfired: every flag and state change and every alarm event as it comes, and a "
+      "status line of the detectors' envelopes. Ends when the session closes, the server drops the watch, or on "
+      "Ctrl-C. The session is --session or the first argument.");
+  std::string session_flag, session_arg;
+  double rate = 2, history = 0, status_s = 5;
+  ConnectionFlags connection_flags;
+  app->add_option("--session", session_flag, "session id (from `hotfire sessions list` or replay's output)");
+  app->add_option("session", session_arg, "the session id, if not given as --session");
+  app->add_option("--rate", rate, "points per second of sample time per series the server sends (min/max kept)");
+  app->add_option("--history_s", history, "start this many seconds of sample time back (within the server's buffer)");
+  app->add_option("--status_s", status_s, "seconds between status lines of the detectors' envelopes; 0: none");
+  AddConnectionFlags(*app, &connection_flags, /*with_instance=*/true);
+  if (std::optional<int> done = ParseCommandLine(*app, args)) return *done;
+  if (!session_flag.empty() && !session_arg.empty()) {
+    return UsageError(*app, absl::StrCat("unexpected argument '", session_arg, "' (--session is given)"));
   }
-  if (session_id.empty()) return Fail("--session is required", kExitUsage);
-  const double rate = absl::GetFlag(FLAGS_rate);
-  const double history = absl::GetFlag(FLAGS_history_s);
-  const double status_s = absl::GetFlag(FLAGS_status_s);
+  const std::string session_id = session_flag.empty() ? session_arg : session_flag;
+  if (session_id.empty()) return UsageError(*app, "--session is required");
   if (!(rate >= 0)) return Fail(absl::StrCat("--rate: must be >= 0, got ", rate), kExitUsage);
   if (!(history >= 0)) return Fail(absl::StrCat("--history_s: must be >= 0, got ", history), kExitUsage);
   if (!(status_s >= 0)) return Fail(absl::StrCat("--status_s: must be >= 0, got ", status_s), kExitUsage);
@@ -173,7 +182,7 @@ int WatchCommand(const std::vector<std::string>& args) {
     signal_thread.join();
   };
 
-  absl::StatusOr<client::ConnectionOptions> connection = ConnectionOptionsFromFlags();
+  absl::StatusOr<client::ConnectionOptions> connection = ConnectionOptionsFromFlags(connection_flags);
   if (!connection.ok()) {
     end_signal_thread();
     return Fail(std::string(connection.status().message()),
@@ -194,7 +203,7 @@ int WatchCommand(const std::vector<std::string>& args) {
   const bool interrupted = canceller.cancelled();
   end_signal_thread();
   if (interrupted) return kExitOk;
-  if (!status.ok()) return Fail(DescribeError(status, absl::StrCat("WatchSession ", session_id)), ExitCodeFor(status));
+  if (!status.ok()) return Fail(DescribeError(status, absl::StrCat("WatchSession ", session_id), connection->target), ExitCodeFor(status));
   return kExitOk;
 }
 
