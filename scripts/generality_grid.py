@@ -21,7 +21,7 @@ SCORE_SEEDS of every scored run: tune on them, never on what is scored.
 
 `score` scores every run of role "score": for a configuration, it fills the circuit's b into every
 `ekf.b` and the circuit's arming into `arming`, runs `hotfire detect` and `hotfire evaluate
---eval_format=json`; for `--peer pca`, a textbook PCA monitor (Hotelling T^2 and Q on 20 ms means
+--format=json`; for `--peer pca`, a textbook PCA monitor (Hotelling T^2 and Q on 20 ms means
 of p_in, p_out and q, limits at the 99.9th percentile of the circuit's first tune run) whose
 episodes are scored by the same `hotfire evaluate`. It prints Markdown tables and writes JSON.
 """
@@ -131,23 +131,23 @@ def simulate_args(run):
     c = CIRCUITS[run["circuit"]]
     duration = run.get("duration_s", DURATION_S)
     args = ["simulate", "--quiet", "--seed=%d" % run["seed"],
-            "--sim_duration_s=%g" % duration, "--sim_stop_s=%g" % (duration - (DURATION_S - STOP_S)),
-            "--sim_cavity_volume_m3=%g" % c["cavity_volume_m3"],
-            "--sim_setpoint_bar=%g" % c["setpoint_bar"],
-            "--sim_outlet_area_scale=%g" % c["outlet_area_scale"],
-            "--sim_noise_scale=%g" % c["noise_scale"]]
+            "--duration_s=%g" % duration, "--stop_s=%g" % (duration - (DURATION_S - STOP_S)),
+            "--cavity_volume_m3=%g" % c["cavity_volume_m3"],
+            "--setpoint_bar=%g" % c["setpoint_bar"],
+            "--outlet_area_scale=%g" % c["outlet_area_scale"],
+            "--noise_scale=%g" % c["noise_scale"]]
     if run["setpoint_change"]:
-        args.append("--sim_setpoint_changes=%g:%g" % (CHANGE_S, run["setpoint_change_bar"]))
+        args.append("--setpoint_changes=%g:%g" % (CHANGE_S, run["setpoint_change_bar"]))
     if run["kind"] in FAULTS:
-        args += ["--sim_fault=" + run["kind"], "--sim_fault_size=%g" % run["size"],
-                 "--sim_fault_onset_s=%g" % FAULT_ONSET_S, "--sim_fault_end_s=%g" % FAULT_END_S]
+        args += ["--fault=" + run["kind"], "--fault_size=%g" % run["size"],
+                 "--fault_onset_s=%g" % FAULT_ONSET_S, "--fault_end_s=%g" % FAULT_END_S]
     else:
-        args.append("--sim_fault=none")
+        args.append("--fault=none")
     if run["noise_burst_channel"]:
-        args += ["--sim_noise_burst_s=%g" % BURST_S,
-                 "--sim_noise_burst_duration_s=%g" % BURST_DURATION_S,
-                 "--sim_noise_burst_channel=" + run["noise_burst_channel"],
-                 "--sim_noise_burst_factor=%g" % BURST_FACTOR]
+        args += ["--noise_burst_s=%g" % BURST_S,
+                 "--noise_burst_duration_s=%g" % BURST_DURATION_S,
+                 "--noise_burst_channel=" + run["noise_burst_channel"],
+                 "--noise_burst_factor=%g" % BURST_FACTOR]
     return args
 
 
@@ -281,12 +281,12 @@ def armed_seconds(arming, duration_s):
 
 
 def evaluate(hotfire, directory, episodes_path, detector):
-    """`hotfire evaluate --eval_format=json` of one detector on one run: its JSON entry."""
+    """`hotfire evaluate --format=json` of one detector on one run: its JSON entry."""
     labels = os.path.join(os.path.dirname(episodes_path), "labels_scored.csv")
     write_scoring_labels(directory, labels)
     out = check_call([hotfire, "evaluate", "--recording=" + os.path.join(directory, "recording.csv"),
                       "--labels=" + labels, "--episodes=" + episodes_path,
-                      "--eval_detector=" + detector, "--eval_format=json"], "evaluate")
+                      "--detector=" + detector, "--format=json"], "evaluate")
     return json.loads(out)["detectors"][0]
 
 
@@ -326,7 +326,7 @@ def score_run_with_config(hotfire, out, base, tag, detector, entry):
     with open(config_path, "w") as f:
         json.dump(fill_config(base, entry["b"], entry["arming"]), f, indent=1)
     check_call([hotfire, "detect", "--quiet", "--recording=" + os.path.join(directory, "recording.csv"),
-                "--config=" + config_path, "--out_dir=" + work, "--detect_outputs=none"], "detect")
+                "--config=" + config_path, "--out_dir=" + work, "--outputs=none"], "detect")
     return run_result(hotfire, entry, directory, os.path.join(work, "episodes.csv"), detector)
 
 

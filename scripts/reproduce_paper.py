@@ -122,19 +122,19 @@ class Hotfire:
         return done.stdout
 
     def simulate(self, out_dir, seed, leak_fraction, setpoint_bar):
-        self.run("simulate", out_dir=out_dir, seed=seed, sim_leak_fraction=leak_fraction,
-                 sim_setpoint_bar=setpoint_bar, quiet="true")
+        self.run("simulate", out_dir=out_dir, seed=seed, leak_fraction=leak_fraction,
+                 setpoint_bar=setpoint_bar, quiet="true")
 
     def detect(self, recording, config, out_dir, outputs=True):
         flags = dict(recording=recording, config=config, out_dir=out_dir, quiet="true")
         if not outputs:
-            flags["detect_outputs"] = "none"
+            flags["outputs"] = "none"
         self.run("detect", **flags)
         return os.path.join(out_dir, "episodes.csv")
 
     def evaluate(self, recording, labels, episodes, detectors):
         text = self.run("evaluate", recording=recording, labels=labels, episodes=episodes,
-                        eval_detector=",".join(detectors), eval_format="json")
+                        detector=",".join(detectors), format="json")
         return {d["detector"]: d for d in json.loads(text)["detectors"]}
 
 
@@ -824,7 +824,7 @@ and the NAB score (Standard profile) come from `hotfire evaluate` ([evaluation.m
 
 ## 2. Fault-free behaviour, and how the unstated parameters were chosen
 
-All choices below were made on **fault-free runs only** (`--sim_leak_fraction 0`), with their own
+All choices below were made on **fault-free runs only** (`--leak_fraction 0`), with their own
 seeds ({tuning_seeds}, at {setpoints} bar: {tuning_runs} runs, {tuning_minutes} min armed), never by
 looking at detection results on a leak. Cells are false alarms per hour (and the flagged share of the
 armed time).
@@ -885,9 +885,9 @@ threefold over the run, and the noise settings are mid-run values). Flagged time
 
 ## 3. Grid: leak amplitude x operating point
 
-Leaks of {leaks} of the flow, at set-points {setpoints} bar (`--sim_setpoint_bar`), seeds
+Leaks of {leaks} of the flow, at set-points {setpoints} bar (`--setpoint_bar`), seeds
 {grid_seeds} ({grid_n} per cell), plus fault-free runs at each set-point with the same seeds:
-{grid_runs} runs, `hotfire detect --detect_outputs none`, scored by `hotfire evaluate`. Probability
+{grid_runs} runs, `hotfire detect --outputs none`, scored by `hotfire evaluate`. Probability
 of detection (POD) = detected leaks / leaks (an alarm starting inside [onset, end + 1 s], or open at
 the onset); mean delay over the detected ones; false alarms per hour over the fault-free runs.
 

@@ -36,9 +36,9 @@ def evaluate_runs(hotfire, runs, list_path, skip_rows):
         f.write("# recording labels episodes [changepoints]\n")
         for _, recording, labels, episodes, changepoints in runs:
             f.write(" ".join([recording, labels, episodes] + ([changepoints] if changepoints else [])) + "\n")
-    out = subprocess.run([hotfire, "evaluate", "--runs=" + list_path, "--eval_skip_samples=%d" % skip_rows,
-                          "--eval_nab_window_s=60", "--eval_detector=" + ",".join(DETECTORS),
-                          "--eval_format=json"], check=True, capture_output=True, text=True).stdout
+    out = subprocess.run([hotfire, "evaluate", "--runs=" + list_path, "--skip_samples=%d" % skip_rows,
+                          "--nab_window_s=60", "--detector=" + ",".join(DETECTORS),
+                          "--format=json"], check=True, capture_output=True, text=True).stdout
     return {d["detector"]: d for d in json.loads(out)["pooled"]}
 
 

@@ -157,14 +157,14 @@ def run(cmd):
 def detect(hotfire, recording, config, out_dir):
     os.makedirs(out_dir, exist_ok=True)
     run([hotfire, "detect", f"--recording={recording}", f"--config={config}", f"--out_dir={out_dir}",
-         "--detect_outputs=none", "--quiet"])
+         "--outputs=none", "--quiet"])
     return os.path.join(out_dir, "episodes.csv")
 
 
 def evaluate(hotfire, recording, labels, episodes, detectors, skip_rows=SKIP_ROWS):
     out = run([hotfire, "evaluate", f"--recording={recording}", f"--labels={labels}", f"--episodes={episodes}",
-               f"--eval_skip_samples={skip_rows}", f"--eval_nab_window_s={NAB_WINDOW_S}", "--eval_format=json",
-               f"--eval_detector={','.join(detectors)}"])
+               f"--skip_samples={skip_rows}", f"--nab_window_s={NAB_WINDOW_S}", "--format=json",
+               f"--detector={','.join(detectors)}"])
     return {d["detector"]: d for d in json.loads(out)["detectors"]}
 
 
@@ -738,8 +738,9 @@ FINDINGS = [
     "`hotfire detect --help` and `hotfire evaluate --help` print \"No flags matched.\": Abseil's "
     "`--help` lists only flags defined in a file named after the program, and the CLI's flags live in "
     "`clients/cli/cli_flags.cc`, `detect_command.cc`, `evaluate_command.cc`. Repro: "
-    "`build/clients/cli/hotfire detect --help`. Workaround: `--helpfull` (or `--help=cli`).",
-    "`hotfire detect --detect_outputs=none` reports \"wrote none and <dir>/episodes.csv\" (cosmetic; "
+    "`build/clients/cli/hotfire detect --help`. Workaround: `--helpfull` (or `--help=cli`). Fixed since: "
+    "each command parses its own flags, and `--help` lists them and exits 0 (docs/client.md).",
+    "`hotfire detect --outputs=none` reports \"wrote none and <dir>/episodes.csv\" (cosmetic; "
     "`clients/cli/detect_command.cc`), and `--quiet` silences only the progress on stderr, not the "
     "summary table on stdout.",
     "`hotfire evaluate` scores one recording at a time and its JSON gives the normalised NAB score per "

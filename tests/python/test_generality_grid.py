@@ -37,8 +37,8 @@ class GridDesignTest(unittest.TestCase):
         self.assertEqual(sorted(r["circuit"] for r in long_runs), sorted(grid.CIRCUITS))
         self.assertTrue(all(r["duration_s"] == grid.TUNE_LONG_DURATION_S and r["kind"] == "none" for r in long_runs))
         args = grid.simulate_args(long_runs[0])
-        self.assertIn("--sim_duration_s=600", args)
-        self.assertIn("--sim_stop_s=596", args)  # stopped as long before the end as every run
+        self.assertIn("--duration_s=600", args)
+        self.assertIn("--stop_s=596", args)  # stopped as long before the end as every run
         self.assertEqual(grid.parse_seeds("11-13,20"), (11, 12, 13, 20))
         with self.assertRaises(SystemExit):
             grid.parse_seeds("1000-1001")  # a tune seed may never be scored
@@ -76,9 +76,9 @@ class GridDesignTest(unittest.TestCase):
         run = {"circuit": "large_cavity_low_p", "seed": 3, "kind": "blockage", "size": 0.02,
                "setpoint_change": True, "setpoint_change_bar": 44.0, "noise_burst_channel": None}
         args = grid.simulate_args(run)
-        for flag in ("--seed=3", "--sim_fault=blockage", "--sim_fault_size=0.02",
-                     "--sim_cavity_volume_m3=0.003", "--sim_setpoint_bar=40",
-                     "--sim_setpoint_changes=12:44", "--sim_noise_scale=1.5"):
+        for flag in ("--seed=3", "--fault=blockage", "--fault_size=0.02",
+                     "--cavity_volume_m3=0.003", "--setpoint_bar=40",
+                     "--setpoint_changes=12:44", "--noise_scale=1.5"):
             self.assertIn(flag, args)
 
 
