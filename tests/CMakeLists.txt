@@ -35,6 +35,9 @@ function(hotfire_add_tests dir)
     if(dir STREQUAL "cli" OR name MATCHES "^(streamer_test|resume_scenarios_test|hotfired_process_test|prometheus_test)$")
       set(tier e2e)
     endif()
+    if(dir STREQUAL "cli" AND name STREQUAL "suggest_test")  # the "did you mean" function, in process
+      set(tier unit)
+    endif()
     gtest_discover_tests(${target} TEST_PREFIX "${dir}." DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 900
                          LABELS ${tier})
   endforeach()
@@ -50,6 +53,9 @@ hotfire_add_tests(service hotfire::service hotfire::server hotfire::client hotfi
 hotfire_add_tests(client hotfire::client hotfire::formats hotfire::core hotfire::grpc_service)
 hotfire_add_tests(cli hotfire::formats hotfire::core hotfire::eval)
 target_link_libraries(cli_jepsen_test PRIVATE hotfire::client)  # the operator acknowledging alarms
+# The command line's "did you mean", compiled in from the tool's folder (the tool is one program).
+target_sources(cli_suggest_test PRIVATE ${PROJECT_SOURCE_DIR}/clients/cli/suggest.cc)
+target_include_directories(cli_suggest_test PRIVATE ${PROJECT_SOURCE_DIR}/clients/cli)
 hotfire_add_tests(dashboard hotfire::dashboard hotfire::proto)
 hotfire_add_tests(journal hotfire::journal absl::strings absl::str_format)
 # SQLite::SQLite3: the tests check the alarm_events table with plain SQL, as people will.

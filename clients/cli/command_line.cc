@@ -105,6 +105,12 @@ std::optional<int> RequireFlags(const CLI::App& app, std::initializer_list<const
   return std::nullopt;
 }
 
+CLI::Validator NonNegative() {
+  return CLI::Validator(
+      [](std::string& value) { return value.rfind('-', 0) == 0 ? absl::StrCat("must be >= 0, got ", value) : std::string(); },
+      "", "NonNegative");
+}
+
 void AddFormatFlag(CLI::App& app, OutputFormat* format) {
   app.add_option_function<std::string>(
          "--format", [format](const std::string& v) { *format = v == "json" ? OutputFormat::kJson : OutputFormat::kText; },

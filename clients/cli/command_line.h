@@ -53,6 +53,9 @@ int UsageError(const CLI::App& app, absl::string_view message);
 // nullopt.
 std::optional<int> RequireFlags(const CLI::App& app, std::initializer_list<const char*> flags);
 
+// A CLI11 check that a number is not negative: "--seed: must be >= 0, got -3".
+CLI::Validator NonNegative();
+
 // The output formats of the commands that print a table or a summary.
 enum class OutputFormat { kText, kJson };
 

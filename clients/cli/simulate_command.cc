@@ -76,7 +76,7 @@ struct SimulateFlags {
 
 void AddFlags(CLI::App& app, SimulateFlags* f) {
   app.add_option("--out_dir", f->out_dir, "directory for recording.csv, labels.csv, truth.csv and circuit.json");
-  app.add_option("--seed", f->seed, "random seed of the sensor noise");
+  app.add_option("--seed", f->seed, "random seed of the sensor noise")->check(NonNegative());
   app.add_flag("--quiet", f->quiet, "print no progress on stderr");
   app.add_option("--duration_s", f->duration_s, "length of the simulated run, s");
   app.add_option("--sample_rate_hz", f->sample_rate_hz, "sample rate of the recording, Hz");

@@ -71,7 +71,7 @@ void AddFlags(CLI::App& app, TuneFlags* f) {
                  "forgetting_factor, reference; NAME:FIELD for one detector");
   app.add_option("--bootstrap_replicates", f->bootstrap_replicates, "moving-block bootstrap resamples per detector");
   app.add_option("--threads", f->threads, "worker threads");
-  app.add_option("--seed", f->seed, "random seed of the bootstrap");
+  app.add_option("--seed", f->seed, "random seed of the bootstrap")->check(NonNegative());
   app.add_flag("--quiet", f->quiet, "print nothing on stderr but errors and refusals");
   AddFormatFlag(app, &f->format);
 }

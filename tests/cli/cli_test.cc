@@ -84,7 +84,7 @@ TEST_F(CliTest, DetectNamesAMissingChannel) {
 
 TEST_F(CliTest, SimulateIsDeterministicForASeed) {
   for (const char* run : {"a", "b"}) {
-    const Result r = Run(std::string("simulate --quiet --seed 7 --sim_duration_s 5 --out_dir ") + (dir_ / run).string());
+    const Result r = Run(std::string("simulate --quiet --seed 7 --duration_s 5 --out_dir ") + (dir_ / run).string());
     ASSERT_EQ(r.exit_code, 0) << r.err;
   }
   EXPECT_EQ(ReadFile(dir_ / "a" / "recording.csv"), ReadFile(dir_ / "b" / "recording.csv"));
@@ -100,7 +100,7 @@ TEST_F(CliTest, TheCommittedReferenceRunIsWhatSimulateMakesByDefault) {
 
 TEST_F(CliTest, EvaluateScoresTheReferenceRun) {
   ASSERT_EQ(Run("detect --quiet --recording " + kReferenceRecording + " --config " + kReferenceConfig +
-                " --detect_outputs none --episodes " + (dir_ / "episodes.csv").string())
+                " --outputs none --episodes " + (dir_ / "episodes.csv").string())
                 .exit_code,
             0);
   const Result r = Run("evaluate --recording " + kReferenceRecording + " --labels " + kReferenceLabels +
@@ -121,11 +121,12 @@ TEST_F(CliTest, EvaluateWithTheConfigScoresSilentDetectorsToo) {
   EXPECT_THAT(r.out, HasSubstr("detector p_out_redline"));
 }
 
-TEST_F(CliTest, HelpListsTheCommandsOwnFlagsAndTheSharedOnes) {
+TEST_F(CliTest, HelpListsTheCommandsOwnFlags) {
   const Result r = Run("detect --help");
-  EXPECT_THAT(r.out + r.err, HasSubstr("--detect_outputs"));
-  EXPECT_THAT(r.out + r.err, HasSubstr("--recording"));
-  EXPECT_THAT(r.out + r.err, ::testing::Not(HasSubstr("--sim_duration_s")));  // another command's flag
+  EXPECT_EQ(r.exit_code, 0);
+  EXPECT_THAT(r.out, HasSubstr("--outputs"));
+  EXPECT_THAT(r.out, HasSubstr("--recording"));
+  EXPECT_THAT(r.out, ::testing::Not(HasSubstr("--duration_s")));  // another command's flag
 }
 
 TEST_F(CliTest, UnknownCommandIsAUsageError) {

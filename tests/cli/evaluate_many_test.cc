@@ -153,7 +153,7 @@ void ExpectHandCountedPooledRows(const std::string& csv) {
   EXPECT_NEAR(Num(y, "nab_edges_standard"), 50.0, 1e-9);
 }
 
-constexpr char kFlags[] = " --eval_grace_s=0 --eval_nab_window_s=10 --eval_format=csv";
+constexpr char kFlags[] = " --grace_s=0 --nab_window_s=10 --format=csv";
 
 TEST_F(EvaluateManyTest, RunsDirPoolsTwoRunsToTheHandCountedFigures) {
   WriteTwoRuns();
@@ -179,7 +179,7 @@ TEST_F(EvaluateManyTest, RunsListGivesTheSameRowsAsTheFolder) {
 TEST_F(EvaluateManyTest, JsonCarriesPooledRowsAndPerRunRowsWithBothNabConventions) {
   WriteTwoRuns();
   const Result r = Run("--runs_dir=" + (dir_ / "runs").string() +
-                       " --eval_grace_s=0 --eval_nab_window_s=10 --eval_format=json");
+                       " --grace_s=0 --nab_window_s=10 --format=json");
   ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_THAT(r.out, HasSubstr("\"pooled\":[{\"detector\":\"x\",\"runs\":2,\"faults\":2,\"faults_detected\":1,"));
   EXPECT_THAT(r.out, HasSubstr("\"runs\":[{\"run\":\"a\","));
@@ -194,7 +194,7 @@ TEST_F(EvaluateManyTest, JsonCarriesPooledRowsAndPerRunRowsWithBothNabConvention
 
 TEST_F(EvaluateManyTest, TextShowsF1BesideDetectionForEveryDetector) {
   WriteTwoRuns();
-  const Result r = Run("--runs_dir=" + (dir_ / "runs").string() + " --eval_grace_s=0 --eval_nab_window_s=10");
+  const Result r = Run("--runs_dir=" + (dir_ / "runs").string() + " --grace_s=0 --nab_window_s=10");
   ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_THAT(r.out, HasSubstr("2 runs pooled"));
   EXPECT_THAT(r.out, HasSubstr("detector y\n  faults: 1 of 2 detected (0.500), point-wise F1 0.143;"));
@@ -274,9 +274,9 @@ TEST_F(EvaluateManyTest, OneRunFlagsStillScoreOneRunWithBothNabColumns) {
   EXPECT_NEAR(Num(rows["x"], "nab_starts_standard"), 100 * (0.890421266296 - 1.11 + 2) / 4, 1e-8);
   EXPECT_NEAR(Num(rows["x"], "nab_edges_standard"), 100 * (0.890421266296 + 0.78 + 2) / 4, 1e-8);
 
-  // --eval_changepoints: a changepoint at 61 s only; x's 61 s false alarm detects it at p = 0.
+  // --changepoints: a changepoint at 61 s only; x's 61 s false alarm detects it at p = 0.
   std::ofstream(dir_ / "cp.csv") << "start_ns,end_ns,kind,name\n" << Sec(61) << "," << Sec(61) << ",fault,cp\n";
-  r = Run(one_run + " --eval_changepoints=" + (dir_ / "cp.csv").string());
+  r = Run(one_run + " --changepoints=" + (dir_ / "cp.csv").string());
   ASSERT_EQ(r.exit_code, 0) << r.err;
   rows = ParseCsv(r.out);
   EXPECT_EQ(rows["x"].at("nab_windows"), "1");
