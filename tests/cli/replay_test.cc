@@ -48,6 +48,34 @@ std::string HotfiredPath() { return HOTFIRE_HOTFIRED_PATH; }
 
 using hotfire::testing::ReadFile;
 
+// `document` (JSON) read by Debian's Python, which runs `program` on it as `d`; its stdout.
+std::string ReadJsonWithPython(const fs::path& dir, const std::string& document, const std::string& program) {
+  std::ofstream(dir / "document.json") << document;
+  std::ofstream(dir / "read.py") << "import json, sys\nd = json.load(open(sys.argv[1]))\n" << program << "\n";
+  const hotfire::testing::CommandResult r =
+      hotfire::testing::RunShell("/usr/bin/python3 " + (dir / "read.py").string() + " " + (dir / "document.json").string(),
+                                 dir / "py_stdout.txt", dir / "py_stderr.txt");
+  EXPECT_EQ(r.exit_code, 0) << r.err << "\n" << document;
+  return r.out;
+}
+
+// The rows of a text table after its header line, words joined by one space, up to the first
+// line that `stop` starts.
+std::vector<std::string> TableRows(const std::string& text, const std::string& header, const std::string& stop) {
+  std::vector<std::string> rows;
+  std::istringstream lines(text);
+  bool in_table = false;
+  for (std::string line; std::getline(lines, line);) {
+    std::istringstream words(line);
+    std::string joined, w;
+    while (words >> w) joined += (joined.empty() ? "" : " ") + w;
+    if (in_table && (joined.empty() || joined.rfind(stop, 0) == 0)) break;
+    if (in_table) rows.push_back(joined);
+    if (joined == header) in_table = true;
+  }
+  return rows;
+}
+
 // The example tenants' demo writer token ("demo writer <token>" in the tokens file).
 std::string TokenOf(const std::string& tenant, const std::string& role) {
   std::istringstream lines(ReadFile(kTokens));
@@ -470,6 +498,24 @@ TEST_F(ReplayTest, SessionsListGetAndCloseShowTheRun) {
   const Result json = Run("sessions get --format json " + session_id + " " + Server(server_->port()));
   ASSERT_EQ(json.exit_code, 0) << json.err;
   EXPECT_THAT(json.out, HasSubstr("\"run_id\": \"listed\""));
+  // list --format json: one document whose sessions are the table's rows (id, run, state, samples).
+  const Result list_json = Run("sessions list --format json " + Server(server_->port()));
+  ASSERT_EQ(list_json.exit_code, 0) << list_json.err;
+  const std::string from_json = ReadJsonWithPython(
+      dir_, list_json.out,
+      "for s in d['sessions']: print(s['session_id'], s['run_id'], s['state'].replace('SESSION_STATE_', '').lower(), "
+      "int(s.get('counts', {}).get('samples_processed', 0)))");
+  std::string from_table;
+  std::istringstream table(list.out);
+  std::getline(table, line);  // the header
+  while (std::getline(table, line)) {
+    std::istringstream fields(line);
+    std::string id, run, state, samples;
+    fields >> id >> run >> state >> samples;
+    from_table += id + " " + run + " " + state + " " + samples + "\n";
+  }
+  EXPECT_EQ(from_json, from_table);
+  EXPECT_THAT(from_json, HasSubstr(session_id + " listed open 60000\n"));
   const Result close = Run("sessions close --session " + session_id + " " + Server(server_->port()));
   ASSERT_EQ(close.exit_code, 0) << close.err;
   EXPECT_THAT(close.out, HasSubstr("closed"));
@@ -477,6 +523,30 @@ TEST_F(ReplayTest, SessionsListGetAndCloseShowTheRun) {
   const Result missing = Run("sessions get --session no-such-session " + Server(server_->port()));
   EXPECT_EQ(missing.exit_code, 1);
   EXPECT_THAT(missing.err, HasSubstr("NOT_FOUND"));
+}
+
+// replay --format json: stdout is one document (the alarm lines go to stderr) with the numbers
+// the text summary prints for the same run.
+TEST_F(ReplayTest, ReplayJsonIsOneDocumentWithTheTextSummarysNumbers) {
+  const Result text = Run(ReplayArgs("json_text", server_->port(), (dir_ / "text").string(), 1000), "", "text");
+  ASSERT_EQ(text.exit_code, 0) << text.err;
+  const Result json =
+      Run(ReplayArgs("json_doc", server_->port(), (dir_ / "json").string(), 1000) + " --format json", "", "json");
+  ASSERT_EQ(json.exit_code, 0) << json.err;
+  EXPECT_THAT(json.err, HasSubstr("RAISED"));  // the live alarm lines, off stdout
+  const std::string read = ReadJsonWithPython(
+      dir_, json.out,
+      "for x in d['detectors']: print(x['detector'], x['episodes'])\n"
+      "print('episodes', d['episodes'], 'closed', d['closed'])\n"
+      "print('samples', d['samples_acknowledged'], int(d['summary']['session']['counts']['samples_processed']))");
+  const std::vector<std::string> table = TableRows(text.out, "detector episodes", "stream:");
+  ASSERT_FALSE(table.empty()) << text.out;
+  std::string expected;
+  for (const std::string& row : table) expected += row + "\n";
+  const int episodes = CountOf(ReadFile(dir_ / "json" / "episodes.csv"), "\n") - 1;
+  expected += "episodes " + std::to_string(episodes) + " closed True\nsamples 60000 60000\n";
+  EXPECT_EQ(read, expected);
+  EXPECT_EQ(ReadFile(dir_ / "json" / "episodes.csv"), ReadFile(dir_ / "text" / "episodes.csv"));
 }
 
 TEST_F(ReplayTest, AWrongTokenIsUnauthenticatedAndSaysWhatToCheck) {
