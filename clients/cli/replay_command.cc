@@ -221,9 +221,9 @@ void AddFlags(CLI::App& app, ReplayFlags* f) {
                  "changes (flag changes, events and acknowledgements only)");
   app.add_option("--progress", f->progress_name,
                  "progress bar on stderr: auto (when stderr is a terminal), always, never");
-  app.add_flag("--close,!--no_close", f->close,
+  app.add_flag("--close", f->close,
                "close the session at the end (its open episodes end) and print the run's summary; --close=false "
-               "or --no_close leaves it open");
+               "leaves it open");
   app.add_flag("--quiet", f->quiet, "print nothing on stderr but errors");
   app.add_option("--bench", f->bench, "RunRecord.bench, e.g. mascotte");
   app.add_option("--operator_name", f->operator_name, "RunRecord's operator: who runs the test");
