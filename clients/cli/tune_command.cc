@@ -204,10 +204,12 @@ int TuneCommand(const std::vector<std::string>& args) {
   }
   const auto tuned = std::chrono::steady_clock::now();
   tune::ReportInputs inputs{config_path, recordings, std::chrono::duration<double>(tuned - start).count()};
-  if (flags.format == OutputFormat::kJson) std::fputs(tune::ReportJson(*result, inputs).c_str(), stdout);
+  // One JSON text for stdout and REPORT.json, so that the two are the same bytes.
+  const std::string report_json = tune::ReportJson(*result, inputs);
+  if (flags.format == OutputFormat::kJson) std::fputs(report_json.c_str(), stdout);
   if (!report.empty()) {
     for (const auto& [path, text] : {std::pair{report, tune::ReportMarkdown(*result, inputs)},
-                                     std::pair{JsonPathBeside(report), tune::ReportJson(*result, inputs)}}) {
+                                     std::pair{JsonPathBeside(report), report_json}}) {
       if (absl::Status s = formats::WriteTextFileAtomically(path, text); !s.ok()) {
         std::fprintf(stderr, "hotfire tune: %s\n", std::string(s.message()).c_str());
         return 1;

@@ -240,6 +240,33 @@ TEST_F(CommandLineTest, DetectJsonIsOneDocumentWithTheTablesValues) {
   EXPECT_EQ(ReadFile(dir_ / "json" / "episodes.csv"), ReadFile(dir_ / "text" / "episodes.csv"));
 }
 
+// tune --format json prints the report's JSON, the very bytes of REPORT.json, and its chosen values
+// are the ones of the per-detector lines on stderr (the text report).
+TEST_F(CommandLineTest, TuneJsonIsTheReportsJsonWithTheTextLinesValues) {
+  ASSERT_EQ(Run("simulate --quiet --fault none --out_dir " + (dir_ / "ff").string()).exit_code, 0);
+  const Result r = Run("tune --config " + kConfig + " --recording " + (dir_ / "ff" / "recording.csv").string() +
+                       " --target_false_alarms_per_hour 1 --out " + (dir_ / "tuned.json").string() + " --report " +
+                       (dir_ / "report.md").string() + " --format json");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(r.out, ReadFile(dir_ / "report.json"));
+  const Result read = Python(r.out,
+                             "for x in d['detectors']:\n"
+                             "  if x['tuned']: print(x['name'], 't_det', '%g' % x['chosen']['t_det'], 'lambda', "
+                             "'%.4g' % x['chosen']['lambda'])");
+  ASSERT_EQ(read.exit_code, 0) << read.err;
+  // From stderr: "rls_c            t_det 1 theta 2000 alpha 0.995 lambda 22.09 floor ...".
+  std::string from_text;
+  for (const std::string& line : Lines(r.err)) {
+    std::istringstream words(line);
+    std::string name, key, t_det, skip, lambda;
+    if (!(words >> name >> key) || key != "t_det") continue;
+    words >> t_det >> skip >> skip >> skip >> skip >> skip >> lambda;
+    from_text += name + " t_det " + t_det + " lambda " + lambda + "\n";
+  }
+  EXPECT_FALSE(from_text.empty()) << r.err;
+  EXPECT_EQ(read.out, from_text);
+}
+
 TEST_F(CommandLineTest, ProgressIsNeverWrittenIntoAFile) {
   // stderr is a file here, not a terminal: no progress lines and no carriage returns.
   const Result detect = Run("detect --recording " + kRecording + " --config " + kConfig + " --out_dir " +
