@@ -1,6 +1,8 @@
 #include "hotfire/cmdline/suggest.h"
 
+#include <algorithm>
 #include <ostream>
+#include <random>
 #include <string>
 #include <vector>
 
@@ -21,6 +23,31 @@ struct DistanceCase {
 
 std::ostream& operator<<(std::ostream& out, const DistanceCase& c) {
   return out << "\"" << c.a << "\" -> \"" << c.b << "\": " << c.distance;
+}
+
+// The optimal-string-alignment distance straight from its recursive definition (exponential:
+// short strings only), an independent reference for the three-row dynamic programme.
+int NaiveDistance(const std::string& a, const std::string& b, size_t i, size_t j) {
+  if (i == 0) return static_cast<int>(j);
+  if (j == 0) return static_cast<int>(i);
+  int best = std::min({NaiveDistance(a, b, i - 1, j) + 1, NaiveDistance(a, b, i, j - 1) + 1,
+                          NaiveDistance(a, b, i - 1, j - 1) + (a[i - 1] == b[j - 1] ? 0 : 1)});
+  if (i > 1 && j > 1 && a[i - 1] == b[j - 2] && a[i - 2] == b[j - 1]) {
+    best = std::min(best, NaiveDistance(a, b, i - 2, j - 2) + 1);
+  }
+  return best;
+}
+
+TEST(EditDistanceNaiveTest, EqualsTheRecursiveDefinitionOnRandomShortStrings) {
+  std::mt19937 random(14);
+  std::uniform_int_distribution<int> length(0, 7), letter(0, 3);  // 4 letters: many coincidences and swaps
+  for (int trial = 0; trial < 2000; ++trial) {
+    std::string a(length(random), 'a'), b(length(random), 'a');
+    for (char& c : a) c = static_cast<char>('a' + letter(random));
+    for (char& c : b) c = static_cast<char>('a' + letter(random));
+    ASSERT_EQ(EditDistance(a, b), NaiveDistance(a, b, a.size(), b.size())) << "'" << a << "' vs '" << b << "'";
+    ASSERT_EQ(EditDistance(a, b), EditDistance(b, a)) << "'" << a << "' vs '" << b << "'";
+  }
 }
 
 class EditDistanceTest : public ::testing::TestWithParam<DistanceCase> {};
