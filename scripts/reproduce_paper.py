@@ -536,7 +536,7 @@ def grid_config(merged, nominal, setpoint):
         for lam in SWEEP_LAMBDAS:
             det = copy.deepcopy(detector(config, base))
             det["name"] = f"{base}__lambda{lam}"
-            det["cusum"]["lambda"] = lam
+            det["cusum"]["threshold_factor"] = lam
             config["detectors"].append(det)
     return config
 

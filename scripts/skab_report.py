@@ -294,7 +294,7 @@ def with_params(config, out_path, t_det, lam):
         cfg = json.load(f)
     for d in cfg["detectors"]:
         d["delta"]["t_det"] = t_det
-        d["cusum"]["lambda"] = lam
+        d["cusum"]["threshold_factor"] = lam
     with open(out_path, "w") as f:
         json.dump(cfg, f)
     return out_path

@@ -57,7 +57,7 @@ ABSL_FLAG(std::string, mode, "every_sample",
           "(flag changes, events and acknowledgements only)");
 ABSL_FLAG(std::string, progress, "auto", "progress bar on stderr: auto (when stderr is a terminal), always, never");
 ABSL_FLAG(bool, close, true, "close the session at the end (its open episodes end) and print the run's summary");
-ABSL_FLAG(std::string, operator_name, "", "RunRecord.operator: who runs the test");
+ABSL_FLAG(std::string, operator_name, "", "RunRecord.operator_name: who runs the test");
 ABSL_FLAG(int64_t, max_unacked_samples, 20'000,
           "samples sent and not yet acknowledged before replay waits (at most half the server's replay buffer)");
 ABSL_FLAG(double, give_up_s, 300, "stop reconnecting after the stream has been down this long, s");
@@ -318,7 +318,7 @@ absl::Status ReplayOnce(const ReplayFlags& flags, const std::shared_ptr<grpc::Ch
   create.mutable_config()->set_run_id(run_id);
   create.mutable_record()->set_t0_ns(recording.time_ns[0]);
   create.mutable_record()->set_bench(absl::GetFlag(FLAGS_bench));
-  create.mutable_record()->set_operator_(absl::GetFlag(FLAGS_operator_name));
+  create.mutable_record()->set_operator_name(absl::GetFlag(FLAGS_operator_name));
   create.mutable_record()->set_description(absl::StrCat("replay of ", std::filesystem::path(flags.recording).filename().string()));
   const client::SessionClient creator(channel, connection);
   absl::StatusOr<v1::CreateSessionResponse> created = Retried<v1::CreateSessionResponse>(

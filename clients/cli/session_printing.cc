@@ -63,7 +63,7 @@ void PrintSessionBlock(std::FILE* out, const v1::Session& s) {
   std::fprintf(out, "created     %s\n", TimestampText(s.create_time()).c_str());
   if (s.has_close_time()) std::fprintf(out, "closed      %s\n", TimestampText(s.close_time()).c_str());
   if (!s.record().bench().empty()) std::fprintf(out, "bench       %s\n", s.record().bench().c_str());
-  if (!s.record().operator_().empty()) std::fprintf(out, "operator    %s\n", s.record().operator_().c_str());
+  if (!s.record().operator_name().empty()) std::fprintf(out, "operator    %s\n", s.record().operator_name().c_str());
   std::fprintf(out, "samples     %lld processed, %lld rejected, %lld duplicates skipped; next sequence %lld\n",
                static_cast<long long>(c.samples_processed()), static_cast<long long>(c.samples_rejected()),
                static_cast<long long>(c.duplicate_samples()), static_cast<long long>(s.next_sequence()));

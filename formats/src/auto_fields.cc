@@ -14,7 +14,7 @@ namespace {
 namespace pbuf = ::google::protobuf;
 
 constexpr char kAccepted[] =
-    "delta.t_det, delta.theta, delta.alpha, delta.floor, cusum.lambda, rls.forgetting_factor and "
+    "delta.t_det, delta.theta, delta.alpha, delta.floor, cusum.threshold_factor, rls.forgetting_factor and "
     "rls.reference.window";
 
 bool IsAuto(const pbuf::Value& value) {
@@ -29,7 +29,8 @@ std::string TuneField(const std::string& section, const std::string& key) {
     if (key == "alpha") return "alpha";
     if (key == "floor") return "floor";
   }
-  if (section == "cusum" && key == "lambda") return "lambda";
+  // The key before v1's rename too: `hotfire tune` strips "auto" from the text as given.
+  if (section == "cusum" && (key == "threshold_factor" || key == "thresholdFactor" || key == "lambda")) return "lambda";
   if (section == "rls" && (key == "forgetting_factor" || key == "forgettingFactor")) return "forgetting_factor";
   if (section == "rls.reference" && key == "window") return "reference";
   return "";

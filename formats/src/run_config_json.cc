@@ -6,13 +6,17 @@
 #include "absl/strings/str_format.h"
 #include "google/protobuf/util/json_util.h"
 #include "hotfire/formats/auto_fields.h"
+#include "hotfire/formats/legacy_json_keys.h"
 #include "hotfire/formats/run_config_proto.h"
 #include "hotfire/formats/text_file.h"
 #include "hotfire/v1/run_config.pb.h"
 
 namespace hotfire::formats {
 
-absl::StatusOr<RunConfig> ParseRunConfigJson(std::string_view json, std::string_view source_name) {
+absl::StatusOr<RunConfig> ParseRunConfigJson(std::string_view given_json, std::string_view source_name) {
+  // Files written before v1's renames ("lambda") read as they did.
+  const std::string renamed = RenameLegacyJsonKeys(given_json, kRunConfigLegacyKeys);
+  const std::string_view json = renamed;
   // Values left "auto" are for `hotfire tune` to choose: say so rather than protobuf's type error.
   absl::StatusOr<StrippedConfig> stripped = StripAutoFields(json, source_name);
   if (!stripped.ok()) return stripped.status();

@@ -399,7 +399,14 @@ absl::StatusOr<DetectorConfig> DetectorFromProto(const pb::Detector& proto, doub
   config.delta = *delta;
   if (proto.has_cusum()) {
     const pb::Cusum& cusum = proto.cusum();
-    if (cusum.has_lambda()) config.cusum.lambda = cusum.lambda();
+    if (cusum.has_threshold_factor()) {
+      // Checked here, by the name people write (the engine's CusumConfig calls it lambda).
+      if (!(std::isfinite(cusum.threshold_factor()) && cusum.threshold_factor() > 0)) {
+        return absl::InvalidArgumentError(absl::StrCat(path, ".cusum.threshold_factor: must be > 0 and finite, got ",
+                                                       cusum.threshold_factor()));
+      }
+      config.cusum.lambda = cusum.threshold_factor();
+    }
     config.cusum.restart_after_detection = cusum.restart_after_detection();
     absl::StatusOr<int64_t> gap = SecondsToNs(cusum.episode_merge_gap_s(), path + ".cusum.episode_merge_gap_s");
     if (!gap.ok()) return gap.status();
@@ -544,7 +551,7 @@ pb::RunConfig RunConfigToProto(const RunConfig& config) {
     std::visit(KindToProto{p}, detector.kind);
     *p->mutable_delta() = DeltaToProto(detector.delta);
     pb::Cusum* cusum = p->mutable_cusum();
-    cusum->set_lambda(detector.cusum.lambda);
+    cusum->set_threshold_factor(detector.cusum.lambda);
     cusum->set_restart_after_detection(detector.cusum.restart_after_detection);
     cusum->set_episode_merge_gap_s(NsToSeconds(detector.cusum.episode_merge_gap_ns));
     cusum->set_target_false_alarms_per_hour(detector.cusum.target_false_alarms_per_hour);

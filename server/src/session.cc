@@ -265,7 +265,7 @@ struct Session::State {
       info.set_residual_unit(ResidualUnit(config, config.detectors[d]));
       info.set_evidence(std::string(FlagEvidenceName(EvidenceOf(config, d))));
       info.set_s1_meaning(config.detectors[d].s1_meaning);
-      if (UsesCusum(KindOf(config.detectors[d]))) info.set_lambda(monitor->config().detectors[d].cusum.lambda);
+      if (UsesCusum(KindOf(config.detectors[d]))) info.set_threshold_factor(monitor->config().detectors[d].cusum.lambda);
       info.set_s2_meaning(config.detectors[d].s2_meaning);
     }
     column_of_channel.resize(channels);
@@ -1388,7 +1388,7 @@ absl::StatusOr<std::unique_ptr<Session>> Session::Create(std::string session_id,
     return s;
   }
   if (absl::Status s =
-          CheckLength(record.operator_(), limits.max_string_length, "record.operator", "max_string_length");
+          CheckLength(record.operator_name(), limits.max_string_length, "record.operator_name", "max_string_length");
       !s.ok()) {
     return s;
   }

@@ -82,7 +82,7 @@ v1::RunExport ClosedRun(const std::string& tenant, const std::string& session_id
   session->set_tenant(tenant);
   session->set_state(state);
   session->mutable_record()->set_bench(bench);
-  session->mutable_record()->set_operator_("m.curie");
+  session->mutable_record()->set_operator_name("m.curie");
   session->set_config_sha256("9f86d081884c7d659a2feaa0c55ad015a3bf4f1b2b0b822cd15d6c15b0f00a08");
   SetTime(session->mutable_create_time(), create_s);
   if (close_s != 0) SetTime(session->mutable_close_time(), close_s);

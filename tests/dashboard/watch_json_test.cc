@@ -86,7 +86,7 @@ TEST(WatchJsonTest, SessionDetailsGiveLambdaPerDetectorAndNoneForRedlines) {
   s.set_state(v1::SESSION_STATE_OPEN);
   s.mutable_config()->add_channels()->set_name("p_out");
   s.mutable_config()->mutable_channels(0)->set_unit("Pa");
-  s.mutable_config()->add_detectors()->mutable_cusum()->set_lambda(3);
+  s.mutable_config()->add_detectors()->mutable_cusum()->set_threshold_factor(3);
   s.mutable_config()->add_detectors();  // no cusum: the default 2
   s.mutable_config()->add_detectors();
   for (const char* kind : {"ekf", "signal", "redline"}) {
@@ -100,13 +100,13 @@ TEST(WatchJsonTest, SessionDetailsGiveLambdaPerDetectorAndNoneForRedlines) {
   EXPECT_NE(text.find(R"("backend":1,"session_id":"s-1")"), std::string::npos) << text;
   EXPECT_NE(text.find(R"("state":"open")"), std::string::npos) << text;
   EXPECT_NE(text.find(R"("channels":[{"name":"p_out","unit":"Pa"}])"), std::string::npos) << text;
-  EXPECT_NE(text.find(R"("name":"ekf","kind":"ekf","s1_flag":"","s2_flag":"","residual_unit":"","evidence":"","s1_meaning":"","s2_meaning":"","lambda":3})"),
+  EXPECT_NE(text.find(R"("name":"ekf","kind":"ekf","s1_flag":"","s2_flag":"","residual_unit":"","evidence":"","s1_meaning":"","s2_meaning":"","threshold_factor":3})"),
             std::string::npos)
       << text;
-  EXPECT_NE(text.find(R"("name":"signal","kind":"signal","s1_flag":"","s2_flag":"","residual_unit":"","evidence":"","s1_meaning":"","s2_meaning":"","lambda":2})"),
+  EXPECT_NE(text.find(R"("name":"signal","kind":"signal","s1_flag":"","s2_flag":"","residual_unit":"","evidence":"","s1_meaning":"","s2_meaning":"","threshold_factor":2})"),
             std::string::npos)
       << text;
-  EXPECT_NE(text.find(R"("kind":"redline","s1_flag":"","s2_flag":"","residual_unit":"","evidence":"","s1_meaning":"","s2_meaning":"","lambda":null})"),
+  EXPECT_NE(text.find(R"("kind":"redline","s1_flag":"","s2_flag":"","residual_unit":"","evidence":"","s1_meaning":"","s2_meaning":"","threshold_factor":null})"),
             std::string::npos)
       << text;
   EXPECT_NE(text.find(R"("t0_utc":null)"), std::string::npos) << text;

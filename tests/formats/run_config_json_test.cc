@@ -9,6 +9,7 @@
 #include "google/protobuf/util/message_differencer.h"
 #include "gtest/gtest.h"
 #include "hotfire/formats/run_config_proto.h"
+#include "hotfire/formats/text_file.h"
 #include "hotfire/v1/run_config.pb.h"
 
 namespace hotfire::formats {
@@ -100,7 +101,7 @@ TEST(RunConfigJsonTest, ReadsSignalDetectorWithCalibrationReference) {
     "delta": {"method": "DELTA_METHOD_MAX_ABS", "theta": {"samples": 10}, "t_det": 1, "alpha": 0,
               "guard": {"samples": 3}, "floor": 0.5, "freeze_while_flagged": true,
               "holdoff": {"seconds": 0.02}, "calibration": {"samples": 4000}},
-    "cusum": {"lambda": 7, "restart_after_detection": true, "episode_merge_gap_s": 0.25}
+    "cusum": {"threshold_factor": 7, "restart_after_detection": true, "episode_merge_gap_s": 0.25}
   })"));
   ASSERT_EQ(config.detectors.size(), 1u);
   const DetectorConfig& d = config.detectors[0];
@@ -468,6 +469,55 @@ TEST(RunConfigJsonTest, ReferenceRunExampleLoads) {
   ASSERT_EQ(config->arming.size(), 3u);
   EXPECT_EQ(config->arming[1].t_ns, 5'500'000'000);  // armed after the start-up transient
   ExpectRoundTrip(*config);
+}
+
+// Files written before v1's rename of Cusum.lambda read as they did: the old key, the new one and
+// its lowerCamelCase JSON name give the same message, and it is written back with the new name.
+TEST(RunConfigJsonTest, TheOldLambdaKeyParsesToTheSameConfigurationAsThresholdFactor) {
+  const std::string detector = R"({"name": "sig", "signal": {"channel": "vib"}, "cusum": {"KEY": 7, "sum_cap": 2}})";
+  auto with_key = [&](const std::string& key) {
+    std::string d = detector;
+    d.replace(d.find("KEY"), 3, key);
+    return RunJson(d);
+  };
+  const RunConfig current = ParseOk(with_key("threshold_factor"));
+  ASSERT_EQ(current.detectors.size(), 1u);
+  EXPECT_EQ(current.detectors[0].cusum.lambda, 7.0);  // not the default 2
+  for (const std::string key : {"lambda", "thresholdFactor"}) {
+    const RunConfig other = ParseOk(with_key(key));
+    std::string diff;
+    google::protobuf::util::MessageDifferencer differencer;
+    differencer.ReportDifferencesToString(&diff);
+    EXPECT_TRUE(differencer.Compare(RunConfigToProto(current), RunConfigToProto(other))) << key << ": " << diff;
+  }
+  const std::string written = RunConfigToJson(current);
+  EXPECT_THAT(written, HasSubstr("\"threshold_factor\": 7"));
+  EXPECT_THAT(written, ::testing::Not(HasSubstr("\"lambda\"")));
+}
+
+// Every example configuration of the repository, rewritten with the old key, is the same
+// configuration (the examples use the new one).
+TEST(RunConfigJsonTest, TheReferenceRunWithTheOldKeyIsTheSameConfiguration) {
+  absl::StatusOr<std::string> text = ReadTextFile(std::string(HOTFIRE_SOURCE_DIR) + "/configs/reference_run.json");
+  ASSERT_TRUE(text.ok()) << text.status();
+  std::string old_style = *text;
+  int replaced = 0;
+  for (size_t at = old_style.find("\"threshold_factor\""); at != std::string::npos;
+       at = old_style.find("\"threshold_factor\"", at)) {
+    old_style.replace(at, std::string("\"threshold_factor\"").size(), "\"lambda\"");
+    ++replaced;
+  }
+  ASSERT_GT(replaced, 0) << "configs/reference_run.json sets no threshold_factor";
+  const RunConfig current = ParseOk(*text);
+  const RunConfig old = ParseOk(old_style);
+  EXPECT_EQ(RunConfigToJson(old), RunConfigToJson(current));
+}
+
+TEST(RunConfigJsonTest, ANonPositiveThresholdFactorIsRefusedByItsName) {
+  ExpectInvalid(RunJson(R"({"name": "sig", "signal": {"channel": "vib"}, "cusum": {"threshold_factor": 0}})"),
+                "test.json: detectors[0].cusum.threshold_factor: must be > 0 and finite, got 0");
+  ExpectInvalid(RunJson(R"({"name": "sig", "signal": {"channel": "vib"}, "cusum": {"lambda": -1}})"),
+                "test.json: detectors[0].cusum.threshold_factor: must be > 0 and finite, got -1");
 }
 
 }  // namespace

@@ -139,7 +139,7 @@ v1::CreateSessionRequest ReferenceRequest(const std::string& run_id = "reference
   v1::CreateSessionRequest request;
   request.set_run_id(run_id);
   request.mutable_record()->set_bench("mascotte");
-  request.mutable_record()->set_operator_("test");
+  request.mutable_record()->set_operator_name("test");
   *request.mutable_config() = Ref().config;
   return request;
 }
@@ -1310,10 +1310,10 @@ TEST(SessionCreateTest, DetectorInfoSaysWhatAFlagIsEvidenceOfAndTheLambdaDecided
   EXPECT_EQ(s.detectors(0).evidence(), "fault_state");  // held
   EXPECT_EQ(s.detectors(0).s2_meaning(), "leak or blockage");
   const double t_det = rls->delta().t_det();
-  EXPECT_EQ(s.detectors(0).lambda(), *LambdaForFalseAlarmRate(2.0, 1000.0, t_det));  // from the target
+  EXPECT_EQ(s.detectors(0).threshold_factor(), *LambdaForFalseAlarmRate(2.0, 1000.0, t_det));  // from the target
   EXPECT_EQ(s.detectors(1).evidence(), "change");       // the paper's EKF learns what it flags
   EXPECT_EQ(s.detectors(2).evidence(), "fault_state");  // a redline
-  EXPECT_FALSE(s.detectors(2).has_lambda());
+  EXPECT_FALSE(s.detectors(2).has_threshold_factor());
   EXPECT_EQ(s.detectors(4).kind(), "group");
   EXPECT_EQ(s.detectors(4).evidence(), "fault_state");  // both members hold a fault as a state
   EXPECT_EQ(s.detectors(4).residual_unit(), "1");
@@ -1350,7 +1350,7 @@ TEST(SessionCreateTest, SameRequestComparesRunIdRecordAndConfiguration) {
   other.mutable_record()->set_description("changed");
   EXPECT_FALSE(session->SameRequest(other));
   other = ReferenceRequest();
-  other.mutable_config()->mutable_detectors(3)->mutable_cusum()->set_lambda(3);
+  other.mutable_config()->mutable_detectors(3)->mutable_cusum()->set_threshold_factor(3);
   EXPECT_FALSE(session->SameRequest(other));
   EXPECT_FALSE(session->SameRequest(ReferenceRequest("another_run")));
 }

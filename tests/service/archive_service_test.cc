@@ -62,7 +62,7 @@ class ArchiveServiceTest : public ::testing::Test {
     *request.mutable_config() = run.config;
     request.mutable_config()->set_run_id(run_id);
     request.mutable_record()->set_bench(bench);
-    request.mutable_record()->set_operator_("night shift");
+    request.mutable_record()->set_operator_name("night shift");
     v1::CreateSessionResponse created;
     EXPECT_TRUE(server_->stub().CreateSession(TestServer::Context(kWriterToken).get(), request, &created).ok());
     const std::string id = created.session().session_id();
@@ -222,10 +222,14 @@ TEST_F(ArchiveServiceTest, BadArchiveQueriesAreRefusedNamingTheField) {
   EXPECT_TRUE(absl::StrContains(status.error_message(), "created_after")) << status.error_message();
 
   request.clear_created_after();
-  request.set_page_size(501);
+  request.set_page_size(-1);
   status = List(request, &response);
   EXPECT_EQ(status.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
   EXPECT_TRUE(absl::StrContains(status.error_message(), "page_size")) << status.error_message();
+  // Above max_page_size (500) is clamped, not refused (AIP-158).
+  request.set_page_size(501);
+  status = List(request, &response);
+  EXPECT_TRUE(status.ok()) << status.error_message();
 
   request.set_page_size(0);
   request.set_page_token("not-a-token");

@@ -40,7 +40,7 @@ TEST(SessionLifecycleTest, CreatingTheSameRunWithAnotherConfigurationIsAlreadyEx
   v1::CreateSessionResponse response;
   ASSERT_TRUE(Create(server, kWriterToken, ReferenceRequest("run-1"), &response).ok());
   v1::CreateSessionRequest changed = ReferenceRequest("run-1");
-  changed.mutable_config()->mutable_detectors(0)->mutable_cusum()->set_lambda(5);
+  changed.mutable_config()->mutable_detectors(0)->mutable_cusum()->set_threshold_factor(5);
   const grpc::Status status = Create(server, kWriterToken, changed, &response);
   EXPECT_EQ(status.error_code(), grpc::StatusCode::ALREADY_EXISTS);
   EXPECT_TRUE(absl::StrContains(status.error_message(), "run-1")) << status.error_message();

@@ -3,6 +3,7 @@
 #include "absl/status/status.h"
 #include "absl/strings/str_cat.h"
 #include "google/protobuf/util/json_util.h"
+#include "hotfire/formats/legacy_json_keys.h"
 #include "hotfire/formats/run_config_json.h"
 #include "hotfire/run_monitor.h"
 #include "hotfire/v1/run_config.pb.h"
@@ -29,8 +30,10 @@ absl::StatusOr<std::string> TunedConfigJson(std::string_view base_json, std::str
   hotfire::v1::RunConfig proto;
   google::protobuf::util::JsonParseOptions parse;
   parse.ignore_unknown_fields = false;
+  // A base written with the keys of before v1's renames comes out with the current ones.
+  const std::string renamed = formats::RenameLegacyJsonKeys(base_json, formats::kRunConfigLegacyKeys);
   const auto parsed = google::protobuf::util::JsonStringToMessage(
-      google::protobuf::StringPiece(base_json.data(), base_json.size()), &proto, parse);
+      google::protobuf::StringPiece(renamed.data(), renamed.size()), &proto, parse);
   if (!parsed.ok()) {
     return absl::InvalidArgumentError(absl::StrCat(
         std::string(source_name), ": invalid JSON: ", std::string(parsed.message().data(), parsed.message().size())));
@@ -48,7 +51,7 @@ absl::StatusOr<std::string> TunedConfigJson(std::string_view base_json, std::str
     delta->mutable_theta()->set_samples(t.delta.theta_samples);
     delta->set_alpha(t.delta.alpha);
     delta->set_floor(t.delta.floor);
-    d->mutable_cusum()->set_lambda(t.cusum.lambda);
+    d->mutable_cusum()->set_threshold_factor(t.cusum.lambda);
     // The chosen lambda already meets the target on these data and in theory; a run-time target
     // left in would replace it by the white-noise theory's lambda (RunMonitor).
     d->mutable_cusum()->clear_target_false_alarms_per_hour();

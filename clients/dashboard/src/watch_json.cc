@@ -156,8 +156,8 @@ void WriteSessionJson(const v1::Session& s, int backend, bool details, JsonWrite
       .Bool(s.archived())
       .Key("bench")
       .String(s.record().bench())
-      .Key("operator")
-      .String(s.record().operator_())
+      .Key("operator_name")
+      .String(s.record().operator_name())
       .Key("description")
       .String(s.record().description());
   WriteTime(json, "t0_utc", s.record().t0_utc());
@@ -193,7 +193,7 @@ void WriteSessionJson(const v1::Session& s, int backend, bool details, JsonWrite
     json.EndArray().Key("detectors").BeginArray();
     for (int i = 0; i < s.detectors_size(); ++i) {
       const v1::DetectorInfo& d = s.detectors(i);
-      // Redlines and groups decide by their own rule: no CUSUM, no lambda.
+      // Redlines and groups decide by their own rule: no CUSUM, no threshold factor.
       const bool redline = d.kind() == "redline" || d.kind() == "group";
       json.BeginObject()
           .Key("name")
@@ -212,15 +212,15 @@ void WriteSessionJson(const v1::Session& s, int backend, bool details, JsonWrite
           .String(d.s1_meaning())
           .Key("s2_meaning")
           .String(d.s2_meaning());
-      json.Key("lambda");
-      if (d.has_lambda()) {
-        json.Double(d.lambda());  // the server's: the configured lambda or the one from a false-alarm target
+      json.Key("threshold_factor");
+      if (d.has_threshold_factor()) {
+        json.Double(d.threshold_factor());  // the server's: the configured one or the one from a false-alarm target
       } else if (redline) {
         json.Null();  // a redline or a group decides by its own rule: no CUSUM
       } else {
         const bool configured = i < s.config().detectors_size() && s.config().detectors(i).has_cusum() &&
-                                s.config().detectors(i).cusum().has_lambda();
-        json.Double(configured ? s.config().detectors(i).cusum().lambda() : 2.0);  // proto default
+                                s.config().detectors(i).cusum().has_threshold_factor();
+        json.Double(configured ? s.config().detectors(i).cusum().threshold_factor() : 2.0);  // proto default
       }
       json.EndObject();
     }

@@ -297,7 +297,7 @@ function onOutputs(o) {
     o.detectors.forEach((d, k) => {
       const D = run.det[k];
       if (!D) return;
-      const lambda = run.session.detectors[k].lambda;
+      const lambda = run.session.detectors[k].threshold_factor;
       D.rmin.push(d.residual_min[i]); D.rmax.push(d.residual_max[i]);
       D.dpos.push(d.delta[i]); D.dneg.push(d.delta[i] == null ? null : -d.delta[i]);
       D.s1.push(d.s1[i]); D.s2.push(d.s2[i]);
@@ -480,7 +480,7 @@ function buildCharts() {
       { label: 'residual min', stroke: '#4fc3f7', width: lw },
     ];
     const resBands = [{ series: [1, 2], fill: '#4fc3f766' }];
-    const hasDelta = d.lambda != null;  // redlines and groups have no δ and no CUSUM
+    const hasDelta = d.threshold_factor != null;  // redlines and groups have no δ and no CUSUM
     if (hasDelta) {
       resSeries.push({ label: '+δ', stroke: css('--muted'), dash: [6, 4], width: lw });
       resSeries.push({ label: '−δ', stroke: css('--muted'), dash: [6, 4], width: lw });
@@ -491,8 +491,8 @@ function buildCharts() {
     ru._mon = D.mon;
     ru._feed = () => (hasDelta ? [run.t, D.rmax, D.rmin, D.dpos, D.dneg] : [run.t, D.rmax, D.rmin]);
     ui.charts.push(ru);
-    if (d.lambda != null) {
-      const cu = makeChart($('detectors'), `${d.name} · CUSUM ${unitLabel(d.residual_unit)}`, `S1 (up), S2 (down) against λ·δ, λ = ${d.lambda}`, [
+    if (d.threshold_factor != null) {
+      const cu = makeChart($('detectors'), `${d.name} · CUSUM ${unitLabel(d.residual_unit)}`, `S1 (up), S2 (down) against λ·δ, λ = ${d.threshold_factor}`, [
         { label: 'S1', stroke: css('--up'), width: lw },
         { label: 'S2', stroke: css('--down'), width: lw },
         { label: 'λ·δ', stroke: css('--text'), dash: [6, 4], width: lw },
@@ -738,7 +738,7 @@ function renderHeader() {
   facts.innerHTML = '';
   const fact = (k, v) => { facts.append(`${k} `, el('b', { text: v }), '   '); };
   if (s.bench) fact('bench', s.bench);
-  if (s.operator) fact('operator', s.operator);
+  if (s.operator_name) fact('operator', s.operator_name);
   fact('T0', s.t0_utc ? s.t0_utc.replace('T', ' ').replace('Z', ' UTC') : 'not given');
   const through = run.lastT != null ? run.lastT : null;
   fact('data through', through == null ? '–' : `T+${through.toFixed(1)} s`);

@@ -95,7 +95,7 @@ def plot_run(outputs, episodes, lambdas, out_dir, labels=()):
             fig, ax = plt.subplots(figsize=(10, 3.2))
             ax.plot(x, d.s1, lw=0.7, color="tab:blue", label="S1")
             ax.plot(x, d.s2, lw=0.7, color="tab:orange", label="S2")
-            ax.plot(x, lambdas[name] * d.delta, "--", lw=0.8, color="tab:red", label="lambda * delta")
+            ax.plot(x, lambdas[name] * d.delta, "--", lw=0.8, color="tab:red", label="threshold_factor * delta")
             shade(ax, x, d)
             fit_ylim(ax, d.monitoring, d.s1, d.s2, lambdas[name] * d.delta)
             ax.set_xlabel("time since the first sample (s)")
@@ -159,8 +159,8 @@ def main(argv=None):
                                         (e.decided_ns - t_ns[0]) / 1e9, e.kind.upper(), e.detector_name,
                                         e.flag, e.direction, e.id)))
         episodes = session.summary.episodes
-    # `lambda` is a Python keyword: the generated field is reached with getattr. Default 2.
-    lambdas = {d.name: getattr(d.cusum, "lambda") if d.cusum.HasField("lambda") else 2.0
+    # The CUSUM's threshold factor (λ of Eq. 7): flags when S > threshold_factor * delta. Default 2.
+    lambdas = {d.name: d.cusum.threshold_factor if d.cusum.HasField("threshold_factor") else 2.0
                for d in config.detectors if d.WhichOneof("kind") != "redline"}
     os.makedirs(args.out_dir, exist_ok=True)
     result.to_dataframe().to_csv(os.path.join(args.out_dir, "outputs_python.csv"), index=False)

@@ -160,13 +160,14 @@ class Client:
         answers: the one the run would be routed to."""
         return self._unary("GetServerInfo", pb.GetServerInfoRequest(), "GetServerInfo", routing)
 
-    def create_session(self, run_id, config, *, bench="", description="", operator="", t0_ns=None,
-                       t0_utc=None, close_on_exit=True):
+    def create_session(self, run_id, config, *, bench="", description="", operator_name="", t0_ns=None,
+                       t0_utc=None, close_on_exit=True, operator=None):
         """Opens (or, same run_id and request, finds again) the session of a run. `config`: a
         RunConfig, a dict, JSON text or a path; the session's copy gets run_id as its run_id
         (the server wants them equal); run_id None takes the configuration's. The returned
         Session closes on leaving a `with` block unless close_on_exit is False (or
-        session.keep_open() was called)."""
+        session.keep_open() was called). `operator` is the old name of `operator_name`
+        (RunRecord.operator_name), still accepted."""
         request = pb.CreateSessionRequest()
         request.config.CopyFrom(load_config(config))
         if run_id is None:
@@ -174,7 +175,9 @@ class Client:
         request.run_id = run_id
         request.config.run_id = run_id
         record = request.record
-        record.bench, record.description, record.operator = bench, description, operator
+        if operator is not None:
+            operator_name = operator_name or operator
+        record.bench, record.description, record.operator_name = bench, description, operator_name
         if t0_ns is not None:
             record.t0_ns = int(t0_ns)
         if t0_utc is not None:

@@ -16,12 +16,27 @@ from google.protobuf import json_format
 from ._stubs import run_config_pb2
 
 
+# Keys of before v1's renames, still read (formats/include/hotfire/formats/legacy_json_keys.h):
+# Cusum.lambda is threshold_factor now. Only object keys are renamed, at any depth.
+_LEGACY_CONFIG_KEYS = {"lambda": "threshold_factor"}
+
+
+def _renamed_legacy_keys(value):
+    if isinstance(value, dict):
+        return {_LEGACY_CONFIG_KEYS.get(k, k): _renamed_legacy_keys(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_renamed_legacy_keys(v) for v in value]
+    return value
+
+
 def load_config(config):
-    """A hotfire.v1.RunConfig from a path to a JSON file, a JSON string, a dict, or a RunConfig."""
+    """A hotfire.v1.RunConfig from a path to a JSON file, a JSON string, a dict, or a RunConfig.
+
+    The old key "lambda" of a detector's cusum is read as "threshold_factor"."""
     if isinstance(config, run_config_pb2.RunConfig):
         return config
     if isinstance(config, dict):
-        return json_format.ParseDict(config, run_config_pb2.RunConfig())
+        return json_format.ParseDict(_renamed_legacy_keys(config), run_config_pb2.RunConfig())
     if isinstance(config, (str, os.PathLike)) and os.path.exists(config):
         with open(config, encoding="utf-8") as f:
             text = f.read()
@@ -29,7 +44,11 @@ def load_config(config):
     else:
         text, source = str(config), "configuration"
     try:
-        return json_format.Parse(text, run_config_pb2.RunConfig())
+        data = json.loads(text)
+    except ValueError as e:
+        raise ValueError("%s: invalid JSON: %s" % (source, e)) from None
+    try:
+        return json_format.ParseDict(_renamed_legacy_keys(data), run_config_pb2.RunConfig())
     except json_format.ParseError as e:
         raise ValueError("%s: %s" % (source, e)) from None
 

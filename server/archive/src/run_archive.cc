@@ -410,7 +410,7 @@ ON CONFLICT (tenant, session_id) DO NOTHING)sql",
   insert_run->BindText(2, session.session_id());
   insert_run->BindText(3, session.run_id());
   insert_run->BindText(4, session.record().bench());
-  insert_run->BindText(5, session.record().operator_());
+  insert_run->BindText(5, session.record().operator_name());
   insert_run->BindText(6, StateText(session.state()));
   insert_run->Bind(7, create_ns);
   if (session.has_close_time()) {

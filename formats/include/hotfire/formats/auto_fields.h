@@ -2,8 +2,8 @@
 // configuration's JSON ("t_det": "auto"), found and taken out of the text.
 //
 // Accepted, per detector (snake_case or lowerCamelCase, as protobuf's JSON mapping accepts):
-//   delta.t_det, delta.theta, delta.alpha, delta.floor, cusum.lambda, rls.forgetting_factor,
-//   rls.reference.window
+//   delta.t_det, delta.theta, delta.alpha, delta.floor, cusum.threshold_factor (or its old key
+//   cusum.lambda, legacy_json_keys.h), rls.forgetting_factor, rls.reference.window
 // "auto" at another member of delta or cusum is an error naming the field; elsewhere it is left to
 // the configuration's own checks (a channel may be called "auto"). A configuration with "auto" values is not a
 // run configuration yet: ParseRunConfigJson refuses it, naming the first, and says to run
@@ -24,7 +24,9 @@ namespace hotfire::formats {
 struct AutoField {
   int detector = 0;           // index into the configuration's detectors
   std::string detector_name;  // its name ("" if it has none)
-  std::string field;          // tune's name of the field: t_det, theta, alpha, floor, lambda, forgetting_factor, reference
+  // tune's name of the field: t_det, theta, alpha, floor, lambda (cusum.threshold_factor, the
+  // paper's λ), forgetting_factor, reference
+  std::string field;
   std::string path;           // where it was, e.g. "detectors[0].delta.t_det"
 };
 

@@ -3,7 +3,9 @@
 // core structs by RunConfigFromProto (run_config_proto.h), whose conversion rules apply.
 //
 // Field names may be written as in the .proto (snake_case) or in lowerCamelCase; enums by name
-// ("CHANNEL_ROLE_OUTLET_PRESSURE"); int64 as a number or a string. Unknown fields are errors.
+// ("CHANNEL_ROLE_OUTLET_PRESSURE"); int64 as a number or a string. Unknown fields are errors. The
+// keys of before v1's renames are accepted too (cusum "lambda" for "threshold_factor":
+// legacy_json_keys.h); RunConfigToJson writes the current names.
 //
 // Errors are InvalidArgumentError prefixed with the source name: a JSON error gives what protobuf
 // says ("run.json: invalid JSON: ... Cannot find field ... bogus"), a conversion error the field
