@@ -73,6 +73,7 @@ absl::StatusOr<client::ConnectionOptions> ConnectionOptionsFromFlags() {
 }
 
 int ExitCodeFor(const absl::Status& status) {
+  if (client::IsSessionLost(status)) return kExitSessionLost;
   switch (status.code()) {
     case absl::StatusCode::kOk:
       return kExitOk;

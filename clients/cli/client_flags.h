@@ -34,14 +34,16 @@ inline constexpr int kExitError = 1;
 inline constexpr int kExitUsage = 2;
 inline constexpr int kExitTakenOver = 3;
 inline constexpr int kExitUnreachable = 4;
+inline constexpr int kExitSessionLost = 5;  // ABORTED + session-lost: start the run again
 
 // The connection flags as options. INVALID_ARGUMENT for a bad value (naming the flag),
 // NOT_FOUND for an unreadable --token_file; an empty token is allowed (the server answers
 // UNAUTHENTICATED, which says more than a guess here).
 absl::StatusOr<client::ConnectionOptions> ConnectionOptionsFromFlags();
 
-// The exit code for a failed call: 3 for ABORTED (taken over), 4 for UNAVAILABLE and
-// DEADLINE_EXCEEDED (server not reachable), 1 otherwise.
+// The exit code for a failed call: 5 for a lost session (ABORTED with the session-lost reason:
+// the server answered, the run can only start again), 3 for any other ABORTED (taken over), 4
+// for UNAVAILABLE and DEADLINE_EXCEEDED (server not reachable), 1 otherwise.
 int ExitCodeFor(const absl::Status& status);
 
 // "UNAVAILABLE: failed to connect to all addresses" -> a line for a person, naming the server

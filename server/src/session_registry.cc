@@ -183,11 +183,10 @@ absl::StatusOr<std::shared_ptr<Session>> SessionRegistry::Find(const std::string
 
 absl::StatusOr<int32_t> SessionRegistry::PageSize(int32_t requested) const {
   if (requested < 0) return absl::InvalidArgumentError(absl::StrCat("page_size: must be >= 0, got ", requested));
-  if (requested > options_.max_page_size) {
-    return absl::InvalidArgumentError(absl::StrCat("page_size: ", requested, " exceeds the limit of ",
-                                                   options_.max_page_size, " (max_page_size)"));
-  }
-  return requested == 0 ? options_.default_page_size : requested;
+  if (requested == 0) return options_.default_page_size;
+  // AIP-158: a page larger than the server serves is not an error; the server sends its maximum
+  // and the client follows next_page_token as it would anyway.
+  return std::min(requested, options_.max_page_size);
 }
 
 absl::StatusOr<v1::ListSessionsResponse> SessionRegistry::List(const std::string& tenant,

@@ -18,11 +18,11 @@ std::string StatusReason(const absl::Status& status) {
 }
 
 absl::Status SessionLostError(std::string_view message) {
-  return WithReason(absl::UnavailableError(absl::string_view(message.data(), message.size())), kSessionLost);
+  return WithReason(absl::AbortedError(absl::string_view(message.data(), message.size())), kSessionLost);
 }
 
 bool IsSessionLost(const absl::Status& status) {
-  return status.code() == absl::StatusCode::kUnavailable && StatusReason(status) == kSessionLost;
+  return status.code() == absl::StatusCode::kAborted && StatusReason(status) == kSessionLost;
 }
 
 }  // namespace hotfire::server

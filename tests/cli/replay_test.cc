@@ -424,8 +424,11 @@ TEST_F(ReplayTest, ARunClosedInAnEarlierLifeIsExportedFromTheArchiveAndSqlSeesIt
   const std::string never = session_id.substr(0, 11) + "0000000000000000";
   const Result other = Run("sessions get " + session_id + " " + server, TokenOf("mascotte", "viewer"));
   const Result made_up = Run("sessions get " + never + " " + server, TokenOf("mascotte", "viewer"));
-  EXPECT_NE(other.exit_code, 0);
-  EXPECT_EQ(other.exit_code, made_up.exit_code);
+  // Exit 5, "session lost" (docs/client.md): the server answered ABORTED with the reason, which
+  // is neither "unreachable" (4) nor a take-over (3).
+  EXPECT_EQ(other.exit_code, 5) << other.err;
+  EXPECT_EQ(made_up.exit_code, 5) << made_up.err;
+  EXPECT_THAT(other.err, HasSubstr("ABORTED"));
   EXPECT_THAT(other.err, HasSubstr("is lost"));
   const Result other_list = Run("sessions list --archived " + server, TokenOf("mascotte", "viewer"));
   ASSERT_EQ(other_list.exit_code, 0) << other_list.err;

@@ -6,7 +6,7 @@ What it shows:
   - each run's session lives on one instance, and every run's files equal `hotfire detect`'s;
   - streams live past nginx's 60 s defaults (100 s each here) without a break, while the same
     stream through an nginx with the default limits breaks (the control);
-  - killing an instance: its runs end with "session lost" (UNAVAILABLE + hotfire-reason, not
+  - killing an instance: its runs end with "session lost" (ABORTED + hotfire-reason, not
     NOT_FOUND), `hotfire replay` starts each again from its recording on an instance the proxy
     routes it to now, runs on the other instances see nothing, and new runs go to the others;
   - the instance returning: the run ids that had moved away hash to it again (and only they),

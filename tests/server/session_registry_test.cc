@@ -1,6 +1,7 @@
 #include "hotfire/server/session_registry.h"
 
 #include <atomic>
+#include <limits>
 #include <memory>
 #include <optional>
 #include <set>
@@ -123,7 +124,7 @@ TEST(SessionRegistryTest, AnIdIssuedByAnotherBootIsSessionLostNotNotFound) {
   SessionRegistry a(a_options, {}), b(b_options, {});
   const std::string id = MustCreate(a, "acme", "run-1").session->session_id();
   absl::StatusOr<std::shared_ptr<Session>> lost = b.Find("acme", id);
-  EXPECT_EQ(lost.status().code(), absl::StatusCode::kUnavailable);
+  EXPECT_EQ(lost.status().code(), absl::StatusCode::kAborted);
   EXPECT_TRUE(IsSessionLost(lost.status()));
   EXPECT_THAT(lost.status().message(), HasSubstr(absl::StrCat("session ", id, " is lost")));
   EXPECT_THAT(lost.status().message(), HasSubstr("boot 0000000a"));
@@ -293,16 +294,43 @@ TEST(SessionRegistryTest, BadPageTokensAndSizesAreInvalidArgument) {
     EXPECT_EQ(page.status().message(), "page_token: not a token from ListSessions");
   }
   request.clear_page_token();
-  request.set_page_size(101);
-  EXPECT_EQ(registry.List("acme", request).status().message(), "page_size: 101 exceeds the limit of 100 (max_page_size)");
   request.set_page_size(-1);
-  EXPECT_EQ(registry.List("acme", request).status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(registry.List("acme", request).status(), absl::InvalidArgumentError("page_size: must be >= 0, got -1"));
   // A genuine token from page 1 works.
   request.set_page_size(2);
   absl::StatusOr<v1::ListSessionsResponse> first = registry.List("acme", request);
   ASSERT_FALSE(first->next_page_token().empty());
   request.set_page_token(first->next_page_token());
   EXPECT_EQ(registry.List("acme", request)->sessions_size(), 1);
+}
+
+// AIP-158: a page_size above the maximum is served as the maximum, and the rest follows through
+// next_page_token; 0 is the default.
+TEST(SessionRegistryTest, APageSizeAboveTheMaximumIsClampedToIt) {
+  RegistryOptions options;
+  options.max_page_size = 2;
+  options.default_page_size = 1;
+  SessionRegistry registry(options, {});
+  for (int i = 0; i < 5; ++i) MustCreate(registry, "acme", absl::StrCat("run-", i));
+  EXPECT_EQ(*registry.PageSize(3), 2);
+  EXPECT_EQ(*registry.PageSize(std::numeric_limits<int32_t>::max()), 2);
+  EXPECT_EQ(*registry.PageSize(2), 2);
+  EXPECT_EQ(*registry.PageSize(1), 1);
+  EXPECT_EQ(*registry.PageSize(0), 1);
+  v1::ListSessionsRequest request;
+  request.set_page_size(1000);
+  std::vector<int> page_sizes;
+  std::vector<std::string> run_ids;
+  for (int pages = 0; pages < 10; ++pages) {
+    absl::StatusOr<v1::ListSessionsResponse> page = registry.List("acme", request);
+    ASSERT_TRUE(page.ok()) << page.status();
+    page_sizes.push_back(page->sessions_size());
+    for (const v1::Session& s : page->sessions()) run_ids.push_back(s.run_id());
+    if (page->next_page_token().empty()) break;
+    request.set_page_token(page->next_page_token());
+  }
+  EXPECT_EQ(page_sizes, (std::vector<int>{2, 2, 1}));
+  EXPECT_EQ(run_ids, (std::vector<std::string>{"run-4", "run-3", "run-2", "run-1", "run-0"}));  // newest first
 }
 
 TEST(SessionRegistryTest, SweepExpiresIdleSessionsAndForgetsOldClosedOnes) {

@@ -19,15 +19,19 @@ TEST(StatusReasonTest, AReasonTravelsWithTheStatusAndNamesOnlyWhatWasAttached) {
   EXPECT_EQ(StatusReason(copy), "some-reason");
 }
 
-TEST(StatusReasonTest, SessionLostIsUnavailableWithTheReasonAndNeedsBoth) {
+// ABORTED ("retry at a higher level": a new session for the run), not UNAVAILABLE, which every
+// gRPC client would answer by retrying the same call.
+TEST(StatusReasonTest, SessionLostIsAbortedWithTheReasonAndNeedsBoth) {
   const absl::Status lost = SessionLostError("session s-1 is lost");
-  EXPECT_EQ(lost.code(), absl::StatusCode::kUnavailable);
+  EXPECT_EQ(lost.code(), absl::StatusCode::kAborted);
   EXPECT_EQ(lost.message(), "session s-1 is lost");
   EXPECT_EQ(StatusReason(lost), "session-lost");
   EXPECT_TRUE(IsSessionLost(lost));
   // The reason on another code is not "session lost" (a client would not restart a run on it).
   EXPECT_FALSE(IsSessionLost(WithReason(absl::NotFoundError("n"), kSessionLost)));
-  EXPECT_FALSE(IsSessionLost(WithReason(absl::UnavailableError("u"), "other")));
+  EXPECT_FALSE(IsSessionLost(WithReason(absl::UnavailableError("u"), kSessionLost)));
+  EXPECT_FALSE(IsSessionLost(WithReason(absl::AbortedError("taken over"), "other")));
+  EXPECT_FALSE(IsSessionLost(absl::AbortedError("taken over")));
 }
 
 TEST(StatusReasonTest, AnOkStatusTakesNoReason) {

@@ -49,7 +49,7 @@ TEST(RoutingTest, SessionsNameTheInstanceThatHoldsThem) {
   EXPECT_EQ(got.instance(), "hotfired-0");
 }
 
-TEST(RoutingTest, AnotherInstancesSessionIsUnavailableWithTheSessionLostTrailerOnEveryCall) {
+TEST(RoutingTest, AnotherInstancesSessionIsAbortedWithTheSessionLostTrailerOnEveryCall) {
   TestServer a({}, Instance("hotfired-0", 0xa));
   TestServer b({}, Instance("hotfired-1", 0xb));
   const std::string id = a.CreateReference("run-1").session_id();
@@ -59,7 +59,7 @@ TEST(RoutingTest, AnotherInstancesSessionIsUnavailableWithTheSessionLostTrailerO
   v1::Session got;
   auto context = TestServer::Context(kWriterToken);
   const grpc::Status status = b.stub().GetSession(context.get(), get, &got);
-  EXPECT_EQ(status.error_code(), grpc::StatusCode::UNAVAILABLE);
+  EXPECT_EQ(status.error_code(), grpc::StatusCode::ABORTED);
   EXPECT_TRUE(absl::StrContains(status.error_message(), absl::StrCat("session ", id, " is lost"))) << status.error_message();
   EXPECT_EQ(Trailer(*context, "hotfire-reason"), "session-lost");
 
@@ -67,7 +67,7 @@ TEST(RoutingTest, AnotherInstancesSessionIsUnavailableWithTheSessionLostTrailerO
   close.set_session_id(id);
   v1::CloseSessionResponse closed;
   context = TestServer::Context(kWriterToken);
-  EXPECT_EQ(b.stub().CloseSession(context.get(), close, &closed).error_code(), grpc::StatusCode::UNAVAILABLE);
+  EXPECT_EQ(b.stub().CloseSession(context.get(), close, &closed).error_code(), grpc::StatusCode::ABORTED);
   EXPECT_EQ(Trailer(*context, "hotfire-reason"), "session-lost");
 
   // The bench stream's attach.
@@ -79,7 +79,7 @@ TEST(RoutingTest, AnotherInstancesSessionIsUnavailableWithTheSessionLostTrailerO
   v1::StreamResponse response;
   EXPECT_FALSE(stream->Read(&response)) << "no Attached for a lost session";
   const grpc::Status stream_status = stream->Finish();
-  EXPECT_EQ(stream_status.error_code(), grpc::StatusCode::UNAVAILABLE);
+  EXPECT_EQ(stream_status.error_code(), grpc::StatusCode::ABORTED);
   EXPECT_EQ(Trailer(*context, "hotfire-reason"), "session-lost");
 
   // A dashboard's watch.
@@ -90,7 +90,7 @@ TEST(RoutingTest, AnotherInstancesSessionIsUnavailableWithTheSessionLostTrailerO
   v1::WatchResponse watched;
   while (reader->Read(&watched)) {
   }
-  EXPECT_EQ(reader->Finish().error_code(), grpc::StatusCode::UNAVAILABLE);
+  EXPECT_EQ(reader->Finish().error_code(), grpc::StatusCode::ABORTED);
   EXPECT_EQ(Trailer(*context, "hotfire-reason"), "session-lost");
 
   // Not to be confused with an id b does not know, which has no reason.
@@ -206,6 +206,7 @@ TEST(RoutingTest, TheClientSendsItsRoutingKeysAndSeesSessionLost) {
   ASSERT_TRUE(to_b.ok());
   const absl::Status lost = to_b->GetSession(created->session().session_id()).status();
   EXPECT_TRUE(client::IsSessionLost(lost)) << lost;
+  EXPECT_EQ(lost.code(), absl::StatusCode::kAborted);
   EXPECT_EQ(client::StatusReason(lost), "session-lost");
   const absl::Status not_found = to_b->GetSession("s-0000000b-0000000000000000").status();
   EXPECT_EQ(not_found.code(), absl::StatusCode::kNotFound);
@@ -221,6 +222,8 @@ TEST(RoutingTest, TheClientSendsItsRoutingKeysAndSeesSessionLost) {
   ASSERT_FALSE(streamer.ok());
   EXPECT_TRUE(client::IsSessionLost(streamer.status())) << streamer.status();
   EXPECT_TRUE(absl::StrContains(streamer.status().message(), created->session().session_id()));
+  // Not reported as a take-over, though both are ABORTED.
+  EXPECT_FALSE(absl::StrContains(streamer.status().message(), "taken over")) << streamer.status();
 }
 
 }  // namespace

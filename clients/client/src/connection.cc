@@ -136,7 +136,7 @@ std::string StatusReason(const absl::Status& status) {
 }
 
 bool IsSessionLost(const absl::Status& status) {
-  return status.code() == absl::StatusCode::kUnavailable && StatusReason(status) == kSessionLostReason;
+  return status.code() == absl::StatusCode::kAborted && StatusReason(status) == kSessionLostReason;
 }
 
 absl::Status WithMessage(const absl::Status& status, std::string message) {

@@ -27,7 +27,7 @@ bool Retryable(const absl::Status& status) {
 }
 
 absl::Status Annotate(const absl::Status& status, absl::string_view session_id) {
-  if (status.code() == absl::StatusCode::kAborted) {
+  if (status.code() == absl::StatusCode::kAborted && !IsSessionLost(status)) {
     return absl::AbortedError(absl::StrCat("session ", session_id,
                                            ": the stream was taken over by another client (", status.message(),
                                            "); not reconnecting"));
@@ -236,7 +236,8 @@ void SampleStreamer::Run() {
       terminal_ = absl::CancelledError(absl::StrCat("session ", session_id_, ": the streamer was stopped"));
       break;
     }
-    // A take-over is reported even when nothing was left to send: another client has the run.
+    // A take-over (or a lost session, also ABORTED) is reported even when nothing was left to
+    // send: another client has the run, or nobody does.
     if (status.code() == absl::StatusCode::kAborted) {
       terminal_ = Annotate(status, session_id_);
       break;

@@ -64,6 +64,7 @@ int HttpCodeFor(absl::StatusCode code) {
       return 404;
     case absl::StatusCode::kFailedPrecondition:
     case absl::StatusCode::kAlreadyExists:
+    case absl::StatusCode::kAborted:  // a session lost with its instance (hotfire-reason session-lost)
       return 409;
     case absl::StatusCode::kResourceExhausted:
       return 429;

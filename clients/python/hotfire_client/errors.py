@@ -10,9 +10,10 @@ import grpc
 
 
 # The reason the server attaches to a few statuses (the `hotfire-reason` trailing metadata).
-# SESSION_LOST, with UNAVAILABLE: the session named died with the server instance that held it (it
+# SESSION_LOST, with ABORTED: the session named died with the server instance that held it (it
 # stopped, restarted, or the call reached another instance behind a proxy, docs/scaling.md). No
-# retry can find it; only a new session for the run can go on.
+# retry of the call can find it; only a new session for the run can go on (gRPC's "retry at a
+# higher level"). A stream taken over by another client is ABORTED too, without the reason.
 REASON_TRAILER = "hotfire-reason"
 SESSION_LOST = "session-lost"
 
@@ -42,7 +43,7 @@ class HotfireError(Exception):
     @property
     def session_lost(self):
         """True when the session is gone with its server instance (start the run again)."""
-        return self.code == grpc.StatusCode.UNAVAILABLE and self.reason == SESSION_LOST
+        return self.code == grpc.StatusCode.ABORTED and self.reason == SESSION_LOST
 
     @classmethod
     def from_rpc_error(cls, error, context=""):

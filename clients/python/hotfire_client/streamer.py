@@ -11,7 +11,8 @@ and every event reaches the callbacks exactly once, in order, and no sample is p
 or skipped. The same protocol and rules as the C++ client (clients/client/src/sample_streamer.cc,
 docs/client.md "What survives a broken stream").
 
-A stream ending with ABORTED (another client took the session over), NOT_FOUND,
+A stream ending with ABORTED (another client took the session over, or, with the session-lost
+reason, the session died with its server instance: error.session_lost), NOT_FOUND,
 FAILED_PRECONDITION (closed), OUT_OF_RANGE (what the caller lacks is no longer in the server's
 replay buffer), UNAUTHENTICATED, PERMISSION_DENIED or INVALID_ARGUMENT stops the streamer: the
 next send() or finish() raises it as a HotfireError.
@@ -361,6 +362,10 @@ class Streamer:
                 if self._stop_requested:
                     self._terminal = self._error(grpc.StatusCode.CANCELLED, "the streamer was stopped")
                     break
+                if code == grpc.StatusCode.ABORTED and reason == SESSION_LOST:
+                    # A lost session is nowhere to reconnect to: stop with it (error.session_lost).
+                    self._terminal = HotfireError(code, "session %s: %s" % (self._session_id, details), reason)
+                    break
                 if code == grpc.StatusCode.ABORTED:
                     self._terminal = self._error(code, "the stream was taken over by another client (%s); "
                                                  "not reconnecting" % details)
@@ -373,8 +378,7 @@ class Streamer:
                                                  "closed while streaming (%s), %d samples not processed"
                                                  % (self._session_closed, self._unacked.samples))
                     break
-                if code not in _RETRYABLE or (code == grpc.StatusCode.UNAVAILABLE and reason == SESSION_LOST):
-                    # A lost session is nowhere to reconnect to: stop with it (error.session_lost).
+                if code not in _RETRYABLE:
                     self._terminal = HotfireError(code, "session %s: %s" % (self._session_id, details), reason)
                     break
                 delay = self._backoff.next_delay()

@@ -6,6 +6,7 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "absl/time/clock.h"
+#include "hotfire/server/status_reason.h"
 
 namespace hotfire::service {
 
@@ -62,12 +63,13 @@ void SampleStreamReactor::Send(v1::StreamResponse response) {
 }
 
 void SampleStreamReactor::End(absl::Status status) {
-  if (status.code() == absl::StatusCode::kAborted) {
+  const bool taken_over = status.code() == absl::StatusCode::kAborted && !server::IsSessionLost(status);
+  if (taken_over) {
     service_->log()->Info("stream_taken_over", {{"request_id", call_ ? call_->request_id : ""},
                                                 {"session", session_id_},
                                                 {"peer", context_->peer()}});
   }
-  RequestFinish(ToGrpc(status), /*drop_queue=*/status.code() == absl::StatusCode::kAborted);
+  RequestFinish(ToGrpc(status), /*drop_queue=*/taken_over);
 }
 
 void SampleStreamReactor::RequestFinish(const grpc::Status& status, bool drop_queue) {
@@ -175,7 +177,9 @@ absl::Duration SampleStreamReactor::Handle(const v1::StreamRequest& request) {
   }
   // ABORTED (taken over) and a closed session were already ended by the session itself; this
   // is a no-op then.
-  if (!status.ok()) RequestFinish(ToGrpc(status), status.code() == absl::StatusCode::kAborted);
+  if (!status.ok()) {
+    RequestFinish(ToGrpc(status), status.code() == absl::StatusCode::kAborted && !server::IsSessionLost(status));
+  }
   return wait;
 }
 

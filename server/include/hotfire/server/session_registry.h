@@ -92,11 +92,12 @@ class SessionRegistry {
 
   // Newest first, those passing the request's filter (SessionFilter; open ones only unless
   // include_closed). page_token is opaque (encodes the position); a bad one: INVALID_ARGUMENT.
-  // page_size 0: default; above the maximum: INVALID_ARGUMENT naming the limit. `archived` is
+  // page_size 0: default; above the maximum: the maximum (PageSize). `archived` is
   // not the registry's: the service answers it from the run archive.
   absl::StatusOr<v1::ListSessionsResponse> List(const std::string& tenant, const v1::ListSessionsRequest& request) const;
   // A ListSessions page_size as the registry (and the run archive's listing) applies it: 0 is
-  // default_page_size; negative or above max_page_size is INVALID_ARGUMENT naming the limit.
+  // default_page_size; above max_page_size is max_page_size (clamped, as AIP-158 asks: the client
+  // follows next_page_token either way); negative is INVALID_ARGUMENT.
   absl::StatusOr<int32_t> PageSize(int32_t requested) const;
 
   absl::StatusOr<v1::RunSummary> Close(const std::string& tenant, const std::string& session_id,

@@ -62,9 +62,11 @@ struct ConnectionOptions {
 inline constexpr char kRunIdMetadata[] = "x-hotfire-run-id";
 inline constexpr char kInstanceMetadata[] = "x-hotfire-instance";
 inline constexpr char kReasonTrailer[] = "hotfire-reason";
-// UNAVAILABLE with this reason: the session named is lost with the server instance that held it
+// ABORTED with this reason: the session named is lost with the server instance that held it
 // (it died, restarted, or the call reached another instance). Retrying the call cannot help;
-// the run can only start again as a new session (hotfire replay does).
+// the run can only start again as a new session (hotfire replay does): gRPC's "retry at a higher
+// level" (server/include/hotfire/server/status_reason.h says why this code). A take-over also
+// ends a stream with ABORTED, without the reason: check IsSessionLost first.
 inline constexpr char kSessionLostReason[] = "session-lost";
 
 // Checks the options (target not empty, a certificate and its key together and only with a CA,

@@ -5,7 +5,7 @@
 // Backoff (100 ms doubling to 5 s by default), cut short as soon as the channel is connected
 // again, and the retries stop once the call has failed for longer than give_up_after.
 //
-// Transient: UNAVAILABLE (but not session-lost, which no retry can mend) and DEADLINE_EXCEEDED.
+// Transient: UNAVAILABLE and DEADLINE_EXCEEDED (session-lost is ABORTED, which no retry mends).
 // Any other status, and the last transient one when giving up, is returned as it is.
 //
 // Blocking (it sleeps between attempts); thread-compatible.

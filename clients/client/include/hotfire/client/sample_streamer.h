@@ -16,7 +16,9 @@
 //   here, INTERNAL, DEADLINE_EXCEEDED, or an OK end not asked for: reconnect after a capped
 //   exponential backoff (Backoff), resume; give up after BackoffOptions::give_up_after down.
 //   ABORTED: another client attached to the session and took it over. The streamer does not
-//   fight it: it stops with ABORTED (the caller reports it).
+//   fight it: it stops with ABORTED (the caller reports it). ABORTED with the session-lost
+//   reason (IsSessionLost): the session died with its server instance; the streamer stops with
+//   that status, reason kept, and the caller may start the run again as a new session.
 //   OUT_OF_RANGE at attach (what the handler lacks is no longer in the server's replay
 //   buffer), NOT_FOUND, FAILED_PRECONDITION (session closed), UNAUTHENTICATED,
 //   PERMISSION_DENIED, INVALID_ARGUMENT: stop with that status.
