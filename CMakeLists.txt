@@ -33,6 +33,7 @@ add_subdirectory(tune)
 add_subdirectory(formats)
 add_subdirectory(server)
 add_subdirectory(clients)
+include(HotfireExport)  # find_package(Hotfire COMPONENTS client) for outside projects
 
 if(HOTFIRE_BUILD_TESTS)
   find_package(GTest 1.12 REQUIRED CONFIG)

@@ -17,11 +17,13 @@ endfunction()
 # hotfire_add_library(<name>): the library hotfire_<name>, alias hotfire::<name>, from the
 # current folder's src/*.cc with public headers in include/. Sources are globbed (with
 # CONFIGURE_DEPENDS, so a new file re-runs CMake): one concept per file makes listing them by
-# hand busywork. Dependencies are linked by the caller, target-scoped.
+# hand busywork. Dependencies are linked by the caller, target-scoped. The include folder is a
+# BUILD_INTERFACE path so that an exported target (cmake/HotfireExport.cmake) carries the install
+# prefix's include/ instead.
 function(hotfire_add_library name)
   file(GLOB sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cc)
   add_library(hotfire_${name} ${sources})
   add_library(hotfire::${name} ALIAS hotfire_${name})
   hotfire_configure_target(hotfire_${name})
-  target_include_directories(hotfire_${name} PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+  target_include_directories(hotfire_${name} PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
 endfunction()

@@ -6,7 +6,7 @@ add_library(hotfire_proto ${HOTFIRE_PROTOS})
 add_library(hotfire::proto ALIAS hotfire_proto)
 target_compile_features(hotfire_proto PUBLIC cxx_std_20)
 target_link_libraries(hotfire_proto PUBLIC protobuf::libprotobuf)
-target_include_directories(hotfire_proto PUBLIC ${CMAKE_CURRENT_BINARY_DIR})
+target_include_directories(hotfire_proto PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_BINARY_DIR}>)  # exported: cmake/HotfireExport.cmake
 protobuf_generate(TARGET hotfire_proto LANGUAGE cpp
                   IMPORT_DIRS ${CMAKE_CURRENT_SOURCE_DIR}
                   PROTOC_OUT_DIR ${CMAKE_CURRENT_BINARY_DIR})

@@ -15,7 +15,7 @@ function(hotfire_add_tests dir)
       target_compile_definitions(${target} PRIVATE HOTFIRE_CLI_PATH="$<TARGET_FILE:hotfire>")
       add_dependencies(${target} hotfire)
     endif()
-    if(dir STREQUAL "cli" OR dir STREQUAL "client")  # replay and streamer tests start hotfired
+    if(dir STREQUAL "cli" OR dir STREQUAL "client" OR dir STREQUAL "package")  # these start hotfired
       target_compile_definitions(${target} PRIVATE HOTFIRE_HOTFIRED_PATH="$<TARGET_FILE:hotfired>")
       add_dependencies(${target} hotfired)
     endif()
@@ -32,7 +32,7 @@ function(hotfire_add_tests dir)
     # with the folder, like the Python ones ("journal.RecordCodecTest.X"), so `ctest -R journal`
     # selects a folder; a label cannot carry it (gtest_discover_tests splits a list of labels).
     set(tier unit)
-    if(dir STREQUAL "cli" OR name MATCHES "^(streamer_test|resume_scenarios_test|hotfired_process_test|prometheus_test)$")
+    if(dir STREQUAL "cli" OR dir STREQUAL "package" OR name MATCHES "^(streamer_test|resume_scenarios_test|hotfired_process_test|prometheus_test)$")
       set(tier e2e)
     endif()
     gtest_discover_tests(${target} TEST_PREFIX "${dir}." DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 900
@@ -51,6 +51,16 @@ hotfire_add_tests(client hotfire::client hotfire::formats hotfire::core hotfire:
 hotfire_add_tests(cli hotfire::formats hotfire::core hotfire::eval)
 target_link_libraries(cli_jepsen_test PRIVATE hotfire::client)  # the operator acknowledging alarms
 hotfire_add_tests(dashboard hotfire::dashboard hotfire::proto)
+# The exported client package (cmake/HotfireExport.cmake): installs this build's client-dev
+# component into a temporary prefix, builds examples/client_consumer against it, runs it against
+# hotfired and compares its outputs with `hotfire detect`'s (e2e: about a minute, most of it the
+# consumer's compile). Built after the libraries it installs.
+hotfire_add_tests(package hotfire::formats hotfire::core hotfire::proto)
+target_compile_definitions(package_client_package_test PRIVATE
+  HOTFIRE_CLI_PATH="$<TARGET_FILE:hotfire>" HOTFIRE_BINARY_DIR="${PROJECT_BINARY_DIR}"
+  HOTFIRE_CMAKE_COMMAND="${CMAKE_COMMAND}" HOTFIRE_CMAKE_GENERATOR="${CMAKE_GENERATOR}"
+  HOTFIRE_CXX_COMPILER="${CMAKE_CXX_COMPILER}" HOTFIRE_CXX_COMPILER_LAUNCHER="${CMAKE_CXX_COMPILER_LAUNCHER}")
+add_dependencies(package_client_package_test hotfire hotfire_client hotfire_grpc_service)
 hotfire_add_tests(journal hotfire::journal absl::strings absl::str_format)
 # SQLite::SQLite3: the tests check the alarm_events table with plain SQL, as people will.
 hotfire_add_tests(archive hotfire::archive hotfire::proto SQLite::SQLite3 absl::strings)
