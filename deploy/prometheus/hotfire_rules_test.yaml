@@ -21,6 +21,7 @@ tests:
         exp_alerts:
           - exp_labels: {severity: info, job: hotfired, tenant: mascotte, detector_kind: ekf}
             exp_annotations:
+              runbook_url: "docs/operations.md#hotfirealarmraised"
               summary: "mascotte: a ekf detector raised an alarm"
               description: >-
                 For the record and the post-test review only: the bench got the flag through its
@@ -45,6 +46,7 @@ tests:
         exp_alerts:
           - exp_labels: {severity: warning, job: hotfired, tenant: mascotte, detector_kind: ekf}
             exp_annotations:
+              runbook_url: "docs/operations.md#hotfiredetectordiverging"
               summary: "mascotte: 1 Kalman filter(s) diverging"
               description: >-
                 The EKF's windowed mean NIS is above its widened chi-square bound: the model (b,
@@ -66,6 +68,7 @@ tests:
         exp_alerts:
           - exp_labels: {severity: warning, job: hotfired, tenant: demo}
             exp_annotations:
+              runbook_url: "docs/operations.md#hotfirestreamstalled"
               summary: "demo: 1 bench stream(s) attached but silent"
               description: >-
                 An attached stream has sent no batch for longer than hotfired's --metrics_stall_after:
@@ -75,6 +78,7 @@ tests:
         exp_alerts:
           - exp_labels: {severity: warning, job: hotfired, tenant: demo, reason: ragged}
             exp_annotations:
+              runbook_url: "docs/operations.md#hotfireinputsrejected"
               summary: "demo: samples rejected (ragged)"
               description: >-
                 Batches are being refused (BatchRejected); their samples never reach the detectors.
@@ -86,6 +90,38 @@ tests:
         exp_alerts:
           - exp_labels: {severity: critical, job: hotfired, instance: "127.0.0.1:9464"}
             exp_annotations:
+              runbook_url: "docs/operations.md#hotfiredown"
               summary: "hotfired 127.0.0.1:9464 does not answer scrapes"
               description: >-
                 The service (or its metrics endpoint) is down: no detector session is being served.
+
+  # Server-side errors of the service for 5 min fire HotfireRpcErrors; a client's mistakes
+  # (INVALID_ARGUMENT) and a lost session (ABORTED) do not.
+  - interval: 30s
+    input_series:
+      - series: >-
+          grpc_server_handled_total{job="hotfired",grpc_service="hotfire.v1.SessionService",
+          grpc_method="CreateSession",grpc_type="unary",grpc_code="INTERNAL"}
+        values: '0+1x30'
+      - series: >-
+          grpc_server_handled_total{job="hotfired",grpc_service="hotfire.v1.SessionService",
+          grpc_method="GetSession",grpc_type="unary",grpc_code="INVALID_ARGUMENT"}
+        values: '0+5x30'
+      - series: >-
+          grpc_server_handled_total{job="hotfired",grpc_service="hotfire.v1.SessionService",
+          grpc_method="StreamSamples",grpc_type="bidi_stream",grpc_code="ABORTED"}
+        values: '0+5x30'
+    alert_rule_test:
+      - eval_time: 3m
+        alertname: HotfireRpcErrors
+        exp_alerts: []
+      - eval_time: 12m
+        alertname: HotfireRpcErrors
+        exp_alerts:
+          - exp_labels: {severity: warning, job: hotfired, grpc_method: CreateSession, grpc_code: INTERNAL}
+            exp_annotations:
+              runbook_url: "docs/operations.md#hotfirerpcerrors"
+              summary: "hotfired answers CreateSession with INTERNAL"
+              description: >-
+                Calls end with a server-side error (not a client's mistake, not a lost session) for
+                5 min: look for the request in hotfired's log.

@@ -1,15 +1,19 @@
 // The pure parts of hotfire::metrics: the NIS window and its chi-square bounds, the stalled and
-// off-rate judgements, /proc parsing, gRPC method labels. Expected values by hand or from an
+// off-rate judgements, /proc parsing, gRPC labels and the RPC series. Expected values by hand or from an
 // independent tool (scipy.stats.chi2.ppf, quoted where used).
 #include <cmath>
 #include <deque>
+#include <map>
 #include <random>
+#include <string>
+#include <vector>
 
 #include <gtest/gtest.h>
 
 #include "hotfire/metrics/grpc_metrics_interceptor.h"
 #include "hotfire/metrics/nis_window.h"
 #include "hotfire/metrics/process_collector.h"
+#include "hotfire/metrics/service_metrics.h"
 #include "hotfire/metrics/stream_activity_collector.h"
 
 namespace hotfire::metrics {
@@ -126,12 +130,101 @@ TEST(ProcessCollectorTest, ReadsThisProcess) {
   EXPECT_GT(*f.resident_bytes, 0);
 }
 
-TEST(GrpcMetricsTest, MethodLabelsAreBoundedToTheServedMethods) {
-  EXPECT_EQ(MethodLabel("/hotfire.v1.SessionService/CreateSession"), "CreateSession");
-  EXPECT_EQ(MethodLabel("/hotfire.v1.SessionService/StreamSamples"), "StreamSamples");
-  EXPECT_EQ(MethodLabel("/hotfire.v1.SessionService/NoSuchMethod"), "other");
-  EXPECT_EQ(MethodLabel("/grpc.health.v1.Health/Check"), "Health.Check");
-  EXPECT_EQ(MethodLabel("/random.Service/anything-a-client-sends"), "other");
+std::string Name(const RpcName& n) { return n.service + "/" + n.method; }
+
+TEST(GrpcMetricsTest, ServiceAndMethodLabelsAreBoundedToTheServedMethods) {
+  EXPECT_EQ(Name(RpcNameOf("/hotfire.v1.SessionService/CreateSession")), "hotfire.v1.SessionService/CreateSession");
+  EXPECT_EQ(Name(RpcNameOf("/hotfire.v1.SessionService/StreamSamples")), "hotfire.v1.SessionService/StreamSamples");
+  EXPECT_EQ(Name(RpcNameOf("/hotfire.v1.SessionService/NoSuchMethod")), "other/other");
+  EXPECT_EQ(Name(RpcNameOf("/grpc.health.v1.Health/Check")), "grpc.health.v1.Health/Check");
+  EXPECT_EQ(Name(RpcNameOf("/grpc.health.v1.Health/Watch")), "grpc.health.v1.Health/Watch");
+  EXPECT_EQ(Name(RpcNameOf("/grpc.reflection.v1alpha.ServerReflection/ServerReflectionInfo")),
+            "grpc.reflection.v1alpha.ServerReflection/ServerReflectionInfo");
+  EXPECT_EQ(Name(RpcNameOf("/grpc.reflection.v1alpha.ServerReflection/Other")), "other/other");
+  EXPECT_EQ(Name(RpcNameOf("/random.Service/anything-a-client-sends")), "other/other");
+  EXPECT_EQ(Name(RpcNameOf("")), "other/other");
+}
+
+TEST(GrpcMetricsTest, TypeAndCodeLabelsAreGoGrpcPrometheusNames) {
+  using Type = grpc::experimental::ServerRpcInfo::Type;
+  EXPECT_EQ(RpcTypeLabel(Type::UNARY), "unary");
+  EXPECT_EQ(RpcTypeLabel(Type::CLIENT_STREAMING), "client_stream");
+  EXPECT_EQ(RpcTypeLabel(Type::SERVER_STREAMING), "server_stream");
+  EXPECT_EQ(RpcTypeLabel(Type::BIDI_STREAMING), "bidi_stream");
+  EXPECT_EQ(RpcCodeLabel(0), "OK");
+  EXPECT_EQ(RpcCodeLabel(10), "ABORTED");
+  EXPECT_EQ(RpcCodeLabel(14), "UNAVAILABLE");
+  EXPECT_EQ(RpcCodeLabel(16), "UNAUTHENTICATED");
+  EXPECT_EQ(RpcCodeLabel(17), "UNKNOWN");
+  EXPECT_EQ(RpcCodeLabel(-1), "UNKNOWN");
+}
+
+const prometheus::ClientMetric* Find(const std::vector<prometheus::MetricFamily>& families, const std::string& name,
+                                     const std::map<std::string, std::string>& labels) {
+  for (const prometheus::MetricFamily& family : families) {
+    if (family.name != name) continue;
+    for (const prometheus::ClientMetric& metric : family.metric) {
+      std::map<std::string, std::string> have;
+      for (const auto& label : metric.label) have[label.name] = label.value;
+      if (have == labels) return &metric;
+    }
+  }
+  return nullptr;
+}
+
+// The three series stock dashboards read, with go-grpc-prometheus's label names: started at the
+// start, handled by code at the end, and the time between in the histogram.
+TEST(GrpcMetricsTest, RpcsAreCountedAndTimedUnderTheStockGrpcNames) {
+  ServiceMetrics metrics;
+  const RpcLabels create{"hotfire.v1.SessionService", "CreateSession", "unary"};
+  const RpcLabels stream{"hotfire.v1.SessionService", "StreamSamples", "bidi_stream"};
+  metrics.CountRpcStarted(create);
+  metrics.CountRpcStarted(create);
+  metrics.CountRpcStarted(create);
+  metrics.CountRpcStarted(stream);
+  metrics.CountRpcHandled(create, "OK", 0.004);
+  metrics.CountRpcHandled(create, "INVALID_ARGUMENT", 0.02);
+  metrics.CountRpcHandled(stream, "ABORTED", 120.0);
+  const std::vector<prometheus::MetricFamily> families = metrics.registry()->Collect();
+  const std::map<std::string, std::string> create_labels = {
+      {"grpc_service", "hotfire.v1.SessionService"}, {"grpc_method", "CreateSession"}, {"grpc_type", "unary"}};
+  const std::map<std::string, std::string> stream_labels = {
+      {"grpc_service", "hotfire.v1.SessionService"}, {"grpc_method", "StreamSamples"}, {"grpc_type", "bidi_stream"}};
+
+  const prometheus::ClientMetric* started = Find(families, "grpc_server_started_total", create_labels);
+  ASSERT_NE(started, nullptr);
+  EXPECT_EQ(started->counter.value, 3);  // one still running: started, not handled
+  auto with_code = [](std::map<std::string, std::string> labels, const std::string& code) {
+    labels["grpc_code"] = code;
+    return labels;
+  };
+  const prometheus::ClientMetric* ok = Find(families, "grpc_server_handled_total", with_code(create_labels, "OK"));
+  const prometheus::ClientMetric* bad =
+      Find(families, "grpc_server_handled_total", with_code(create_labels, "INVALID_ARGUMENT"));
+  const prometheus::ClientMetric* aborted =
+      Find(families, "grpc_server_handled_total", with_code(stream_labels, "ABORTED"));
+  ASSERT_TRUE(ok != nullptr && bad != nullptr && aborted != nullptr);
+  EXPECT_EQ(ok->counter.value, 1);
+  EXPECT_EQ(bad->counter.value, 1);
+  EXPECT_EQ(aborted->counter.value, 1);
+
+  const prometheus::ClientMetric* seconds = Find(families, "grpc_server_handling_seconds", create_labels);
+  ASSERT_NE(seconds, nullptr);
+  EXPECT_EQ(seconds->histogram.sample_count, 2u);
+  EXPECT_DOUBLE_EQ(seconds->histogram.sample_sum, 0.024);
+  // Cumulative buckets: 0.004 <= 0.005; 0.02 <= 0.025; both <= 10.
+  std::map<double, uint64_t> buckets;
+  for (const auto& b : seconds->histogram.bucket) buckets[b.upper_bound] = b.cumulative_count;
+  EXPECT_EQ(buckets.at(0.005), 1u);
+  EXPECT_EQ(buckets.at(0.01), 1u);
+  EXPECT_EQ(buckets.at(0.025), 2u);
+  EXPECT_EQ(buckets.at(10), 2u);
+  const prometheus::ClientMetric* stream_seconds = Find(families, "grpc_server_handling_seconds", stream_labels);
+  ASSERT_NE(stream_seconds, nullptr);
+  std::map<double, uint64_t> stream_buckets;
+  for (const auto& b : stream_seconds->histogram.bucket) stream_buckets[b.upper_bound] = b.cumulative_count;
+  EXPECT_EQ(stream_buckets.at(60), 0u);  // a two-minute stream lands in the minutes buckets
+  EXPECT_EQ(stream_buckets.at(300), 1u);
 }
 
 }  // namespace

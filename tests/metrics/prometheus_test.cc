@@ -269,8 +269,15 @@ TEST_F(PrometheusTest, SessionCountsFollowCreateAndClose) {
   EXPECT_EQ(WaitFor("sum(hotfire_sessions_closed_total{tenant=\"demo\",state=\"closed\"})", 1), 1);
   EXPECT_EQ(WaitFor("sum(hotfire_sessions_open{tenant=\"demo\"})", 1), 1);
   EXPECT_EQ(WaitFor("sum(hotfire_sessions_open{tenant=\"mascotte\"})", 2), 2);
-  // CreateSession answered OK once per replay (four), as the interceptor counted.
-  EXPECT_EQ(WaitFor("sum(hotfire_grpc_server_handled_total{method=\"CreateSession\",code=\"OK\"})", 4), 4);
+  // CreateSession answered OK once per replay (four), as the interceptor counted, under the names
+  // stock gRPC dashboards query; started as often, and timed as often.
+  const std::string create = "grpc_service=\"hotfire.v1.SessionService\",grpc_method=\"CreateSession\",grpc_type=\"unary\"";
+  EXPECT_EQ(WaitFor("sum(grpc_server_handled_total{" + create + ",grpc_code=\"OK\"})", 4), 4);
+  EXPECT_EQ(WaitFor("sum(grpc_server_started_total{" + create + "})", 4), 4);
+  EXPECT_EQ(WaitFor("sum(grpc_server_handling_seconds_count{" + create + "})", 4), 4);
+  // The bench streams are bidi_stream.
+  EXPECT_EQ(WaitFor("sum(grpc_server_started_total{grpc_method=\"StreamSamples\",grpc_type=\"bidi_stream\"}) >= bool 4", 1),
+            1);
 }
 
 TEST_F(PrometheusTest, StalledStreamAndOffRateSessionShowForTheirTenant) {

@@ -20,6 +20,12 @@ Histogram::BucketBoundaries BatchSecondsBuckets() {
   return {1e-5, 2.5e-5, 5e-5, 1e-4, 2.5e-4, 5e-4, 1e-3, 2.5e-3, 5e-3, 1e-2, 2.5e-2, 5e-2, 0.1, 0.25, 0.5, 1};
 }
 
+// RPC durations, s: client_golang's default buckets (5 ms to 10 s, what go-grpc-prometheus and
+// the dashboards built on it expect), then minutes to an hour for the streams, which last a run.
+Histogram::BucketBoundaries RpcSecondsBuckets() {
+  return {0.005, 0.01, 0.025, 0.05, 0.1, 0.25, 0.5, 1, 2.5, 5, 10, 60, 300, 1800, 3600};
+}
+
 // The windowed NIS mean (1 for a consistent filter): decades around 1.
 Histogram::BucketBoundaries NisMeanBuckets() { return {0.1, 0.3, 0.5, 0.8, 1.25, 2, 3, 5, 10, 30, 100, 1e3, 1e4}; }
 
@@ -213,10 +219,21 @@ ServiceMetrics::ServiceMetrics(MetricsOptions options)
                               .Name("hotfire_detectors_covariance_at_bound")
                               .Help("RLS detectors whose covariance is clamped at max_covariance (wind-up)")
                               .Register(r);
-  rpcs_handled_ = &BuildCounter()
-                       .Name("hotfire_grpc_server_handled_total")
-                       .Help("RPCs finished, by method and gRPC status code (StreamSamples: streams ended)")
+  // The RPC series under go-grpc-prometheus's names, which stock gRPC dashboards query.
+  rpcs_started_ = &BuildCounter()
+                       .Name("grpc_server_started_total")
+                       .Help("Total number of RPCs started on the server.")
                        .Register(r);
+  rpcs_handled_ = &BuildCounter()
+                       .Name("grpc_server_handled_total")
+                       .Help("Total number of RPCs completed on the server, regardless of success or failure "
+                             "(streams: when they end).")
+                       .Register(r);
+  rpc_seconds_ = &BuildHistogram()
+                      .Name("grpc_server_handling_seconds")
+                      .Help("Histogram of response latency (seconds) of gRPC that had been application-level "
+                            "handled by the server (streams: their lifetimes).")
+                      .Register(r);
 }
 
 ServiceMetrics::~ServiceMetrics() = default;
@@ -276,8 +293,17 @@ std::unique_ptr<server::SessionObserver> ServiceMetrics::ForSession(const std::s
   return std::make_unique<SessionMetrics>(this, tenant, detector_kinds);
 }
 
-void ServiceMetrics::CountRpc(std::string_view method, std::string_view code) {
-  rpcs_handled_->Add({{"method", std::string(method)}, {"code", std::string(code)}}).Increment();
+void ServiceMetrics::CountRpcStarted(const RpcLabels& rpc) {
+  rpcs_started_->Add({{"grpc_service", rpc.service}, {"grpc_method", rpc.method}, {"grpc_type", rpc.type}})
+      .Increment();
+}
+
+void ServiceMetrics::CountRpcHandled(const RpcLabels& rpc, std::string_view code, double seconds) {
+  const prometheus::Labels labels{{"grpc_service", rpc.service}, {"grpc_method", rpc.method}, {"grpc_type", rpc.type}};
+  prometheus::Labels with_code = labels;
+  with_code.emplace("grpc_code", std::string(code));
+  rpcs_handled_->Add(with_code).Increment();
+  rpc_seconds_->Add(labels, RpcSecondsBuckets()).Observe(seconds);
 }
 
 }  // namespace hotfire::metrics

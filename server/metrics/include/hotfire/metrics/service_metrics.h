@@ -44,6 +44,13 @@ struct MetricsOptions {
 
 inline constexpr int kDetectorStateCount = 5;  // DetectorState values
 
+// An RPC's labels as stock gRPC dashboards name them (grpc_metrics_interceptor.h).
+struct RpcLabels {
+  std::string service;  // grpc_service: "hotfire.v1.SessionService", "grpc.health.v1.Health", "other"
+  std::string method;   // grpc_method: "CreateSession", "Check", "other"
+  std::string type;     // grpc_type: "unary", "client_stream", "server_stream", "bidi_stream"
+};
+
 class ServiceMetrics final : public server::SessionObserverFactory {
  public:
   explicit ServiceMetrics(MetricsOptions options = {});
@@ -55,9 +62,11 @@ class ServiceMetrics final : public server::SessionObserverFactory {
   std::unique_ptr<server::SessionObserver> ForSession(const std::string& tenant,
                                                       std::span<const std::string> detector_kinds) override;
 
-  // A finished RPC (grpc_metrics_interceptor.h): `method` is the short name ("CreateSession"),
-  // `code` the canonical name ("OK", "UNAVAILABLE").
-  void CountRpc(std::string_view method, std::string_view code);
+  // An RPC started (grpc_server_started_total), and one whose status was sent after `seconds`
+  // (grpc_server_handled_total with `code`, the canonical name "OK", "UNAVAILABLE"; and
+  // grpc_server_handling_seconds). grpc_metrics_interceptor.h calls them.
+  void CountRpcStarted(const RpcLabels& rpc);
+  void CountRpcHandled(const RpcLabels& rpc, std::string_view code, double seconds);
 
   // The children of one (tenant, detector kind); internal to the observers.
   struct KindChildren {
@@ -109,7 +118,9 @@ class ServiceMetrics final : public server::SessionObserverFactory {
   prometheus::Family<prometheus::Gauge>* nis_out_of_bounds_;
   prometheus::Family<prometheus::Histogram>* nis_window_mean_;
   prometheus::Family<prometheus::Gauge>* covariance_at_bound_;
+  prometheus::Family<prometheus::Counter>* rpcs_started_;
   prometheus::Family<prometheus::Counter>* rpcs_handled_;
+  prometheus::Family<prometheus::Histogram>* rpc_seconds_;
 
   absl::Mutex mu_;  // the caches; children themselves are thread-safe
   absl::flat_hash_map<std::string, std::unique_ptr<TenantChildren>> tenants_ ABSL_GUARDED_BY(mu_);
