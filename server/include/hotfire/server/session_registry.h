@@ -85,7 +85,7 @@ class SessionRegistry {
   absl::Status Adopt(std::shared_ptr<Session> session);
 
   // The session if it exists and belongs to `tenant`. Otherwise: for a well-formed id carrying
-  // another boot id than this registry's, UNAVAILABLE with the session-lost reason
+  // another boot id than this registry's, ABORTED with the session-lost reason
   // (status_reason.h), naming both; else NOT_FOUND ("session <id> not found"), the same message
   // whether it does not exist or is another tenant's.
   absl::StatusOr<std::shared_ptr<Session>> Find(const std::string& tenant, const std::string& session_id) const;

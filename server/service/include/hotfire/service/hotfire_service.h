@@ -114,7 +114,7 @@ class HotfireService final : public SessionServiceBase {
                                      std::string_view method) const;
   std::shared_ptr<server::TokenBucket> TenantBucket(const server::Principal& principal);
   // The caller's tenant's session `session_id` (SessionRegistry::Find's statuses: NOT_FOUND, or
-  // UNAVAILABLE session-lost), refused with INVALID_ARGUMENT when the call's x-hotfire-run-id
+  // ABORTED session-lost), refused with INVALID_ARGUMENT when the call's x-hotfire-run-id
   // names another run, or is missing while `routing_key_required` and require_routing_key.
   absl::StatusOr<std::shared_ptr<server::Session>> FindForCall(const grpc::CallbackServerContext* context,
                                                                const CallInfo& call, const std::string& session_id,
