@@ -84,6 +84,7 @@ absl::StatusOr<client::ConnectionOptions> ConnectionOptionsFromFlags(const Conne
 }
 
 int ExitCodeFor(const absl::Status& status) {
+  if (client::IsSessionLost(status)) return kExitSessionLost;
   switch (status.code()) {
     case absl::StatusCode::kOk:
       return kExitOk;

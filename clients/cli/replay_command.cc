@@ -332,7 +332,7 @@ absl::Status ReplayOnce(const ReplayFlags& flags, const std::shared_ptr<grpc::Ch
   create.mutable_config()->set_run_id(run_id);
   create.mutable_record()->set_t0_ns(recording.time_ns[0]);
   create.mutable_record()->set_bench(flags.bench);
-  create.mutable_record()->set_operator_(flags.operator_name);
+  create.mutable_record()->set_operator_name(flags.operator_name);
   create.mutable_record()->set_description(absl::StrCat("replay of ", std::filesystem::path(flags.recording).filename().string()));
   const client::SessionClient creator(channel, connection);
   absl::StatusOr<v1::CreateSessionResponse> created = Retried<v1::CreateSessionResponse>(
