@@ -5,7 +5,9 @@
 #include <signal.h>
 
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
+#include <system_error>
 #include <string>
 #include <vector>
 
@@ -15,6 +17,7 @@
 #include "absl/strings/str_split.h"
 #include "absl/strings/strip.h"
 #include "hotfire/dashboard/dashboard_server.h"
+#include "hotfire/dashboard/web_root.h"
 
 ABSL_FLAG(std::string, listen, "127.0.0.1:8080", "host:port to serve the page on (port 0: any free port)");
 ABSL_FLAG(std::string, port_file, "", "if set, the chosen port is written to this file once listening");
@@ -22,7 +25,9 @@ ABSL_FLAG(std::string, hotfired, "127.0.0.1:50051", "hotfired addresses, comma-s
 ABSL_FLAG(std::string, tls_cert, "", "PEM certificate chain; with --tls_key the page is served over HTTPS only");
 ABSL_FLAG(std::string, tls_key, "", "PEM private key of --tls_cert");
 ABSL_FLAG(std::string, hotfired_tls_ca, "", "PEM CA bundle to verify hotfired with (TLS towards hotfired)");
-ABSL_FLAG(std::string, web_root, HOTFIRE_DASHBOARD_WEB_DIR, "folder with index.html, app.js, style.css");
+ABSL_FLAG(std::string, web_root, "",
+          "folder with index.html, app.js, style.css (default: <prefix>/share/hotfire/dashboard beside an installed "
+          "program, else the sources' web/ folder)");
 ABSL_FLAG(std::string, uplot_dist, "", "uPlot's dist folder (default: <web_root>/node_modules/uplot/dist)");
 ABSL_FLAG(double, points_per_second, 50, "points per second of sample time asked of hotfired's watch (decimation)");
 ABSL_FLAG(double, history_s, 3600, "seconds of sample time a new view starts back (within hotfired's replay buffer)");
@@ -38,6 +43,11 @@ int main(int argc, char** argv) {
   options.tls_cert_file = absl::GetFlag(FLAGS_tls_cert);
   options.tls_key_file = absl::GetFlag(FLAGS_tls_key);
   options.web_root = absl::GetFlag(FLAGS_web_root);
+  if (options.web_root.empty()) {
+    std::error_code error;  // no /proc: the compiled-in folder
+    const std::filesystem::path self = std::filesystem::read_symlink("/proc/self/exe", error);
+    options.web_root = hotfire::dashboard::DefaultWebRoot(error ? "" : self.string(), HOTFIRE_DASHBOARD_WEB_DIR);
+  }
   options.uplot_dist = absl::GetFlag(FLAGS_uplot_dist);
   if (options.uplot_dist.empty()) options.uplot_dist = options.web_root + "/node_modules/uplot/dist";
   for (absl::string_view a : absl::StrSplit(absl::GetFlag(FLAGS_hotfired), ',', absl::SkipWhitespace())) {
