@@ -34,6 +34,9 @@ add_subdirectory(formats)
 add_subdirectory(server)
 add_subdirectory(clients)
 
+# Install rules of what is not a target, and the Debian packages (docs/install.md).
+include(HotfirePackaging)
+
 if(HOTFIRE_BUILD_TESTS)
   find_package(GTest 1.12 REQUIRED CONFIG)
   enable_testing()

@@ -16,14 +16,18 @@ packages=(
   nginx
   clang-14 libfuzzer-14-dev
   libsqlite3-dev sqlite3
+  dpkg-dev file systemd
 )
-# --build-only (the container image's build stage, deploy/Dockerfile): only what compiling and
-# installing the programs needs, and npm ci of the page only; no test, plotting, Prometheus or
-# browser packages.
+# dpkg-dev (dpkg-shlibdeps) and file: CPack's Debian packages (scripts/build-packages.sh);
+# systemd: systemd-analyze, with which the tests verify the packaged units.
+# --build-only (the container image's build stage, deploy/Dockerfile): only what compiling,
+# installing and packaging the programs needs, and npm ci of the page only; no test, plotting,
+# Prometheus or browser packages.
 npm_dirs=(clients/dashboard/web tests/dashboard)
 if [[ ${1:-} == --build-only ]]; then
   packages=(cmake ninja-build g++ pkg-config ccache libeigen3-dev libabsl-dev libprotobuf-dev protobuf-compiler
-            libgrpc++-dev protobuf-compiler-grpc libssl-dev prometheus-cpp-dev libcivetweb-dev libsqlite3-dev)
+            libgrpc++-dev protobuf-compiler-grpc libssl-dev prometheus-cpp-dev libcivetweb-dev libsqlite3-dev
+            dpkg-dev file)
   npm_dirs=(clients/dashboard/web)
 fi
 # npm for the dashboard's front-end packages: Debian's unless a node with npm is already there.

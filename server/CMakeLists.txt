@@ -31,5 +31,5 @@ hotfire_configure_target(hotfire-health-probe)
 target_link_libraries(hotfire-health-probe PRIVATE hotfire::grpc_std gRPC::grpc++ absl::flags absl::flags_parse
                       absl::flags_usage absl::strings absl::time)
 
-# Installed (cmake --install; the container image, deploy/Dockerfile) into <prefix>/bin.
-install(TARGETS hotfired hotfire-health-probe RUNTIME DESTINATION bin)
+# Installed (cmake --install; the hotfired Debian package, cmake/HotfirePackaging.cmake) into <prefix>/bin.
+install(TARGETS hotfired hotfire-health-probe RUNTIME DESTINATION bin COMPONENT hotfired)

@@ -151,3 +151,12 @@ if(TARGET hotfire_python_stubs AND EXISTS /usr/sbin/nginx)
 elseif(NOT EXISTS /usr/sbin/nginx)
   message(WARNING "nginx not found: the scaling test is not registered (scripts/install-deps.sh)")
 endif()
+
+# The Debian packages (tests/packaging/test_packages.py): cpack from this build tree into a
+# temporary folder, the packages inspected with dpkg-deb, their units with systemd-analyze verify,
+# their programs extracted and run on loopback; `cmake --install` into a temporary prefix.
+add_test(NAME packaging.debian_packages
+         COMMAND /usr/bin/python3 -m unittest -v test_packages
+         WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/packaging)
+set_tests_properties(packaging.debian_packages PROPERTIES TIMEOUT 600 LABELS e2e
+  ENVIRONMENT "HOTFIRE_SOURCE_DIR=${PROJECT_SOURCE_DIR};HOTFIRE_BUILD_DIR=${PROJECT_BINARY_DIR};HOTFIRE_CPACK=${CMAKE_CPACK_COMMAND};HOTFIRE_CMAKE=${CMAKE_COMMAND};PYTHONDONTWRITEBYTECODE=1")

@@ -8,5 +8,5 @@ target_link_libraries(hotfire PRIVATE hotfire::core hotfire::sim hotfire::eval h
                       absl::flags absl::flags_parse absl::flags_usage absl::status absl::statusor
                       absl::strings absl::str_format absl::time)
 
-# Installed (cmake --install; the container image, deploy/Dockerfile) into <prefix>/bin.
-install(TARGETS hotfire RUNTIME DESTINATION bin)
+# Installed (cmake --install; the hotfire Debian package, cmake/HotfirePackaging.cmake) into <prefix>/bin.
+install(TARGETS hotfire RUNTIME DESTINATION bin COMPONENT hotfire)

@@ -20,10 +20,11 @@ target_link_libraries(hotfire_libssl_compat PRIVATE OpenSSL::SSL)
 
 add_executable(hotfire-dashboard dashboard_main.cc)
 hotfire_configure_target(hotfire-dashboard)
-# The default --web_root: the sources' web/ for a developer's build; an installed build (the container
-# image) sets it to where the install below puts the page, <prefix>/share/hotfire/dashboard.
+# The default --web_root of a dashboard that finds no installed page beside it: an installed program
+# (<prefix>/bin) uses <prefix>/share/hotfire/dashboard, where the install below puts the page,
+# whatever the prefix (hotfire/dashboard/web_root.h); one run from the build tree uses this folder.
 set(HOTFIRE_DASHBOARD_WEB_ROOT "${CMAKE_CURRENT_SOURCE_DIR}/web" CACHE PATH
-    "hotfire-dashboard's default --web_root (the installed page: <prefix>/share/hotfire/dashboard)")
+    "hotfire-dashboard's --web_root when no page is installed beside the program (the build tree's)")
 target_compile_definitions(hotfire-dashboard PRIVATE HOTFIRE_DASHBOARD_WEB_DIR="${HOTFIRE_DASHBOARD_WEB_ROOT}")
 target_link_libraries(hotfire-dashboard PRIVATE hotfire::dashboard hotfire_libssl_compat absl::flags absl::flags_parse
                       absl::flags_usage absl::strings)
@@ -36,14 +37,16 @@ if(NOT EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/web/node_modules/uplot/dist/uPlot.iife
   message(WARNING "clients/dashboard/web/node_modules is missing: run `npm ci` there (scripts/install-deps.sh does)")
 endif()
 
-# Installed (cmake --install; the container image, deploy/Dockerfile): the program in <prefix>/bin,
+# Installed (cmake --install; the hotfire-dashboard Debian package, cmake/HotfirePackaging.cmake): the program in <prefix>/bin,
 # the libssl.so shim in <prefix>/lib/hotfire (a folder of its own: a libssl.so in the linker's
 # search path would shadow the system's), found through the installed RUNPATH, and the page with
 # uPlot's dist folder (and its licence) in <prefix>/share/hotfire/dashboard, laid out as web/ is so
 # that the default --uplot_dist (<web_root>/node_modules/uplot/dist) holds there too.
 set_target_properties(hotfire-dashboard PROPERTIES INSTALL_RPATH "$ORIGIN/../lib/hotfire")
-install(TARGETS hotfire-dashboard RUNTIME DESTINATION bin)
-install(TARGETS hotfire_libssl_compat LIBRARY DESTINATION lib/hotfire)
-install(FILES web/index.html web/app.js web/style.css DESTINATION share/hotfire/dashboard)
-install(DIRECTORY web/node_modules/uplot/dist DESTINATION share/hotfire/dashboard/node_modules/uplot)
-install(FILES web/node_modules/uplot/LICENSE DESTINATION share/hotfire/dashboard/node_modules/uplot OPTIONAL)
+install(TARGETS hotfire-dashboard RUNTIME DESTINATION bin COMPONENT hotfire-dashboard)
+install(TARGETS hotfire_libssl_compat LIBRARY DESTINATION lib/hotfire COMPONENT hotfire-dashboard)
+install(FILES web/index.html web/app.js web/style.css DESTINATION share/hotfire/dashboard COMPONENT hotfire-dashboard)
+install(DIRECTORY web/node_modules/uplot/dist DESTINATION share/hotfire/dashboard/node_modules/uplot
+        COMPONENT hotfire-dashboard)
+install(FILES web/node_modules/uplot/LICENSE web/node_modules/uplot/package.json
+        DESTINATION share/hotfire/dashboard/node_modules/uplot COMPONENT hotfire-dashboard)
