@@ -1,61 +1,64 @@
 # Hotfire's container image: hotfired (the gRPC service), hotfire-health-probe, the `hotfire`
-# command-line tool and hotfire-dashboard, on Debian 12. docs/container.md says how to build,
-# run and configure it; deploy/container/build-image.sh builds it with buildah (no Docker engine
-# needed) and deploy/container/test-image.sh runs it for real.
+# command-line tool and hotfire-dashboard, on Debian 12, installed from Hotfire's own Debian
+# packages, so that the image's test (deploy/container/test-image.sh) also tests the packages.
+# docs/container.md says how to build, run and configure it; deploy/container/build-image.sh
+# builds it with buildah (no Docker engine needed) and deploy/container/test-image.sh runs it.
 #
-# Two stages: `build` has the -dev packages, the compiler and npm, and installs the programs into
-# /out; the runtime stage has Debian's runtime libraries only and runs as uid 10001.
+# Two stages: `build` has the -dev packages, the compiler and npm, and makes the three .deb
+# packages with CPack (cmake/HotfirePackaging.cmake, as scripts/build-packages.sh does); the
+# runtime stage apt-get installs them, which pulls exactly the runtime libraries their Depends
+# (computed by dpkg-shlibdeps) name, and runs as uid 10001.
 #
 # Build with the Docker format (buildah ... --format docker): the OCI format has no HEALTHCHECK.
 ARG DEBIAN_IMAGE=docker.io/library/debian:bookworm
 
 FROM ${DEBIAN_IMAGE} AS build
 # The build's packages first (scripts/install-deps.sh --build-only: no test, browser or plotting
-# packages), then uPlot for the page (npm ci from its lock file), so that both layers stay cached
-# while only the sources change. Where the npm registry is reached through a TLS-inspecting
-# proxy, the builder passes its CA bundle as the secret ca_bundle (build-image.sh does): it is
-# mounted for that one step and is in no layer of the image.
+# packages; dpkg-dev and file for CPack), then uPlot for the page (npm ci from its lock file), so
+# that both layers stay cached while only the sources change. Where the npm registry is reached
+# through a TLS-inspecting proxy, the builder passes its CA bundle as the secret ca_bundle
+# (build-image.sh does): it is mounted for that one step and is in no layer of the image.
 COPY scripts/install-deps.sh /src/scripts/install-deps.sh
 RUN /src/scripts/install-deps.sh --build-only
 COPY clients/dashboard/web/package.json clients/dashboard/web/package-lock.json /src/clients/dashboard/web/
 RUN --mount=type=secret,id=ca_bundle \
     if [ -f /run/secrets/ca_bundle ]; then export NODE_EXTRA_CA_CERTS=/run/secrets/ca_bundle; fi \
  && cd /src/clients/dashboard/web && npm ci --ignore-scripts --no-audit --no-fund
-COPY . /src
-# Release, the four installed programs only (no tests, no benchmarks); --strip keeps the image
-# small. The dashboard's default --web_root is where the install puts its page. JOBS bounds the
+# Then the sources, a Release build without tests or benchmarks, and cpack. JOBS bounds the
 # compile's parallelism (the default 2 suits a small shared machine). ccache's folder is a build
-# cache mount: a rebuild after a source change recompiles only what changed.
+# cache mount: a rebuild after a source change (or a change of the docs the packages ship)
+# recompiles only what changed.
+COPY . /src
 ARG JOBS=2
 RUN --mount=type=cache,target=/root/.cache/ccache \
     export CCACHE_DIR=/root/.cache/ccache CCACHE_BASEDIR=/src \
  && cmake -S /src -B /build -G Ninja -DCMAKE_BUILD_TYPE=Release -DCMAKE_CXX_COMPILER_LAUNCHER=ccache \
-          -DHOTFIRE_BUILD_TESTS=OFF -DHOTFIRE_BUILD_BENCHMARKS=OFF -DCMAKE_INSTALL_PREFIX=/usr/local \
-          -DHOTFIRE_DASHBOARD_WEB_ROOT=/usr/local/share/hotfire/dashboard \
- && nice -n 10 cmake --build /build -j"${JOBS}" --target hotfired hotfire-health-probe hotfire hotfire-dashboard \
- && cmake --install /build --prefix /out/usr/local --strip \
- && install -m 0755 /src/deploy/container/entrypoint.sh /out/usr/local/bin/hotfire-entrypoint \
- && install -m 0755 /src/deploy/container/healthcheck.sh /out/usr/local/bin/hotfire-healthcheck
+          -DHOTFIRE_BUILD_TESTS=OFF -DHOTFIRE_BUILD_BENCHMARKS=OFF \
+ && nice -n 10 cmake --build /build -j"${JOBS}" \
+ && cd /build && cpack -G DEB -B /packages && rm -rf /packages/_CPack_Packages \
+ && install -D -m 0755 /src/deploy/container/entrypoint.sh /out/usr/local/bin/hotfire-entrypoint \
+ && install -D -m 0755 /src/deploy/container/healthcheck.sh /out/usr/local/bin/hotfire-healthcheck
 
 FROM ${DEBIAN_IMAGE}
-# Runtime libraries of the four programs (their `ldd`, mapped to packages with `dpkg -S`):
-# gRPC, protobuf, Abseil, prometheus-cpp, civetweb (the dashboard's HTTP server), OpenSSL,
-# SQLite (hotfired's run archive), and what gRPC needs (re2, c-ares, zlib). ca-certificates: the probe and the dashboard verify remote
-# TLS peers against the system's roots when no CA file is given.
+# The service user first, with the image's fixed uid/gid 10001 (deploy/k8s/ and compose run as
+# it): the packages' postinst keeps an existing `hotfire` user. Then Hotfire's three packages
+# with what their Depends name (gRPC, protobuf, Abseil, prometheus-cpp, civetweb, OpenSSL,
+# SQLite, ...), and ca-certificates: the probe and the dashboard verify remote TLS peers against
+# the system's roots when no CA file is given.
 # civetweb 1.15 dlopen()s "libcrypto.so" by that unversioned name, which only libssl-dev provides
 # (as a symlink); the same symlink here lets the dashboard serve HTTPS without the -dev package.
-RUN apt-get update \
- && DEBIAN_FRONTEND=noninteractive apt-get install -y --no-install-recommends \
-      libgrpc++1.51 libgrpc29 libprotobuf32 libabsl20220623 \
-      libprometheus-cpp-core1.0 libprometheus-cpp-pull1.0 libcivetweb1 \
-      libssl3 libsqlite3-0 libre2-9 libc-ares2 zlib1g ca-certificates \
- && rm -rf /var/lib/apt/lists/* /var/cache/apt/archives/*.deb \
- && crypto="$(readlink -f /usr/lib/*/libcrypto.so.3)" \
- && ln -s libcrypto.so.3 "$(dirname "$crypto")/libcrypto.so" \
- && groupadd --system --gid 10001 hotfire \
+COPY --from=build /packages/ /tmp/hotfire-packages/
+RUN groupadd --system --gid 10001 hotfire \
  && useradd --system --uid 10001 --gid 10001 --home-dir /nonexistent --no-create-home \
             --shell /usr/sbin/nologin hotfire \
- && mkdir -p /etc/hotfire/tenants /etc/hotfire/tls /etc/hotfire/flags \
+ && apt-get update \
+ && DEBIAN_FRONTEND=noninteractive apt-get install -y --no-install-recommends \
+      /tmp/hotfire-packages/hotfire_*.deb /tmp/hotfire-packages/hotfired_*.deb \
+      /tmp/hotfire-packages/hotfire-dashboard_*.deb ca-certificates \
+ && rm -rf /var/lib/apt/lists/* /var/cache/apt/archives/*.deb /tmp/hotfire-packages \
+ && crypto="$(readlink -f /usr/lib/*/libcrypto.so.3)" \
+ && ln -s libcrypto.so.3 "$(dirname "$crypto")/libcrypto.so" \
+ && mkdir -p /etc/hotfire/tenants /etc/hotfire/flags \
  && install -d -o 10001 -g 10001 -m 0750 /var/lib/hotfire
 COPY --from=build /out/usr/local /usr/local
 

@@ -81,11 +81,11 @@ services:
 
   dashboard:
     image: ${HOTFIRE_IMAGE:-localhost/hotfire:0.1.0}
-    entrypoint: ["/usr/local/bin/hotfire-dashboard"]
+    entrypoint: ["/usr/bin/hotfire-dashboard"]
     command:
       - --listen=0.0.0.0:8080
       - --hotfired=hotfired:50051
-      - --web_root=/usr/local/share/hotfire/dashboard
+      - --web_root=/usr/share/hotfire/dashboard
     user: "10001:10001"
     read_only: true
     cap_drop: [ALL]

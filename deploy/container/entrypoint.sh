@@ -23,4 +23,4 @@ while IFS= read -r name; do
   args+=("--${flag,,}=${!name}")
 done < <(compgen -e | grep -E '^HOTFIRE_[A-Z0-9_]+$' | LC_ALL=C sort)
 
-exec "${HOTFIRED_BINARY:-/usr/local/bin/hotfired}" "${args[@]}" "$@"
+exec "${HOTFIRED_BINARY:-/usr/bin/hotfired}" "${args[@]}" "$@"

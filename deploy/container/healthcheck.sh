@@ -21,5 +21,5 @@ args=(--addr "$addr" --service hotfire.liveness --timeout "${HOTFIRE_HEALTHCHECK
 [[ -n ${HOTFIRE_HEALTHCHECK_TLS_KEY:-} ]] && args+=(--tls_key "$HOTFIRE_HEALTHCHECK_TLS_KEY")
 [[ -n ${HOTFIRE_HEALTHCHECK_TLS_SERVER_NAME:-} ]] && args+=(--tls_server_name "$HOTFIRE_HEALTHCHECK_TLS_SERVER_NAME")
 
-"${HOTFIRE_HEALTHCHECK_PROBE:-/usr/local/bin/hotfire-health-probe}" "${args[@]}" && exit 0
+"${HOTFIRE_HEALTHCHECK_PROBE:-/usr/bin/hotfire-health-probe}" "${args[@]}" && exit 0
 exit 1

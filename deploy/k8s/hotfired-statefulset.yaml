@@ -47,7 +47,7 @@ spec:
         - name: hotfired
           image: hotfire:0.1.0
           imagePullPolicy: IfNotPresent
-          command: ["/usr/local/bin/hotfired"]
+          command: ["/usr/bin/hotfired"]
           args: ["--flagfile=/etc/hotfire/flags/hotfired.flags"]
           ports:
             - name: grpc

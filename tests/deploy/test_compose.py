@@ -103,7 +103,7 @@ class ComposeFileTest(unittest.TestCase):
         self.assertEqual(set(self.services), {"hotfired", "dashboard", "prometheus", "grafana"})
         self.assertEqual(self.hotfired["image"], "localhost/hotfire:0.1.0")
         self.assertEqual(self.services["dashboard"]["image"], "localhost/hotfire:0.1.0")
-        self.assertEqual(self.services["dashboard"]["entrypoint"], ["/usr/local/bin/hotfire-dashboard"])
+        self.assertEqual(self.services["dashboard"]["entrypoint"], ["/usr/bin/hotfire-dashboard"])
 
     def test_images_are_pinned_and_prometheus_is_built_from_debians_package(self):
         for name, service in self.services.items():
@@ -213,7 +213,7 @@ class ComposeFileTest(unittest.TestCase):
         self.assertIn(host, self.services)
         self.assertEqual(host, "hotfired")
         self.assertEqual(port, flag_value(self.flags, "listen").rsplit(":", 1)[1])
-        self.assertEqual(flag_value(dashboard["command"], "web_root"), "/usr/local/share/hotfire/dashboard")
+        self.assertEqual(flag_value(dashboard["command"], "web_root"), "/usr/share/hotfire/dashboard")
         self.assertEqual(dashboard["depends_on"]["hotfired"]["condition"], "service_healthy")
         known = abseil_flags("clients/dashboard/dashboard_main.cc")
         for flag in dashboard["command"]:

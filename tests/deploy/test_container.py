@@ -1,7 +1,8 @@
 """deploy/Dockerfile and deploy/container/, checked without building the image (that takes ~20
 minutes: deploy/container/test-image.sh runs the real image). The runtime stage installs
-Debian packages that exist and that provide every shared library the installed programs load;
-the image declares its user, ports and health check; and the image's entrypoint and health
+Hotfire's own Debian packages made by cpack in the build stage (whose Depends
+tests/packaging/test_packages.py checks against the programs' libraries), and the context
+keeps every file their install rules read; the image declares its user, ports and health check; and the image's entrypoint and health
 check scripts drive the real hotfired and hotfire-health-probe of this build the way they will
 inside the container (defaults, then HOTFIRE_<FLAG> variables, then arguments)."""
 
@@ -16,16 +17,10 @@ import unittest
 SOURCE = os.environ["HOTFIRE_SOURCE_DIR"]
 HOTFIRED = os.environ["HOTFIRE_HOTFIRED_PATH"]
 PROBE = os.path.join(os.path.dirname(HOTFIRED), "hotfire-health-probe")
-BUILD = os.path.dirname(os.path.dirname(HOTFIRED))
 DOCKERFILE = os.path.join(SOURCE, "deploy", "Dockerfile")
 ENTRYPOINT = os.path.join(SOURCE, "deploy", "container", "entrypoint.sh")
 HEALTHCHECK = os.path.join(SOURCE, "deploy", "container", "healthcheck.sh")
 TENANTS = os.path.join(SOURCE, "deploy", "tenants.example.json")
-
-# Packages every Debian minbase system has (Priority: required, or pulled in by apt), which the
-# runtime stage need not name.
-MINBASE = {"libc6", "libgcc-s1", "libstdc++6", "zlib1g"}
-
 
 def dockerfile_instructions():
     """The Dockerfile's instructions as (KEYWORD, text) with continuation lines joined."""
@@ -60,24 +55,6 @@ def runtime_packages():
             words = rest.split("apt-get install", 1)[1].split("&&", 1)[0].split()
             return {w for w in words if not w.startswith("-")}
     return set()
-
-
-def owning_packages(paths):
-    """{path: the package that installed it} through one `dpkg -S`, trying each path as ldd gives
-    it, its real path and the real one without /usr (Debian 12 merged /lib into /usr/lib; dpkg
-    records whichever the package shipped). A path no package owns is absent."""
-    candidates = {}
-    for path in paths:
-        real = os.path.realpath(path)
-        for candidate in (path, real, re.sub(r"^/usr", "", real)):
-            candidates.setdefault(candidate, set()).add(path)
-    out = subprocess.run(["dpkg", "-S"] + sorted(candidates), capture_output=True, text=True).stdout
-    owners = {}
-    for line in out.splitlines():
-        packages, _, found = line.rpartition(": ")
-        for path in candidates.get(found, ()):
-            owners[path] = packages.split(",")[0].split(":")[0].strip()
-    return owners
 
 
 class Process:
@@ -147,38 +124,55 @@ class DockerfileTest(unittest.TestCase):
         # dashboard's HTTPS fails at start (seen in the image: "error loading library libcrypto.so").
         self.assertIn('ln -s libcrypto.so.3 "$(dirname "$crypto")/libcrypto.so"', " ".join(get("RUN")))
 
-    def test_every_runtime_package_exists_in_debian(self):
-        packages = runtime_packages()
-        self.assertGreater(len(packages), 5)
+    def test_runtime_stage_installs_the_three_debian_packages_the_build_stage_made(self):
+        build = " ".join(rest for _, rest in stages()[0])
+        self.assertIn("cpack -G DEB -B /packages", build)
+        runtime = stages()[-1]
+        self.assertIn(("COPY", "--from=build /packages/ /tmp/hotfire-packages/"), runtime)
+        installed = runtime_packages()
+        with open(os.path.join(SOURCE, "cmake", "HotfirePackaging.cmake")) as f:
+            names = re.findall(r"^set\(CPACK_DEBIAN_\S+_PACKAGE_NAME (\S+)\)", f.read(), re.M)
+        self.assertEqual(sorted(names), ["hotfire", "hotfire-dashboard", "hotfired"])
+        for name in names:
+            self.assertIn("/tmp/hotfire-packages/%s_*.deb" % name, installed)
+        # No runtime library is named by hand any more: the packages' Depends (dpkg-shlibdeps,
+        # checked against ldd in tests/packaging/test_packages.py) pull them.
+        self.assertEqual(sorted(p for p in installed if not p.endswith(".deb")), ["ca-certificates"])
+        # The user exists before the packages, so their postinst keeps uid 10001.
+        run = " ".join(rest for keyword, rest in runtime if keyword == "RUN")
+        self.assertLess(run.index("useradd --system --uid 10001"), run.index("apt-get install"))
+
+    def test_ca_certificates_exists_in_debian(self):
         stats = subprocess.run(["apt-cache", "stats"], capture_output=True, text=True)
         if "Total package names" not in stats.stdout or re.search(r"Total package names: 0\b", stats.stdout):
             self.skipTest("apt has no package lists here (apt-get update)")
-        for package in sorted(packages):
-            policy = subprocess.run(["apt-cache", "policy", package], capture_output=True, text=True).stdout
-            self.assertRegex(policy, r"Candidate: (?!\(none\))\S+", "no Debian package named %s" % package)
+        policy = subprocess.run(["apt-cache", "policy", "ca-certificates"], capture_output=True, text=True).stdout
+        self.assertRegex(policy, r"Candidate: (?!\(none\))\S+")
 
-    def test_runtime_packages_provide_every_library_the_installed_programs_load(self):
-        programs = [HOTFIRED, PROBE, os.path.join(BUILD, "clients", "cli", "hotfire"),
-                    os.path.join(BUILD, "clients", "dashboard", "hotfire-dashboard")]
-        programs = [p for p in programs if os.path.exists(p)]
-        self.assertIn(HOTFIRED, programs)
-        libraries = {}  # path -> the programs that load it
-        for program in programs:
-            ldd = subprocess.run(["ldd", program], capture_output=True, text=True, check=True).stdout
-            for path in re.findall(r"^\s*\S+ => (/\S+)", ldd, re.M):
-                if "/openssl3_compat/" in path:  # the dashboard's shim, installed with it
-                    continue
-                if re.match(r"lib(a|ub|l|t)san\.so", os.path.basename(path)):  # a sanitizer build's runtime
-                    continue
-                libraries.setdefault(path, set()).add(os.path.basename(program))
-        self.assertGreater(len(libraries), 10)
-        owners = owning_packages(libraries)
-        self.assertEqual(sorted(set(libraries) - set(owners)), [], "libraries no Debian package owns")
-        needed = {}
-        for path, users in libraries.items():
-            needed.setdefault(owners[path], set()).add("%s (%s)" % (os.path.basename(path), ", ".join(sorted(users))))
-        missing = {pkg: sorted(libs) for pkg, libs in needed.items() if pkg not in runtime_packages() | MINBASE}
-        self.assertEqual(missing, {}, "packages the runtime stage must install")
+    def test_the_context_keeps_what_the_packages_install(self):
+        """.dockerignore leaves out tests and most of deploy/; every file the install rules of
+        cmake/HotfirePackaging.cmake read from the sources must still be in the context."""
+        with open(os.path.join(SOURCE, ".dockerignore")) as f:
+            rules = [line.strip() for line in f if line.strip() and not line.startswith("#")]
+        def ignored(path):
+            verdict = False
+            for rule in rules:
+                negate = rule.startswith("!")
+                pattern = rule[1:] if negate else rule
+                if path == pattern or path.startswith(pattern + "/") or (pattern == "*.md" and path.endswith(".md")):
+                    verdict = not negate
+            return verdict
+        with open(os.path.join(SOURCE, "cmake", "HotfirePackaging.cmake")) as f:
+            cmake = f.read()
+        used = set(re.findall(r"\$\{PROJECT_SOURCE_DIR\}/([^\s)\\\"]+)", cmake))
+        used |= {"deploy/" + p for p in re.findall(r"\$\{HOTFIRE_DEPLOY_DIR\}/([^\s)]+)", cmake)}
+        # A path with a variable in it (deploy/debian/${script}.in): its folder.
+        used = {os.path.dirname(p.split("${")[0] + "x") if "${" in p else p for p in used}
+        used.discard("deploy")  # HOTFIRE_DEPLOY_DIR itself
+        self.assertGreater(len(used), 10)
+        for path in sorted(used):
+            self.assertTrue(os.path.exists(os.path.join(SOURCE, path)), path)
+            self.assertFalse(ignored(path), "%s is read by the install rules but left out by .dockerignore" % path)
 
 
 class EntrypointTest(unittest.TestCase):
