@@ -174,6 +174,9 @@ and recent runs, each detector's residual, CUSUM sums and flags, and alarm ackno
 watch client of hotfired under its tenants and roles. Ships a hardened systemd unit.")
 set(CPACK_DEBIAN_HOTFIRE-DASHBOARD_PACKAGE_DEPENDS "passwd")
 set(CPACK_DEBIAN_HOTFIRE-DASHBOARD_PACKAGE_SUGGESTS "hotfired")
+# HTTPS: civetweb 1.15 dlopen()s "libcrypto.so", a name only libssl-dev ships (docs/dashboard.md);
+# without it the dashboard refuses --tls_cert at start. The container image makes the link instead.
+set(CPACK_DEBIAN_HOTFIRE-DASHBOARD_PACKAGE_RECOMMENDS "libssl-dev")
 set(CPACK_DEBIAN_HOTFIRE-DASHBOARD_PACKAGE_CONTROL_EXTRA
     ${HOTFIRE_PACKAGING_WORK}/hotfire-dashboard/postinst ${HOTFIRE_PACKAGING_WORK}/hotfire-dashboard/prerm
     ${HOTFIRE_PACKAGING_WORK}/hotfire-dashboard/postrm ${HOTFIRE_PACKAGING_WORK}/hotfire-dashboard/conffiles)

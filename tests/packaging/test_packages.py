@@ -279,6 +279,8 @@ class PackagesTest(unittest.TestCase):
         self.assertIn("passwd", {d.strip().split()[0] for d in self.field("hotfired", "Depends").split(",")})
         self.assertIn("libsqlite3-0", self.field("hotfired", "Depends"))
         self.assertIn("libcivetweb1", self.field("hotfire-dashboard", "Depends"))
+        # HTTPS needs the libcrypto.so name only libssl-dev ships (docs/install.md).
+        self.assertEqual(self.field("hotfire-dashboard", "Recommends"), "libssl-dev")
 
     def test_copyright_files_are_machine_readable_and_name_every_license_and_loaded_library(self):
         for package in PACKAGES:
