@@ -26,6 +26,8 @@ for deb in "${debs[@]}"; do
 done
 
 passed=0
+pids=()  # programs this script started, stopped on any exit
+trap 'for pid in "${pids[@]}"; do kill -TERM "$pid" 2>/dev/null || true; done' EXIT
 ok() { passed=$((passed + 1)); echo "try-packages-installed: ok: $*"; }
 fail() { echo "try-packages-installed: FAILED: $*" >&2; exit 1; }
 wait_for() { local n=$1; shift; for ((i = 0; i < n * 10; i++)); do "$@" >/dev/null 2>&1 && return 0; sleep 0.1; done; return 1; }
@@ -46,22 +48,21 @@ if [[ ! -f /etc/hotfire/tenants.json ]]; then
   install -m 0640 -g hotfire /etc/hotfire/tenants.example.json /etc/hotfire/tenants.json
 fi
 probe() { hotfire-health-probe --addr 127.0.0.1:50051 --service hotfire.v1.SessionService; }
-pids=()
 if [[ -d /run/systemd/system ]]; then
   systemctl enable --now hotfired hotfire-dashboard
   wait_for 30 probe || { journalctl -u hotfired -n 20 --no-pager >&2; fail "hotfired (systemd) does not answer"; }
   ok "systemctl enable --now: hotfired answers SERVING"
 else
   echo "try-packages-installed: systemd is not PID 1 here: running the installed programs as user hotfire"
-  runuser -u hotfire -- /usr/bin/hotfired --flagfile=/etc/hotfire/hotfired.flags 2>/tmp/try-packages-hotfired.log &
+  setpriv --reuid=hotfire --regid=hotfire --init-groups /usr/bin/hotfired --flagfile=/etc/hotfire/hotfired.flags 2>/tmp/try-packages-hotfired.log &
   pids+=($!)
   wait_for 30 probe || { tail -5 /tmp/try-packages-hotfired.log >&2; fail "the installed hotfired does not answer"; }
-  runuser -u hotfire -- /usr/bin/hotfire-dashboard --flagfile=/etc/hotfire/hotfire-dashboard.flags 2>/tmp/try-packages-dashboard.log &
+  setpriv --reuid=hotfire --regid=hotfire --init-groups /usr/bin/hotfire-dashboard --flagfile=/etc/hotfire/hotfire-dashboard.flags 2>/tmp/try-packages-dashboard.log &
   pids+=($!)
   ok "the installed hotfired, run as hotfire with /etc/hotfire/hotfired.flags, answers SERVING"
 fi
 wait_for 30 curl -fsS http://127.0.0.1:8080/ || fail "the installed dashboard does not serve its page"
-curl -fsS http://127.0.0.1:8080/ | grep -q uPlot || fail "the dashboard's page is not index.html"
+[[ $(curl -fsS http://127.0.0.1:8080/) == *uPlot* ]] || fail "the dashboard's page is not index.html"
 ok "the installed dashboard serves its page on 127.0.0.1:8080"
 [[ -f /var/lib/hotfire/archive.sqlite3 ]] || fail "no run archive in /var/lib/hotfire"
 ok "hotfired keeps its state in /var/lib/hotfire (archive.sqlite3)"
@@ -69,7 +70,13 @@ ok "hotfired keeps its state in /var/lib/hotfire (archive.sqlite3)"
 if [[ -d /run/systemd/system ]]; then
   systemctl stop hotfire-dashboard hotfired
 else
-  for pid in "${pids[@]}"; do kill -TERM "$pid"; wait "$pid" || fail "pid $pid exited $? after SIGTERM"; done
+  for pid in "${pids[@]}"; do
+    kill -TERM "$pid"
+    code=0
+    wait "$pid" || code=$?
+    ((code == 0)) || fail "pid $pid exited $code after SIGTERM"
+  done
+  pids=()
 fi
 ok "stopped with SIGTERM, exit 0"
 
