@@ -346,6 +346,12 @@ class PackagesTest(unittest.TestCase):
             self.assertTrue(os.path.isfile(os.path.join(self.root, exec_start.group(2)[1:])), exec_start.group(2))
             verify = self.verify(root, unit)
             self.assertEqual(verify.returncode, 0, verify.stdout + verify.stderr)
+            # systemd's own exposure score of the sandbox (0 best, 10 worst; 1.5 when written).
+            security = subprocess.run(["/usr/bin/systemd-analyze", "security", "--offline=yes", "--root=" + root,
+                                       "/lib/systemd/system/" + unit], capture_output=True, text=True)
+            score = re.search(r"Overall exposure level for %s: ([0-9.]+)" % re.escape(unit), security.stdout)
+            self.assertIsNotNone(score, security.stdout + security.stderr)
+            self.assertLessEqual(float(score.group(1)), 2.0, security.stdout)
             self.assertEqual(verify.stderr.strip(), "", "systemd-analyze verify %s warned" % unit)
             for hardening in ("NoNewPrivileges=yes", "ProtectSystem=strict", "ProtectHome=yes", "PrivateTmp=yes",
                               "PrivateDevices=yes", "CapabilityBoundingSet=\n", "SystemCallFilter=@system-service",
