@@ -36,6 +36,9 @@ add_subdirectory(server)
 add_subdirectory(clients)
 include(HotfireExport)  # find_package(Hotfire COMPONENTS client) for outside projects
 
+# Install rules of what is not a target, and the Debian packages (docs/install.md).
+include(HotfirePackaging)
+
 if(HOTFIRE_BUILD_TESTS)
   find_package(GTest 1.12 REQUIRED CONFIG)
   enable_testing()

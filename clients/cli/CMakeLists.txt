@@ -9,5 +9,5 @@ target_link_libraries(hotfire PRIVATE hotfire::tune hotfire::version hotfire::su
 target_link_libraries(hotfire PRIVATE hotfire::core hotfire::sim hotfire::eval hotfire::formats hotfire::client hotfire::server
                       absl::status absl::statusor absl::strings absl::str_format absl::time)
 
-# Installed (cmake --install; the container image, deploy/Dockerfile) into <prefix>/bin.
-install(TARGETS hotfire RUNTIME DESTINATION bin)
+# Installed (cmake --install; the hotfire Debian package, cmake/HotfirePackaging.cmake) into <prefix>/bin.
+install(TARGETS hotfire RUNTIME DESTINATION bin COMPONENT hotfire)
