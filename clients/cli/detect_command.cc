@@ -21,12 +21,12 @@
 #include "absl/strings/str_format.h"
 #include "command_line.h"
 #include "commands.h"
-#include "json_text.h"
 #include "hotfire/formats/episodes_csv.h"
 #include "hotfire/formats/outputs_csv.h"
 #include "hotfire/formats/plausibility.h"
 #include "hotfire/formats/recording_csv.h"
 #include "hotfire/formats/run_config_json.h"
+#include "hotfire/formats/json_writer.h"
 #include "hotfire/run_monitor.h"
 
 namespace hotfire::cli {
@@ -186,12 +186,12 @@ int DetectCommand(const std::vector<std::string>& args) {
   if (format == OutputFormat::kJson) {
     std::string json = "{\"detectors\": [";
     for (size_t d = 0; d < result->detector_names.size(); ++d) {
-      absl::StrAppend(&json, d == 0 ? "\n" : ",\n", "  {\"detector\": ", JsonString(result->detector_names[d]),
+      absl::StrAppend(&json, d == 0 ? "\n" : ",\n", "  {\"detector\": ", formats::JsonQuote(result->detector_names[d]),
                       ", \"episodes\": ", episode_counts[d], ", \"flagged_samples\": ", result->flagged_samples[d],
                       ", \"invalid_inputs\": ", result->input_faults[d], "}");
     }
-    absl::StrAppend(&json, "\n], \"episodes\": ", result->episodes.size(), ", \"episodes_file\": ", JsonString(episodes),
-                    ", \"outputs_file\": ", outputs == "none" ? "null" : JsonString(outputs), "}\n");
+    absl::StrAppend(&json, "\n], \"episodes\": ", result->episodes.size(), ", \"episodes_file\": ", formats::JsonQuote(episodes),
+                    ", \"outputs_file\": ", outputs == "none" ? "null" : formats::JsonQuote(outputs), "}\n");
     std::fputs(json.c_str(), stdout);
     return 0;
   }

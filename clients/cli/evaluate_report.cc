@@ -12,6 +12,7 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "absl/strings/str_join.h"
+#include "hotfire/formats/json_writer.h"
 
 namespace hotfire::cli {
 namespace {
@@ -25,27 +26,6 @@ std::string Number(double value, const char* nan_text) {
 }
 
 std::string Seconds(int64_t ns) { return Number(static_cast<double>(ns) / eval::kNanosPerSecond, "nan"); }
-std::string JsonNumber(double v) { return Number(v, "null"); }
-
-std::string JsonString(const std::string& s) {
-  std::string out = "\"";
-  for (char c : s) {
-    switch (c) {
-      case '"': out += "\\\""; break;
-      case '\\': out += "\\\\"; break;
-      case '\n': out += "\\n"; break;
-      case '\r': out += "\\r"; break;
-      case '\t': out += "\\t"; break;
-      default:
-        if (static_cast<unsigned char>(c) < 0x20) {
-          out += absl::StrFormat("\\u%04x", static_cast<int>(c));
-        } else {
-          out += c;
-        }
-    }
-  }
-  return out + "\"";
-}
 
 std::string Fixed(double value, int decimals) {
   return std::isnan(value) ? std::string("n/a") : absl::StrFormat("%.*f", decimals, value);
@@ -173,10 +153,10 @@ void PrintRunCsv(const std::vector<DetectorScore>& scores, const eval::ScoringOp
 
 std::string PointwiseJson(const eval::PointwiseCounts& c) {
   return absl::StrCat("{\"tp\":", c.true_positives, ",\"fp\":", c.false_positives, ",\"tn\":", c.true_negatives,
-                      ",\"fn\":", c.false_negatives, ",\"precision\":", JsonNumber(c.Precision()),
-                      ",\"recall\":", JsonNumber(c.Recall()), ",\"f1\":", JsonNumber(c.F1()),
-                      ",\"far_percent\":", JsonNumber(c.FalseAlarmRatePercent()),
-                      ",\"mar_percent\":", JsonNumber(c.MissedAlarmRatePercent()), "}");
+                      ",\"fn\":", c.false_negatives, ",\"precision\":", formats::JsonNumber(c.Precision()),
+                      ",\"recall\":", formats::JsonNumber(c.Recall()), ",\"f1\":", formats::JsonNumber(c.F1()),
+                      ",\"far_percent\":", formats::JsonNumber(c.FalseAlarmRatePercent()),
+                      ",\"mar_percent\":", formats::JsonNumber(c.MissedAlarmRatePercent()), "}");
 }
 
 std::string NabJson(const NabView& view, const eval::NabResult& nab) {
@@ -187,7 +167,7 @@ std::string NabJson(const NabView& view, const eval::NabResult& nab) {
                                  ",\"ignored_detections\":", nab.ignored_detections, ",\"scores\":{");
   for (size_t p = 0; p < nab.profiles.size(); ++p) {
     if (p > 0) out += ",";
-    absl::StrAppend(&out, JsonString(nab.profiles[p].profile), ":", JsonNumber(nab.profiles[p].Normalized()));
+    absl::StrAppend(&out, formats::JsonQuote(nab.profiles[p].profile), ":", formats::JsonNumber(nab.profiles[p].Normalized()));
   }
   return out + "}}";
 }
@@ -197,7 +177,7 @@ std::string NabPairJson(const eval::NabResult& starts, const eval::NabResult& ed
   std::string out = absl::StrCat("\"nab\":", NabJson(kStarts, starts), ",\"nab_edges\":", NabJson(kEdges, edges));
   for (const auto& [view, nab] : {std::pair{&kStarts, &starts}, std::pair{&kEdges, &edges}}) {
     for (const eval::NabProfileScore& p : nab->profiles) {
-      absl::StrAppend(&out, ",\"", view->key, "_", p.profile, "\":", JsonNumber(p.Normalized()));
+      absl::StrAppend(&out, ",\"", view->key, "_", p.profile, "\":", formats::JsonNumber(p.Normalized()));
     }
   }
   return out;
@@ -205,11 +185,11 @@ std::string NabPairJson(const eval::NabResult& starts, const eval::NabResult& ed
 
 std::string DetectorJson(const DetectorScore& d) {
   const eval::RunScore& r = d.score;
-  std::string out = absl::StrCat("{\"detector\":", JsonString(d.detector), ",\"faults\":[");
+  std::string out = absl::StrCat("{\"detector\":", formats::JsonQuote(d.detector), ",\"faults\":[");
   for (size_t k = 0; k < r.faults.size(); ++k) {
     const eval::FaultResult& f = r.faults[k];
     if (k > 0) out += ",";
-    absl::StrAppend(&out, "{\"label_index\":", f.label_index, ",\"name\":", JsonString(f.name),
+    absl::StrAppend(&out, "{\"label_index\":", f.label_index, ",\"name\":", formats::JsonQuote(f.name),
                     ",\"start_ns\":", f.start_ns, ",\"end_ns\":", f.end_ns,
                     ",\"detected\":", f.detected ? "true" : "false",
                     ",\"detected_by_open_episode\":", f.detected_by_open_episode ? "true" : "false",
@@ -217,9 +197,9 @@ std::string DetectorJson(const DetectorScore& d) {
                     ",\"alarms_in_window\":", f.alarms_in_window, "}");
   }
   absl::StrAppend(&out, "],\"faults_not_scored\":", r.faults_not_scored, ",\"faults_detected\":", r.FaultsDetected(),
-                  ",\"mean_delay_s\":", JsonNumber(r.MeanDelaySeconds()), ",\"false_alarms\":", r.false_alarms,
+                  ",\"mean_delay_s\":", formats::JsonNumber(r.MeanDelaySeconds()), ",\"false_alarms\":", r.false_alarms,
                   ",\"nuisance_alarms\":", r.nuisance_alarms,
-                  ",\"false_alarms_per_hour\":", JsonNumber(r.FalseAlarmsPerHour()),
+                  ",\"false_alarms_per_hour\":", formats::JsonNumber(r.FalseAlarmsPerHour()),
                   ",\"transient_alarms\":", r.transient_alarms, ",\"fault_window_alarms\":", r.fault_window_alarms,
                   ",\"episodes_not_scored\":", r.episodes_not_scored, ",\"scored_s\":", Seconds(r.scored_ns),
                   ",\"fault_free_s\":", Seconds(r.fault_free_ns), ",\"nuisance_s\":", Seconds(r.nuisance_ns),
@@ -324,12 +304,12 @@ void PrintPooledCsv(const std::vector<PooledDetector>& pooled, const eval::Scori
 std::string PooledJson(const PooledDetector& p) {
   const eval::DetectionSummary& s = p.summary;
   return absl::StrCat(
-      "{\"detector\":", JsonString(p.detector), ",\"runs\":", s.runs, ",\"faults\":", s.faults,
+      "{\"detector\":", formats::JsonQuote(p.detector), ",\"runs\":", s.runs, ",\"faults\":", s.faults,
       ",\"faults_detected\":", s.faults_detected, ",\"faults_detected_by_open_episode\":",
-      s.faults_detected_by_open_episode, ",\"probability_of_detection\":", JsonNumber(s.probability_of_detection),
-      ",\"f1\":", JsonNumber(p.skab.pointwise.F1()), ",\"mean_delay_s\":", JsonNumber(s.mean_delay_s),
-      ",\"max_delay_s\":", JsonNumber(s.max_delay_s), ",\"false_alarms\":", s.false_alarms,
-      ",\"nuisance_alarms\":", s.nuisance_alarms, ",\"false_alarms_per_hour\":", JsonNumber(s.false_alarms_per_hour),
+      s.faults_detected_by_open_episode, ",\"probability_of_detection\":", formats::JsonNumber(s.probability_of_detection),
+      ",\"f1\":", formats::JsonNumber(p.skab.pointwise.F1()), ",\"mean_delay_s\":", formats::JsonNumber(s.mean_delay_s),
+      ",\"max_delay_s\":", formats::JsonNumber(s.max_delay_s), ",\"false_alarms\":", s.false_alarms,
+      ",\"nuisance_alarms\":", s.nuisance_alarms, ",\"false_alarms_per_hour\":", formats::JsonNumber(s.false_alarms_per_hour),
       ",\"fault_free_s\":", Seconds(s.fault_free_ns), ",\"nuisance_s\":", Seconds(s.nuisance_ns),
       ",\"transient_alarms\":", s.transient_alarms, ",\"pointwise\":", PointwiseJson(p.skab.pointwise), ",",
       NabPairJson(p.skab.nab, p.skab.nab_edges), "}");
@@ -343,11 +323,11 @@ void PrintPooledJson(const std::vector<PooledDetector>& pooled, const std::vecto
   out += "],\"runs\":[";
   for (size_t i = 0; i < runs.size(); ++i) {
     const RunReport& run = runs[i];
-    absl::StrAppend(&out, i > 0 ? "," : "", "{\"run\":", JsonString(run.files.name),
-                    ",\"source\":", JsonString(run.files.source), ",\"recording\":", JsonString(run.files.recording),
-                    ",\"labels\":", JsonString(run.files.labels), ",\"episodes\":", JsonString(run.files.episodes),
+    absl::StrAppend(&out, i > 0 ? "," : "", "{\"run\":", formats::JsonQuote(run.files.name),
+                    ",\"source\":", formats::JsonQuote(run.files.source), ",\"recording\":", formats::JsonQuote(run.files.recording),
+                    ",\"labels\":", formats::JsonQuote(run.files.labels), ",\"episodes\":", formats::JsonQuote(run.files.episodes),
                     ",\"changepoints\":",
-                    run.files.changepoints.empty() ? std::string("null") : JsonString(run.files.changepoints),
+                    run.files.changepoints.empty() ? std::string("null") : formats::JsonQuote(run.files.changepoints),
                     ",\"scored_from_s\":", ScoredFrom(run.scored_from_ns), ",\"detectors\":[");
     for (size_t d = 0; d < run.detectors.size(); ++d) absl::StrAppend(&out, d > 0 ? "," : "", DetectorJson(run.detectors[d]));
     out += "]}";

@@ -29,7 +29,6 @@
 #include "absl/time/clock.h"
 #include "client_flags.h"
 #include "command_line.h"
-#include "json_text.h"
 #include "commands.h"
 #include "hotfire/client/connection.h"
 #include "hotfire/client/episodes_from_events.h"
@@ -45,6 +44,7 @@
 #include "hotfire/formats/recording_csv.h"
 #include "hotfire/formats/run_config_json.h"
 #include "hotfire/formats/run_config_proto.h"
+#include "hotfire/formats/json_writer.h"
 #include "session_printing.h"
 
 namespace hotfire::cli {
@@ -549,21 +549,21 @@ int ReplayCommand(const std::vector<std::string>& args) {
 
   if (json) {
     // One document on stdout: the counts the text summary prints, and the RunSummary itself.
-    std::string out = absl::StrCat("{\"session_id\": ", JsonString(session.session_id()), ", \"run_id\": ",
-                                   JsonString(run_id), ", \"closed\": ", summary ? "true" : "false",
+    std::string out = absl::StrCat("{\"session_id\": ", formats::JsonQuote(session.session_id()), ", \"run_id\": ",
+                                   formats::JsonQuote(run_id), ", \"closed\": ", summary ? "true" : "false",
                                    ", \"samples_acknowledged\": ", stats.processed_through + 1, ",\n \"detectors\": [");
     for (int d = 0; d < session.detectors_size(); ++d) {
       const std::string& name = session.detectors(d).name();
       const auto count = std::count_if(episodes.begin(), episodes.end(),
                                        [&name](const formats::AlarmEpisode& e) { return e.detector == name; });
-      absl::StrAppend(&out, d == 0 ? "" : ", ", "{\"detector\": ", JsonString(name), ", \"episodes\": ", count, "}");
+      absl::StrAppend(&out, d == 0 ? "" : ", ", "{\"detector\": ", formats::JsonQuote(name), ", \"episodes\": ", count, "}");
     }
     absl::StrAppend(&out, "],\n \"episodes\": ", episodes.size(), ", \"restarts\": ", restarts,
                     ",\n \"stream\": {\"attaches\": ", stats.attaches, ", \"reconnects\": ", stats.reconnects,
                     ", \"batches_written\": ", stats.batches_written, ", \"batches_resent\": ", stats.batches_resent,
                     ", \"samples_rejected\": ", stats.samples_rejected, "},\n \"outputs_file\": ",
-                    writer ? JsonString(outputs_path) : "null", ", \"episodes_file\": ",
-                    episodes_path.empty() ? "null" : JsonString(episodes_path), ",\n \"summary\": ",
+                    writer ? formats::JsonQuote(outputs_path) : "null", ", \"episodes_file\": ",
+                    episodes_path.empty() ? "null" : formats::JsonQuote(episodes_path), ",\n \"summary\": ",
                     summary ? MessageJson(*summary) : "null", "}\n");
     std::fputs(out.c_str(), stdout);
     return kExitOk;

@@ -7,6 +7,7 @@
 #include "absl/strings/str_format.h"
 #include "absl/time/time.h"
 #include "google/protobuf/util/json_util.h"
+#include "hotfire/formats/json_writer.h"
 
 namespace hotfire::cli {
 

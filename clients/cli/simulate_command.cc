@@ -31,6 +31,7 @@
 #include "commands.h"
 #include "hotfire/formats/labels_csv.h"
 #include "hotfire/formats/recording_csv.h"
+#include "hotfire/formats/json_writer.h"
 #include "hotfire/sim/fluid_properties.h"
 #include "hotfire/sim/scenario.h"
 
@@ -229,8 +230,6 @@ bool ArmedAt(const std::vector<sim::ArmingStep>& arming, double t_s) {
   return armed;
 }
 
-std::string JsonNumber(double v) { return absl::StrFormat("%.10g", v); }
-
 // circuit.json: what a run configuration needs from the circuit (every ekf.b, initial_d = b c,
 // the arming) and what the run was, for a grid's manifest. b and c vary with the water
 // temperature, so they are given as their means over the armed samples (and at the supply
@@ -261,17 +260,17 @@ std::string CircuitJson(const sim::ScenarioOptions& o, const sim::SimulatedRun& 
   const double a_supply = sim::WaterSoundSpeed(o.circuit.supply_temperature_k);
   std::vector<std::string> arming, changes, faults, bursts;
   for (const sim::ArmingStep& s : run.arming) {
-    arming.push_back(absl::StrCat("{\"t_s\": ", JsonNumber(s.t_s),
+    arming.push_back(absl::StrCat("{\"t_s\": ", formats::JsonNumber(s.t_s),
                                   ", \"armed\": ", s.armed ? "true" : "false", "}"));
   }
   for (const sim::SetpointChange& c : o.setpoint_changes) {
-    changes.push_back(absl::StrCat("{\"t_s\": ", JsonNumber(c.time_s),
-                                   ", \"setpoint_pa\": ", JsonNumber(c.setpoint_pa), "}"));
+    changes.push_back(absl::StrCat("{\"t_s\": ", formats::JsonNumber(c.time_s),
+                                   ", \"setpoint_pa\": ", formats::JsonNumber(c.setpoint_pa), "}"));
   }
   auto fault = [](sim::FaultKind kind, double onset, double end, double size, const char* unit) {
     return absl::StrCat("{\"kind\": \"", std::string(sim::FaultKindName(kind)), "\", \"onset_s\": ",
-                        JsonNumber(onset), ", \"end_s\": ", JsonNumber(end), ", \"size\": ",
-                        JsonNumber(size), ", \"size_unit\": \"", absl::string_view(unit), "\"}");
+                        formats::JsonNumber(onset), ", \"end_s\": ", formats::JsonNumber(end), ", \"size\": ",
+                        formats::JsonNumber(size), ", \"size_unit\": \"", absl::string_view(unit), "\"}");
   };
   if (o.leak_fraction > 0.0) {
     faults.push_back(fault(sim::FaultKind::kLeak, o.leak_onset_s, o.leak_end_s, o.leak_fraction,
@@ -286,26 +285,26 @@ std::string CircuitJson(const sim::ScenarioOptions& o, const sim::SimulatedRun& 
   }
   for (const sim::NoiseBurst& nb : o.noise_bursts) {
     bursts.push_back(absl::StrCat("{\"channel\": \"", nb.channel, "\", \"start_s\": ",
-                                  JsonNumber(nb.start_s), ", \"end_s\": ",
-                                  JsonNumber(nb.start_s + nb.duration_s), ", \"factor\": ",
-                                  JsonNumber(nb.factor), "}"));
+                                  formats::JsonNumber(nb.start_s), ", \"end_s\": ",
+                                  formats::JsonNumber(nb.start_s + nb.duration_s), ", \"factor\": ",
+                                  formats::JsonNumber(nb.factor), "}"));
   }
   std::string json = "{\n";
-  absl::StrAppend(&json, "  \"b\": ", JsonNumber(b), ",\n");
+  absl::StrAppend(&json, "  \"b\": ", formats::JsonNumber(b), ",\n");
   absl::StrAppend(&json, "  \"b_at_supply_temperature\": ",
-                  JsonNumber(a_supply * a_supply / o.circuit.cavity_volume_m3), ",\n");
-  absl::StrAppend(&json, "  \"c\": ", JsonNumber(c), ",\n");
-  absl::StrAppend(&json, "  \"d\": ", JsonNumber(b * c), ",\n");
-  absl::StrAppend(&json, "  \"cavity_volume_m3\": ", JsonNumber(o.circuit.cavity_volume_m3), ",\n");
-  absl::StrAppend(&json, "  \"setpoint_pa\": ", JsonNumber(o.setpoint_pa), ",\n");
-  absl::StrAppend(&json, "  \"outlet_area_scale\": ", JsonNumber(o.outlet_area_scale), ",\n");
-  absl::StrAppend(&json, "  \"noise_scale\": ", JsonNumber(o.noise_scale), ",\n");
-  absl::StrAppend(&json, "  \"heat_load_w\": ", JsonNumber(o.heat_load_w), ",\n");
-  absl::StrAppend(&json, "  \"operating_point\": {\"p_in_pa\": ", JsonNumber(mean(p_in_sum, nominal)),
-                  ", \"p_out_pa\": ", JsonNumber(mean(p_out_sum, nominal)),
-                  ", \"q_kg_s\": ", JsonNumber(mean(q_sum, nominal)), "},\n");
-  absl::StrAppend(&json, "  \"sample_rate_hz\": ", JsonNumber(o.sample_rate_hz), ",\n");
-  absl::StrAppend(&json, "  \"duration_s\": ", JsonNumber(o.duration_s), ",\n");
+                  formats::JsonNumber(a_supply * a_supply / o.circuit.cavity_volume_m3), ",\n");
+  absl::StrAppend(&json, "  \"c\": ", formats::JsonNumber(c), ",\n");
+  absl::StrAppend(&json, "  \"d\": ", formats::JsonNumber(b * c), ",\n");
+  absl::StrAppend(&json, "  \"cavity_volume_m3\": ", formats::JsonNumber(o.circuit.cavity_volume_m3), ",\n");
+  absl::StrAppend(&json, "  \"setpoint_pa\": ", formats::JsonNumber(o.setpoint_pa), ",\n");
+  absl::StrAppend(&json, "  \"outlet_area_scale\": ", formats::JsonNumber(o.outlet_area_scale), ",\n");
+  absl::StrAppend(&json, "  \"noise_scale\": ", formats::JsonNumber(o.noise_scale), ",\n");
+  absl::StrAppend(&json, "  \"heat_load_w\": ", formats::JsonNumber(o.heat_load_w), ",\n");
+  absl::StrAppend(&json, "  \"operating_point\": {\"p_in_pa\": ", formats::JsonNumber(mean(p_in_sum, nominal)),
+                  ", \"p_out_pa\": ", formats::JsonNumber(mean(p_out_sum, nominal)),
+                  ", \"q_kg_s\": ", formats::JsonNumber(mean(q_sum, nominal)), "},\n");
+  absl::StrAppend(&json, "  \"sample_rate_hz\": ", formats::JsonNumber(o.sample_rate_hz), ",\n");
+  absl::StrAppend(&json, "  \"duration_s\": ", formats::JsonNumber(o.duration_s), ",\n");
   absl::StrAppend(&json, "  \"seed\": ", o.seed, ",\n");
   absl::StrAppend(&json, "  \"setpoint_changes\": [", absl::StrJoin(changes, ", "), "],\n");
   absl::StrAppend(&json, "  \"faults\": [", absl::StrJoin(faults, ", "), "],\n");

@@ -4,7 +4,7 @@
 hotfire_add_library(dashboard)
 find_package(Threads REQUIRED)
 target_link_libraries(hotfire_dashboard
-  PUBLIC hotfire::client hotfire::proto absl::status absl::statusor absl::synchronization absl::time
+  PUBLIC hotfire::client hotfire::formats hotfire::proto absl::status absl::statusor absl::synchronization absl::time
   PRIVATE civetweb::civetweb OpenSSL::Crypto absl::strings absl::str_format Threads::Threads ${CMAKE_DL_LIBS})
 
 # TLS with Debian's civetweb and OpenSSL 3 (openssl3_compat/libssl_compat.cc says why): a

@@ -7,6 +7,8 @@
 namespace hotfire::dashboard {
 namespace {
 
+using formats::JsonWriter;
+
 TEST(WatchJsonTest, RelativeSecondsKeepNanosecondsAtEpochClocks) {
   const int64_t t0 = 1'700'000'000'123'456'789;
   EXPECT_EQ(RelativeSeconds(t0 + 37'000'000'001, t0), 37.000000001);

@@ -27,12 +27,14 @@
 #include "absl/time/clock.h"
 #include "hotfire/client/session_client.h"
 #include "hotfire/dashboard/browser_sessions.h"
-#include "hotfire/dashboard/json_writer.h"
+#include "hotfire/formats/json_writer.h"
 #include "hotfire/dashboard/session_merge.h"
 #include "hotfire/dashboard/sse_format.h"
 #include "hotfire/dashboard/watch_json.h"
 
 namespace hotfire::dashboard {
+
+using formats::JsonWriter;
 namespace {
 
 constexpr char kCookieName[] = "hfd_session";

@@ -5,10 +5,12 @@
 #include "absl/status/status.h"
 #include "absl/strings/str_cat.h"
 #include "absl/time/clock.h"
-#include "hotfire/dashboard/json_writer.h"
+#include "hotfire/formats/json_writer.h"
 #include "hotfire/dashboard/watch_json.h"
 
 namespace hotfire::dashboard {
+
+using formats::JsonWriter;
 
 LiveWatch::LiveWatch(client::SessionClient client, int backend, std::string session_id,
                      const LiveWatchOptions& options)

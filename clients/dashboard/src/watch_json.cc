@@ -4,6 +4,8 @@
 #include "hotfire/client/state_names.h"
 
 namespace hotfire::dashboard {
+
+using formats::JsonWriter;
 namespace {
 
 bool HasTime(const google::protobuf::Timestamp& t) { return t.seconds() != 0 || t.nanos() != 0; }

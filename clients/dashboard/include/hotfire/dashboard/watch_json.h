@@ -13,7 +13,7 @@
 #include <cstdint>
 #include <string>
 
-#include "hotfire/dashboard/json_writer.h"
+#include "hotfire/formats/json_writer.h"
 #include "hotfire/v1/session_service.pb.h"
 
 namespace hotfire::dashboard {
@@ -27,7 +27,7 @@ double RelativeSeconds(int64_t t_ns, int64_t t0_ns);
 // --hotfired order). "archived" is Session.archived: hotfired answered from its run archive (the
 // registry has forgotten the run; it can be read, not watched). With `details`: the channels,
 // detectors (with threshold_factor, the CUSUM's λ) and sample rate too.
-void WriteSessionJson(const v1::Session& session, int backend, bool details, JsonWriter& json);
+void WriteSessionJson(const v1::Session& session, int backend, bool details, formats::JsonWriter& json);
 
 // The SSE event type of a watch message ("" for a message this dashboard does not know).
 std::string WatchEventType(const v1::WatchResponse& response);

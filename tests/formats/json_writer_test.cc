@@ -1,10 +1,12 @@
-#include "hotfire/dashboard/json_writer.h"
+#include "hotfire/formats/json_writer.h"
 
+#include <cstdlib>
 #include <limits>
+#include <string>
 
 #include "gtest/gtest.h"
 
-namespace hotfire::dashboard {
+namespace hotfire::formats {
 namespace {
 
 TEST(JsonWriterTest, WritesNestedContainersWithCommas) {
@@ -39,5 +41,17 @@ TEST(JsonWriterTest, KeepsValidUtf8AndReplacesInvalidBytes) {
   EXPECT_EQ(JsonQuote("\xe2\x82"), "\"\\ufffd\\ufffd\"");           // cut short
 }
 
+TEST(JsonNumberTest, ShortestTextThatReadsBackAndNullForWhatJsonCannotWrite) {
+  EXPECT_EQ(JsonNumber(0.1), "0.1");
+  EXPECT_EQ(JsonNumber(-2.5), "-2.5");
+  EXPECT_EQ(JsonNumber(1e-300), "1e-300");
+  EXPECT_EQ(JsonNumber(-0.0), "-0");
+  EXPECT_EQ(JsonNumber(1.0 / 3.0), "0.3333333333333333");  // 16 digits: 15 do not read back
+  EXPECT_NE(std::strtod("0.333333333333333", nullptr), 1.0 / 3.0);
+  EXPECT_EQ(JsonNumber(std::numeric_limits<double>::quiet_NaN()), "null");
+  EXPECT_EQ(JsonNumber(std::numeric_limits<double>::infinity()), "null");
+  EXPECT_EQ(JsonNumber(-std::numeric_limits<double>::infinity()), "null");
+}
+
 }  // namespace
-}  // namespace hotfire::dashboard
+}  // namespace hotfire::formats

@@ -1,11 +1,13 @@
-#include "hotfire/dashboard/json_writer.h"
+#include "hotfire/formats/json_writer.h"
+
+#include "hotfire/formats/csv_text.h"
 
 #include <cmath>
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 
-namespace hotfire::dashboard {
+namespace hotfire::formats {
 namespace {
 
 // Length of the valid UTF-8 sequence at text[i], or 0 if it is not one.
@@ -144,6 +146,8 @@ JsonWriter& JsonWriter::Uint(uint64_t value) {
   return *this;
 }
 
+std::string JsonNumber(double value) { return std::isfinite(value) ? FormatCsvDouble(value) : "null"; }
+
 JsonWriter& JsonWriter::Double(double value, int digits) {
   Separate();
   if (!std::isfinite(value)) {
@@ -172,4 +176,4 @@ JsonWriter& JsonWriter::Null() {
   return *this;
 }
 
-}  // namespace hotfire::dashboard
+}  // namespace hotfire::formats
