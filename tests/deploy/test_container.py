@@ -14,6 +14,8 @@ import tempfile
 import time
 import unittest
 
+from process_files import wait_for_file  # tests/support/
+
 SOURCE = os.environ["HOTFIRE_SOURCE_DIR"]
 HOTFIRED = os.environ["HOTFIRE_HOTFIRED_PATH"]
 PROBE = os.path.join(os.path.dirname(HOTFIRED), "hotfire-health-probe")
@@ -79,19 +81,6 @@ class Process:
                 self.proc.wait()
         self.log.close()
         return self.proc.returncode
-
-
-def wait_for_file(path, proc, seconds=60):
-    for _ in range(seconds * 10):
-        if os.path.exists(path):
-            with open(path) as f:
-                text = f.read().strip()
-            if text:
-                return text
-        if proc.poll() is not None:
-            return None
-        time.sleep(0.1)
-    return None
 
 
 class DockerfileTest(unittest.TestCase):

@@ -28,6 +28,8 @@ import time
 import unittest
 import urllib.request
 
+from process_files import wait_for_file  # tests/support/
+
 SOURCE = os.environ["HOTFIRE_SOURCE_DIR"]
 BUILD = os.environ["HOTFIRE_BUILD_DIR"]
 CPACK = os.environ.get("HOTFIRE_CPACK", "cpack")
@@ -97,20 +99,6 @@ def loaded_libraries(program):
     """The shared libraries `ldd` says the program loads (paths), without the dashboard's shim."""
     out = run(["ldd", program])
     return [p for p in re.findall(r"^\s*\S+ => (/\S+)", out, re.M) if "/usr/lib/hotfire/" not in os.path.normpath(p)]
-
-
-def wait_for_file(path, proc, seconds=60):
-    deadline = time.monotonic() + seconds
-    while time.monotonic() < deadline:
-        if os.path.exists(path):
-            with open(path) as f:
-                text = f.read().strip()
-            if text:
-                return text
-        if proc.poll() is not None:
-            return None
-        time.sleep(0.1)
-    return None
 
 
 def stop(proc):
