@@ -8,15 +8,22 @@ episodes.csv; see hotfire_csv.py) and writes PNGs:
                            each group on its own axis, any other channel raw on its own axis
   residual_<detector>.png  r(t) with the +delta/-delta band dotted (Fig. 4, 7, 10, 12)
   flags_<detector>.png     the S1 and S2 flags as 0/1 lanes (Fig. 5, 6, 8, 9, 11, 13)
-  cusum_<detector>.png     S1 and S2 of Eq. (7), with lambda*delta when --lambda gives lambda
+  cusum_<detector>.png     S1 and S2 of Eq. (7), with the decision threshold lambda*delta
   flags_overview.png       (--summary) one lane per detector, to compare configurations
+
+With --config RUN.json (the run configuration the outputs came from) everything a figure can take
+from the configuration comes from it: lambda of each detector (cusum.threshold_factor, or the
+default 2; a lambda the engine derives from target_false_alarms_per_hour is not in the file and is
+said so), what each flag means (s1_meaning, s2_meaning) beside its name, each channel's unit
+(instead of guessing it from the name) and the redlines' limits, drawn on signals.png and on the
+redline's residual figure. --lambda still overrides lambda per detector.
 
 Time is in seconds from the recording's first sample (from the outputs' first sample when no
 recording is given), so that labels, outputs and episodes line up. Labelled intervals are shaded,
 faults red and commanded transients grey; stretches where a detector is not monitoring
 (warming_up, calibrating, disarmed, input_invalid) are hatched, so that "no flag" there is not read
-as "no fault". Channel units are guessed from the names Hotfire's simulator uses (p_* pressures in
-Pa, q* mass flows in kg/s); --raw_channels plots every channel as written instead.
+as "no fault". Without --config, channel units are guessed from the names Hotfire's simulator uses
+(p_* pressures in Pa, q* mass flows in kg/s); --raw_channels plots every channel as written instead.
 
 Run with Debian's /usr/bin/python3 (numpy, matplotlib); prints the paths it writes.
 """
@@ -29,7 +36,8 @@ import sys
 import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-import hotfire_csv  # noqa: E402  (next to this script)
+import hotfire_config  # noqa: E402  (next to this script)
+import hotfire_csv  # noqa: E402
 
 import matplotlib  # noqa: E402
 
@@ -244,19 +252,84 @@ def is_mass_flow(name):
     return re.match(r"^[qQ](_|\d|$)", name) is not None
 
 
-def channel_groups(names, raw):
-    """[(axis label, [channels], scale to the plotted unit)] for signals.png."""
+QUANTITY_AXES = (  # quantity -> (axis label, SI -> plotted unit); others are plotted in their own unit
+    ("pressure", "pressure (bar)", 1.0 / PA_PER_BAR),
+    ("mass_flow", "mass flow (kg/s)", 1.0),
+)
+
+
+def channel_groups(names, raw, config=None):
+    """[(axis label, [channels], to the plotted unit)] for signals.png; the last is a function of
+    the values as recorded."""
     if raw:
-        return [(name, [name], 1.0) for name in names]
+        return [(name, [name], lambda v: v) for name in names]
+    if config is not None:
+        groups = []
+        known = [n for n in names if n in config.channels]
+        for quantity, label, from_si in QUANTITY_AXES:
+            members = [n for n in known if config.channels[n].quantity == quantity]
+            if members:
+                # Every member of a group shares the conversion of its own unit to the axis' unit.
+                groups.append((label, members, {n: (lambda v, c=config.channels[n], k=from_si: c.to_si(v) * k)
+                                                for n in members}))
+        grouped = {n for _, members, _ in groups for n in members}
+        for n in names:
+            if n not in grouped:
+                unit = config.channels[n].unit if n in config.channels else ""
+                groups.append((f"{n} ({unit})" if unit else n, [n], lambda v: v))
+        return groups
     pressures = [n for n in names if is_pressure(n)]
     flows = [n for n in names if is_mass_flow(n)]
     groups = []
     if pressures:
-        groups.append(("pressure (bar)", pressures, 1.0 / PA_PER_BAR))
+        groups.append(("pressure (bar)", pressures, lambda v: v / PA_PER_BAR))
     if flows:
-        groups.append(("mass flow (kg/s)", flows, 1.0))
-    groups += [(name, [name], 1.0) for name in names if name not in pressures and name not in flows]
+        groups.append(("mass flow (kg/s)", flows, lambda v: v))
+    groups += [(name, [name], lambda v: v) for name in names if name not in pressures and name not in flows]
     return groups
+
+
+def converter(convert, channel):
+    """A group's conversion for one of its channels (one function, or one per channel)."""
+    return convert[channel] if isinstance(convert, dict) else convert
+
+
+def redline_lines(config, channel):
+    """[(label, value in the channel's recorded unit)] of the redlines on `channel`."""
+    if config is None:
+        return []
+    out = []
+    for d in config.detectors.values():
+        if d.kind == "redline" and d.redline_channel == channel:
+            for label, value in (("high", d.redline_high), ("low", d.redline_low)):
+                if value is not None:
+                    out.append((f"{d.name}: {label} limit {value:g} {config.channels[channel].unit}".rstrip(), value))
+    return out
+
+
+def flag_label(sum_name, flag_name, meaning):
+    """'S2: flow_coefficient_low (leak or blockage upstream)': the engine's name, then what it means."""
+    return f"{sum_name}: {flag_name} ({meaning})" if meaning else f"{sum_name}: {flag_name}"
+
+
+def meanings(config, name):
+    if config is None or name not in config.detectors:
+        return "", ""
+    d = config.detectors[name]
+    return d.s1_meaning, d.s2_meaning
+
+
+def cusum_threshold(args, config, name):
+    """(λ or None, a phrase for the figure's title): --lambda first, then the configuration."""
+    lam = args.lambdas.get(name, args.lambdas.get(None))
+    if lam is not None:
+        return lam, f"λ = {lam:g} (--lambda)"
+    if config is not None and name in config.detectors:
+        d = config.detectors[name]
+        if d.threshold_factor is not None:
+            return d.threshold_factor, f"λ = {d.threshold_factor:g} ({d.threshold_source})"
+        return None, f"λ not shown: {d.threshold_source}"
+    return None, "threshold λ·δ not shown (--lambda or --config)"
 
 
 def plot_signals(args, recording, labels, timebase, written):
@@ -269,17 +342,26 @@ def plot_signals(args, recording, labels, timebase, written):
         names = args.channels
     elif not args.raw_channels:
         # The paper's Fig. 1-3 show pressures and mass flow; other channels only when asked for.
-        names = [n for n in names if is_pressure(n) or is_mass_flow(n)] or names
-    groups = channel_groups(names, args.raw_channels)
+        if args.run_config is not None:
+            shown = [n for n in names if n in args.run_config.channels
+                     and args.run_config.channels[n].quantity in ("pressure", "mass_flow")]
+        else:
+            shown = [n for n in names if is_pressure(n) or is_mass_flow(n)]
+        names = shown or names
+    groups = channel_groups(names, args.raw_channels, args.run_config)
     x_all = timebase.seconds(recording.time_ns)
     keep = timebase.visible(x_all)
     x = x_all[keep]
     fig, axes = new_figure(len(groups), height_per_lane=1.9)
-    for i, (ax, (ylabel, channels, scale)) in enumerate(zip(axes, groups)):
+    for i, (ax, (ylabel, channels, convert)) in enumerate(zip(axes, groups)):
         handles = []
         for channel in channels:
-            (line,) = ax.plot(x, recording.channels[channel][keep] * scale, linewidth=0.7, label=channel)
+            to_axis = converter(convert, channel)
+            (line,) = ax.plot(x, to_axis(recording.channels[channel][keep]), linewidth=0.7, label=channel)
             handles.append(line)
+            for label, value in redline_lines(args.run_config, channel):
+                handles.append(ax.axhline(to_axis(value), color=line.get_color(), linestyle="--", linewidth=1.0,
+                                          label=label))
         handles += shade_labels(ax, labels, timebase, annotate=(i == 0))
         ax.set_ylabel(ylabel)
         finish_axis(ax, handles)
@@ -312,10 +394,17 @@ def plot_residual(args, det, outputs, labels, timebase, written):
     (line_d,) = ax.plot(x, delta, color="black", linestyle=":", linewidth=1.1, label="+δ(t), −δ(t)")
     ax.plot(x, -delta, color="black", linestyle=":", linewidth=1.1)
     ax.axhline(0.0, color="0.3", linewidth=0.5)
-    handles = [line_r, line_d] + shade_labels(ax, labels, timebase) + shade_not_monitoring(ax, x, state, timebase)
+    has_delta = bool(np.isfinite(delta).any())  # a redline has no CUSUM, hence no delta
+    handles = [line_r, line_d] if has_delta else [line_r]
+    config = args.run_config
+    limits = config.redline_limits_si(det.name) if config is not None and det.name in config.detectors else []
+    for label, value in limits:  # a redline's residual is its channel in SI: the limits in SI beside it
+        handles.append(ax.axhline(value, color="tab:red", linestyle="--", linewidth=1.0, label=f"{label} (SI: {value:g})"))
+    handles += shade_labels(ax, labels, timebase) + shade_not_monitoring(ax, x, state, timebase)
     if not args.full_scale:
         monitored = state == hotfire_csv.MONITORING
-        clipped = fitted_ylim(ax, np.concatenate([r[monitored], delta[monitored], -delta[monitored]]),
+        limit_values = np.array([v for _, v in limits])
+        clipped = fitted_ylim(ax, np.concatenate([r[monitored], delta[monitored], -delta[monitored], limit_values]),
                               np.concatenate([r, delta, -delta]))
         if clipped:
             # Said in the legend, where it covers no data.
@@ -324,8 +413,13 @@ def plot_residual(args, det, outputs, labels, timebase, written):
     ax.set_ylabel("r(t), ±δ(t) (residual's unit)")
     ax.set_xlabel("time (s)")
     timebase.apply(ax, x)
-    ax.set_title(titled(args, f"{det.name}: residual and adaptive CUSUM threshold ±δ (dotted)\n"
-                              f"S1 flag: {det.flag_s1_name}, S2 flag: {det.flag_s2_name}"), fontsize="medium")
+    m1, m2 = meanings(args.run_config, det.name)
+    what = "residual and adaptive CUSUM threshold ±δ (dotted)" if has_delta else "value (no CUSUM)"
+    if limits:
+        what += " and redline limits (dashed)"
+    ax.set_title(titled(args, f"{det.name}: {what}\n"
+                              f"{flag_label('S1', det.flag_s1_name, m1)}, {flag_label('S2', det.flag_s2_name, m2)}"),
+                 fontsize="medium")
     finish_axis(ax, handles)
     save(fig, args.out_dir, f"residual_{file_part(det.name)}.png", written)
 
@@ -341,11 +435,12 @@ def plot_flags(args, det, outputs, labels, episodes, timebase, written):
     keep = timebase.visible(x_all)
     x, state = x_all[keep], det.state[keep]
     fig, axes = new_figure(2, height_per_lane=1.8)
-    lanes = (("s1", "S1", det.flag_s1[keep], det.flag_s1_name, S1_COLOR),
-             ("s2", "S2", det.flag_s2[keep], det.flag_s2_name, S2_COLOR))
-    for ax, (direction, sum_name, flag, flag_name, color) in zip(axes, lanes):
+    m1, m2 = meanings(args.run_config, det.name)
+    lanes = (("s1", "S1", det.flag_s1[keep], det.flag_s1_name, S1_COLOR, m1),
+             ("s2", "S2", det.flag_s2[keep], det.flag_s2_name, S2_COLOR, m2))
+    for ax, (direction, sum_name, flag, flag_name, color, meaning) in zip(axes, lanes):
         (step,) = ax.step(x, flag.astype(float), where="post", color=color, linewidth=0.9,
-                          label=f"{sum_name} flag: {flag_name}")
+                          label=f"{flag_label(sum_name + ' flag', flag_name, meaning)}")
         add_bars(ax, spans(x, flag, timebase.resolution(x)), (0, 1), facecolor=color, alpha=0.35, linewidth=0)
         handles = [step]
         if episodes is not None:
@@ -364,8 +459,8 @@ def plot_flags(args, det, outputs, labels, episodes, timebase, written):
         finish_axis(ax, handles)
     axes[-1].set_xlabel("time (s)")
     timebase.apply(axes[-1], x)
-    axes[0].set_title(titled(args, f"{det.name}: detection flags\nS1: {det.flag_s1_name}, "
-                                   f"S2: {det.flag_s2_name}"), fontsize="medium", pad=14 if labels else 6)
+    axes[0].set_title(titled(args, f"{det.name}: detection flags\n{flag_label('S1', det.flag_s1_name, m1)}, "
+                                   f"{flag_label('S2', det.flag_s2_name, m2)}"), fontsize="medium", pad=14 if labels else 6)
     save(fig, args.out_dir, f"flags_{file_part(det.name)}.png", written)
 
 
@@ -373,7 +468,7 @@ def plot_cusum(args, det, outputs, labels, timebase, written):
     x_all = timebase.seconds(outputs.time_ns)
     keep = timebase.visible(x_all)
     x, state = x_all[keep], det.state[keep]
-    lam = args.lambdas.get(det.name, args.lambdas.get(None))
+    lam, threshold = cusum_threshold(args, args.run_config, det.name)
     fig, (ax,) = new_figure(1)
     (l1,) = ax.plot(x, det.s1[keep], color=S1_COLOR, linewidth=0.8, label=f"S1 ({det.flag_s1_name})")
     (l2,) = ax.plot(x, det.s2[keep], color=S2_COLOR, linewidth=0.8, label=f"S2 ({det.flag_s2_name})")
@@ -383,11 +478,15 @@ def plot_cusum(args, det, outputs, labels, timebase, written):
                         label=f"λ·δ(t), λ = {lam:g}")
         handles.append(lt)
     handles += shade_labels(ax, labels, timebase) + shade_not_monitoring(ax, x, state, timebase)
+    if not args.full_scale:
+        monitored = state == hotfire_csv.MONITORING
+        sums = [det.s1[keep], det.s2[keep]] + ([lam * det.delta[keep]] if lam is not None else [])
+        fitted_ylim(ax, np.concatenate([v[monitored] for v in sums]), np.concatenate(sums))
     ax.set_ylabel("CUSUM sum (residual's unit)")
     ax.set_xlabel("time (s)")
     timebase.apply(ax, x)
-    threshold = f"threshold λ·δ with λ = {lam:g}" if lam is not None else "threshold λ·δ not shown (--lambda)"
-    ax.set_title(titled(args, f"{det.name}: CUSUM sums S1, S2 of Eq. (7); {threshold}"), fontsize="medium")
+    ax.set_title(titled(args, f"{det.name}: CUSUM sums S1, S2 of Eq. (7); threshold λ·δ, {threshold}"),
+                 fontsize="medium")
     finish_axis(ax, handles)
     save(fig, args.out_dir, f"cusum_{file_part(det.name)}.png", written)
 
@@ -469,6 +568,8 @@ def parse_args(argv):
     parser.add_argument("--labels", help="labels.csv: intervals shaded on every figure")
     parser.add_argument("--outputs", help="outputs.csv from `hotfire detect` (residual, flags, cusum figures)")
     parser.add_argument("--episodes", help="episodes.csv from `hotfire detect`: drawn over the flags")
+    parser.add_argument("--config", help="the run configuration (JSON) the outputs came from: λ, flag meanings, "
+                        "channel units and redline limits from it; implies --cusum")
     parser.add_argument("--out_dir", required=True, help="directory for the PNGs (created if missing)")
     parser.add_argument("--detectors", type=comma_list, help="comma-separated detector names (default: all)")
     parser.add_argument("--title", default="", help="prefix of every figure's title, e.g. the run's name")
@@ -488,12 +589,13 @@ def parse_args(argv):
     args = parser.parse_args(argv)
     if not args.recording and not args.outputs:
         parser.error("nothing to plot: give --recording and/or --outputs")
-    if args.lambdas:
+    if args.lambdas or args.config:
         args.cusum = True
     return args
 
 
 def run(args):
+    args.run_config = hotfire_config.read_run_config(args.config) if args.config else None
     recording = hotfire_csv.read_recording(args.recording) if args.recording else None
     outputs = hotfire_csv.read_outputs(args.outputs) if args.outputs else None
     labels = hotfire_csv.read_labels(args.labels) if args.labels else []
@@ -518,7 +620,12 @@ def run(args):
         unknown = [n for n in args.lambdas if n is not None and n not in outputs.names]
         if unknown:
             raise ValueError(f"--lambda: no detector {', '.join(repr(n) for n in unknown)} in {outputs.path}")
-    elif args.detectors or args.summary or args.cusum:
+        if args.run_config is not None:
+            absent = [n for n in outputs.names if n not in args.run_config.detectors]
+            if absent:
+                raise ValueError(f"--config: {args.config} has no detector {', '.join(repr(n) for n in absent)} of "
+                                 f"{outputs.path}: is it the configuration these outputs came from?")
+    elif args.detectors or args.summary or (args.cusum and not args.config):
         raise ValueError("--detectors, --summary, --cusum and --lambda need --outputs")
 
     os.makedirs(args.out_dir, exist_ok=True)
@@ -539,7 +646,7 @@ def main(argv=None):
     args = parse_args(sys.argv[1:] if argv is None else argv)
     try:
         written = run(args)
-    except (hotfire_csv.CsvFormatError, OSError, ValueError) as e:
+    except (hotfire_csv.CsvFormatError, hotfire_config.ConfigError, OSError, ValueError) as e:
         print(f"plot_figures: error: {e}", file=sys.stderr)
         return 1
     for path in written:

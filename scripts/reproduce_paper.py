@@ -253,7 +253,7 @@ def run_reference(hotfire, merged, out, run_dir=REFERENCE_RUN):
         ev = event_summary(episodes, name, armed)
         rows.append((name, ev, scores[name]))
     return {"dir": ref_dir, "run_dir": run_dir, "rows": rows, "episodes_path": episodes_path,
-            "outputs_path": os.path.join(ref_dir, "outputs.csv"), "armed": armed}
+            "outputs_path": os.path.join(ref_dir, "outputs.csv"), "config_path": config_path, "armed": armed}
 
 
 def fmt(value, digits=2, none="-"):
@@ -324,7 +324,7 @@ def reference_figures(ref, merged, copy_to_docs=True):
     ok = plot(["--recording", os.path.join(ref["run_dir"], "recording.csv"),
                "--labels", os.path.join(ref["run_dir"], "labels.csv"),
                "--outputs", ref["outputs_path"], "--episodes", ref["episodes_path"],
-               "--out_dir", fig_dir, "--detectors", ",".join(names), "--summary",
+               "--config", ref["config_path"], "--out_dir", fig_dir, "--detectors", ",".join(names), "--summary",
                "--title", "reference run"], "the reference run")
     shown = {}
     if ok and copy_to_docs:
