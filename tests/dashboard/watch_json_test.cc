@@ -114,6 +114,58 @@ TEST(WatchJsonTest, SessionDetailsGiveLambdaPerDetectorAndNoneForRedlines) {
   EXPECT_NE(text.find(R"("t0_utc":null)"), std::string::npos) << text;
 }
 
+// The page draws a redline's limits on the channel's input chart (channel unit) and on the
+// redline's residual chart (SI). Expected SI values by hand: 48 bar = 4.8e6 Pa; a gauge 2 bar
+// with ambient 100000 Pa = 300000 Pa absolute.
+TEST(WatchJsonTest, SessionDetailsGiveRedlineLimitsInChannelUnitAndSi) {
+  v1::Session s;
+  v1::RunConfig* config = s.mutable_config();
+  config->set_ambient_pressure_pa(100000);
+  v1::Channel* p_out = config->add_channels();
+  p_out->set_name("p_out");
+  p_out->set_unit("bar");
+  v1::Channel* p_feed = config->add_channels();
+  p_feed->set_name("p_feed");
+  p_feed->set_unit("bar");
+  p_feed->set_gauge(true);
+  v1::Detector* both = config->add_detectors();
+  both->set_name("p_out_redline");
+  both->mutable_redline()->set_channel("p_out");
+  both->mutable_redline()->set_low(48);
+  both->mutable_redline()->set_high(52.5);
+  v1::Detector* low_only = config->add_detectors();
+  low_only->set_name("p_feed_low");
+  low_only->mutable_redline()->set_channel("p_feed");
+  low_only->mutable_redline()->set_low(2);
+  for (const v1::Detector& d : config->detectors()) {
+    v1::DetectorInfo* info = s.add_detectors();
+    info->set_name(d.name());
+    info->set_kind("redline");
+  }
+  JsonWriter json;
+  WriteSessionJson(s, 0, /*details=*/true, json);
+  const std::string text = json.str();
+  EXPECT_NE(text.find(R"("threshold_factor":null,"limits":{"channel":"p_out","low":48,"high":52.5,"low_si":4800000,"high_si":5250000}})"),
+            std::string::npos)
+      << text;
+  EXPECT_NE(text.find(R"("threshold_factor":null,"limits":{"channel":"p_feed","low":2,"high":null,"low_si":300000,"high_si":null}})"),
+            std::string::npos)
+      << text;
+}
+
+TEST(WatchJsonTest, OnlyRedlinesCarryLimits) {
+  v1::Session s;
+  s.mutable_config()->add_channels()->set_name("p_out");
+  s.mutable_config()->mutable_channels(0)->set_unit("Pa");
+  v1::Detector* d = s.mutable_config()->add_detectors();
+  d->set_name("p_out_cusum");
+  d->mutable_signal()->set_channel("p_out");
+  s.add_detectors()->set_kind("signal");
+  JsonWriter json;
+  WriteSessionJson(s, 0, /*details=*/true, json);
+  EXPECT_EQ(json.str().find("limits"), std::string::npos) << json.str();
+}
+
 TEST(WatchJsonTest, SessionSaysWhetherItCameFromTheRunArchive) {
   v1::Session s;
   s.set_session_id("s-9");

@@ -1,7 +1,12 @@
 #include "hotfire/dashboard/watch_json.h"
 
+#include <cmath>
+#include <optional>
+
 #include "absl/time/time.h"
 #include "hotfire/client/state_names.h"
+#include "hotfire/formats/run_config_proto.h"
+#include "hotfire/run_channels.h"
 
 namespace hotfire::dashboard {
 
@@ -131,9 +136,45 @@ void WriteAlarm(const v1::AlarmEvent& e, int64_t t0, JsonWriter& json) {
   json.EndObject();
 }
 
+// The run's channels with their conversion to SI, exactly as the engine converts them (units,
+// gauge pressures made absolute); nullopt if the configuration does not convert (hotfired
+// accepted it, so only a configuration of a newer hotfired could fail here).
+std::optional<RunChannels> ChannelsOf(const v1::RunConfig& config) {
+  absl::StatusOr<RunConfig> core = formats::RunConfigFromProto(config);
+  if (!core.ok()) return std::nullopt;
+  absl::StatusOr<RunChannels> channels = RunChannels::Create(*core);
+  if (!channels.ok()) return std::nullopt;
+  return *std::move(channels);
+}
+
+void WriteLimit(JsonWriter& json, const char* key, bool has, double value) {
+  json.Key(key);
+  if (has) {
+    json.Double(value, 15);  // a configured limit as written (3.64, not 3.6400000000000001)
+  } else {
+    json.Null();
+  }
+}
+
+// "limits" of a redline: its channel, the limits as configured (in the channel's unit, what the
+// input charts plot) and in SI (the unit of the redline's residual, the channel's value).
+void WriteRedlineLimits(const v1::Redline& redline, const std::optional<RunChannels>& channels, JsonWriter& json) {
+  int index = -1;
+  if (channels) {
+    for (int c = 0; c < channels->size(); ++c) {
+      if (channels->channel(c).name == redline.channel()) index = c;
+    }
+  }
+  const UnitConversion* unit = index >= 0 ? &channels->conversion(index) : nullptr;
+  json.Key("limits").BeginObject().Key("channel").String(redline.channel());
+  WriteLimit(json, "low", redline.has_low(), redline.low());
+  WriteLimit(json, "high", redline.has_high(), redline.high());
+  WriteLimit(json, "low_si", redline.has_low() && unit != nullptr, unit ? unit->ToSi(redline.low()) : 0);
+  WriteLimit(json, "high_si", redline.has_high() && unit != nullptr, unit ? unit->ToSi(redline.high()) : 0);
+  json.EndObject();
+}
+
 }  // namespace
-
-
 
 double RelativeSeconds(int64_t t_ns, int64_t t0_ns) {
   // Whole seconds and the remainder separately: the difference of two epoch times fits int64 but
@@ -193,6 +234,7 @@ void WriteSessionJson(const v1::Session& s, int backend, bool details, JsonWrite
       json.BeginObject().Key("name").String(c.name()).Key("unit").String(c.unit()).EndObject();
     }
     json.EndArray().Key("detectors").BeginArray();
+    const std::optional<RunChannels> channels = ChannelsOf(s.config());
     for (int i = 0; i < s.detectors_size(); ++i) {
       const v1::DetectorInfo& d = s.detectors(i);
       // Redlines and groups decide by their own rule: no CUSUM, no threshold factor.
@@ -223,6 +265,9 @@ void WriteSessionJson(const v1::Session& s, int backend, bool details, JsonWrite
         const bool configured = i < s.config().detectors_size() && s.config().detectors(i).has_cusum() &&
                                 s.config().detectors(i).cusum().has_threshold_factor();
         json.Double(configured ? s.config().detectors(i).cusum().threshold_factor() : 2.0);  // proto default
+      }
+      if (i < s.config().detectors_size() && s.config().detectors(i).has_redline()) {
+        WriteRedlineLimits(s.config().detectors(i).redline(), channels, json);
       }
       json.EndObject();
     }

@@ -26,7 +26,9 @@ double RelativeSeconds(int64_t t_ns, int64_t t0_ns);
 // A session as the page shows it. `backend` is the index of the hotfired it came from (in
 // --hotfired order). "archived" is Session.archived: hotfired answered from its run archive (the
 // registry has forgotten the run; it can be read, not watched). With `details`: the channels,
-// detectors (with threshold_factor, the CUSUM's λ) and sample rate too.
+// detectors (with threshold_factor, the CUSUM's λ; a redline's "limits": its channel, low and high
+// in the channel's unit and, converted as the engine converts samples, in SI, null when not set)
+// and sample rate too.
 void WriteSessionJson(const v1::Session& session, int backend, bool details, formats::JsonWriter& json);
 
 // The SSE event type of a watch message ("" for a message this dashboard does not know).
