@@ -158,6 +158,13 @@ if(HOTFIRE_NODE)
                    ${CMAKE_CURRENT_BINARY_DIR}/dashboard-artifacts $<TARGET_FILE:hotfired> $<TARGET_FILE:hotfire>
                    $<TARGET_FILE:hotfire-dashboard>)
   set_tests_properties(dashboard.browser_e2e PROPERTIES TIMEOUT 400 LABELS e2e)
+  # The control room's screen on a run of another circuit during a fault: grouped alarms, the
+  # counts, meanings, limit lines and evidence words, nothing clipped at 1366/1600/1920 px.
+  add_test(NAME dashboard.screens
+           COMMAND ${HOTFIRE_NODE} ${CMAKE_CURRENT_SOURCE_DIR}/dashboard/dashboard_screens.mjs ${PROJECT_SOURCE_DIR}
+                   ${CMAKE_CURRENT_BINARY_DIR}/dashboard-artifacts $<TARGET_FILE:hotfired> $<TARGET_FILE:hotfire>
+                   $<TARGET_FILE:hotfire-dashboard>)
+  set_tests_properties(dashboard.screens PROPERTIES TIMEOUT 180 LABELS e2e)
   # HTTPS with a certificate made by openssl, through a real TLS client (Node's https).
   add_test(NAME dashboard.tls
            COMMAND ${HOTFIRE_NODE} ${CMAKE_CURRENT_SOURCE_DIR}/dashboard/dashboard_tls.mjs ${PROJECT_SOURCE_DIR}

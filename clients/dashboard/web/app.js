@@ -35,6 +35,7 @@ const ui = {
   windowS: 0,           // 0: whole run
   syncing: false,
   drawPending: false,
+  expanded: new Set(), // alarm groups shown open, by their first alarm's id
 };
 
 function css(name) { return getComputedStyle(document.body).getPropertyValue(name).trim(); }
@@ -189,6 +190,7 @@ $('show-archived').addEventListener('change', () => {
 // Following one run
 
 function newRun(session) {
+  ui.expanded.clear();
   return {
     session, t0Ms: null, sampleRate: 1000,
     t: [], inputs: [], det: [],
@@ -343,33 +345,128 @@ function onAlarm(a) {
 // ---------------------------------------------------------------------------------------------
 // What a detector is doing now: never a blank that reads as "all clear".
 
-function detectorStatus(k) {
+// What a flag means to the people reading it: the configuration's s1_meaning/s2_meaning ("leak
+// or blockage upstream"), else the flag's name; `raw` is the name (flow_coefficient_low), which
+// the page keeps at hand in small text and tooltips.
+function flagMeaning(k, direction) {
+  const info = ui.run && ui.run.session.detectors[k];
+  if (!info) return { meaning: '', raw: '' };
+  const raw = direction === 's1' ? info.s1_flag : info.s2_flag;
+  const meaning = direction === 's1' ? info.s1_meaning : info.s2_meaning;
+  return { meaning: meaning || raw || direction.toUpperCase(), raw: raw || '' };
+}
+function changeOnly(k) { return ui.run.session.detectors[k].evidence === 'change'; }
+
+// A meaning with its raw flag name: the meaning first, the name in small text and the tooltip.
+function meaningNode(k, direction, rawFallback) {
+  const { meaning, raw } = flagMeaning(k, direction);
+  const name = raw || rawFallback || '';
+  const arrow = direction === 's1' ? '▲' : '▼';
+  const span = el('span', { class: `meaning ${direction}`, title: name ? `flag ${name}` : '', 'data-flag': name },
+    `${arrow} ${meaning}`);
+  if (name && name !== meaning) span.append(' ', el('small', { class: 'raw', text: name }));
+  return span;
+}
+
+// The detector's condition from its newest data, whatever the stream does now:
+//   kind 'fault'   a detector that holds faults as states has a flag up (or an episode still open);
+//   kind 'change'  a detector that sees changes, not states, has a flag up (or an episode open);
+//   kind 'caution' such a detector flagged earlier and is quiet now: a fault may persist unseen;
+//   kind 'ok'      monitoring, nothing flagged; kind 'off': not monitoring, or no data yet.
+function detectorCondition(k) {
   const run = ui.run;
   const list = run.changes[k] || [];
   const last = list[list.length - 1];
-  const open = run.session.state === 'open';
-  const stalled = open && Date.now() - run.lastDataWall > STALL_MS;
-  // A run's record (closed, archived) has no samples: it has ended, not "no data yet".
-  if (!open) return { status: 'ended', text: `RUN ${run.session.state.toUpperCase()} — not monitoring` };
-  if (!last) return { status: 'off', text: 'NO DATA YET — not monitoring' };
-  if (stalled) return { status: 'stalled', text: `STREAM STALLED — no data for ${Math.round((Date.now() - run.lastDataWall) / 1000)} s` };
-  if (last.state !== 'monitoring') return { status: 'off', text: `NOT MONITORING — ${STATE_LABEL[last.state] || last.state}` };
-  const info = run.session.detectors[k];
+  if (!last) return { kind: 'off', text: 'NO DATA YET — not monitoring' };
+  if (last.state !== 'monitoring') return { kind: 'off', text: `NOT MONITORING — ${STATE_LABEL[last.state] || last.state}` };
   // A detector whose references learn what it flags sees changes (edges), not states: its flag
   // means "a change was detected", and its silence afterwards is not "no fault".
-  const changeOnly = info.evidence === 'change';
-  const what = changeOnly ? 'CHANGE DETECTED' : 'FAULT PRESENT';
-  if (last.flags & FLAG_S1) return { status: 'alarm', text: `${what} ▲ ${info.s1_meaning || info.s1_flag || 'S1'}` };
-  if (last.flags & FLAG_S2) return { status: 'alarm', text: `${what} ▼ ${info.s2_meaning || info.s2_flag || 'S2'}` };
-  // The flag can drop inside an episode's merge gap: the episode is still open, so say so.
-  const openEpisode = [...run.episodes.values()].find((e) => e.detector === k && e.end == null);
-  if (openEpisode) return { status: 'alarm', text: `ALARM OPEN — ${openEpisode.flag} since ${openEpisode.start.toFixed(2)} s (flag down now)` };
-  if (changeOnly) {
-    const lastEpisode = [...run.episodes.values()].filter((e) => e.detector === k).pop();
-    if (lastEpisode) return { status: 'caution', text: `change seen at ${lastEpisode.start.toFixed(2)} s — sees changes, not states: a fault may persist` };
-    return { status: 'ok', text: 'monitoring — no change seen (sees changes, not states)' };
+  const change = changeOnly(k);
+  const kind = change ? 'change' : 'fault';
+  const what = change ? 'CHANGE DETECTED' : 'FAULT PRESENT';
+  // Both flags can be up at once (a coefficient stuck low while it reads high): both are said.
+  const up = [[FLAG_S1, 's1'], [FLAG_S2, 's2']].filter(([bit]) => last.flags & bit).map(([, dir]) => ({ dir, ...flagMeaning(k, dir) }));
+  if (up.length) {
+    return { kind, text: `${what} ${up.map((m) => `${m.dir === 's1' ? '▲' : '▼'} ${m.meaning}`).join(' and ')}`,
+      meaning: up.map((m) => m.meaning).join(' and '), raw: up.map((m) => m.raw).join(', '), since: last.t };
   }
-  return { status: 'ok', text: 'monitoring — nominal' };
+  // The flag can drop inside an episode's merge gap: the episode is still open, so say so.
+  const eps = [...run.episodes.values()].filter((e) => e.detector === k);
+  const openEpisode = eps.find((e) => e.end == null);
+  if (openEpisode) {
+    const m = flagMeaning(k, openEpisode.direction);
+    return { kind, text: `ALARM OPEN — ${m.meaning} since ${openEpisode.start.toFixed(2)} s (flag down now)`,
+      meaning: m.meaning, raw: m.raw, since: openEpisode.start };
+  }
+  if (change) {
+    const lastEpisode = eps.sort((a, b) => a.start - b.start).pop();
+    if (lastEpisode) {
+      const m = flagMeaning(k, lastEpisode.direction);
+      return { kind: 'caution', text: `CHANGE SEEN at ${lastEpisode.start.toFixed(2)} s (${m.meaning}) — sees changes, not states: a fault may persist`,
+        meaning: m.meaning, raw: m.raw, since: lastEpisode.start };
+    }
+    return { kind: 'ok', text: 'monitoring — no change seen (this detector sees changes, not states)' };
+  }
+  return { kind: 'ok', text: 'monitoring — nominal' };
+}
+
+const STATUS_OF_KIND = { fault: 'alarm', change: 'alarm', caution: 'caution', ok: 'ok', off: 'off' };
+
+function stalledFor() {
+  const run = ui.run;
+  return run.session.state === 'open' && Date.now() - run.lastDataWall > STALL_MS ? Date.now() - run.lastDataWall : 0;
+}
+
+function detectorStatus(k) {
+  const run = ui.run;
+  // A run's record (closed, archived) has no samples: it has ended, not "no data yet".
+  if (run.session.state !== 'open') return { status: 'ended', text: `RUN ${run.session.state.toUpperCase()} — not monitoring` };
+  const cond = detectorCondition(k);
+  const stalled = stalledFor();
+  if (stalled && (run.changes[k] || []).length) {
+    return { status: 'stalled', condition: cond.kind,
+      text: `STREAM STALLED — no data for ${Math.round(stalled / 1000)} s; last known: ${cond.text}` };
+  }
+  return { status: STATUS_OF_KIND[cond.kind], condition: cond.kind, text: cond.text };
+}
+
+// The run in one line, worst first: what is wrong now, not only that something flagged.
+function runVerdict() {
+  const run = ui.run;
+  const s = run.session;
+  const eps = [...run.episodes.values()];
+  if (s.state !== 'open') {
+    const open = eps.filter((e) => e.end == null).length;
+    return { kind: 'ended', text: `RUN ${s.state.toUpperCase()} — not monitoring; ${eps.length} alarm${eps.length === 1 ? '' : 's'} in its record${open ? `, ${open} open at its end` : ''}` };
+  }
+  const conds = s.detectors.map((d, k) => ({ ...detectorCondition(k), name: d.name }));
+  const list = (cs) => cs.map((c) => `${c.meaning} (${c.name})`).join(' · ');
+  const faults = conds.filter((c) => c.kind === 'fault');
+  const changes = conds.filter((c) => c.kind === 'change');
+  const cautions = conds.filter((c) => c.kind === 'caution');
+  const monitoring = conds.filter((c) => c.kind !== 'off').length;
+  let v;
+  if (faults.length) {
+    v = { kind: 'fault', head: 'FAULT PRESENT', text: list(faults) + (changes.length ? ` · change also detected: ${list(changes)}` : '') };
+  } else if (changes.length) {
+    v = { kind: 'change', head: 'CHANGE DETECTED', text: `${list(changes)} — these detectors see changes, not states: they cannot say whether a fault persists` };
+  } else if (cautions.length) {
+    v = { kind: 'caution', head: 'NO FLAG UP — BUT NOT CLEAR',
+      text: `${cautions.map((c) => `${c.name} saw a change at ${c.since.toFixed(2)} s (${c.meaning})`).join(' · ')}; it sees changes, not states: a fault may persist` };
+  } else if (monitoring) {
+    const off = conds.filter((c) => c.kind === 'off');
+    v = { kind: 'nominal', head: 'MONITORING, NOMINAL',
+      text: off.length ? `${monitoring} of ${conds.length} detectors monitoring; not monitoring: ${off.map((c) => c.name).join(', ')}` : 'no detector flags' };
+  } else {
+    const states = [...new Set(conds.map((c) => c.text.replace(/^NOT MONITORING — /, '').replace(/ — not monitoring$/, '')))];
+    v = { kind: 'off', head: 'NOT MONITORING', text: states.join(', ') };
+  }
+  const stalled = stalledFor();
+  if (stalled && run.lastT != null) {
+    v.stalled = true;
+    v.head = `STREAM STALLED (no data for ${Math.round(stalled / 1000)} s) — last known at T+${run.lastT.toFixed(1)} s: ${v.head}`;
+  }
+  return v;
 }
 
 // [{start, end, flags, state}] per detector, from the exact changes; the last runs to the newest data.
@@ -442,8 +539,32 @@ function makeChart(container, title, note, series, bands, unit, yTitle, height, 
     hooks: { ...syncHooks(), ...(detector == null ? {} : { drawClear: [(u) => shadeNotMonitoring(u, detector)] }) },
   };
   const u = new uPlot(opts, [[], ...series.map(() => [])], box);
+  u._title = title;
   attachPanZoom(u);
   return u;
+}
+
+// The limits of the run's redlines on `channel` ([{detector, side, value}]), in the channel's
+// unit or (`si`) in SI, from the session's detectors (watch_json.h: "limits").
+function redlineLimits(s, channel, si) {
+  const out = [];
+  for (const d of s.detectors) {
+    if (!d.limits || d.limits.channel !== channel) continue;
+    for (const side of ['low', 'high']) {
+      const v = d.limits[si ? `${side}_si` : side];
+      if (v != null) out.push({ detector: d.name, side, value: v });
+    }
+  }
+  return out;
+}
+function limitSeries(l, lw) {
+  return { label: `${l.detector} ${l.side} limit`, stroke: css(l.side === 'high' ? '--up' : '--down'), dash: [10, 5], width: lw + 0.4,
+    points: { show: false } };
+}
+// The limits a chart draws, on its box for people and tests: data-limits="p_out_redline low 3360000; ...".
+function markLimits(u, limits) {
+  u._limits = limits;
+  if (limits.length) u.root.parentNode.dataset.limits = limits.map((l) => `${l.detector} ${l.side} ${l.value}`).join('; ');
 }
 
 const CHANNEL_COLORS = ['#4fc3f7', '#ffb74d', '#81c784', '#ce93d8', '#f48fb1', '#fff176', '#80cbc4', '#bcaaa4'];
@@ -467,9 +588,13 @@ function buildCharts() {
       series.push({ label: `${s.channels[c].name} min`, stroke: color, width: lw });
       bands.push({ series: [1 + 2 * j, 2 + 2 * j], fill: color + '55' });
     });
+    // The redlines on these channels, as configured (the channel's unit, as the chart).
+    const limits = idx.flatMap((c) => redlineLimits(s, s.channels[c].name, false));
+    for (const l of limits) series.push(limitSeries(l, lw));
     const u = makeChart($('inputs'), s.channels.filter((c, i) => idx.includes(i)).map((c) => c.name).join(', '),
       'min/max per point, as the bench sent them', series, bands, unit, 'value', h);
-    u._feed = () => [run.t, ...idx.flatMap((c) => [run.inputs[c].max, run.inputs[c].min])];
+    u._feed = () => [run.t, ...idx.flatMap((c) => [run.inputs[c].max, run.inputs[c].min]), ...limits.map((l) => run.t.map(() => l.value))];
+    markLimits(u, limits);
     ui.charts.push(u);
   }
   // Per detector: residual within ±δ; then S1, S2 against λ·δ.
@@ -486,10 +611,16 @@ function buildCharts() {
       resSeries.push({ label: '−δ', stroke: css('--muted'), dash: [6, 4], width: lw });
       resBands.push({ series: [3, 4], fill: '#8b98a51a' });
     }
-    const ru = makeChart($('detectors'), `${d.name} · residual ${unitLabel(d.residual_unit)}`, `${d.kind}${hasDelta ? ', band ±δ' : ''}`,
+    // A redline's residual is its channel's value in SI: its limits in SI beside it.
+    const limits = d.limits ? redlineLimits(s, d.limits.channel, true).filter((l) => l.detector === d.name) : [];
+    for (const l of limits) resSeries.push(limitSeries(l, lw));
+    const ru = makeChart($('detectors'), `${d.name} · ${d.limits ? 'value' : 'residual'} ${unitLabel(d.residual_unit)}`,
+      `${d.kind}${hasDelta ? ', band ±δ' : ''}${limits.length ? ', with its limits' : ''}`,
       resSeries, resBands, d.residual_unit, 'residual', h, k);
     ru._mon = D.mon;
-    ru._feed = () => (hasDelta ? [run.t, D.rmax, D.rmin, D.dpos, D.dneg] : [run.t, D.rmax, D.rmin]);
+    const base = () => (hasDelta ? [run.t, D.rmax, D.rmin, D.dpos, D.dneg] : [run.t, D.rmax, D.rmin]);
+    ru._feed = () => [...base(), ...limits.map((l) => run.t.map(() => l.value))];
+    markLimits(ru, limits);
     ui.charts.push(ru);
     if (d.threshold_factor != null) {
       const cu = makeChart($('detectors'), `${d.name} · CUSUM ${unitLabel(d.residual_unit)}`, `S1 (up), S2 (down) against λ·δ, λ = ${d.threshold_factor}`, [
@@ -569,10 +700,14 @@ function drawLanes(u) {
   ctx.beginPath(); ctx.rect(left, top, width, height); ctx.clip();
   ctx.font = `${Math.round(fontPx() * 0.75 * pr)}px system-ui, sans-serif`;
   ctx.textBaseline = 'middle';
+  ctx.textAlign = 'left';  // uPlot leaves the y axis's alignment (right) on the context
+  const labels = [];
   for (let k = 0; k < n; k++) {
     const y0 = top + k * rowH + 2 * pr, h = rowH - 4 * pr;
     // Nothing known before the first change: hatched, like any time the detector is not monitoring.
     const iv = intervals(k);
+    const firstFlag = changeOnly(k) ? iv.find((v) => v.state === 'monitoring' && (v.flags & (FLAG_S1 | FLAG_S2))) : null;
+    const cautionFrom = firstFlag ? firstFlag.start : null;
     const firstT = iv.length ? iv[0].start : (run.lastT ?? u.scales.x.max);
     ctx.fillStyle = off; ctx.fillRect(left, y0, px(firstT) - left, h);
     for (const v of iv) {
@@ -580,10 +715,12 @@ function drawLanes(u) {
       if (x1 <= left || x0 >= left + width) continue;
       if (v.state !== 'monitoring') {
         ctx.fillStyle = off; ctx.fillRect(x0, y0, x1 - x0, h);
-        if (x1 - x0 > 70 * pr) { ctx.fillStyle = css('--text'); ctx.fillText(STATE_LABEL[v.state] || v.state, x0 + 5 * pr, y0 + h / 2); }
+        labels.push({ text: STATE_LABEL[v.state] || v.state, x0, x1, y: y0 + h / 2, lane: k });
         continue;
       }
-      ctx.fillStyle = css('--ok'); ctx.fillRect(x0, y0 + h * 0.35, x1 - x0, h * 0.3);
+      // Quiet after a change it saw, a detector that sees changes, not states, is not "no fault".
+      ctx.fillStyle = css(cautionFrom != null && v.start >= cautionFrom ? '--caution' : '--ok');
+      ctx.fillRect(x0, y0 + h * 0.35, x1 - x0, h * 0.3);
       if (v.flags & FLAG_S1) { ctx.fillStyle = css('--up'); ctx.fillRect(x0, y0, x1 - x0, h / 2); }
       if (v.flags & FLAG_S2) { ctx.fillStyle = css('--down'); ctx.fillRect(x0, y0 + h / 2, x1 - x0, h / 2); }
     }
@@ -593,9 +730,23 @@ function drawLanes(u) {
       const x0 = px(run.lastT);
       if (x0 < left + width) {
         ctx.fillStyle = off; ctx.fillRect(x0, y0, left + width - x0, h);
-        if (left + width - x0 > 90 * pr) { ctx.fillStyle = css('--text'); ctx.fillText(status === 'stalled' ? 'stream stalled' : 'run ended', x0 + 5 * pr, y0 + h / 2); }
+        labels.push({ text: status === 'stalled' ? 'stream stalled' : 'run ended', x0, x1: left + width, y: y0 + h / 2, lane: k });
       }
     }
+  }
+  // The names of the hatched spans, after every span is filled (a later span cannot paint over
+  // half a name), each only where it fits whole: the status table says it in words anyway.
+  u._labels = [];
+  const pad = 4 * pr;
+  for (const l of labels) {
+    const w = ctx.measureText(l.text).width;
+    if (l.x1 - l.x0 < w + 2 * pad) continue;
+    const plate = ctx.measureText('M').width * 1.3;
+    ctx.fillStyle = css('--panel');
+    ctx.fillRect(l.x0 + pad / 2, l.y - plate / 2, w + pad, plate);
+    ctx.fillStyle = css('--text');
+    ctx.fillText(l.text, l.x0 + pad, l.y);
+    u._labels.push({ text: l.text, lane: l.lane, left: (l.x0 + pad) / pr, right: (l.x0 + pad + w) / pr, spanLeft: l.x0 / pr, spanRight: l.x1 / pr });
   }
   ctx.restore();
 }
@@ -734,16 +885,17 @@ function renderHeader() {
   const badge = $('run-state');
   badge.className = `badge ${s.state}`;
   badge.textContent = s.state === 'open' ? 'live' : s.state;
+  renderCounts();
+  renderVerdict();
   const facts = $('run-facts');
   facts.innerHTML = '';
-  const fact = (k, v) => { facts.append(`${k} `, el('b', { text: v }), '   '); };
+  const fact = (k, v) => { facts.append(el('span', { class: 'fact' }, `${k} `, el('b', { text: v }))); };
   if (s.bench) fact('bench', s.bench);
   if (s.operator_name) fact('operator', s.operator_name);
   fact('T0', s.t0_utc ? s.t0_utc.replace('T', ' ').replace('Z', ' UTC') : 'not given');
   const through = run.lastT != null ? run.lastT : null;
   fact('data through', through == null ? '–' : `T+${through.toFixed(1)} s`);
   fact('rate', `${s.sample_rate_hz} Hz`);
-  fact('open alarms', String([...run.episodes.values()].filter((e) => e.end == null).length));
   if (run.ended && run.ended.code !== 'OK') fact('watch', `ended: ${run.ended.message}`);
   if (run.archived) {
     fact('view', 'from the run archive: hotfired keeps this run there, not live; its alarms and acknowledgements are shown, not its samples');
@@ -754,6 +906,36 @@ function renderHeader() {
   if (last && s.state === 'open') fact('notice', `${last.kind}${last.message ? ': ' + last.message : ''}`);
 }
 
+// Two numbers an operator reads at once: how many alarms are active now (their episode is still
+// open: the flag is up, or dropped less than the merge gap ago) and how many nobody has
+// acknowledged yet (active or not).
+function alarmCounts() {
+  const eps = [...ui.run.episodes.values()];
+  return { active: eps.filter((e) => e.end == null).length, unacked: eps.filter((e) => !e.acks.length).length, total: eps.length };
+}
+
+function renderCounts() {
+  const { active, unacked } = alarmCounts();
+  const a = $('count-active'), u = $('count-unacked');
+  a.dataset.count = String(active);
+  a.className = `count-badge ${active ? 'hot' : 'calm'}`;
+  a.textContent = active ? `${active} alarm${active === 1 ? '' : 's'} active` : 'no alarm active';
+  a.title = 'alarm episodes still open: the flag is up (or dropped less than the merge gap ago)';
+  u.dataset.count = String(unacked);
+  u.className = `count-badge ${unacked ? 'warn' : 'calm'}`;
+  u.textContent = unacked ? `${unacked} unacknowledged` : 'all acknowledged';
+  u.title = 'alarm episodes of this run nobody has acknowledged yet, active or not';
+}
+
+function renderVerdict() {
+  const v = runVerdict();
+  const box = $('verdict');
+  box.dataset.verdict = v.kind;
+  box.dataset.stalled = String(!!v.stalled);
+  box.innerHTML = '';
+  box.append(el('b', { text: v.head || '' }), v.text ? ` — ${v.text}` : '');
+}
+
 function renderStatus() {
   const run = ui.run;
   if (!run) return;
@@ -761,9 +943,104 @@ function renderStatus() {
   table.innerHTML = '';
   run.session.detectors.forEach((d, k) => {
     const st = detectorStatus(k);
-    table.append(el('tr', { 'data-detector': d.name, 'data-status': st.status },
-      el('td', { class: 'name', text: d.name }), el('td', { class: 'st', text: st.text })));
+    table.append(el('tr', { 'data-detector': d.name, 'data-status': st.status, 'data-condition': st.condition || '' },
+      el('td', { class: 'name', text: d.name, title: `${d.kind}; its flags are evidence of ${d.evidence === 'change' ? 'changes (it learns what it flags)' : 'a fault state (they last as long as the fault)'}` }),
+      el('td', { class: 'st', text: st.text })));
   });
+  if (ui.run) renderVerdict();
+}
+
+// ---------------------------------------------------------------------------------------------
+// Alarm groups: one physical event raises several detectors at once (a blockage: the flow
+// coefficient, the outlet pressure's CUSUM, two redlines and the group detector within half a
+// second). The page shows them as one row, expandable to the alarms.
+//
+// Rule (docs/dashboard.md): alarms in order of start; an alarm joins an earlier group when it
+// started at most GROUP_WINDOW_S after the group's first alarm, its detector has no alarm in the
+// group yet, and it overlaps in time an alarm of the group (started before that one ended, or
+// while it is still open). Otherwise it begins a group of its own. A group of one is shown as a
+// plain alarm row. Groups are recomputed from the episodes at every alarm event; a group is
+// named by its first alarm's id, so an expanded group stays expanded as alarms join it.
+
+const GROUP_WINDOW_S = 1.0;
+
+function groupAlarms(episodes) {
+  const eps = [...episodes].sort((a, b) => a.start - b.start || a.id - b.id);
+  const groups = [];
+  for (const ep of eps) {
+    const g = groups.find((c) => ep.start - c.start <= GROUP_WINDOW_S && !c.members.some((m) => m.detector === ep.detector) &&
+      c.members.some((m) => m.end == null || ep.start <= m.end));
+    if (g) g.members.push(ep); else groups.push({ id: ep.id, start: ep.start, members: [ep] });
+  }
+  return groups;
+}
+
+// Start over end, one cell: the table stays narrow enough to sit beside the lanes.
+function timeCell(start, endText, endTitle) {
+  return el('td', { class: 'time' }, el('div', { class: 'start', text: fmtS(start), title: utcAt(start) }),
+    el('div', { class: `end${/active/.test(endText) ? ' active' : ''}`, text: `→ ${endText}`, title: endTitle }));
+}
+
+function episodeRow(ep, inGroup) {
+  const run = ui.run;
+  const tr = el('tr', { 'data-episode': String(ep.id), class: `${ep.end == null ? 'open' : 'cleared'}${inGroup ? ' member' : ''}` });
+  if (inGroup != null) tr.dataset.memberOf = String(inGroup);
+  const change = changeOnly(ep.detector);
+  tr.append(el('td', { class: 'id', text: inGroup != null ? `└ ${ep.id}` : String(ep.id) }),
+    el('td', { class: 'what' }, el('div', { class: 'det', text: ep.detector_name }), meaningNode(ep.detector, ep.direction, ep.flag)),
+    timeCell(ep.start, ep.end == null ? 'active' : fmtS(ep.end),
+      ep.end == null ? 'the episode is still open' : `${utcAt(ep.end)}${change ? ' — flag down; this detector sees changes, not states: the fault may persist' : ''}`));
+  const ack = el('td', { class: 'ack' });
+  if (ep.acks.length) {
+    ack.append(el('span', { class: 'acked', text: ep.acks.map((a) => `✔ ${a.by}${a.note ? ` (${a.note})` : ''}`).join('; ') }));
+  } else if (run.archived) {
+    ack.append(el('span', { class: 'quiet', text: 'not acknowledged', title: 'an archived run is a record: it takes no acknowledgement' }));
+  } else {
+    const b = el('button', { type: 'button', text: 'Acknowledge', 'data-ack': String(ep.id) });
+    b.addEventListener('click', () => openAck([ep]));
+    ack.append(b);
+  }
+  tr.append(ack);
+  return tr;
+}
+
+function groupRow(g) {
+  const run = ui.run;
+  const expanded = ui.expanded.has(g.id);
+  const members = [...g.members].sort((a, b) => a.id - b.id);
+  const unacked = members.filter((e) => !e.acks.length);
+  const active = members.filter((e) => e.end == null);
+  const tr = el('tr', { class: `group ${active.length ? 'open' : 'cleared'}`, 'data-group': String(g.id),
+    'data-members': members.map((e) => e.id).join(','), 'aria-expanded': String(expanded) });
+  const toggle = el('button', { type: 'button', class: 'expand', 'data-expand': String(g.id),
+    title: expanded ? 'hide the alarms of this event' : 'show the alarms of this event', text: `${expanded ? '▾' : '▸'} ${members.length}` });
+  toggle.addEventListener('click', () => {
+    if (ui.expanded.has(g.id)) ui.expanded.delete(g.id); else ui.expanded.add(g.id);
+    renderAlarms();
+  });
+  const dets = [...new Set(members.map((e) => e.detector_name))];
+  const what = el('td', { class: 'what' }, el('div', { class: 'event', text: `one event, ${dets.length} detectors` }));
+  const list = el('ul', { class: 'event-list' });
+  for (const e of members) list.append(el('li', {}, el('span', { class: 'det', text: e.detector_name }), ' ', meaningNode(e.detector, e.direction, e.flag)));
+  what.append(list);
+  const ends = members.map((e) => e.end);
+  tr.append(el('td', { class: 'id' }, toggle),
+    what,
+    timeCell(g.start, active.length ? `${active.length} active` : fmtS(Math.max(...ends)), active.length ? 'alarms of this event still open' : utcAt(Math.max(...ends))));
+  const ack = el('td', { class: 'ack' });
+  if (!unacked.length) {
+    ack.append(el('span', { class: 'acked', text: `✔ all ${members.length} acknowledged` }));
+  } else if (run.archived) {
+    ack.append(el('span', { class: 'quiet', text: `${unacked.length} of ${members.length} not acknowledged` }));
+  } else {
+    if (unacked.length < members.length) ack.append(el('span', { class: 'quiet', text: `${members.length - unacked.length} of ${members.length} acknowledged ` }));
+    const b = el('button', { type: 'button', text: `Acknowledge ${unacked.length}`, 'data-ack-group': String(g.id),
+      title: 'acknowledges each unacknowledged alarm of this event, one record per alarm' });
+    b.addEventListener('click', () => openAck(unacked));
+    ack.append(b);
+  }
+  tr.append(ack);
+  return tr;
 }
 
 function renderAlarms() {
@@ -771,35 +1048,40 @@ function renderAlarms() {
   if (!run) return;
   const body = $('alarms').querySelector('tbody');
   body.innerHTML = '';
-  const eps = [...run.episodes.values()].sort((a, b) => b.id - a.id);
-  $('no-alarms').hidden = eps.length > 0;
-  $('alarm-count').textContent = eps.length ? `${eps.length} episode${eps.length === 1 ? '' : 's'}` : '';
-  for (const ep of eps) {
-    const tr = el('tr', { 'data-episode': String(ep.id), class: ep.end == null ? 'open' : 'cleared' });
-    const arrow = ep.direction === 's1' ? '▲' : '▼';
-    tr.append(el('td', { text: String(ep.id) }), el('td', { text: ep.detector_name }),
-      el('td', { class: ep.direction, text: `${arrow} ${ep.flag}` }),
-      el('td', { text: fmtS(ep.start), title: utcAt(ep.start) }),
-      el('td', { text: ep.end == null ? 'open' : fmtS(ep.end), title: ep.end == null ? '' : utcAt(ep.end) }));
-    const ack = el('td', { class: 'ack' });
-    if (ep.acks.length) {
-      ack.append(ep.acks.map((a) => `✔ ${a.by}${a.note ? ` (${a.note})` : ''}`).join('; '));
-    } else if (run.archived) {
-      ack.append(el('span', { class: 'quiet', text: 'not acknowledged', title: 'an archived run is a record: it takes no acknowledgement' }));
-    } else {
-      const b = el('button', { type: 'button', text: 'Acknowledge', 'data-ack': String(ep.id) });
-      b.addEventListener('click', () => openAck(ep));
-      ack.append(b);
+  const groups = groupAlarms(run.episodes.values()).sort((a, b) => b.start - a.start || b.id - a.id);
+  const n = run.episodes.size;
+  $('no-alarms').hidden = n > 0;
+  const multi = groups.filter((g) => g.members.length > 1).length;
+  $('alarm-count').textContent = n ? `${n} episode${n === 1 ? '' : 's'}${multi ? `, ${groups.length} event${groups.length === 1 ? '' : 's'}` : ''}` : '';
+  for (const g of groups) {
+    if (g.members.length === 1) { body.append(episodeRow(g.members[0], null)); continue; }
+    body.append(groupRow(g));
+    for (const ep of [...g.members].sort((a, b) => a.id - b.id)) {
+      const tr = episodeRow(ep, g.id);
+      tr.hidden = !ui.expanded.has(g.id);
+      body.append(tr);
     }
-    tr.append(ack);
-    body.append(tr);
   }
 }
 
-let ackEpisode = null;
-function openAck(ep) {
-  ackEpisode = ep;
-  $('ack-what').textContent = `#${ep.id} · ${ep.detector_name} · ${ep.flag} at ${fmtS(ep.start)}`;
+// The acknowledgement dialog, for one alarm or the unacknowledged alarms of one event: each is
+// acknowledged through hotfired's AcknowledgeAlarm, one record per alarm, with the same name
+// and note.
+let ackEpisodes = [];
+function openAck(eps) {
+  ackEpisodes = eps;
+  const what = $('ack-what');
+  what.innerHTML = '';
+  if (eps.length === 1) {
+    const ep = eps[0];
+    what.append(`#${ep.id} · ${ep.detector_name} · `, meaningNode(ep.detector, ep.direction, ep.flag), ` at ${fmtS(ep.start)}`);
+  } else {
+    what.append(`${eps.length} alarms of one event at ${fmtS(Math.min(...eps.map((e) => e.start)))}`);
+    const ul = el('ul', { class: 'ack-list' });
+    for (const ep of eps) ul.append(el('li', {}, `#${ep.id} ${ep.detector_name}: `, meaningNode(ep.detector, ep.direction, ep.flag)));
+    what.append(ul);
+  }
+  $('ack-submit').textContent = eps.length === 1 ? 'Acknowledge' : `Acknowledge ${eps.length} alarms`;
   $('ack-error').textContent = '';
   $('ack-by').value = localStorage.getItem('hotfire.ack_by') || '';
   $('ack-note').value = '';
@@ -812,13 +1094,22 @@ $('ack-form').addEventListener('submit', async (ev) => {
   const by = $('ack-by').value.trim();
   if (!by) { $('ack-error').textContent = 'Your name is required.'; return; }
   localStorage.setItem('hotfire.ack_by', by);
-  try {
-    await api('/api/acknowledge', { body: { backend: ui.selected.backend, session_id: ui.selected.session_id,
-      event_id: ackEpisode.id, by, note: $('ack-note').value } });
-    $('ack-dialog').close();
-  } catch (e) {
-    $('ack-error').textContent = e.message;
+  const note = $('ack-note').value;
+  const failed = [];
+  $('ack-submit').disabled = true;
+  // One after the other: each is its own record in hotfired; a refusal (a viewer's token) names
+  // the alarms it concerns and stops there, the ones already acknowledged stay so.
+  for (const ep of ackEpisodes) {
+    if (ep.acks.length) continue;
+    try {
+      await api('/api/acknowledge', { body: { backend: ui.selected.backend, session_id: ui.selected.session_id, event_id: ep.id, by, note } });
+    } catch (e) {
+      failed.push(`#${ep.id}: ${e.message}`);
+      if (e.status === 403 || e.status === 401) break;
+    }
   }
+  $('ack-submit').disabled = false;
+  if (failed.length) $('ack-error').textContent = failed.join('; '); else $('ack-dialog').close();
 });
 
 // ---------------------------------------------------------------------------------------------
@@ -844,6 +1135,16 @@ window.hotfireDashboard = {
     const k = ui.run ? ui.run.session.detectors.findIndex((d) => d.name === name) : -1;
     return k < 0 ? [] : intervals(k).filter((v) => v.state === 'monitoring' && (v.flags & (FLAG_S1 | FLAG_S2)));
   },
+  // Each chart's title and the limit lines it draws ([{detector, side, value}]), with the values
+  // of those series as plotted (every point of a limit line is its limit).
+  charts: () => ui.charts.map((u) => ({ title: u._title,
+    series: u.series.slice(1).map((x) => x.label),
+    limits: (u._limits || []).map((l) => ({ ...l, plotted: [...new Set(u.data[u.series.findIndex((x) => x.label === `${l.detector} ${l.side} limit`)] || [])] })) })),
+  // The state names written on the lanes, with the span each names (CSS px in the lanes' canvas).
+  laneLabels: () => (ui.lanes && ui.lanes._labels) || [],
+  groups: () => (ui.run ? groupAlarms(ui.run.episodes.values()).map((g) => g.members.map((e) => e.id)) : []),
+  counts: () => (ui.run ? alarmCounts() : null),
+  verdict: () => (ui.run ? runVerdict() : null),
   status: (name) => {
     const k = ui.run ? ui.run.session.detectors.findIndex((d) => d.name === name) : -1;
     return k < 0 ? null : detectorStatus(k);
