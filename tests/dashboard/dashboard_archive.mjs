@@ -197,9 +197,10 @@ async function main() {
     (await page.textContent('#sessions-error')).includes(`${addresses[1]}: keeps no run archive`), await page.textContent('#sessions-error'));
 
   await page.click(item);
-  await page.waitForFunction((n) => document.querySelectorAll('#alarms tbody tr').length === n && n > 0, episodes, { timeout: 30000 });
+  // One row per episode (those of one event also under their group's row, docs/dashboard.md).
+  await page.waitForFunction((n) => document.querySelectorAll('#alarms tbody tr[data-episode]').length === n && n > 0, episodes, { timeout: 30000 });
   check('clicking it shows one alarm row per episode of the replay', true);
-  check('the alarm count says so', (await page.textContent('#alarm-count')) === `${episodes} episode${episodes === 1 ? '' : 's'}`,
+  check('the alarm count says so', (await page.textContent('#alarm-count')).startsWith(`${episodes} episode${episodes === 1 ? '' : 's'}`),
     await page.textContent('#alarm-count'));
   check('the title is the run', (await page.textContent('#run-id')) === runId);
   const facts = await page.textContent('#run-facts');

@@ -46,6 +46,12 @@ async function login(page, token) {
   await page.waitForSelector('#app:not([hidden])');
 }
 
+// An alarm of an event several detectors raised is a row inside its group's: expanded first.
+async function showEpisode(page, id) {
+  const group = await page.$eval(`#alarms tr[data-episode="${id}"]`, (tr) => (tr.hidden ? tr.dataset.memberOf : null));
+  if (group) await page.click(`button[data-expand="${group}"]`);
+}
+
 async function main() {
   const hotfiredPort = path.join(tmp, 'hotfired.port');
   const hotfired = start(hotfiredBin, ['--listen=127.0.0.1:0', '--metrics_listen=127.0.0.1:0', `--port_file=${hotfiredPort}`,
@@ -134,8 +140,8 @@ async function main() {
     const iv = await page.evaluate((n) => window.hotfireDashboard.flagIntervals(n), det);
     check(`the flag lane of ${det} is on during the labelled leak`,
       iv.some((v) => v.end > fault.start && v.start < fault.end), JSON.stringify(iv));
-    const rows = await page.$$eval('#alarms tbody tr', (trs, n) => trs.filter((tr) => tr.children[1].textContent === n)
-      .map((tr) => Number(tr.children[3].textContent.replace(' s', ''))), det);
+    const rows = await page.$$eval('#alarms tr[data-episode]', (trs, n) => trs.filter((tr) => tr.querySelector('.det').textContent === n)
+      .map((tr) => Number(tr.querySelector('td.time .start').textContent.replace(' s', ''))), det);
     check(`the alarm list shows ${det}'s leak alarm with its start time`,
       rows.some((t) => t >= fault.start - 0.01 && t <= fault.end), JSON.stringify(rows));
   }
@@ -147,6 +153,7 @@ async function main() {
 
   // A viewer may not acknowledge: hotfired refuses, the page says why.
   const first = pageEpisodes.sort((a, b) => a.id - b.id)[0];
+  await showEpisode(page, first.id);
   await page.click(`button[data-ack="${first.id}"]`);
   await page.fill('#ack-by', 'Viewer Person');
   await page.click('#ack-submit');
@@ -160,7 +167,8 @@ async function main() {
   await page.waitForSelector('#login:not([hidden])');
   await login(page, tokens.operator);
   await page.click(`#session-list li[data-session] .rid:text("${runId}")`);
-  await page.waitForSelector(`button[data-ack="${first.id}"]`, { timeout: 30000 });
+  await page.waitForSelector(`#alarms tr[data-episode="${first.id}"] button[data-ack]`, { state: 'attached', timeout: 30000 });
+  await showEpisode(page, first.id);
   await page.click(`button[data-ack="${first.id}"]`);
   await page.fill('#ack-by', 'T. Director');
   await page.fill('#ack-note', 'seen on the dashboard');
