@@ -241,6 +241,17 @@ async function main() {
     await page.screenshot({ path: path.join(artifacts, `dashboard-screens-${width}.png`) });
   }
 
+  // A wall display (every font larger) at 1920 px, as a control room shows it.
+  await page.selectOption('#size', 'size-wall');
+  await page.waitForTimeout(400);
+  const wall = await layoutProblems(page);
+  check('nothing is clipped on a wall display at 1920 px', wall.length === 0, JSON.stringify(wall));
+  await page.screenshot({ path: path.join(artifacts, 'dashboard-screens-1920-wall.png') });
+  await page.selectOption('#size', 'size-laptop');
+  for (const g of groups) if (!(await page.$eval(`#alarms tr[data-group="${g.id}"]`, (tr) => tr.getAttribute('aria-expanded') === 'true'))) {
+    await page.click(`button[data-expand="${g.id}"]`);
+  }
+
   // The operator acknowledges the onset's event from its row: one record per alarm.
   await page.click(`button[data-ack-group="${onsetGroup.id}"]`);
   await page.fill('#ack-by', 'R. Operator');

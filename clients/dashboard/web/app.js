@@ -594,6 +594,10 @@ function buildCharts() {
     const u = makeChart($('inputs'), s.channels.filter((c, i) => idx.includes(i)).map((c) => c.name).join(', '),
       'min/max per point, as the bench sent them', series, bands, unit, 'value', h);
     u._feed = () => [run.t, ...idx.flatMap((c) => [run.inputs[c].max, run.inputs[c].min]), ...limits.map((l) => run.t.map(() => l.value))];
+    // With a redline, y follows the spans it was armed, as its own chart does: start-up from 0
+    // would otherwise press the signal and its limits into one line.
+    const redline = limits.length ? s.detectors.findIndex((d) => d.name === limits[0].detector) : -1;
+    if (redline >= 0) u._mon = run.det[redline].mon;
     markLimits(u, limits);
     ui.charts.push(u);
   }
