@@ -152,6 +152,9 @@ async function main() {
   check(`the header counts ${raised.length} unacknowledged alarms, in words`, counts.unacked === raised.length &&
     counts.unackedText === `${raised.length} unacknowledged`, JSON.stringify(counts));
 
+  const title = await page.title();
+  check('the browser tab says it too', title.startsWith(`⚠ ${active.length} active · ${raised.length} unacknowledged · ${runId}`), title);
+
   // One row per event, expandable to its alarms.
   const groups = await page.$$eval('#alarms tr.group', (trs) => trs.map((tr) => ({
     id: tr.dataset.group, members: tr.dataset.members.split(',').map(Number), text: tr.textContent })));

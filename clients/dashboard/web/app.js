@@ -35,6 +35,7 @@ const ui = {
   windowS: 0,           // 0: whole run
   syncing: false,
   drawPending: false,
+  alarmsPending: false,
   expanded: new Set(), // alarm groups shown open, by their first alarm's id
 };
 
@@ -85,6 +86,7 @@ function unitLabel(u) { return u ? `[${u}]` : ''; }
 
 async function showLogin(message) {
   closeWatch();
+  document.title = 'Hotfire — live runs';
   ui.me = null;
   $('app').hidden = true; $('who').hidden = true; $('logout').hidden = true;
   $('login').hidden = false;
@@ -338,8 +340,15 @@ function onAlarm(a) {
     if (a.kind === 'cleared') ep.end = a.end;
     if (a.kind === 'acknowledged' && !ep.acks.some((k) => k.id === a.id)) ep.acks.push({ id: a.id, by: a.acknowledged_by, note: a.note, time: a.time });
   }
-  renderAlarms();
-  renderHeader();
+  scheduleAlarms();
+}
+
+// A watch opened mid-run delivers the run's alarm history in one burst: the table and header are
+// rebuilt once per frame, not once per event.
+function scheduleAlarms() {
+  if (ui.alarmsPending) return;
+  ui.alarmsPending = true;
+  requestAnimationFrame(() => { ui.alarmsPending = false; renderAlarms(); renderHeader(); });
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -920,6 +929,8 @@ function alarmCounts() {
 
 function renderCounts() {
   const { active, unacked } = alarmCounts();
+  // The tab says it too, for a page behind others.
+  document.title = `${active ? `⚠ ${active} active · ` : ''}${unacked ? `${unacked} unacknowledged · ` : ''}${ui.run.session.run_id} — Hotfire`;
   const a = $('count-active'), u = $('count-unacked');
   a.dataset.count = String(active);
   a.className = `count-badge ${active ? 'hot' : 'calm'}`;
@@ -972,8 +983,13 @@ function groupAlarms(episodes) {
   const eps = [...episodes].sort((a, b) => a.start - b.start || a.id - b.id);
   const groups = [];
   for (const ep of eps) {
-    const g = groups.find((c) => ep.start - c.start <= GROUP_WINDOW_S && !c.members.some((m) => m.detector === ep.detector) &&
-      c.members.some((m) => m.end == null || ep.start <= m.end));
+    // Only the groups begun within the window can take it (groups are in order of start); of
+    // those, the earliest that does.
+    let g = null;
+    for (let i = groups.length - 1; i >= 0 && ep.start - groups[i].start <= GROUP_WINDOW_S; i--) {
+      const c = groups[i];
+      if (!c.members.some((m) => m.detector === ep.detector) && c.members.some((m) => m.end == null || ep.start <= m.end)) g = c;
+    }
     if (g) g.members.push(ep); else groups.push({ id: ep.id, start: ep.start, members: [ep] });
   }
   return groups;
