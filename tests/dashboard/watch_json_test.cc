@@ -153,6 +153,24 @@ TEST(WatchJsonTest, SessionDetailsGiveRedlineLimitsInChannelUnitAndSi) {
       << text;
 }
 
+// A configuration this dashboard cannot convert (here a unit it does not know, as from a newer
+// hotfired) still shows the limits as configured; only the SI values are unknown.
+TEST(WatchJsonTest, RedlineLimitsWithoutSiWhenTheUnitIsUnknown) {
+  v1::Session s;
+  v1::Channel* c = s.mutable_config()->add_channels();
+  c->set_name("p_out");
+  c->set_unit("inHg");
+  v1::Detector* d = s.mutable_config()->add_detectors();
+  d->set_name("p_out_redline");
+  d->mutable_redline()->set_channel("p_out");
+  d->mutable_redline()->set_high(30);
+  s.add_detectors()->set_kind("redline");
+  JsonWriter json;
+  WriteSessionJson(s, 0, /*details=*/true, json);
+  EXPECT_NE(json.str().find(R"("limits":{"channel":"p_out","low":null,"high":30,"low_si":null,"high_si":null})"), std::string::npos)
+      << json.str();
+}
+
 TEST(WatchJsonTest, OnlyRedlinesCarryLimits) {
   v1::Session s;
   s.mutable_config()->add_channels()->set_name("p_out");

@@ -234,7 +234,9 @@ void WriteSessionJson(const v1::Session& s, int backend, bool details, JsonWrite
       json.BeginObject().Key("name").String(c.name()).Key("unit").String(c.unit()).EndObject();
     }
     json.EndArray().Key("detectors").BeginArray();
-    const std::optional<RunChannels> channels = ChannelsOf(s.config());
+    bool any_redline = false;
+    for (const v1::Detector& d : s.config().detectors()) any_redline = any_redline || d.has_redline();
+    const std::optional<RunChannels> channels = any_redline ? ChannelsOf(s.config()) : std::nullopt;
     for (int i = 0; i < s.detectors_size(); ++i) {
       const v1::DetectorInfo& d = s.detectors(i);
       // Redlines and groups decide by their own rule: no CUSUM, no threshold factor.

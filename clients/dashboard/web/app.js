@@ -364,7 +364,7 @@ function flagMeaning(k, direction) {
   const meaning = direction === 's1' ? info.s1_meaning : info.s2_meaning;
   return { meaning: meaning || raw || direction.toUpperCase(), raw: raw || '' };
 }
-function changeOnly(k) { return ui.run.session.detectors[k].evidence === 'change'; }
+function changeOnly(k) { const info = ui.run.session.detectors[k]; return !!info && info.evidence === 'change'; }
 
 // A meaning with its raw flag name: the meaning first, the name in small text and the tooltip.
 function meaningNode(k, direction, rawFallback) {
