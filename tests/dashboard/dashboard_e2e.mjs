@@ -184,6 +184,10 @@ async function main() {
   await page.waitForFunction(() => document.querySelector('#run-state').textContent === 'closed', null, { timeout: 30000 });
   const statusAfter = await page.$$eval('#status tr', (trs) => trs.map((tr) => tr.dataset.status));
   check('after the run is closed, every lane reads as ended', statusAfter.every((s) => s === 'ended'), statusAfter);
+  const verdictAfter = await page.$eval('#verdict', (v) => ({ kind: v.dataset.verdict, text: v.textContent }));
+  check('the verdict says the run is closed and how many alarms its record holds', verdictAfter.kind === 'ended' &&
+    verdictAfter.text.startsWith('RUN CLOSED') && verdictAfter.text.includes(`${episodes.length} alarms in its record`), JSON.stringify(verdictAfter));
+  check('the header counts the alarms still unacknowledged', await page.$eval('#count-unacked', (c) => c.dataset.count) === String(episodes.length - 1));
   execFileSync(hotfireBin, ['sessions', 'export', '--server', `127.0.0.1:${grpcPort}`, '--token', tokens.viewer,
     '--session', sessionId, '--out_dir', path.join(tmp, 'export')]);
   const exported = fs.readFileSync(path.join(tmp, 'export/export.json'), 'utf8');

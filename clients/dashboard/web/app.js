@@ -446,7 +446,8 @@ function runVerdict() {
   const eps = [...run.episodes.values()];
   if (s.state !== 'open') {
     const open = eps.filter((e) => e.end == null).length;
-    return { kind: 'ended', text: `RUN ${s.state.toUpperCase()} — not monitoring; ${eps.length} alarm${eps.length === 1 ? '' : 's'} in its record${open ? `, ${open} open at its end` : ''}` };
+    return { kind: 'ended', head: `RUN ${s.state.toUpperCase()}`,
+      text: `not monitoring; ${eps.length} alarm${eps.length === 1 ? '' : 's'} in its record${open ? `, ${open} open at its end` : ''}` };
   }
   const conds = s.detectors.map((d, k) => ({ ...detectorCondition(k), name: d.name }));
   const list = (cs) => cs.map((c) => `${c.meaning} (${c.name})`).join(' · ');
@@ -1003,7 +1004,7 @@ function timeCell(start, endText, endTitle) {
 
 function episodeRow(ep, inGroup) {
   const run = ui.run;
-  const tr = el('tr', { 'data-episode': String(ep.id), class: `${ep.end == null ? 'open' : 'cleared'}${inGroup ? ' member' : ''}` });
+  const tr = el('tr', { 'data-episode': String(ep.id), class: `${ep.end == null ? 'open' : 'cleared'}${inGroup != null ? ' member' : ''}` });
   if (inGroup != null) tr.dataset.memberOf = String(inGroup);
   const change = changeOnly(ep.detector);
   tr.append(el('td', { class: 'id', text: inGroup != null ? `└ ${ep.id}` : String(ep.id) }),
