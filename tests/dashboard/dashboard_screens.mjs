@@ -281,6 +281,7 @@ async function main() {
   const problems = await layoutProblems(page);
   check('nothing is clipped at 1600 px with acknowledged rows', problems.length === 0, JSON.stringify(problems));
   await page.screenshot({ path: path.join(artifacts, 'dashboard-screens-acknowledged.png') });
+  await page.screenshot({ path: path.join(artifacts, 'dashboard-screens-full.png'), fullPage: true });  // every chart
   console.log(`# screenshots: ${path.join(artifacts, 'dashboard-screens-*.png')}`);
   await context.close();
 }

@@ -630,14 +630,14 @@ function buildCharts() {
     for (const l of limits) resSeries.push(limitSeries(l, lw));
     const ru = makeChart($('detectors'), `${d.name} · ${d.limits ? 'value' : 'residual'} ${unitLabel(d.residual_unit)}`,
       `${d.kind}${hasDelta ? ', band ±δ' : ''}${limits.length ? ', with its limits' : ''}`,
-      resSeries, resBands, d.residual_unit, 'residual', h, k);
+      resSeries, resBands, d.residual_unit, d.limits ? 'value' : 'residual', h, k);
     ru._mon = D.mon;
     const base = () => (hasDelta ? [run.t, D.rmax, D.rmin, D.dpos, D.dneg] : [run.t, D.rmax, D.rmin]);
     ru._feed = () => [...base(), ...limits.map((l) => run.t.map(() => l.value))];
     markLimits(ru, limits);
     ui.charts.push(ru);
     if (d.threshold_factor != null) {
-      const cu = makeChart($('detectors'), `${d.name} · CUSUM ${unitLabel(d.residual_unit)}`, `S1 (up), S2 (down) against λ·δ, λ = ${d.threshold_factor}`, [
+      const cu = makeChart($('detectors'), `${d.name} · CUSUM ${unitLabel(d.residual_unit)}`, `S1 ▲ ${flagMeaning(k, 's1').meaning}, S2 ▼ ${flagMeaning(k, 's2').meaning}; against λ·δ, λ = ${d.threshold_factor}`, [
         { label: 'S1', stroke: css('--up'), width: lw },
         { label: 'S2', stroke: css('--down'), width: lw },
         { label: 'λ·δ', stroke: css('--text'), dash: [6, 4], width: lw },
