@@ -163,6 +163,12 @@ if(HOTFIRE_NODE)
            COMMAND ${HOTFIRE_NODE} ${CMAKE_CURRENT_SOURCE_DIR}/dashboard/dashboard_tls.mjs ${PROJECT_SOURCE_DIR}
                    $<TARGET_FILE:hotfired> $<TARGET_FILE:hotfire-dashboard>)
   set_tests_properties(dashboard.tls PROPERTIES TIMEOUT 120 LABELS e2e)
+  # Idle, slow-loris and SSE-hogging clients from other loopback addresses while chromium loads
+  # the page and follows a live run (tests/dashboard/dashboard_slowloris.mjs).
+  add_test(NAME dashboard.slowloris
+           COMMAND ${HOTFIRE_NODE} ${CMAKE_CURRENT_SOURCE_DIR}/dashboard/dashboard_slowloris.mjs ${PROJECT_SOURCE_DIR}
+                   $<TARGET_FILE:hotfired> $<TARGET_FILE:hotfire> $<TARGET_FILE:hotfire-dashboard>)
+  set_tests_properties(dashboard.slowloris PROPERTIES TIMEOUT 300 LABELS e2e)
   # Two real hotfired behind one dashboard: every run listed on its instance, one dying.
   add_test(NAME dashboard.multi_instance
            COMMAND ${HOTFIRE_NODE} ${CMAKE_CURRENT_SOURCE_DIR}/dashboard/dashboard_multi.mjs ${PROJECT_SOURCE_DIR}

@@ -7,17 +7,6 @@ target_link_libraries(hotfire_dashboard
   PUBLIC hotfire::client hotfire::formats hotfire::proto absl::status absl::statusor absl::synchronization absl::time
   PRIVATE civetweb::civetweb OpenSSL::Crypto absl::strings absl::str_format Threads::Threads ${CMAKE_DL_LIBS})
 
-# TLS with Debian's civetweb and OpenSSL 3 (openssl3_compat/libssl_compat.cc says why): a
-# libssl.so whose soname civetweb's dlopen("libssl.so") finds already loaded. It is built into a
-# folder of its own, as libssl.so, so that the dashboard's RUNPATH finds it before the system's.
-add_library(hotfire_libssl_compat SHARED openssl3_compat/libssl_compat.cc)
-hotfire_configure_target(hotfire_libssl_compat)
-set_target_properties(hotfire_libssl_compat PROPERTIES
-  OUTPUT_NAME ssl NO_SONAME ON CXX_VISIBILITY_PRESET hidden
-  LIBRARY_OUTPUT_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR}/openssl3_compat)
-target_link_options(hotfire_libssl_compat PRIVATE -Wl,-soname,libssl.so -Wl,--no-as-needed)
-target_link_libraries(hotfire_libssl_compat PRIVATE OpenSSL::SSL)
-
 add_executable(hotfire-dashboard dashboard_main.cc)
 hotfire_configure_target(hotfire-dashboard)
 # The default --web_root of a dashboard that finds no installed page beside it: an installed program
@@ -26,10 +15,9 @@ hotfire_configure_target(hotfire-dashboard)
 set(HOTFIRE_DASHBOARD_WEB_ROOT "${CMAKE_CURRENT_SOURCE_DIR}/web" CACHE PATH
     "hotfire-dashboard's --web_root when no page is installed beside the program (the build tree's)")
 target_compile_definitions(hotfire-dashboard PRIVATE HOTFIRE_DASHBOARD_WEB_DIR="${HOTFIRE_DASHBOARD_WEB_ROOT}")
-target_link_libraries(hotfire-dashboard PRIVATE hotfire::dashboard hotfire_libssl_compat hotfire::cmdline absl::flags
-                      absl::strings)
-# Linked although no symbol of it is used directly: civetweb reaches it through dlopen.
-target_link_options(hotfire-dashboard PRIVATE -Wl,--no-as-needed)
+# HTTP only: TLS is terminated by nginx in front (deploy/nginx/dashboard.conf, docs/dashboard.md
+# says why the in-process HTTPS of Debian 12's civetweb was dropped).
+target_link_libraries(hotfire-dashboard PRIVATE hotfire::dashboard hotfire::cmdline absl::flags absl::strings)
 
 # The page's one dependency, uPlot, pinned by web/package-lock.json. scripts/install-deps.sh runs
 # `npm ci`; this only says so when it has not been run.
@@ -38,13 +26,9 @@ if(NOT EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/web/node_modules/uplot/dist/uPlot.iife
 endif()
 
 # Installed (cmake --install; the hotfire-dashboard Debian package, cmake/HotfirePackaging.cmake): the program in <prefix>/bin,
-# the libssl.so shim in <prefix>/lib/hotfire (a folder of its own: a libssl.so in the linker's
-# search path would shadow the system's), found through the installed RUNPATH, and the page with
-# uPlot's dist folder (and its licence) in <prefix>/share/hotfire/dashboard, laid out as web/ is so
-# that the default --uplot_dist (<web_root>/node_modules/uplot/dist) holds there too.
-set_target_properties(hotfire-dashboard PROPERTIES INSTALL_RPATH "$ORIGIN/../lib/hotfire")
+# and the page with uPlot's dist folder (and its licence) in <prefix>/share/hotfire/dashboard, laid
+# out as web/ is so that the default --uplot_dist (<web_root>/node_modules/uplot/dist) holds there too.
 install(TARGETS hotfire-dashboard RUNTIME DESTINATION bin COMPONENT hotfire-dashboard)
-install(TARGETS hotfire_libssl_compat LIBRARY DESTINATION lib/hotfire COMPONENT hotfire-dashboard)
 install(FILES web/index.html web/app.js web/style.css DESTINATION share/hotfire/dashboard COMPONENT hotfire-dashboard)
 install(DIRECTORY web/node_modules/uplot/dist DESTINATION share/hotfire/dashboard/node_modules/uplot
         COMPONENT hotfire-dashboard)

@@ -21,8 +21,10 @@
 ABSL_FLAG(std::string, listen, "127.0.0.1:8080", "host:port to serve the page on (port 0: any free port)");
 ABSL_FLAG(std::string, port_file, "", "if set, the chosen port is written to this file once listening");
 ABSL_FLAG(std::string, hotfired, "127.0.0.1:50051", "hotfired addresses, comma-separated; their sessions are merged");
-ABSL_FLAG(std::string, tls_cert, "", "PEM certificate chain; with --tls_key the page is served over HTTPS only");
-ABSL_FLAG(std::string, tls_key, "", "PEM private key of --tls_cert");
+// Kept so that a flag file written for an older dashboard gets a message naming the replacement
+// rather than "unknown flag".
+ABSL_FLAG(std::string, tls_cert, "", "no longer served here: terminate TLS in nginx (deploy/nginx/dashboard.conf)");
+ABSL_FLAG(std::string, tls_key, "", "no longer served here: terminate TLS in nginx (deploy/nginx/dashboard.conf)");
 ABSL_FLAG(std::string, hotfired_tls_ca, "", "PEM CA bundle to verify hotfired with (TLS towards hotfired)");
 ABSL_FLAG(std::string, web_root, "",
           "folder with index.html, app.js, style.css (default: <prefix>/share/hotfire/dashboard beside an installed "
@@ -30,7 +32,18 @@ ABSL_FLAG(std::string, web_root, "",
 ABSL_FLAG(std::string, uplot_dist, "", "uPlot's dist folder (default: <web_root>/node_modules/uplot/dist)");
 ABSL_FLAG(double, points_per_second, 50, "points per second of sample time asked of hotfired's watch (decimation)");
 ABSL_FLAG(double, history_s, 3600, "seconds of sample time a new view starts back (within hotfired's replay buffer)");
-ABSL_FLAG(int32_t, max_sse_clients, 32, "live views (SSE connections) served at once");
+ABSL_FLAG(int32_t, max_sse_clients, 32, "live views (SSE connections) served at once, from all addresses (503 beyond)");
+ABSL_FLAG(int32_t, max_sse_per_address, 8, "live views served at once to one client address (429 beyond)");
+ABSL_FLAG(int32_t, max_connections_per_address, 16,
+          "connections held at once by one client address, of any kind (beyond: answered 429 and closed at once)");
+ABSL_FLAG(int32_t, request_workers, 32,
+          "HTTP worker threads for page and API requests, beyond the --max_sse_clients the live views may hold");
+ABSL_FLAG(double, request_timeout_s, 10,
+          "seconds a connection has to send its whole request (idle and trickling clients are cut then), and "
+          "that one write may block");
+ABSL_FLAG(std::string, trusted_proxies, "",
+          "comma-separated peer addresses of TLS-terminating proxies (nginx): not limited per address, their "
+          "X-Real-IP names the client");
 ABSL_FLAG(int32_t, max_browser_sessions, 64, "logins held at once (the idlest is logged out for a new one)");
 ABSL_FLAG(int32_t, max_watches, 32, "hotfired watches held at once over all logins");
 
@@ -43,8 +56,13 @@ int main(int argc, char** argv) {
        .flags_file = __FILE__});
   hotfire::dashboard::DashboardOptions options;
   options.listen = absl::GetFlag(FLAGS_listen);
-  options.tls_cert_file = absl::GetFlag(FLAGS_tls_cert);
-  options.tls_key_file = absl::GetFlag(FLAGS_tls_key);
+  if (!absl::GetFlag(FLAGS_tls_cert).empty() || !absl::GetFlag(FLAGS_tls_key).empty()) {
+    std::fprintf(stderr,
+                 "hotfire-dashboard: --tls_cert/--tls_key: the dashboard no longer serves HTTPS itself; serve plain "
+                 "HTTP on loopback and terminate TLS in nginx in front of it (deploy/nginx/dashboard.conf, "
+                 "docs/dashboard.md#https), with --trusted_proxies=127.0.0.1\n");
+    return 2;
+  }
   options.web_root = absl::GetFlag(FLAGS_web_root);
   if (options.web_root.empty()) {
     std::error_code error;  // no /proc: the compiled-in folder
@@ -70,6 +88,18 @@ int main(int argc, char** argv) {
   options.watch.max_points_per_second = points;
   options.watch.history_s = history;
   options.max_sse_clients = absl::GetFlag(FLAGS_max_sse_clients);
+  options.max_sse_per_address = absl::GetFlag(FLAGS_max_sse_per_address);
+  options.max_connections_per_address = absl::GetFlag(FLAGS_max_connections_per_address);
+  options.request_workers = absl::GetFlag(FLAGS_request_workers);
+  const double request_timeout = absl::GetFlag(FLAGS_request_timeout_s);
+  if (!(request_timeout >= 1 && request_timeout <= 300)) {
+    std::fprintf(stderr, "hotfire-dashboard: --request_timeout_s: must be in [1, 300], got %g\n", request_timeout);
+    return 2;
+  }
+  options.request_timeout = absl::Seconds(request_timeout);
+  for (absl::string_view a : absl::StrSplit(absl::GetFlag(FLAGS_trusted_proxies), ',', absl::SkipWhitespace())) {
+    options.trusted_proxies.emplace_back(absl::StripAsciiWhitespace(a));
+  }
   options.max_browser_sessions = absl::GetFlag(FLAGS_max_browser_sessions);
   options.max_watches = absl::GetFlag(FLAGS_max_watches);
   if (options.max_sse_clients < 1 || options.max_sse_clients > 1000 || options.max_browser_sessions < 1 ||
@@ -88,7 +118,7 @@ int main(int argc, char** argv) {
   hotfire::dashboard::DashboardServer server(options);
   if (absl::Status s = server.Start(); !s.ok()) {
     std::fprintf(stderr, "hotfire-dashboard: %s\n", std::string(s.message()).c_str());
-    return 1;
+    return s.code() == absl::StatusCode::kInvalidArgument ? 2 : 1;  // 2: a flag's value; restarting cannot help
   }
   if (const std::string port_file = absl::GetFlag(FLAGS_port_file); !port_file.empty()) {
     const std::string tmp = port_file + ".tmp";

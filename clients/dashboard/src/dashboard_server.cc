@@ -1,11 +1,10 @@
 #include "hotfire/dashboard/dashboard_server.h"
 
+#include <arpa/inet.h>
 #include <civetweb.h>
-#include <dlfcn.h>
 #include <google/protobuf/struct.pb.h>
 #include <google/protobuf/util/json_util.h>
-#include <sys/stat.h>
-#include <unistd.h>
+#include <sys/socket.h>
 
 #include <atomic>
 #include <cerrno>
@@ -27,6 +26,8 @@
 #include "absl/time/clock.h"
 #include "hotfire/client/session_client.h"
 #include "hotfire/dashboard/browser_sessions.h"
+#include "hotfire/dashboard/client_limits.h"
+#include "hotfire/dashboard/accept_gate.h"
 #include "hotfire/formats/json_writer.h"
 #include "hotfire/dashboard/session_merge.h"
 #include "hotfire/dashboard/sse_format.h"
@@ -40,6 +41,8 @@ namespace {
 constexpr char kCookieName[] = "hfd_session";
 // /api/sessions?archived=1 lists at most this many archived runs per --hotfired (newest first).
 constexpr int kArchivedPerBackend = 100;
+// Seconds a refused live view or connection is told to wait (Retry-After).
+constexpr int kRetryAfterSeconds = 10;
 
 std::string Sv(absl::string_view s) { return std::string(s.data(), s.size()); }
 
@@ -138,10 +141,15 @@ int SendJson(mg_connection* conn, int http, const std::string& json, std::string
   return Send(conn, http, "application/json; charset=utf-8", json, extra_headers);
 }
 
-int SendError(mg_connection* conn, int http, std::string_view message) {
+int SendError(mg_connection* conn, int http, std::string_view message, std::string_view extra_headers = "") {
   JsonWriter json;
   json.BeginObject().Key("error").String(message).EndObject();
-  return SendJson(conn, http, json.str());
+  return SendJson(conn, http, json.str(), extra_headers);
+}
+
+bool ValidIpAddress(const std::string& text) {
+  unsigned char buf[sizeof(in6_addr)];
+  return inet_pton(AF_INET, text.c_str(), buf) == 1 || inet_pton(AF_INET6, text.c_str(), buf) == 1;
 }
 
 bool ValidSessionId(std::string_view id) {
@@ -192,7 +200,10 @@ class DashboardServer::Impl {
   explicit Impl(DashboardOptions options)
       : options_(std::move(options)),
         logins_(static_cast<size_t>(options_.max_browser_sessions), options_.login_idle_timeout,
-                options_.login_max_lifetime) {}
+                options_.login_max_lifetime),
+        limits_({.max_connections_per_address = options_.max_connections_per_address,
+                 .max_sse_per_address = options_.max_sse_per_address,
+                 .max_sse = options_.max_sse_clients}) {}
 
   ~Impl() { Stop(); }
 
@@ -208,6 +219,19 @@ class DashboardServer::Impl {
   };
 
   static int HandleRequest(mg_connection* conn, void* self) { return static_cast<Impl*>(self)->Route(conn); }
+  static Impl* Of(const mg_connection* conn) { return static_cast<Impl*>(mg_get_user_data(mg_get_context(conn))); }
+  // The per-address connection count: accept_gate.h admits, civetweb's connection_close releases.
+  bool AdmitConnection(const std::string& address);
+  std::string ConnectionRefusal(const std::string& address) const;
+  void OnConnectionClose(const mg_connection* conn);
+  bool TrustedProxy(const char* address) const;
+  // The client a request is from: its peer, or the X-Real-IP a trusted proxy sent.
+  std::string ClientAddress(mg_connection* conn) const;
+  // Whether the browser reached the dashboard over HTTPS: through a TLS-terminating proxy that
+  // says so in X-Forwarded-Proto. Believed from any peer: it only adds Secure to the cookie,
+  // which a client claiming it falsely denies itself.
+  static bool BehindTls(mg_connection* conn);
+  void LogRefusals();
   int Route(mg_connection* conn);
   int ServeStatic(mg_connection* conn, const std::string& path);
   int Login(mg_connection* conn);
@@ -228,14 +252,13 @@ class DashboardServer::Impl {
 
   const DashboardOptions options_;
   BrowserSessions logins_;
+  ClientLimits limits_;
   std::vector<std::shared_ptr<grpc::Channel>> channels_;
   std::map<std::string, StaticFile> files_;
   mg_context* ctx_ = nullptr;
   int port_ = 0;
-  bool tls_ = false;
-  std::string tls_pem_dir_;
   std::atomic<bool> stopping_{false};
-  std::atomic<int> sse_clients_{0};
+  bool gate_open_ = false;
 
   absl::Mutex watches_mu_;
   std::map<std::string, std::shared_ptr<LiveWatch>> watches_ ABSL_GUARDED_BY(watches_mu_);
@@ -246,8 +269,21 @@ class DashboardServer::Impl {
 
 absl::Status DashboardServer::Impl::Start() {
   if (options_.hotfired.empty()) return absl::InvalidArgumentError("--hotfired: at least one address is required");
-  if (options_.tls_cert_file.empty() != options_.tls_key_file.empty()) {
-    return absl::InvalidArgumentError("--tls_cert and --tls_key go together");
+  if (absl::Status s = ClientLimits::Validate(limits_.options()); !s.ok()) return s;
+  if (options_.request_workers < 1 || options_.max_sse_clients + options_.request_workers > 4096) {
+    return absl::InvalidArgumentError(absl::StrCat("--request_workers (", options_.request_workers,
+                                                   ") must be at least 1, and with --max_sse_clients (",
+                                                   options_.max_sse_clients, ") at most 4096 threads"));
+  }
+  if (options_.request_timeout < absl::Seconds(1) || options_.request_timeout > absl::Seconds(300)) {
+    return absl::InvalidArgumentError(absl::StrCat("--request_timeout_s: must be in [1, 300] seconds, got ",
+                                                   absl::FormatDuration(options_.request_timeout)));
+  }
+  for (const std::string& proxy : options_.trusted_proxies) {
+    if (!ValidIpAddress(proxy)) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("--trusted_proxies: '", proxy, "' is not a numeric IPv4 or IPv6 address"));
+    }
   }
   for (const std::string& address : options_.hotfired) {
     client::ConnectionOptions c = options_.connection;
@@ -279,67 +315,36 @@ absl::Status DashboardServer::Impl::Start() {
     files_[absl::StrCat("/vendor/", name)] = {type, *std::move(body)};
   }
 
-  // civetweb wants the key and the certificate in one PEM file: write them to a private
-  // temporary folder, removed as soon as civetweb has loaded them.
-  std::string pem_path;
-  tls_ = !options_.tls_cert_file.empty();
-  if (tls_) {
-    absl::StatusOr<std::string> cert = ReadWholeFile(options_.tls_cert_file);
-    if (!cert.ok()) return absl::NotFoundError(absl::StrCat("--tls_cert: ", cert.status().message()));
-    absl::StatusOr<std::string> key = ReadWholeFile(options_.tls_key_file);
-    if (!key.ok()) return absl::NotFoundError(absl::StrCat("--tls_key: ", key.status().message()));
-    char dir[] = "/tmp/hotfire-dashboard-tls-XXXXXX";
-    if (mkdtemp(dir) == nullptr) return absl::InternalError(absl::StrCat("mkdtemp: ", std::strerror(errno)));
-    tls_pem_dir_ = dir;
-    pem_path = tls_pem_dir_ + "/server.pem";
-    std::ofstream pem(pem_path, std::ios::binary);
-    pem << *key << "\n" << *cert << "\n";
-    pem.close();
-    chmod(pem_path.c_str(), 0600);
-  }
-  std::string listen = options_.listen;
-  if (tls_) listen += "s";
-  const std::string threads = absl::StrCat(options_.max_sse_clients + 8);
+  // One worker per connection from accept to close (keep-alive off: one request each). Live views
+  // hold theirs while watched and take at most max_sse_clients; request_workers more serve
+  // everything else. request_timeout_ms bounds, from the connection's start, the wait for a
+  // request's headers (an idle connection, a slow-loris) and for its body, and each write.
+  const std::string threads = absl::StrCat(options_.max_sse_clients + options_.request_workers);
   const std::string max_request = absl::StrCat(options_.max_request_bytes);
-  std::vector<const char*> civet = {"listening_ports",    listen.c_str(),   "num_threads",       threads.c_str(),
-                                    "max_request_size",   max_request.c_str(), "request_timeout_ms", "10000",
-                                    "enable_keep_alive", "no"};
-  if (tls_) {
-    civet.insert(civet.end(), {"ssl_certificate", pem_path.c_str(), "ssl_protocol_version", "4"});  // TLS 1.2+
-  }
-  civet.push_back(nullptr);
+  const std::string timeout_ms = absl::StrCat(absl::ToInt64Milliseconds(options_.request_timeout));
+  std::vector<const char*> civet = {"listening_ports",    options_.listen.c_str(), "num_threads",       threads.c_str(),
+                                    "max_request_size",   max_request.c_str(),     "request_timeout_ms", timeout_ms.c_str(),
+                                    "enable_keep_alive", "no",                    nullptr};
   mg_callbacks callbacks{};
   callbacks.log_message = [](const mg_connection*, const char* message) {
     std::fprintf(stderr, "hotfire-dashboard: http: %s\n", message);
     return 1;
   };
-  if (tls_ && mg_check_feature(2) == 0) return absl::FailedPreconditionError("this civetweb has no TLS support");
-  if (tls_) {
-    // Debian 12's civetweb 1.15 loads libssl at run time and calls SSL_get_peer_certificate on
-    // every TLS connection; OpenSSL 3 exports that name no more (it is a macro now), so the
-    // call goes through a null pointer. Refuse at start rather than crash at the first browser.
-    void* ssl = dlopen("libssl.so", RTLD_LAZY | RTLD_LOCAL);
-    const bool usable = ssl != nullptr && dlsym(ssl, "SSL_get_peer_certificate") != nullptr;
-    if (ssl != nullptr) dlclose(ssl);
-    if (!usable) {
-      if (!tls_pem_dir_.empty()) {
-        std::remove(pem_path.c_str());
-        rmdir(tls_pem_dir_.c_str());
-      }
-      return absl::FailedPreconditionError(
-          "--tls_cert: this civetweb cannot serve TLS with the installed OpenSSL (its libssl.so exports no "
-          "SSL_get_peer_certificate, which civetweb 1.15 calls on every connection); serve plain HTTP on loopback "
-          "and terminate TLS in a proxy in front (docs/dashboard.md)");
-    }
+  callbacks.connection_close = [](const mg_connection* conn) { Of(conn)->OnConnectionClose(conn); };
+  // Opened before civetweb accepts anything, so that every connection it closes was counted.
+  if (absl::Status s = OpenAcceptGate({.admit = [this](const std::string& a) { return AdmitConnection(a); },
+                                       .refusal = [this](const std::string& a) { return ConnectionRefusal(a); }});
+      !s.ok()) {
+    return s;
   }
+  gate_open_ = true;
   ctx_ = mg_start(&callbacks, this, civet.data());
-  if (!tls_pem_dir_.empty()) {
-    std::remove(pem_path.c_str());
-    rmdir(tls_pem_dir_.c_str());
-  }
   if (ctx_ == nullptr) {
-    return absl::UnavailableError(absl::StrCat("--listen ", options_.listen, ": the HTTP server did not start (port in use, bad address",
-                                               tls_ ? ", or an unreadable certificate/key" : "", "; see the lines above)"));
+    CloseAcceptGate();
+    gate_open_ = false;
+    return absl::UnavailableError(absl::StrCat("--listen ", options_.listen,
+                                               ": the HTTP server did not start (port in use or bad address; see the "
+                                               "lines above)"));
   }
   mg_server_port ports[4];
   const int n = mg_get_server_ports(ctx_, 4, ports);
@@ -348,9 +353,10 @@ absl::Status DashboardServer::Impl::Start() {
   reaper_ = std::thread([this] {
     absl::MutexLock lock(&reaper_mu_);
     auto stop = [this]() ABSL_EXCLUSIVE_LOCKS_REQUIRED(reaper_mu_) { return reaper_stop_; };
-    while (!reaper_mu_.AwaitWithTimeout(absl::Condition(&stop), absl::Seconds(1))) {
+    for (int tick = 1; !reaper_mu_.AwaitWithTimeout(absl::Condition(&stop), absl::Seconds(1)); ++tick) {
       reaper_mu_.Unlock();
       Reap();
+      if (tick % 10 == 0) LogRefusals();
       reaper_mu_.Lock();
     }
   });
@@ -362,6 +368,8 @@ void DashboardServer::Impl::Stop() {
   stopping_ = true;
   mg_stop(ctx_);  // waits for the handlers; SSE loops see stopping_ within a second
   ctx_ = nullptr;
+  if (gate_open_) CloseAcceptGate();  // after civetweb's master thread, its only caller, is gone
+  gate_open_ = false;
   {
     absl::MutexLock lock(&reaper_mu_);
     reaper_stop_ = true;
@@ -377,7 +385,69 @@ void DashboardServer::Impl::Stop() {
 
 std::string DashboardServer::Impl::url() const {
   std::string host = options_.listen.substr(0, options_.listen.rfind(':'));
-  return absl::StrCat(tls_ ? "https" : "http", "://", host, ":", port_, "/");
+  return absl::StrCat("http://", host, ":", port_, "/");
+}
+
+bool DashboardServer::Impl::TrustedProxy(const char* address) const {
+  for (const std::string& proxy : options_.trusted_proxies) {
+    if (proxy == address) return true;
+  }
+  return false;
+}
+
+bool DashboardServer::Impl::AdmitConnection(const std::string& address) {
+  return TrustedProxy(address.c_str()) || limits_.AdmitConnection(address);  // a proxy limits its own clients
+}
+
+// A complete answer for a connection refused at accept: nobody in a flood reads it, a browser
+// over the limit may.
+std::string DashboardServer::Impl::ConnectionRefusal(const std::string& address) const {
+  JsonWriter json;
+  json.BeginObject()
+      .Key("error")
+      .String(absl::StrCat("your address (", address, ") already has ", options_.max_connections_per_address,
+                           " connections open to the dashboard (--max_connections_per_address); close some tabs"))
+      .EndObject();
+  return absl::StrFormat(
+      "HTTP/1.1 429 Too Many Requests\r\nContent-Type: application/json; charset=utf-8\r\nContent-Length: %d\r\n"
+      "Retry-After: %d\r\n%s\r\n%s",
+      json.str().size(), kRetryAfterSeconds, kCommonHeaders, json.str());
+}
+
+void DashboardServer::Impl::OnConnectionClose(const mg_connection* conn) {
+  // The request info (with the address) is there for every connection a worker served, which is
+  // every one that reaches this callback without TLS.
+  const mg_request_info* ri = mg_get_request_info(conn);
+  if (ri == nullptr) {
+    std::fprintf(stderr, "hotfire-dashboard: a connection closed without its address; its count is kept\n");
+    return;
+  }
+  if (!TrustedProxy(ri->remote_addr)) limits_.ReleaseConnection(ri->remote_addr);
+}
+
+std::string DashboardServer::Impl::ClientAddress(mg_connection* conn) const {
+  const mg_request_info* ri = mg_get_request_info(conn);
+  if (TrustedProxy(ri->remote_addr)) {
+    const char* real = mg_get_header(conn, "X-Real-IP");
+    if (real != nullptr && std::strlen(real) <= INET6_ADDRSTRLEN && ValidIpAddress(real)) return real;
+  }
+  return ri->remote_addr;
+}
+
+bool DashboardServer::Impl::BehindTls(mg_connection* conn) {
+  const char* proto = mg_get_header(conn, "X-Forwarded-Proto");
+  return proto != nullptr && absl::EqualsIgnoreCase(proto, "https");
+}
+
+void DashboardServer::Impl::LogRefusals() {
+  const ClientLimits::Refusals refused = limits_.TakeRefusals();
+  if (refused.connections == 0 && refused.sse == 0) return;
+  std::fprintf(stderr,
+               "hotfire-dashboard: refused %llu connections over --max_connections_per_address (%d) and %llu live "
+               "views over --max_sse_per_address (%d) or --max_sse_clients (%d) in the last 10 s; the last from %s\n",
+               static_cast<unsigned long long>(refused.connections), options_.max_connections_per_address,
+               static_cast<unsigned long long>(refused.sse), options_.max_sse_per_address, options_.max_sse_clients,
+               refused.last_address.c_str());
 }
 
 void DashboardServer::Impl::Reap() {
@@ -492,7 +562,7 @@ int DashboardServer::Impl::Login(mg_connection* conn) {
                  info->tenant().c_str(), info->role().c_str(), logins_.size());
     const std::string cookie =
         absl::StrCat("Set-Cookie: ", kCookieName, "=", login->id, "; Path=/; HttpOnly; SameSite=Strict; Max-Age=",
-                     absl::ToInt64Seconds(options_.login_max_lifetime), tls_ ? "; Secure" : "", "\r\n");
+                     absl::ToInt64Seconds(options_.login_max_lifetime), BehindTls(conn) ? "; Secure" : "", "\r\n");
     JsonWriter json;
     json.BeginObject().Key("tenant").String(info->tenant()).Key("role").String(info->role()).EndObject();
     return SendJson(conn, 200, json.str(), cookie);
@@ -517,7 +587,13 @@ int DashboardServer::Impl::Me(mg_connection* conn) {
   json.BeginObject().Key("tenant").String(login->tenant).Key("role").String(login->role);
   json.Key("backends").BeginArray();
   for (const std::string& a : options_.hotfired) json.String(a);
-  json.EndArray().EndObject();
+  json.EndArray();
+  // What the page can say when a live view is refused (EventSource cannot read the 429/503).
+  const ClientUsage usage = limits_.Usage(ClientAddress(conn));
+  json.Key("live_views").BeginObject();
+  json.Key("yours").Int(usage.sse).Key("per_address").Int(options_.max_sse_per_address);
+  json.Key("all").Int(usage.sse_all).Key("limit").Int(options_.max_sse_clients).EndObject();
+  json.EndObject();
   return SendJson(conn, 200, json.str());
 }
 
@@ -616,15 +692,16 @@ int DashboardServer::Impl::Watch(mg_connection* conn) {
   absl::StatusOr<uint64_t> last_id = ParseLastEventId(resume);
   if (!last_id.ok()) return SendError(conn, 400, Sv(last_id.status().message()));
 
-  if (sse_clients_.fetch_add(1) >= options_.max_sse_clients) {
-    sse_clients_.fetch_sub(1);
-    return SendError(conn, 503, absl::StrCat("the dashboard already serves ", options_.max_sse_clients,
-                                             " live views (max_sse_clients); try again later"));
+  const std::string client = ClientAddress(conn);
+  if (absl::Status admitted = limits_.AcquireSse(client); !admitted.ok()) {
+    const int http = admitted.code() == absl::StatusCode::kResourceExhausted ? 429 : 503;  // this address : all
+    return SendError(conn, http, Sv(admitted.message()), absl::StrCat("Retry-After: ", kRetryAfterSeconds, "\r\n"));
   }
   struct Release {
-    std::atomic<int>* n;
-    ~Release() { n->fetch_sub(1); }
-  } release{&sse_clients_};
+    ClientLimits* limits;
+    const std::string& client;
+    ~Release() { limits->ReleaseSse(client); }
+  } release{&limits_, client};
   absl::StatusOr<std::shared_ptr<LiveWatch>> watch = AcquireWatch(*login, backend, session_id, *last_id == 0);
   if (!watch.ok()) return SendError(conn, HttpCodeFor(watch.status().code()), Sv(watch.status().message()));
   (*watch)->AddReader(absl::Now());
