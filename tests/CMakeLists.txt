@@ -159,10 +159,15 @@ if(HOTFIRE_NODE)
                    $<TARGET_FILE:hotfire-dashboard>)
   set_tests_properties(dashboard.browser_e2e PROPERTIES TIMEOUT 400 LABELS e2e)
   # HTTPS with a certificate made by openssl, through a real TLS client (Node's https).
-  add_test(NAME dashboard.tls
-           COMMAND ${HOTFIRE_NODE} ${CMAKE_CURRENT_SOURCE_DIR}/dashboard/dashboard_tls.mjs ${PROJECT_SOURCE_DIR}
-                   $<TARGET_FILE:hotfired> $<TARGET_FILE:hotfire-dashboard>)
-  set_tests_properties(dashboard.tls PROPERTIES TIMEOUT 120 LABELS e2e)
+  # HTTPS as deployed: nginx with deploy/nginx/dashboard.conf in front of the dashboard.
+  if(EXISTS /usr/sbin/nginx)
+    add_test(NAME dashboard.tls
+             COMMAND ${HOTFIRE_NODE} ${CMAKE_CURRENT_SOURCE_DIR}/dashboard/dashboard_tls.mjs ${PROJECT_SOURCE_DIR}
+                     $<TARGET_FILE:hotfired> $<TARGET_FILE:hotfire> $<TARGET_FILE:hotfire-dashboard>)
+    set_tests_properties(dashboard.tls PROPERTIES TIMEOUT 120 LABELS e2e)
+  else()
+    message(WARNING "nginx not found: the dashboard's HTTPS test is not registered (scripts/install-deps.sh)")
+  endif()
   # Idle, slow-loris and SSE-hogging clients from other loopback addresses while chromium loads
   # the page and follows a live run (tests/dashboard/dashboard_slowloris.mjs).
   add_test(NAME dashboard.slowloris
