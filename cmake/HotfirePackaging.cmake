@@ -123,6 +123,9 @@ hotfire_install_configured(hotfire-dashboard ${HOTFIRE_DEPLOY_DIR}/etc/hotfire-d
                            hotfire-dashboard.flags)
 install(FILES ${PROJECT_SOURCE_DIR}/docs/dashboard.md ${PROJECT_SOURCE_DIR}/docs/install.md ${PROJECT_SOURCE_DIR}/docs/licenses.md
         DESTINATION ${CMAKE_INSTALL_DATADIR}/doc/hotfire-dashboard COMPONENT hotfire-dashboard)
+# HTTPS in front of the dashboard: nginx's configuration (docs/dashboard.md#https).
+install(FILES ${HOTFIRE_DEPLOY_DIR}/nginx/dashboard.conf ${HOTFIRE_DEPLOY_DIR}/nginx/hotfire-dashboard-proxy.conf
+        DESTINATION ${CMAKE_INSTALL_DATADIR}/doc/hotfire-dashboard/examples/nginx COMPONENT hotfire-dashboard)
 hotfire_maintainer_scripts(hotfire-dashboard hotfire-dashboard.service no)
 hotfire_conffiles(hotfire-dashboard /etc/hotfire/hotfire-dashboard.flags)
 
@@ -143,7 +146,6 @@ set(CPACK_DEBIAN_PACKAGE_RELEASE 1)
 set(CPACK_DEBIAN_PACKAGE_SECTION science)
 set(CPACK_DEBIAN_PACKAGE_PRIORITY optional)
 set(CPACK_DEBIAN_PACKAGE_SHLIBDEPS ON)
-set(CPACK_DEBIAN_PACKAGE_SHLIBDEPS_PRIVATE_DIRS usr/lib/hotfire)  # the dashboard's libssl.so shim
 set(CPACK_DEBIAN_PACKAGE_CONTROL_STRICT_PERMISSION TRUE)
 
 set(CPACK_DEBIAN_HOTFIRE_PACKAGE_NAME hotfire)
@@ -173,10 +175,8 @@ hotfire-dashboard serves a browser page (uPlot over server-sent events) with a t
 and recent runs, each detector's residual, CUSUM sums and flags, and alarm acknowledgement, as a\n\
 watch client of hotfired under its tenants and roles. Ships a hardened systemd unit.")
 set(CPACK_DEBIAN_HOTFIRE-DASHBOARD_PACKAGE_DEPENDS "passwd")
-set(CPACK_DEBIAN_HOTFIRE-DASHBOARD_PACKAGE_SUGGESTS "hotfired")
-# HTTPS: civetweb 1.15 dlopen()s "libcrypto.so", a name only libssl-dev ships (docs/dashboard.md);
-# without it the dashboard refuses --tls_cert at start. The container image makes the link instead.
-set(CPACK_DEBIAN_HOTFIRE-DASHBOARD_PACKAGE_RECOMMENDS "libssl-dev")
+# HTTPS is nginx's in front of the dashboard (deploy/nginx/dashboard.conf, docs/dashboard.md).
+set(CPACK_DEBIAN_HOTFIRE-DASHBOARD_PACKAGE_SUGGESTS "hotfired, nginx-light | nginx")
 set(CPACK_DEBIAN_HOTFIRE-DASHBOARD_PACKAGE_CONTROL_EXTRA
     ${HOTFIRE_PACKAGING_WORK}/hotfire-dashboard/postinst ${HOTFIRE_PACKAGING_WORK}/hotfire-dashboard/prerm
     ${HOTFIRE_PACKAGING_WORK}/hotfire-dashboard/postrm ${HOTFIRE_PACKAGING_WORK}/hotfire-dashboard/conffiles)

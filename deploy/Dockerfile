@@ -44,9 +44,8 @@ FROM ${DEBIAN_IMAGE}
 # it): the packages' postinst keeps an existing `hotfire` user. Then Hotfire's three packages
 # with what their Depends name (gRPC, protobuf, Abseil, prometheus-cpp, civetweb, OpenSSL,
 # SQLite, ...), and ca-certificates: the probe and the dashboard verify remote TLS peers against
-# the system's roots when no CA file is given.
-# civetweb 1.15 dlopen()s "libcrypto.so" by that unversioned name, which only libssl-dev provides
-# (as a symlink); the same symlink here lets the dashboard serve HTTPS without the -dev package.
+# the system's roots when no CA file is given. The dashboard serves plain HTTP: HTTPS is nginx's
+# in front of it (deploy/nginx/dashboard.conf).
 COPY --from=build /packages/ /tmp/hotfire-packages/
 RUN groupadd --system --gid 10001 hotfire \
  && useradd --system --uid 10001 --gid 10001 --home-dir /nonexistent --no-create-home \
@@ -56,8 +55,6 @@ RUN groupadd --system --gid 10001 hotfire \
       /tmp/hotfire-packages/hotfire_*.deb /tmp/hotfire-packages/hotfired_*.deb \
       /tmp/hotfire-packages/hotfire-dashboard_*.deb ca-certificates \
  && rm -rf /var/lib/apt/lists/* /var/cache/apt/archives/*.deb /tmp/hotfire-packages \
- && crypto="$(readlink -f /usr/lib/*/libcrypto.so.3)" \
- && ln -s libcrypto.so.3 "$(dirname "$crypto")/libcrypto.so" \
  && mkdir -p /etc/hotfire/tenants /etc/hotfire/flags \
  && install -d -o 10001 -g 10001 -m 0750 /var/lib/hotfire
 COPY --from=build /out/usr/local /usr/local

@@ -83,6 +83,10 @@ services:
     image: ${HOTFIRE_IMAGE:-localhost/hotfire:0.1.0}
     entrypoint: ["/usr/bin/hotfire-dashboard"]
     command:
+      # Plain HTTP, published on loopback only; HTTPS for other machines is nginx's in front
+      # (deploy/nginx/dashboard.conf, docs/dashboard.md#https). Published ports reach the
+      # container from the runtime's proxy address, so this host's browsers share the
+      # per-address limits (--max_connections_per_address 16, --max_sse_per_address 8).
       - --listen=0.0.0.0:8080
       - --hotfired=hotfired:50051
       - --web_root=/usr/share/hotfire/dashboard
@@ -92,9 +96,6 @@ services:
     security_opt: ["no-new-privileges:true"]
     restart: unless-stopped
     stop_grace_period: 10s
-    tmpfs:
-      # Only with --tls_cert: civetweb wants key and certificate in one file, written here.
-      - /tmp:size=1m,mode=1777
     depends_on:
       hotfired:
         condition: service_healthy

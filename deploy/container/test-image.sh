@@ -18,8 +18,9 @@
 #      The image's own `hotfire detect` (a Release build) writes the same files as the host's.
 #   4. /metrics answers from the container and counts the replay's 60 000 samples.
 #   5. hotfire-dashboard from the image (--entrypoint) serves its page and uPlot, logs a token in
-#      against the containerised hotfired and lists the replayed run; then over HTTPS with an
-#      openssl-made certificate mounted at /etc/hotfire/tls; hotfired itself over TLS from there,
+#      against the containerised hotfired and lists the replayed run; --tls_cert is refused with
+#      exit 2 naming nginx (the dashboard's HTTPS is nginx's); hotfired over TLS from an
+#      openssl-made certificate mounted at /etc/hotfire/tls,
 #      its HEALTHCHECK through HOTFIRE_HEALTHCHECK_TLS_CA, the host CLI connecting with --tls_ca.
 #   6. SIGTERM (podman's stop signal) with a run streaming: readiness NOT_SERVING, liveness and the
 #      HEALTHCHECK still good, the run goes on to its end with results equal to `hotfire detect`'s,
@@ -178,7 +179,7 @@ curl -fsS -b "$tmp/cookies" "http://127.0.0.1:$http_port/api/sessions?closed=1" 
   fail "the dashboard does not list the replayed run container-test-$$"
 ok "page, uPlot ($(wc -c <"$tmp/uplot.js") bytes), login as demo writer, the replayed run listed"
 
-step "hotfire-dashboard over HTTPS on 127.0.0.1:$https_port (certificate mounted at /etc/hotfire/tls)"
+step "the certificate for TLS (mounted at /etc/hotfire/tls); hotfire-dashboard refuses --tls_cert, naming nginx"
 mkdir -p "$tmp/tls"
 openssl req -x509 -newkey ec -pkeyopt ec_paramgen_curve:prime256v1 -nodes -keyout "$tmp/tls/ca.key" \
   -out "$tmp/tls/ca.pem" -days 1 -subj "/CN=hotfire-test-ca" 2>/dev/null
@@ -188,22 +189,17 @@ openssl req -new -newkey ec -pkeyopt ec_paramgen_curve:prime256v1 -nodes -keyout
 openssl x509 -req -in "$tmp/tls/server.csr" -CA "$tmp/tls/ca.pem" -CAkey "$tmp/tls/ca.key" -set_serial 1 -days 1 \
   -extfile "$tmp/tls/server.ext" -out "$tmp/tls/server.pem" 2>/dev/null
 chmod 0755 "$tmp/tls"; chmod 0644 "$tmp/tls/server.key" "$tmp/tls/server.pem"  # readable by uid 10001
-tls="hotfire-dashboard-tls-test-$$"
-containers+=("$tls")
-"${run[@]}" -d --name "$tls" --read-only --no-healthcheck -v "$tmp/tls:/etc/hotfire/tls:ro" --entrypoint hotfire-dashboard "$image" \
-  --listen="127.0.0.1:$https_port" --hotfired="127.0.0.1:$grpc_port" \
-  --tls_cert=/etc/hotfire/tls/server.pem --tls_key=/etc/hotfire/tls/server.key >/dev/null
-wait_for 30 page --cacert "$tmp/tls/ca.pem" "https://127.0.0.1:$https_port/" ||
-  { "${podman[@]}" logs "$tls" >&2; fail "the dashboard did not serve HTTPS"; }
-page --cacert "$tmp/tls/ca.pem" "https://127.0.0.1:$https_port/" | grep -q '/vendor/uPlot.iife.min.js' ||
-  fail "the HTTPS page is not index.html"
-rm -f "$tmp/cookies"
-login --cacert "$tmp/tls/ca.pem" "https://127.0.0.1:$https_port/api/login" | grep -q '"tenant":"demo"' ||
-  fail "logging in over HTTPS failed"
-if curl -fsS --max-time 5 "http://127.0.0.1:$https_port/" >/dev/null 2>&1; then
-  fail "the TLS dashboard also answers plaintext HTTP"
-fi
-ok "HTTPS page and login verified against the test CA; plaintext refused"
+# The dashboard serves no TLS itself (nginx in front: deploy/nginx/dashboard.conf); an old flag
+# file with --tls_cert must stop it with exit 2 and the replacement named, not crash-loop.
+set +e
+refusal="$("${run[@]}" --rm --read-only --no-healthcheck -v "$tmp/tls:/etc/hotfire/tls:ro" --entrypoint hotfire-dashboard \
+  "$image" --listen="127.0.0.1:$https_port" --hotfired="127.0.0.1:$grpc_port" \
+  --tls_cert=/etc/hotfire/tls/server.pem --tls_key=/etc/hotfire/tls/server.key 2>&1)"
+status=$?
+set -e
+((status == 2)) || fail "hotfire-dashboard --tls_cert exited $status (expected 2): $refusal"
+grep -q 'deploy/nginx/dashboard.conf' <<<"$refusal" || fail "the --tls_cert refusal does not name nginx's configuration: $refusal"
+ok "--tls_cert refused with exit 2 naming deploy/nginx/dashboard.conf"
 
 step "hotfired over TLS from /etc/hotfire/tls on 127.0.0.1:$tls_grpc_port, the HEALTHCHECK with HOTFIRE_HEALTHCHECK_TLS_CA"
 chmod 0644 "$tmp/tls/ca.pem"

@@ -109,9 +109,9 @@ class DockerfileTest(unittest.TestCase):
         self.assertEqual(get("ENTRYPOINT"), ['["/usr/local/bin/hotfire-entrypoint"]'])
         self.assertIn("rm -rf /var/lib/apt/lists/*", " ".join(get("RUN")))
         self.assertIn("--no-install-recommends", " ".join(get("RUN")))
-        # civetweb dlopen()s "libcrypto.so", a name only libssl-dev ships: without this link the
-        # dashboard's HTTPS fails at start (seen in the image: "error loading library libcrypto.so").
-        self.assertIn('ln -s libcrypto.so.3 "$(dirname "$crypto")/libcrypto.so"', " ".join(get("RUN")))
+        # The dashboard's HTTPS is nginx's (deploy/nginx/dashboard.conf): no libcrypto.so link for
+        # civetweb's dlopen any more.
+        self.assertNotIn("libcrypto.so", " ".join(get("RUN")))
 
     def test_runtime_stage_installs_the_three_debian_packages_the_build_stage_made(self):
         build = " ".join(rest for _, rest in stages()[0])

@@ -188,14 +188,16 @@ class PackagesTest(unittest.TestCase):
                          "/etc/hotfire/hotfired.flags", "/etc/hotfire/tenants.example.json",
                          "/usr/share/doc/hotfired/copyright", "/usr/share/doc/hotfired/install.md",
                          "/usr/share/doc/hotfired/operations.md", "/usr/share/doc/hotfired/examples/hotfire_rules.yml"],
-            "hotfire-dashboard": ["/usr/bin/hotfire-dashboard", "/usr/lib/hotfire/libssl.so",
+            "hotfire-dashboard": ["/usr/bin/hotfire-dashboard",
                                   "/usr/share/hotfire/dashboard/index.html", "/usr/share/hotfire/dashboard/app.js",
                                   "/usr/share/hotfire/dashboard/style.css",
                                   "/usr/share/hotfire/dashboard/node_modules/uplot/dist/uPlot.iife.min.js",
                                   "/usr/share/hotfire/dashboard/node_modules/uplot/dist/uPlot.min.css",
                                   "/usr/share/hotfire/dashboard/node_modules/uplot/LICENSE",
                                   "/lib/systemd/system/hotfire-dashboard.service",
-                                  "/etc/hotfire/hotfire-dashboard.flags", "/usr/share/doc/hotfire-dashboard/copyright"],
+                                  "/etc/hotfire/hotfire-dashboard.flags", "/usr/share/doc/hotfire-dashboard/copyright",
+                                  "/usr/share/doc/hotfire-dashboard/examples/nginx/dashboard.conf",
+                                  "/usr/share/doc/hotfire-dashboard/examples/nginx/hotfire-dashboard-proxy.conf"],
         }
         owner_of = {}
         for package in PACKAGES:
@@ -267,8 +269,9 @@ class PackagesTest(unittest.TestCase):
         self.assertIn("passwd", {d.strip().split()[0] for d in self.field("hotfired", "Depends").split(",")})
         self.assertIn("libsqlite3-0", self.field("hotfired", "Depends"))
         self.assertIn("libcivetweb1", self.field("hotfire-dashboard", "Depends"))
-        # HTTPS needs the libcrypto.so name only libssl-dev ships (docs/install.md).
-        self.assertEqual(self.field("hotfire-dashboard", "Recommends"), "libssl-dev")
+        # HTTPS is nginx's in front of the dashboard (docs/dashboard.md): suggested, no shim shipped.
+        self.assertIn("nginx", self.field("hotfire-dashboard", "Suggests"))
+        self.assertFalse(os.path.exists(os.path.join(self.root, "usr/lib/hotfire/libssl.so")))
 
     def test_copyright_files_are_machine_readable_and_name_every_license_and_loaded_library(self):
         for package in PACKAGES:
@@ -457,7 +460,7 @@ class CmakeInstallTest(unittest.TestCase):
             for component in PACKAGES:
                 run([CMAKE, "--install", BUILD, "--prefix", prefix, "--component", component])
             for path in ("bin/hotfire", "bin/hotfired", "bin/hotfire-health-probe", "bin/hotfire-dashboard",
-                         "lib/hotfire/libssl.so", "share/hotfire/dashboard/index.html",
+                         "share/hotfire/dashboard/index.html",
                          "lib/systemd/system/hotfired.service", "lib/systemd/system/hotfire-dashboard.service",
                          "etc/hotfire/hotfired.flags", "etc/hotfire/tenants.example.json",
                          "etc/hotfire/hotfire-dashboard.flags", "share/doc/hotfired/copyright"):
