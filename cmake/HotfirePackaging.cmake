@@ -6,8 +6,8 @@
 #   hotfired           hotfired, hotfire-health-probe, hotfired.service, /etc/hotfire/hotfired.flags,
 #                      /etc/hotfire/tenants.example.json; the user `hotfire`, /etc/hotfire/tls
 #                      and /var/lib/hotfire from its postinst and the unit's StateDirectory
-#   hotfire-dashboard  hotfire-dashboard, its OpenSSL 3 shim, its page (with uPlot), its unit and
-#                      /etc/hotfire/hotfire-dashboard.flags
+#   hotfire-dashboard  hotfire-dashboard, its page (with uPlot), its unit,
+#                      /etc/hotfire/hotfire-dashboard.flags and nginx's HTTPS configuration for it
 # The programs' own install rules (server/, clients/cli/, clients/dashboard/) name these
 # components. `cmake --install build` installs all three, plus whatever other components the
 # tree has; cpack packages these three only.
