@@ -114,12 +114,12 @@ TEST_F(AcceptGateTest, WithoutAnOpenGateEveryConnectionIsAcceptedAsBefore) {
   EXPECT_EQ(PeerOf(fd), "127.0.0.2");
 }
 
-TEST(AddressTextTest, WritesIpv4Ipv6AndMappedIpv4AsCivetwebDoes) {
+TEST(AddressTextTest, WritesIpv4AndIpv6AsCivetwebsRemoteAddr) {
   sockaddr_storage s{};
   auto* in6 = reinterpret_cast<sockaddr_in6*>(&s);
   in6->sin6_family = AF_INET6;
   inet_pton(AF_INET6, "::ffff:10.1.2.3", &in6->sin6_addr);
-  EXPECT_EQ(AddressText(&s), "10.1.2.3");
+  EXPECT_EQ(AddressText(&s), "::ffff:10.1.2.3");  // getnameinfo's text, which civetweb reports
   inet_pton(AF_INET6, "fe80::1", &in6->sin6_addr);
   EXPECT_EQ(AddressText(&s), "fe80::1");
   sockaddr_storage v4{};

@@ -1,8 +1,8 @@
 #include "hotfire/dashboard/accept_gate.h"
 
-#include <arpa/inet.h>
 #include <dlfcn.h>
 #include <fcntl.h>
+#include <netdb.h>
 #include <netinet/in.h>
 #include <sys/socket.h>
 #include <unistd.h>
@@ -47,18 +47,19 @@ bool Judge(int fd, const sockaddr_storage& peer) {
 }  // namespace
 
 std::string AddressText(const void* storage) {
+  // As civetweb's sockaddr_to_string writes request_info.remote_addr, so that the count taken
+  // here and the one released from connection_close name the same address.
   const auto* sa = static_cast<const sockaddr_storage*>(storage);
-  char text[INET6_ADDRSTRLEN] = {};
+  socklen_t len = 0;
   if (sa->ss_family == AF_INET) {
-    inet_ntop(AF_INET, &reinterpret_cast<const sockaddr_in*>(sa)->sin_addr, text, sizeof text);
+    len = sizeof(sockaddr_in);
   } else if (sa->ss_family == AF_INET6) {
-    const in6_addr& a = reinterpret_cast<const sockaddr_in6*>(sa)->sin6_addr;
-    if (IN6_IS_ADDR_V4MAPPED(&a)) {
-      inet_ntop(AF_INET, &a.s6_addr[12], text, sizeof text);
-    } else {
-      inet_ntop(AF_INET6, &a, text, sizeof text);
-    }
+    len = sizeof(sockaddr_in6);
   } else {
+    return "";
+  }
+  char text[NI_MAXHOST] = {};
+  if (getnameinfo(reinterpret_cast<const sockaddr*>(sa), len, text, sizeof text, nullptr, 0, NI_NUMERICHOST) != 0) {
     return "";
   }
   return text;

@@ -31,8 +31,8 @@
 namespace hotfire::dashboard {
 
 struct AcceptGateOptions {
-  // Called once per accepted connection with the peer's numeric address ("127.0.0.2", "::1";
-  // an IPv4-mapped IPv6 peer as its IPv4 text); true admits it.
+  // Called once per accepted connection with the peer's numeric address as civetweb reports it
+  // ("127.0.0.2"; "::1" from a civetweb built with IPv6, which Debian 12's is not); true admits it.
   std::function<bool(const std::string& address)> admit;
   // Written (best effort, non-blocking) to a refused connection before it is closed; called with
   // the address.
@@ -45,8 +45,8 @@ absl::Status OpenAcceptGate(AcceptGateOptions options);
 // Closes it and waits for accept() calls inside it to return; afterwards accept() is libc's.
 void CloseAcceptGate();
 
-// The numeric text of a socket address as civetweb writes it (IPv4-mapped IPv6 as IPv4); empty
-// for families other than IPv4 and IPv6.
+// The numeric text of a socket address exactly as civetweb writes mg_request_info.remote_addr
+// (getnameinfo, NI_NUMERICHOST); empty for families other than IPv4 and IPv6.
 std::string AddressText(const void* sockaddr_storage_ptr);
 
 }  // namespace hotfire::dashboard
