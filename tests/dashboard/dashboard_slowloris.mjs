@@ -11,7 +11,8 @@
 // abuser's connections, those over --max_connections_per_address (16) were answered 429 and
 // closed at once, the rest closed by the server after --request_timeout_s (counted here, not
 // timed); the viewer got exactly --max_sse_per_address (8) live views and a 429 naming that flag
-// for the others, and /api/me says so; the dashboard is still running.
+// for the others, and /api/me says so; once the abusers stop, their addresses load the page again
+// and no live view is counted (nothing leaked); the dashboard is still running.
 //
 // Usage: node dashboard_slowloris.mjs <source dir> <hotfired> <hotfire> <hotfire-dashboard>
 import { spawn } from 'node:child_process';
@@ -167,6 +168,27 @@ async function main() {
   idle.stop();
   slow.stop();
   for (const s of streams) s.req.destroy();
+
+  // Every connection and live view is released when it ends: the flooding addresses may load
+  // the page again, and no live view is held (the browser's closed with it; a count that leaked
+  // would lock an address out).
+  const again = async (localAddress, pathName, headers = {}) => {
+    let r = null;
+    for (let i = 0; i < 50; i++) {
+      r = await request(http, { host: '127.0.0.1', port, localAddress, path: pathName, headers }).catch(() => null);
+      if (r && r.status === 200 && (pathName !== "/api/me" || JSON.parse(r.body).live_views.all === 0)) return r;
+      await sleep(200);
+    }
+    return r;
+  };
+  for (const address of ['127.0.0.2', '127.0.0.3']) {
+    const r = await again(address, '/');
+    check(`${address} loads the page once its flood has stopped`, r && r.status === 200, r ? `status ${r.status}` : 'no answer');
+  }
+  const released = await again('127.0.0.4', '/api/me', { Cookie: cookie });
+  check('the SSE hog\'s live views are released when its streams close', released && released.status === 200 &&
+    JSON.parse(released.body).live_views.yours === 0 && JSON.parse(released.body).live_views.all === 0,
+    released ? released.body : 'no answer');
 
   const after = await request(http, { host: '127.0.0.1', port, path: '/' });
   check('the dashboard still serves and runs afterwards', after.status === 200 && running(dashboard), `status ${after.status}`);
