@@ -1,4 +1,5 @@
 add_subdirectory(client)
 add_subdirectory(cli)
+add_subdirectory(capi)
 add_subdirectory(python)
 add_subdirectory(dashboard)
