@@ -212,3 +212,15 @@ add_test(NAME packaging.debian_packages
          WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/packaging)
 set_tests_properties(packaging.debian_packages PROPERTIES TIMEOUT 600 LABELS e2e
   ENVIRONMENT "HOTFIRE_SOURCE_DIR=${PROJECT_SOURCE_DIR};HOTFIRE_BUILD_DIR=${PROJECT_BINARY_DIR};HOTFIRE_CPACK=${CMAKE_CPACK_COMMAND};HOTFIRE_CMAKE=${CMAKE_COMMAND};PYTHONPATH=${CMAKE_CURRENT_SOURCE_DIR}/support;PYTHONDONTWRITEBYTECODE=1")
+
+# The C API (clients/capi/, docs/c-api.md): a C99 program and Python's ctypes stream the
+# reference run through libhotfire_c.so.1 to a real hotfired and get detect's outputs (e2e).
+enable_language(C)
+add_executable(capi_stream_recording capi/stream_recording.c)
+set_target_properties(capi_stream_recording PROPERTIES C_STANDARD 99 C_STANDARD_REQUIRED ON C_EXTENSIONS OFF)
+target_compile_options(capi_stream_recording PRIVATE -Wall -Wextra -Werror -pedantic)
+target_link_libraries(capi_stream_recording PRIVATE hotfire::c)
+add_test(NAME capi.test_c_api COMMAND /usr/bin/python3 -m unittest -v test_c_api
+         WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/capi)
+set_tests_properties(capi.test_c_api PROPERTIES TIMEOUT 600 LABELS e2e
+  ENVIRONMENT "HOTFIRE_SOURCE_DIR=${PROJECT_SOURCE_DIR};HOTFIRE_CLI_PATH=$<TARGET_FILE:hotfire>;HOTFIRE_HOTFIRED_PATH=$<TARGET_FILE:hotfired>;HOTFIRE_C_LIBRARY=$<TARGET_FILE:hotfire_c>;HOTFIRE_CAPI_PROGRAM=$<TARGET_FILE:capi_stream_recording>;PYTHONPATH=${CMAKE_CURRENT_SOURCE_DIR}/python_client:${CMAKE_CURRENT_SOURCE_DIR}/support;PYTHONDONTWRITEBYTECODE=1")
