@@ -12,12 +12,16 @@
 # server: the client's dependencies are Abseil, Eigen (the engine's headers), protobuf and gRPC,
 # which HotfireConfig.cmake finds again in the consumer (Debian's -dev packages).
 #
+# Also the C API (clients/capi/, docs/c-api.md): Hotfire::c, libhotfire_c.so.1 with its soname
+# link and hotfire/hotfire_c.h (`find_package(Hotfire REQUIRED COMPONENTS c)`); a program that is
+# not built with CMake links -lhotfire_c and needs nothing else at build time.
+#
 # Every install rule here names the component `client-dev`, so the .deb packaging
 # (cmake/HotfirePackaging.cmake) can put the development files in a package of their own.
 include(GNUInstallDirs)
 include(CMakePackageConfigHelpers)
 
-set(HOTFIRE_CLIENT_EXPORTED_TARGETS hotfire_core hotfire_formats hotfire_proto hotfire_grpc_service hotfire_client)
+set(HOTFIRE_CLIENT_EXPORTED_TARGETS hotfire_core hotfire_formats hotfire_proto hotfire_grpc_service hotfire_client hotfire_c)
 foreach(target ${HOTFIRE_CLIENT_EXPORTED_TARGETS})
   string(REGEX REPLACE "^hotfire_" "" short ${target})
   set_target_properties(${target} PROPERTIES EXPORT_NAME ${short})
@@ -31,7 +35,7 @@ install(TARGETS ${HOTFIRE_CLIENT_EXPORTED_TARGETS}
 
 # Public headers: each library's include/ folder as it is (they hold only public headers), and
 # the generated messages and stubs (build/proto/hotfire/v1/*.pb.h).
-foreach(dir core/include formats/include clients/client/include)
+foreach(dir core/include formats/include clients/client/include clients/capi/include)
   install(DIRECTORY ${PROJECT_SOURCE_DIR}/${dir}/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}
           COMPONENT client-dev FILES_MATCHING PATTERN "*.h")
 endforeach()

@@ -22,10 +22,5 @@ set_property(TARGET hotfire_c APPEND PROPERTY LINK_DEPENDS ${CMAKE_CURRENT_SOURC
 set_target_properties(hotfire_core hotfire_formats hotfire_proto hotfire_grpc_service hotfire_client hotfire_version
                       PROPERTIES POSITION_INDEPENDENT_CODE ON)
 
-# Installed with the C++ client's development files (cmake/HotfireExport.cmake: component
-# client-dev): the library, its soname link and the header.
-include(GNUInstallDirs)
-install(TARGETS hotfire_c
-        LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR} COMPONENT client-dev NAMELINK_COMPONENT client-dev)
-install(FILES ${CMAKE_CURRENT_SOURCE_DIR}/include/hotfire/hotfire_c.h DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/hotfire
-        COMPONENT client-dev)
+# Installed and exported with the C++ client's development files (component client-dev) by
+# cmake/HotfireExport.cmake, as Hotfire::c.
