@@ -36,6 +36,7 @@
 #include "hotfire/client/replay_pacer.h"
 #include "hotfire/client/sample_streamer.h"
 #include "hotfire/client/retry.h"
+#include "hotfire/client/run_session.h"
 #include "hotfire/client/session_client.h"
 #include "hotfire/formats/episodes_csv.h"
 #include "hotfire/formats/outputs_csv.h"
@@ -45,142 +46,13 @@
 #include "hotfire/formats/run_config_json.h"
 #include "hotfire/formats/run_config_proto.h"
 #include "hotfire/formats/json_writer.h"
+#include "live_run.h"
 #include "session_printing.h"
 
 namespace hotfire::cli {
 namespace {
 
 constexpr char kCommand[] = "hotfire replay";
-
-// Progress bar and event lines share the terminal: an event line first wipes the bar.
-class Terminal {
- public:
-  // `events`: where alarm events are printed (stdout; stderr when stdout carries --format json).
-  Terminal(bool progress, std::FILE* events) : progress_(progress), events_(events) {}
-
-  std::FILE* events() const { return events_; }
-
-  void Line(std::FILE* out, const std::string& text) {
-    absl::MutexLock lock(&mu_);
-    if (bar_shown_) std::fputs("\r\033[K", stderr);
-    std::fprintf(out, "%s\n", text.c_str());
-    std::fflush(out);
-    if (bar_shown_) DrawLocked();
-  }
-
-  void Progress(int64_t sent, int64_t acked, int64_t total, double elapsed_s) {
-    if (!progress_) return;
-    absl::MutexLock lock(&mu_);
-    const absl::Time now = absl::Now();
-    if (bar_shown_ && now - last_draw_ < absl::Milliseconds(100) && sent < total) return;
-    last_draw_ = now;
-    sent_ = sent;
-    acked_ = acked;
-    total_ = total;
-    elapsed_s_ = elapsed_s;
-    DrawLocked();
-    bar_shown_ = true;
-  }
-
-  void EndProgress() {
-    absl::MutexLock lock(&mu_);
-    if (bar_shown_) std::fputs("\n", stderr);
-    bar_shown_ = false;
-  }
-
- private:
-  void DrawLocked() ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) {
-    constexpr int kWidth = 30;
-    const double fraction = total_ > 0 ? static_cast<double>(acked_) / static_cast<double>(total_) : 1.0;
-    const int filled = static_cast<int>(fraction * kWidth);
-    std::string bar(filled, '#');
-    bar.resize(kWidth, '.');
-    std::fprintf(stderr, "\r[%s] %3d%%  %lld/%lld samples acknowledged, %lld sent  %.1f s", bar.c_str(),
-                 static_cast<int>(100 * fraction), static_cast<long long>(acked_), static_cast<long long>(total_),
-                 static_cast<long long>(sent_), elapsed_s_);
-    std::fflush(stderr);
-  }
-
-  const bool progress_;
-  std::FILE* const events_;
-  absl::Mutex mu_;
-  bool bar_shown_ ABSL_GUARDED_BY(mu_) = false;
-  absl::Time last_draw_ ABSL_GUARDED_BY(mu_) = absl::InfinitePast();
-  int64_t sent_ ABSL_GUARDED_BY(mu_) = 0;
-  int64_t acked_ ABSL_GUARDED_BY(mu_) = 0;
-  int64_t total_ ABSL_GUARDED_BY(mu_) = 0;
-  double elapsed_s_ ABSL_GUARDED_BY(mu_) = 0;
-};
-
-// What the stream delivers, for replay: outputs into the CSV writer, events printed and kept.
-class ReplayHandler final : public client::StreamHandler {
- public:
-  ReplayHandler(int detectors, formats::OutputsCsvWriter* writer, int64_t t0_ns, Terminal* terminal)
-      : detectors_(detectors), writer_(writer), t0_ns_(t0_ns), terminal_(terminal) {}
-
-  void OnAttached(const v1::Attached& attached) override {
-    if (attached_once_) {
-      terminal_->Line(stderr, absl::StrCat("replay: stream resumed at sequence ", attached.next_sequence(),
-                                           "; the server re-sends outputs from ", attached.replayed_outputs_from(),
-                                           " and ", attached.replayed_events(), " events"));
-    }
-    attached_once_ = true;
-  }
-
-  void OnOutputs(const v1::Outputs& outputs) override {
-    if (writer_ == nullptr || !error_.ok()) return;
-    absl::StatusOr<std::vector<DetectorOutput>> rows = formats::OutputsFromProto(outputs, detectors_);
-    if (!rows.ok()) {
-      error_ = absl::InternalError(absl::StrCat("outputs from sequence ", outputs.first_sequence(), ": ",
-                                                rows.status().message()));
-      return;
-    }
-    const std::span<const DetectorOutput> all(*rows);
-    for (int i = 0; i < outputs.t_ns_size(); ++i) {
-      writer_->Append(outputs.t_ns(i), all.subspan(static_cast<size_t>(i) * detectors_, detectors_));
-    }
-    rows_ += outputs.t_ns_size();
-  }
-
-  void OnEvent(const v1::AlarmEvent& event) override {
-    events_.push_back(event);
-    if (event.kind() != v1::AlarmEvent::KIND_ACKNOWLEDGED) terminal_->Line(terminal_->events(), EventLine(event, t0_ns_));
-  }
-
-  void OnAcknowledgement(const v1::Acknowledgement& ack) override { processed_through_ = ack.processed_through(); }
-
-  void OnRejected(const v1::BatchRejected& r) override {
-    terminal_->Line(stderr, absl::StrCat("replay: the server rejected the batch at sequence ", r.first_sequence(), " (",
-                                         r.samples(), " samples, ", v1::BatchRejected::Reason_Name(r.reason()),
-                                         "): ", r.message(), r.consumed() ? "; its samples are lost" : ""));
-  }
-
-  void OnNotice(const v1::Notice& notice) override {
-    terminal_->Line(stderr, absl::StrCat("replay: server notice ", v1::Notice::Kind_Name(notice.kind()), ": ",
-                                         notice.message()));
-  }
-
-  void OnDisconnected(const absl::Status& why, absl::Duration retry_in) override {
-    terminal_->Line(stderr, absl::StrCat("replay: the stream broke (", absl::StatusCodeToString(why.code()), ": ",
-                                         why.message(), "); reconnecting in ", absl::FormatDuration(retry_in)));
-  }
-
-  const std::vector<v1::AlarmEvent>& events() const { return events_; }
-  const absl::Status& error() const { return error_; }
-  int64_t rows() const { return rows_; }
-  int64_t processed_through() const { return processed_through_.load(); }
-
- private:
-  const int detectors_;
-  formats::OutputsCsvWriter* const writer_;
-  const int64_t t0_ns_;
-  Terminal* const terminal_;
-  bool attached_once_ = false;
-  std::vector<v1::AlarmEvent> events_;
-  absl::Status error_;
-  int64_t rows_ = 0;
-  std::atomic<int64_t> processed_through_{-1};
-};
 
 struct ReplayFlags {
   // As given on the command line.
@@ -297,17 +169,25 @@ struct Attempt {
 // `status` described for the terminal (DescribeError), with its code and reason kept.
 // The unary calls of a run (GetServerInfo, CreateSession, CloseSession) are idempotent: retried
 // through a restart of the server or a cut connection, as the stream is, for up to --give_up_s.
-template <typename T>
-absl::StatusOr<T> Retried(const std::shared_ptr<grpc::Channel>& channel, const std::string& what,
-                          const ReplayFlags& flags, const std::function<absl::StatusOr<T>()>& call) {
+client::BackoffOptions RetryBackoff(const ReplayFlags& flags) {
   client::BackoffOptions backoff;
   backoff.give_up_after = absl::Seconds(flags.give_up_s);
-  return client::RetryIdempotent<T>(channel, backoff, call, [&](const absl::Status& status, absl::Duration delay) {
+  return backoff;
+}
+
+client::RetryListener RetryLog(const ReplayFlags& flags, const std::string& what) {
+  return [&flags, what](const absl::Status& status, absl::Duration delay) {
     if (!flags.quiet) {
       std::fprintf(stderr, "replay: %s: %s; trying again in %s\n", what.c_str(), status.ToString().c_str(),
                    absl::FormatDuration(delay).c_str());
     }
-  });
+  };
+}
+
+template <typename T>
+absl::StatusOr<T> Retried(const std::shared_ptr<grpc::Channel>& channel, const std::string& what,
+                          const ReplayFlags& flags, const std::function<absl::StatusOr<T>()>& call) {
+  return client::RetryIdempotent<T>(channel, RetryBackoff(flags), call, RetryLog(flags, what));
 }
 
 absl::Status Described(const ReplayFlags& flags, const absl::Status& status, const std::string& what, int* exit_code) {
@@ -324,35 +204,23 @@ absl::Status ReplayOnce(const ReplayFlags& flags, const std::shared_ptr<grpc::Ch
                         client::ConnectionOptions connection, const std::string& run_id, const Recording& recording,
                         const client::RecordingBatcher& batcher, const v1::ServerInfo& info, Terminal* terminal,
                         Attempt* out, int* exit_code) {
-  const int32_t max_batch = info.limits().max_batch_samples();
 
-  v1::CreateSessionRequest create;
-  create.set_run_id(run_id);
-  *create.mutable_config() = formats::RunConfigToProto(flags.config_value);
-  create.mutable_config()->set_run_id(run_id);
-  create.mutable_record()->set_t0_ns(recording.time_ns[0]);
-  create.mutable_record()->set_bench(flags.bench);
-  create.mutable_record()->set_operator_name(flags.operator_name);
-  create.mutable_record()->set_description(absl::StrCat("replay of ", std::filesystem::path(flags.recording).filename().string()));
-  const client::SessionClient creator(channel, connection);
-  absl::StatusOr<v1::CreateSessionResponse> created = Retried<v1::CreateSessionResponse>(
-      channel, absl::StrCat("CreateSession for run '", run_id, "'"), flags,
-      [&] { return creator.CreateSession(create); });
-  if (!created.ok()) return Described(flags, created.status(), absl::StrCat("CreateSession for run '", run_id, "'"), exit_code);
+  v1::RunRecord record;
+  record.set_t0_ns(recording.time_ns[0]);
+  record.set_bench(flags.bench);
+  record.set_operator_name(flags.operator_name);
+  record.set_description(absl::StrCat("replay of ", std::filesystem::path(flags.recording).filename().string()));
+  const std::string creating = absl::StrCat("CreateSession for run '", run_id, "'");
+  absl::StatusOr<v1::CreateSessionResponse> created = client::CreateRunSession(
+      client::SessionClient(channel, connection), run_id, flags.config_value, record, RetryBackoff(flags),
+      RetryLog(flags, creating));
+  if (!created.ok()) return Described(flags, created.status(), creating, exit_code);
   out->session = created->session();
   const v1::Session& session = out->session;
-  if (session.state() != v1::SESSION_STATE_OPEN) {
-    return Local(absl::StrCat("run '", run_id, "' already has session ", session.session_id(), ", which is ",
-                              SessionStateName(session.state()), "; replay with another --run_id"),
-                 kExitError, exit_code);
-  }
-  if (session.next_sequence() > 0) {
-    return Local(absl::StrCat("run '", run_id, "' already has session ", session.session_id(), " with ",
-                              session.next_sequence(),
-                              " samples streamed (a replay before this one); replay with another --run_id, or close it "
-                              "with `hotfire sessions close --session ",
-                              session.session_id(), "`"),
-                 kExitError, exit_code);
+  if (absl::Status fresh = client::CheckSessionIsFresh(session, run_id, "replay with another --run_id",
+                                                       "a replay before this one");
+      !fresh.ok()) {
+    return Local(std::string(fresh.message()), kExitError, exit_code);
   }
   if (!flags.quiet) {
     std::fprintf(stderr, "session %s for run %s %s on %s, instance %s (%s)\n", session.session_id().c_str(),
@@ -367,12 +235,7 @@ absl::Status ReplayOnce(const ReplayFlags& flags, const std::shared_ptr<grpc::Ch
   out->outputs_path = flags.out_dir.empty() ? "" : flags.out_dir + "/outputs.csv";
   out->episodes_path = flags.out_dir.empty() ? "" : flags.out_dir + "/episodes.csv";
   if (!flags.out_dir.empty() && flags.mode == v1::OUTPUT_MODE_EVERY_SAMPLE) {
-    formats::OutputColumnsSpec spec;
-    for (const v1::DetectorInfo& d : session.detectors()) {
-      spec.detector_names.push_back(d.name());
-      spec.flag_names.emplace_back(d.s1_flag(), d.s2_flag());
-    }
-    absl::StatusOr<formats::OutputsCsvWriter> opened = formats::OutputsCsvWriter::Open(out->outputs_path, spec);
+    absl::StatusOr<formats::OutputsCsvWriter> opened = OpenOutputsWriter(session, out->outputs_path);
     if (!opened.ok()) return Local(std::string(opened.status().message()), kExitError, exit_code);
     out->writer.emplace(*std::move(opened));
   } else if (!flags.out_dir.empty() && !flags.quiet) {
@@ -380,19 +243,12 @@ absl::Status ReplayOnce(const ReplayFlags& flags, const std::shared_ptr<grpc::Ch
                  out->episodes_path.c_str());
   }
 
-  ReplayHandler handler(session.detectors_size(), out->writer ? &*out->writer : nullptr, session.record().t0_ns(),
-                        terminal);
-  client::StreamerOptions options;
-  options.mode = flags.mode;
-  options.client = "hotfire-replay/0.1";
+  LiveRunHandler handler("replay", session.detectors_size(), out->writer ? &*out->writer : nullptr,
+                         session.record().t0_ns(), terminal);
   // What is in flight when a stream breaks is what the server must re-send from its replay
-  // buffer on resume: keep it within half that buffer, so a resume never falls off its end.
-  options.max_unacked_samples = flags.max_unacked_samples;
-  if (const int64_t held = info.limits().replay_buffer_samples(); held > 1) {
-    options.max_unacked_samples = std::min<int64_t>(options.max_unacked_samples, held / 2);
-  }
-  options.max_batch_samples = max_batch;
-  options.backoff.give_up_after = absl::Seconds(flags.give_up_s);
+  // buffer on resume: StreamerOptionsFor keeps it within half that buffer.
+  const client::StreamerOptions options = client::StreamerOptionsFor(
+      info, flags.mode, "hotfire-replay/0.1", flags.max_unacked_samples, absl::Seconds(flags.give_up_s));
   absl::StatusOr<std::unique_ptr<client::SampleStreamer>> streamer =
       client::SampleStreamer::Start(channel, connection, session.session_id(), &handler, options);
   if (!streamer.ok()) return Described(flags, streamer.status(), "StreamSamples", exit_code);
@@ -536,15 +392,9 @@ int ReplayCommand(const std::vector<std::string>& args) {
   const std::vector<v1::AlarmEvent>& events = attempt.events;
   const std::optional<v1::RunSummary>& summary = attempt.summary;
   const client::StreamerStats& stats = attempt.stats;
-  if (writer) {
-    if (absl::Status s = writer->Commit(); !s.ok()) return Fail(std::string(s.message()));
-  }
   const std::vector<formats::AlarmEpisode> episodes = client::EpisodesFromEvents(events);
-  if (!episodes_path.empty()) {
-    if (absl::Status s = formats::WriteEpisodesCsv(episodes, episodes_path); !s.ok()) {
-      if (writer) std::remove(outputs_path.c_str());  // the two files go together
-      return Fail(std::string(s.message()));
-    }
+  if (absl::Status s = WriteRunFiles(writer, outputs_path, episodes_path, episodes); !s.ok()) {
+    return Fail(std::string(s.message()));
   }
 
   if (json) {
@@ -574,10 +424,7 @@ int ReplayCommand(const std::vector<std::string>& args) {
     std::printf("session %s (run %s) left open (--close=false): %lld samples acknowledged\n",
                 session.session_id().c_str(), run_id.c_str(), static_cast<long long>(stats.processed_through + 1));
   }
-  std::printf("stream: %lld attaches, %lld reconnects, %lld batches written (%lld re-sent), %lld samples rejected\n",
-              static_cast<long long>(stats.attaches), static_cast<long long>(stats.reconnects),
-              static_cast<long long>(stats.batches_written), static_cast<long long>(stats.batches_resent),
-              static_cast<long long>(stats.samples_rejected));
+  PrintStreamStats(stdout, stats);
   if (restarts > 0) {
     std::printf("run restarted %d time%s from the recording: its session was lost with its server instance\n",
                 restarts, restarts == 1 ? "" : "s");
