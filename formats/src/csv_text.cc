@@ -51,6 +51,117 @@ void SplitCsvFields(std::string_view line, char separator, std::vector<std::stri
   }
 }
 
+void CsvRecordScanner::set_separators(std::string_view separators) {
+  separator_a_ = separators.empty() ? '\0' : separators.front();
+  separator_b_ = separators.size() < 2 ? separator_a_ : separators[1];
+}
+
+void CsvRecordScanner::SkipPlain(std::string_view plain) {
+  for (size_t i = plain.size(); i > 0; --i) {
+    if (IsBlank(plain[i - 1])) continue;
+    state_ = IsSeparator(plain[i - 1]) ? State::kCellStart : State::kUnquoted;
+    return;
+  }
+}
+
+size_t CsvRecordScanner::FindEnd(std::string_view data) {
+  size_t pos = 0;
+  while (pos < data.size()) {
+    switch (state_) {
+      case State::kCellStart:
+      case State::kUnquoted: {
+        // The common case, a line without quotes, is two memchr.
+        const size_t newline = data.find('\n', pos);
+        const size_t stop = newline == std::string_view::npos ? data.size() : newline;
+        const size_t quote = data.substr(0, stop).find('"', pos);
+        if (quote == std::string_view::npos) {
+          if (newline != std::string_view::npos) {
+            Reset();
+            return newline;
+          }
+          SkipPlain(data.substr(pos));
+          return std::string_view::npos;
+        }
+        SkipPlain(data.substr(pos, quote - pos));
+        state_ = state_ == State::kCellStart ? State::kQuoted : State::kUnquoted;
+        pos = quote + 1;
+        break;
+      }
+      case State::kQuoted: {
+        const size_t quote = data.find('"', pos);
+        if (quote == std::string_view::npos) return std::string_view::npos;
+        state_ = State::kQuoteInQuoted;
+        pos = quote + 1;
+        break;
+      }
+      case State::kQuoteInQuoted: {
+        const char c = data[pos];
+        if (c == '\n') {
+          Reset();
+          return pos;
+        }
+        state_ = c == '"' ? State::kQuoted : IsSeparator(c) ? State::kCellStart : State::kUnquoted;
+        ++pos;
+        break;
+      }
+    }
+  }
+  return std::string_view::npos;
+}
+
+bool SplitQuotedCsvFields(std::string_view record, char separator, std::vector<std::string_view>* fields,
+                          std::string* scratch, CsvSplitError* error) {
+  fields->clear();
+  scratch->clear();
+  scratch->reserve(record.size());  // unescaping only shortens: the views below stay valid
+  const size_t n = record.size();
+  size_t pos = 0;
+  while (true) {
+    while (pos < n && IsBlank(record[pos])) ++pos;
+    if (pos < n && record[pos] == '"') {
+      const size_t start = scratch->size();
+      bool closed = false;
+      ++pos;
+      while (pos < n) {
+        const size_t quote = record.find('"', pos);
+        if (quote == std::string_view::npos) break;
+        scratch->append(record.substr(pos, quote - pos));
+        if (quote + 1 < n && record[quote + 1] == '"') {
+          scratch->push_back('"');
+          pos = quote + 2;
+          continue;
+        }
+        pos = quote + 1;
+        closed = true;
+        break;
+      }
+      if (!closed) {
+        *error = {fields->size(), "a quoted cell is not closed (a '\"' is missing)"};
+        return false;
+      }
+      fields->emplace_back(scratch->data() + start, scratch->size() - start);
+      while (pos < n && IsBlank(record[pos])) ++pos;
+      if (pos == n) return true;
+      if (record[pos] != separator) {
+        *error = {fields->size() - 1, "text after the closing quote of a quoted cell"};
+        return false;
+      }
+      ++pos;
+      continue;
+    }
+    const size_t end = record.find(separator, pos);
+    const std::string_view cell = Trim(record.substr(pos, end == std::string_view::npos ? n - pos : end - pos));
+    if (cell.find('"') != std::string_view::npos) {
+      *error = {fields->size(),
+                "a '\"' inside an unquoted cell (quote the whole cell and double the quotes in it: \"a\"\"b\")"};
+      return false;
+    }
+    fields->push_back(cell);
+    if (end == std::string_view::npos) return true;
+    pos = end + 1;
+  }
+}
+
 absl::Status CsvError(std::string_view source, int64_t line, int64_t column, std::string_view what) {
   return absl::InvalidArgumentError(absl::StrFormat("%s:%d:%d: %s", source, line, column, what));
 }
@@ -95,6 +206,17 @@ bool ParseCsvInt64(std::string_view cell, int64_t* value) {
   const char* const end = cell.data() + cell.size();
   const auto [ptr, ec] = std::from_chars(cell.data(), end, *value);
   return ec == std::errc() && ptr == end;
+}
+
+bool ParseCsvDecimal(std::string_view cell, char separator, double* value) {
+  const size_t comma = cell.find(',');
+  if (separator != ';' || comma == std::string_view::npos) return ParseCsvDouble(cell, value);
+  if (cell.find(',', comma + 1) != std::string_view::npos || cell.find('.') != std::string_view::npos) return false;
+  char buffer[64];  // longer than any number a person writes with a decimal comma
+  if (cell.size() > sizeof(buffer)) return false;
+  std::copy(cell.begin(), cell.end(), buffer);
+  buffer[comma] = '.';
+  return ParseCsvDouble(std::string_view(buffer, cell.size()), value);
 }
 
 absl::Status CheckCsvFieldCount(std::string_view source, int64_t line, size_t got, size_t expected) {

@@ -181,10 +181,10 @@ TEST(RecordingCsvTest, BadTimeCellIsAnError) {
   ExpectParseError("time_s,a\nabc,1\n", "t.csv:2:1: 'abc' is not a number of seconds");
   ExpectParseError("datetime;a\n2020-02-30 00:00:00;1\n",
                    "t.csv:2:1: '2020-02-30 00:00:00' is not a date and time "
-                   "\"YYYY-MM-DD HH:MM:SS[.fraction]\"");
+                   "\"YYYY-MM-DD HH:MM:SS[.fraction][Z|+HH:MM]\"");
   ExpectParseError("datetime;a\n2020-03-09 24:00:00;1\n",
                    "t.csv:2:1: '2020-03-09 24:00:00' is not a date and time "
-                   "\"YYYY-MM-DD HH:MM:SS[.fraction]\"");
+                   "\"YYYY-MM-DD HH:MM:SS[.fraction][Z|+HH:MM]\"");
 }
 
 TEST(RecordingCsvTest, AcceptsMixedCrlfAndLfAndNoFinalNewline) {
