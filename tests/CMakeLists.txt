@@ -224,3 +224,11 @@ add_test(NAME capi.test_c_api COMMAND /usr/bin/python3 -m unittest -v test_c_api
          WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/capi)
 set_tests_properties(capi.test_c_api PROPERTIES TIMEOUT 600 LABELS e2e
   ENVIRONMENT "HOTFIRE_SOURCE_DIR=${PROJECT_SOURCE_DIR};HOTFIRE_CLI_PATH=$<TARGET_FILE:hotfire>;HOTFIRE_HOTFIRED_PATH=$<TARGET_FILE:hotfired>;HOTFIRE_C_LIBRARY=$<TARGET_FILE:hotfire_c>;HOTFIRE_CAPI_PROGRAM=$<TARGET_FILE:capi_stream_recording>;PYTHONPATH=${CMAKE_CURRENT_SOURCE_DIR}/python_client:${CMAKE_CURRENT_SOURCE_DIR}/support;PYTHONDONTWRITEBYTECODE=1")
+
+# `hotfire stream` fed through a pipe as a DAQ program would (tests/cli/test_stream.py, e2e):
+# alarms while the pipe is open, detect's files byte for byte, a malformed line, a header-only
+# stdin, SIGINT.
+add_test(NAME cli.test_stream COMMAND /usr/bin/python3 -m unittest -v test_stream
+         WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/cli)
+set_tests_properties(cli.test_stream PROPERTIES TIMEOUT 600 LABELS e2e
+  ENVIRONMENT "HOTFIRE_SOURCE_DIR=${PROJECT_SOURCE_DIR};HOTFIRE_CLI_PATH=$<TARGET_FILE:hotfire>;HOTFIRE_HOTFIRED_PATH=$<TARGET_FILE:hotfired>;PYTHONPATH=${CMAKE_CURRENT_SOURCE_DIR}/python_client:${CMAKE_CURRENT_SOURCE_DIR}/support;PYTHONDONTWRITEBYTECODE=1")

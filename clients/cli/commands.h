@@ -14,6 +14,7 @@ int SimulateCommand(const std::vector<std::string>& args);  // simulate_command.
 int DetectCommand(const std::vector<std::string>& args);    // detect_command.cc
 int EvaluateCommand(const std::vector<std::string>& args);  // evaluate_command.cc
 int ReplayCommand(const std::vector<std::string>& args);    // replay_command.cc
+int StreamCommand(const std::vector<std::string>& args);    // stream_command.cc
 int SessionsCommand(const std::vector<std::string>& args);  // sessions_command.cc
 int WatchCommand(const std::vector<std::string>& args);     // watch_command.cc
 int TenantsCommand(const std::vector<std::string>& args);   // tenants_command.cc

@@ -30,6 +30,8 @@ constexpr Command kCommands[] = {
     {"config", "check FILE...: validate run configurations as detect would load them", hotfire::cli::ConfigCommand},
     {"replay", "stream a recording to hotfired (real time, Nx or flat out); alarms live, summary, detect's files",
      hotfire::cli::ReplayCommand},
+    {"stream", "stream CSV samples piped on stdin (e.g. from a DAQ program) live into a session; alarms live, detect's files",
+     hotfire::cli::StreamCommand},
     {"sessions", "list|get|close|export the sessions of your tenant on hotfired", hotfire::cli::SessionsCommand},
     {"watch", "follow a live session's flags and alarm events on hotfired", hotfire::cli::WatchCommand},
     {"tenants", "hash-token: the SHA-256 a tenants file stores for a token (read from stdin)",
@@ -40,7 +42,7 @@ void PrintCommands(FILE* out) {
   std::fprintf(out, "usage: hotfire <command> [flags]   (hotfire <command> --help: the command's flags)\n\n");
   for (const Command& c : kCommands) std::fprintf(out, "  %-10s %s\n", c.name, c.summary);
   std::fprintf(out, "\n  hotfire --version: the version and build\n"
-                    "exit codes: 0 done, 1 an error (on stderr), 2 a usage error; replay, sessions and watch add 3 "
+                    "exit codes: 0 done, 1 an error (on stderr), 2 a usage error; replay, stream, sessions and watch add 3 "
                     "(taken over) and 4 (hotfired unreachable): docs/client.md\n");
 }
 
