@@ -3,19 +3,25 @@
 #include <poll.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
+#include <cstdint>
 #include <cstring>
 
 namespace hotfire::cli {
 
-InputPump::Event InputPump::Next(std::string* chunk, std::string* error) {
+InputPump::Event InputPump::Next(absl::Duration wait, std::string* chunk, std::string* error) {
   chunk->clear();
   pollfd p{};
   p.fd = fd_;
   p.events = POLLIN;
-  const int timeout_ms = static_cast<int>(absl::ToInt64Milliseconds(pause_));
+  int timeout_ms = -1;
+  if (wait != absl::InfiniteDuration()) {
+    timeout_ms = static_cast<int>(std::clamp<int64_t>(absl::ToInt64Milliseconds(absl::Ceil(wait, absl::Milliseconds(1))),
+                                                      0, 3'600'000));
+  }
   const int ready = ::poll(&p, 1, timeout_ms);
-  if (ready == 0 || (ready < 0 && errno == EINTR)) return Event::kPause;
+  if (ready == 0 || (ready < 0 && errno == EINTR)) return Event::kQuiet;
   if (ready < 0) {
     *error = std::strerror(errno);
     return Event::kError;
@@ -25,7 +31,7 @@ InputPump::Event InputPump::Next(std::string* chunk, std::string* error) {
   const ssize_t n = ::read(fd_, chunk->data(), chunk->size());
   if (n < 0) {
     chunk->clear();
-    if (errno == EINTR || errno == EAGAIN) return Event::kPause;
+    if (errno == EINTR || errno == EAGAIN) return Event::kQuiet;
     *error = std::strerror(errno);
     return Event::kError;
   }

@@ -139,17 +139,19 @@ class StreamTest(unittest.TestCase):
     def test_sigint_streams_what_was_read_closes_the_session_and_exits_130(self):
         out = os.path.join(self.dir, "interrupted")
         p = self.start("interrupted", out)
-        p.stdin.write(b"".join(self.lines[:5001]))
+        # 4999 samples, not a multiple of --batch_samples (50): the last 49 reach the server only
+        # because the oldest of them has waited --max_delay_ms while the pipe stays open.
+        p.stdin.write(b"".join(self.lines[:5000]))
         p.stdin.flush()
-        # Wait until the server holds all 5000 samples (pipe still open), then Ctrl-C.
+        # Wait until the server holds all 4999 samples (pipe still open), then Ctrl-C.
         end = time.monotonic() + DEADLINE_S
         while time.monotonic() < end:
             found = [s for s in self.sessions_json("list").get("sessions", []) if s["run_id"] == "interrupted"]
-            if found and int(found[0].get("next_sequence", 0)) == 5000:
+            if found and int(found[0].get("next_sequence", 0)) == 4999:
                 break
             time.sleep(0.2)
         else:
-            self.fail("the server never held the 5000 samples")
+            self.fail("the server never held the 4999 samples")
         p.send_signal(signal.SIGINT)
         # The pipe stays open (communicate() would close it: an end of input, not a signal); what
         # the program prints is a few lines, well within the pipes' buffers.
@@ -157,13 +159,13 @@ class StreamTest(unittest.TestCase):
         stdout, stderr = p.stdout.read(), p.stderr.read()
         p.stdin.close()
         self.assertEqual(p.returncode, 130, stderr.decode())
-        self.assertIn("stopped by Interrupt: the 5000 samples read in whole lines were streamed", stderr.decode())
-        self.assertIn("samples: 5000 processed", stdout.decode())
-        # The files are detect's on those 5000 lines.
-        prefix = os.path.join(self.dir, "first5000.csv")
+        self.assertIn("stopped by Interrupt: the 4999 samples read in whole lines were streamed", stderr.decode())
+        self.assertIn("samples: 4999 processed", stdout.decode())
+        # The files are detect's on those 4999 lines.
+        prefix = os.path.join(self.dir, "first4999.csv")
         with open(prefix, "wb") as f:
-            f.write(b"".join(self.lines[:5001]))
-        want = os.path.join(self.dir, "detect5000")
+            f.write(b"".join(self.lines[:5000]))
+        want = os.path.join(self.dir, "detect4999")
         subprocess.run([harness.CLI, "detect", "--quiet", "--recording", prefix, "--config", CONFIG, "--out_dir", want],
                        check=True, stdout=subprocess.DEVNULL)
         for name in ("outputs.csv", "episodes.csv"):
