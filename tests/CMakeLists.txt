@@ -44,7 +44,7 @@ function(hotfire_add_tests dir)
     if(dir STREQUAL "cli" OR dir STREQUAL "package" OR name MATCHES "^(streamer_test|resume_scenarios_test|hotfired_process_test|daemon_command_line_test|prometheus_test)$")
       set(tier e2e)
     endif()
-    if(dir STREQUAL "cli" AND name STREQUAL "suggest_test")  # the "did you mean" function, in process
+    if(dir STREQUAL "cli" AND name MATCHES "^(suggest_test|parsed_input_test)$")  # in process
       set(tier unit)
     endif()
     if(tier STREQUAL "unit")
@@ -70,6 +70,10 @@ target_link_libraries(cli_jepsen_test PRIVATE hotfire::client)  # the operator a
 target_sources(cli_suggest_test PRIVATE ${PROJECT_SOURCE_DIR}/clients/cli/suggest.cc)
 target_link_libraries(cli_suggest_test PRIVATE hotfire::suggest)
 target_include_directories(cli_suggest_test PRIVATE ${PROJECT_SOURCE_DIR}/clients/cli)
+# `hotfire stream`'s batching of stdin, compiled in from the tool's folder as the suggestion is.
+target_sources(cli_parsed_input_test PRIVATE ${PROJECT_SOURCE_DIR}/clients/cli/parsed_input.cc)
+target_link_libraries(cli_parsed_input_test PRIVATE hotfire::client)
+target_include_directories(cli_parsed_input_test PRIVATE ${PROJECT_SOURCE_DIR}/clients/cli)
 hotfire_add_tests(dashboard hotfire::dashboard hotfire::proto)
 # The exported client package (cmake/HotfireExport.cmake): installs this build's client-dev
 # component into a temporary prefix, builds examples/client_consumer against it, runs it against

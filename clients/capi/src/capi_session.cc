@@ -97,6 +97,12 @@ absl::StatusOr<int64_t> Session::Send(const int64_t* t_ns, int64_t n_samples, co
     return absl::InvalidArgumentError(
         absl::StrCat("layout: HOTFIRE_ROW_MAJOR (0) or HOTFIRE_COLUMN_MAJOR (1), got ", layout));
   }
+  for (int64_t i = 1; i < n_samples; ++i) {
+    if (t_ns[i] <= t_ns[i - 1]) {
+      return absl::InvalidArgumentError(absl::StrCat("t_ns[", i, "] = ", t_ns[i], " is not after t_ns[", i - 1,
+                                                     "] = ", t_ns[i - 1], ": times must increase"));
+    }
+  }
   absl::MutexLock lock(&send_mu_);
   if (closing_) return absl::FailedPreconditionError("hotfire_session_send after hotfire_session_close");
   if (keep_outputs_) {
@@ -123,12 +129,6 @@ absl::StatusOr<int64_t> Session::Send(const int64_t* t_ns, int64_t n_samples, co
       column->mutable_values()->Add(first, first + n_samples);
     } else {
       for (int64_t i = 0; i < n_samples; ++i) column->add_values(values[i * n_channels + c]);
-    }
-  }
-  for (int64_t i = 1; i < n_samples; ++i) {
-    if (t_ns[i] <= t_ns[i - 1]) {
-      return absl::InvalidArgumentError(absl::StrCat("t_ns[", i, "] = ", t_ns[i], " is not after t_ns[", i - 1,
-                                                     "] = ", t_ns[i - 1], ": times must increase"));
     }
   }
   return streamer_->Send(std::move(batch));
