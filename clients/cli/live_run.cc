@@ -1,5 +1,6 @@
 #include "live_run.h"
 
+#include <algorithm>
 #include <cstdio>
 #include <span>
 #include <string>
@@ -7,6 +8,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "absl/time/clock.h"
+#include "hotfire/formats/json_writer.h"
 #include "hotfire/formats/outputs_proto.h"
 #include "session_printing.h"
 
@@ -125,6 +127,29 @@ void PrintStreamStats(std::FILE* out, const client::StreamerStats& stats) {
                static_cast<long long>(stats.attaches), static_cast<long long>(stats.reconnects),
                static_cast<long long>(stats.batches_written), static_cast<long long>(stats.batches_resent),
                static_cast<long long>(stats.samples_rejected));
+}
+
+std::string LiveRunJson(const LiveRunReport& r) {
+  const v1::Session& session = *r.session;
+  const std::vector<formats::AlarmEpisode>& episodes = *r.episodes;
+  const client::StreamerStats& stats = r.stats;
+  std::string out = absl::StrCat("{\"session_id\": ", formats::JsonQuote(session.session_id()), ", \"run_id\": ",
+                                 formats::JsonQuote(r.run_id), ", \"closed\": ", r.summary ? "true" : "false",
+                                 ", \"samples_acknowledged\": ", stats.processed_through + 1, ",\n \"detectors\": [");
+  for (int d = 0; d < session.detectors_size(); ++d) {
+    const std::string& name = session.detectors(d).name();
+    const auto count = std::count_if(episodes.begin(), episodes.end(),
+                                     [&name](const formats::AlarmEpisode& e) { return e.detector == name; });
+    absl::StrAppend(&out, d == 0 ? "" : ", ", "{\"detector\": ", formats::JsonQuote(name), ", \"episodes\": ", count, "}");
+  }
+  absl::StrAppend(&out, "],\n \"episodes\": ", episodes.size(), ", \"restarts\": ", r.restarts,
+                  ",\n \"stream\": {\"attaches\": ", stats.attaches, ", \"reconnects\": ", stats.reconnects,
+                  ", \"batches_written\": ", stats.batches_written, ", \"batches_resent\": ", stats.batches_resent,
+                  ", \"samples_rejected\": ", stats.samples_rejected, "},\n \"outputs_file\": ",
+                  r.outputs_file.empty() ? "null" : formats::JsonQuote(r.outputs_file), ", \"episodes_file\": ",
+                  r.episodes_file.empty() ? "null" : formats::JsonQuote(r.episodes_file), ",\n \"summary\": ",
+                  r.summary ? MessageJson(*r.summary) : "null", "}\n");
+  return out;
 }
 
 }  // namespace hotfire::cli

@@ -99,6 +99,21 @@ absl::Status WriteRunFiles(std::optional<formats::OutputsCsvWriter>& writer, con
 // "stream: 1 attaches, 0 reconnects, 60 batches written (0 re-sent), 0 samples rejected".
 void PrintStreamStats(std::FILE* out, const client::StreamerStats& stats);
 
+// What --format json prints at the end of a live run: one document with the counts the text
+// summary prints (episodes per detector, the stream's counts), the files written and the
+// RunSummary itself. Pointers are not owned; `summary` null: the session was left open.
+struct LiveRunReport {
+  const v1::Session* session = nullptr;
+  std::string run_id;
+  const v1::RunSummary* summary = nullptr;
+  client::StreamerStats stats;
+  const std::vector<formats::AlarmEpisode>* episodes = nullptr;
+  int restarts = 0;
+  std::string outputs_file;   // empty: not written (null)
+  std::string episodes_file;  // empty: not written (null)
+};
+std::string LiveRunJson(const LiveRunReport& report);
+
 }  // namespace hotfire::cli
 
 #endif  // HOTFIRE_CLIENTS_CLI_LIVE_RUN_H_

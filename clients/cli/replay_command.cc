@@ -398,23 +398,9 @@ int ReplayCommand(const std::vector<std::string>& args) {
   }
 
   if (json) {
-    // One document on stdout: the counts the text summary prints, and the RunSummary itself.
-    std::string out = absl::StrCat("{\"session_id\": ", formats::JsonQuote(session.session_id()), ", \"run_id\": ",
-                                   formats::JsonQuote(run_id), ", \"closed\": ", summary ? "true" : "false",
-                                   ", \"samples_acknowledged\": ", stats.processed_through + 1, ",\n \"detectors\": [");
-    for (int d = 0; d < session.detectors_size(); ++d) {
-      const std::string& name = session.detectors(d).name();
-      const auto count = std::count_if(episodes.begin(), episodes.end(),
-                                       [&name](const formats::AlarmEpisode& e) { return e.detector == name; });
-      absl::StrAppend(&out, d == 0 ? "" : ", ", "{\"detector\": ", formats::JsonQuote(name), ", \"episodes\": ", count, "}");
-    }
-    absl::StrAppend(&out, "],\n \"episodes\": ", episodes.size(), ", \"restarts\": ", restarts,
-                    ",\n \"stream\": {\"attaches\": ", stats.attaches, ", \"reconnects\": ", stats.reconnects,
-                    ", \"batches_written\": ", stats.batches_written, ", \"batches_resent\": ", stats.batches_resent,
-                    ", \"samples_rejected\": ", stats.samples_rejected, "},\n \"outputs_file\": ",
-                    writer ? formats::JsonQuote(outputs_path) : "null", ", \"episodes_file\": ",
-                    episodes_path.empty() ? "null" : formats::JsonQuote(episodes_path), ",\n \"summary\": ",
-                    summary ? MessageJson(*summary) : "null", "}\n");
+    LiveRunReport report{&session, run_id, summary ? &*summary : nullptr, stats, &episodes, restarts,
+                         writer ? outputs_path : "", episodes_path};
+    const std::string out = LiveRunJson(report);
     std::fputs(out.c_str(), stdout);
     return kExitOk;
   }

@@ -85,6 +85,7 @@ struct StreamFlags {
   std::string timezone;
   int64_t max_unacked_samples = 20'000;
   double give_up_s = 300;
+  OutputFormat format = OutputFormat::kText;
   ConnectionFlags connection;
 };
 
@@ -104,6 +105,7 @@ void AddFlags(CLI::App& app, StreamFlags* f) {
   app.add_option("--max_unacked_samples", f->max_unacked_samples,
                  "samples sent and not yet acknowledged before reading stdin waits");
   app.add_option("--give_up_s", f->give_up_s, "stop reconnecting after the stream has been down this long, s");
+  AddFormatFlag(app, &f->format);
   AddConnectionFlags(app, &f->connection, /*with_instance=*/false);
 }
 
@@ -177,7 +179,9 @@ class StreamRun {
   v1::Session session_;
   std::string outputs_path_, episodes_path_;
   std::optional<formats::OutputsCsvWriter> writer_;
-  Terminal terminal_{/*progress=*/false, stdout};
+  const bool json_ = flags_.format == OutputFormat::kJson;
+  // Alarm lines on stdout; on stderr when stdout carries the --format json document.
+  Terminal terminal_{/*progress=*/false, json_ ? stderr : stdout};
   std::unique_ptr<LiveRunHandler> handler_;
   std::unique_ptr<client::SampleStreamer> streamer_;
   absl::Status stream_status_;  // the first Send that failed
@@ -360,10 +364,21 @@ std::optional<Failure> StreamRun::Close() {
   // The events the close produced (the episodes it ended), then the run's summary.
   const uint64_t seen = handler_->events().empty() ? 0 : handler_->events().back().id();
   for (const v1::AlarmEvent& e : client::EventsAfter(*closed, seen)) {
-    if (e.kind() != v1::AlarmEvent::KIND_ACKNOWLEDGED) terminal_.Line(stdout, EventLine(e, session_.record().t0_ns()));
+    if (e.kind() != v1::AlarmEvent::KIND_ACKNOWLEDGED) {
+      terminal_.Line(terminal_.events(), EventLine(e, session_.record().t0_ns()));
+    }
   }
-  PrintSummary(stdout, *closed);
-  PrintStreamStats(stdout, stats);
+  const std::vector<v1::AlarmEvent> events(closed->alarms().begin(), closed->alarms().end());
+  const std::vector<formats::AlarmEpisode> episodes = client::EpisodesFromEvents(events);
+  const bool write_files = end_ != InputEnd::kBadInput;
+  if (json_) {
+    const LiveRunReport report{&session_,       flags_.run_id, &*closed, stats, &episodes, /*restarts=*/0,
+                               write_files && writer_ ? outputs_path_ : "", write_files ? episodes_path_ : ""};
+    std::fputs(LiveRunJson(report).c_str(), stdout);
+  } else {
+    PrintSummary(stdout, *closed);
+    PrintStreamStats(stdout, stats);
+  }
 
   if (end_ == InputEnd::kBadInput) {
     return Failure{absl::StrCat(input_error_, "; the ", sent_, " samples before it were streamed and session ",
@@ -371,12 +386,10 @@ std::optional<Failure> StreamRun::Close() {
                                 session_.session_id(), "` has them)",
                                 flags_.out_dir.empty() ? "" : "; --out_dir is not written")};
   }
-  const std::vector<v1::AlarmEvent> events(closed->alarms().begin(), closed->alarms().end());
-  const std::vector<formats::AlarmEpisode> episodes = client::EpisodesFromEvents(events);
   if (absl::Status s = WriteRunFiles(writer_, outputs_path_, episodes_path_, episodes); !s.ok()) {
     return Failure{std::string(s.message())};
   }
-  if (writer_) {
+  if (writer_ && !json_) {
     std::printf("wrote %s and %s (%zu episodes)\n", outputs_path_.c_str(), episodes_path_.c_str(), episodes.size());
   }
   if (end_ == InputEnd::kSignal) {

@@ -136,6 +136,21 @@ class StreamTest(unittest.TestCase):
         runs = [s["run_id"] for s in self.sessions_json("list", "--include_closed").get("sessions", [])]
         self.assertNotIn("header_only", runs)
 
+    def test_format_json_prints_one_document_with_the_runs_counts(self):
+        out = os.path.join(self.dir, "json")
+        p = self.start("as_json", out, ["--format", "json"])
+        stdout, stderr = p.communicate(b"".join(self.lines[:40001]), timeout=DEADLINE_S)
+        self.assertEqual(p.returncode, 0, stderr.decode())
+        document = json.loads(stdout)  # stdout is the document alone
+        self.assertEqual(document["run_id"], "as_json")
+        self.assertTrue(document["closed"])
+        self.assertEqual(document["samples_acknowledged"], 40000)
+        self.assertEqual(document["summary"]["session"]["counts"]["samples_processed"], "40000")
+        self.assertEqual(document["outputs_file"], os.path.join(out, "outputs.csv"))
+        self.assertIn("RAISED", stderr.decode())  # the live alarm lines, off stdout
+        with open(os.path.join(out, "episodes.csv")) as f:
+            self.assertEqual(document["episodes"], len(f.read().splitlines()) - 1)
+
     def test_sigint_streams_what_was_read_closes_the_session_and_exits_130(self):
         out = os.path.join(self.dir, "interrupted")
         p = self.start("interrupted", out)
