@@ -172,7 +172,8 @@ class StreamTest(unittest.TestCase):
         # the program prints is a few lines, well within the pipes' buffers.
         p.wait(timeout=DEADLINE_S)
         stdout, stderr = p.stdout.read(), p.stderr.read()
-        p.stdin.close()
+        for pipe in (p.stdin, p.stdout, p.stderr):
+            pipe.close()
         self.assertEqual(p.returncode, 130, stderr.decode())
         self.assertIn("stopped by Interrupt: the 4999 samples read in whole lines were streamed", stderr.decode())
         self.assertIn("samples: 4999 processed", stdout.decode())
