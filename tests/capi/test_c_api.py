@@ -3,12 +3,14 @@ program (stream_recording.c) and Python's ctypes stream the reference run throug
 libhotfire_c.so.1 to a real hotfired on 127.0.0.1, and get `hotfire detect`'s outputs and episodes
 on the same recording and configuration: every double equal with tolerance 0 (the C program
 prints %.17g, which identifies a double exactly; ctypes reads the doubles themselves), NaN where
-detect has nan. Also: only the C symbols are exported, and bad calls get the status and the
-message the header promises.
+detect has nan; again through a proxy cutting the connection twice (the library resumes by
+itself). Also: only the C symbols are exported, and bad calls get the status and the message the
+header promises.
 
 CMake passes, by environment: HOTFIRE_SOURCE_DIR, HOTFIRE_HOTFIRED_PATH, HOTFIRE_CLI_PATH,
 HOTFIRE_C_LIBRARY (the .so), HOTFIRE_CAPI_PROGRAM (stream_recording), and PYTHONPATH with
-tests/python_client (harness.py: the hotfired launcher, the tokens, detect's outputs read back).
+tests/python_client (harness.py: the hotfired launcher, the tokens, detect's outputs read back;
+cutting_proxy.py).
 Run by /usr/bin/python3 (Debian's numpy).
 """
 
@@ -21,6 +23,7 @@ import unittest
 import numpy as np
 
 import harness
+from cutting_proxy import CuttingProxy
 
 LIBRARY = os.environ.get("HOTFIRE_C_LIBRARY", os.path.join(harness.SOURCE, "build", "clients", "capi", "libhotfire_c.so.1"))
 PROGRAM = os.environ.get("HOTFIRE_CAPI_PROGRAM", os.path.join(harness.SOURCE, "build", "tests", "capi_stream_recording"))
@@ -195,12 +198,15 @@ class CApiTest(unittest.TestCase):
         self.assertEqual(status, OK, self.lib.hotfire_last_error())
         return t_ns[:n.value], outputs[:n.value * detectors]
 
-    def test_ctypes_gets_detects_outputs_and_episodes(self):
+    def stream_with_ctypes(self, target, run_id):
+        """The reference run streamed through ctypes in batches of 1000, row-major and
+        column-major in turn: (header, table) in detect's columns, the CLEARED events as
+        (detector, flag, start_ns, end_ns), and the summary."""
         lib = self.lib
         self.assertEqual(lib.hotfire_c_api_version() // 10000, 1)
         columns, t_ns, values = read_recording(harness.RECORDING)
-        client = self.connect()
-        session = self.open_session(client, "ctypes")
+        client = self.connect(target)
+        session = self.open_session(client, run_id)
         channels = [lib.hotfire_session_channel_name(session, c).decode()
                     for c in range(lib.hotfire_session_channel_count(session))]
         detectors = lib.hotfire_session_detector_count(session)
@@ -233,6 +239,7 @@ class CApiTest(unittest.TestCase):
         self.assertEqual(lib.hotfire_session_read_events(session, events, 256, 0, ctypes.byref(n)), OK)
         self.assertEqual(summary.samples_processed, 60000)
         self.assertEqual(summary.events, n.value)
+        self.assertEqual([e.id for e in events[:n.value]], list(range(1, n.value + 1)))  # each once, in order
         self.assertEqual(summary.first_t_ns, int(t_ns[0]))
         self.assertEqual(summary.last_t_ns, int(t_ns[-1]))
 
@@ -255,12 +262,33 @@ class CApiTest(unittest.TestCase):
             table["%s.delta_at_floor" % name] = np.array([(o.flags >> 2) & 1 for o in mine])
             header += ["%s.%s" % (name, c) for c in ("residual", "delta", "s1", "s2", flags[0], flags[1], "state",
                                                      "input_fault", "estimate", "nis", "covariance", "delta_at_floor")]
-        self.expect_detects_outputs(header, table)
         cleared = sorted((e.detector_name.decode(), e.flag.decode(), e.start_ns, e.end_ns)
                          for e in events[:n.value] if e.kind == CLEARED)
-        self.assertEqual(cleared, self.detects_episodes())
         lib.hotfire_session_free(session)
         lib.hotfire_client_free(client)
+        return header, table, cleared, summary
+
+    def test_ctypes_gets_detects_outputs_and_episodes(self):
+        header, table, cleared, summary = self.stream_with_ctypes(None, "ctypes")
+        self.expect_detects_outputs(header, table)
+        self.assertEqual(cleared, self.detects_episodes())
+        self.assertEqual(summary.reconnects, 0)
+
+    def test_ctypes_gets_detects_outputs_through_a_connection_cut_twice(self):
+        # The first connection (create, then the stream) is cut in the middle of the server's
+        # 60th message, the reconnection's after the client's 12th: the library resumes by itself,
+        # and the outputs are still detect's, each sample and event once.
+        rules = [{"cut": {"side": "server", "message": 60, "at": "middle"}},
+                 {"cut": {"side": "client", "message": 12, "at": "end"}}]
+        proxy = CuttingProxy(self.server.port, rules)
+        try:
+            header, table, cleared, summary = self.stream_with_ctypes("127.0.0.1:%d" % proxy.port, "ctypes_cut")
+        finally:
+            proxy.close()
+        self.assertEqual(proxy.cuts, 2)
+        self.assertGreaterEqual(summary.reconnects, 2)
+        self.expect_detects_outputs(header, table)
+        self.assertEqual(cleared, self.detects_episodes())
 
     # --- the contract's edges ------------------------------------------------------------------
 
