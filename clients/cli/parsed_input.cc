@@ -34,7 +34,7 @@ absl::Duration ParsedInput::WaitAllowed(absl::Time now) const {
   return std::max(absl::ZeroDuration(), oldest_since_ + max_delay_ - now);
 }
 
-absl::StatusOr<std::vector<v1::SampleBatch>> ParsedInput::TakeBatches() {
+absl::StatusOr<std::vector<v1::SampleBatch>> ParsedInput::TakeBatches(Recording* rows_out) {
   formats::SampleBlock block;
   parser_.TakeRows(&block);
   oldest_since_ = absl::InfiniteFuture();
@@ -47,6 +47,7 @@ absl::StatusOr<std::vector<v1::SampleBatch>> ParsedInput::TakeBatches() {
   absl::StatusOr<client::RecordingBatcher> batcher = client::RecordingBatcher::Create(rows, *config_, batch_samples_);
   if (!batcher.ok()) return batcher.status();
   for (int64_t b = 0; b < batcher->batch_count(); ++b) batches.push_back(batcher->Batch(b));
+  if (rows_out != nullptr) *rows_out = std::move(rows);
   return batches;
 }
 

@@ -17,6 +17,7 @@
 #include "absl/status/statusor.h"
 #include "absl/time/time.h"
 #include "hotfire/formats/csv_recording_parser.h"
+#include "hotfire/recording.h"
 #include "hotfire/run_config.h"
 #include "hotfire/v1/session_service.pb.h"
 
@@ -41,8 +42,9 @@ class ParsedInput {
   int64_t pending() const { return parser_.pending_rows(); }
 
   // Every row parsed so far as batches of at most batch_samples, in order. INVALID_ARGUMENT
-  // naming the channel when a configured channel has no column in the header.
-  absl::StatusOr<std::vector<v1::SampleBatch>> TakeBatches();
+  // naming the channel when a configured channel has no column in the header. `rows`, if not
+  // null, receives the rows as a Recording too (e.g. for a plausibility check of the first ones).
+  absl::StatusOr<std::vector<v1::SampleBatch>> TakeBatches(Recording* rows = nullptr);
 
   const formats::CsvRecordingParser& parser() const { return parser_; }
   std::vector<std::string> TakeWarnings() { return parser_.TakeWarnings(); }

@@ -46,6 +46,7 @@
 #include "hotfire/client/sample_streamer.h"
 #include "hotfire/client/session_client.h"
 #include "hotfire/formats/csv_recording_parser.h"
+#include "hotfire/formats/plausibility.h"
 #include "hotfire/formats/recording_reader.h"
 #include "hotfire/formats/run_config_json.h"
 #include "input_pump.h"
@@ -224,11 +225,18 @@ std::optional<Failure> StreamRun::ReadHead(ParsedInput& input) {
     Warn(input);
     if (input.parser().header_read() && (input.pending() > 0 || !parsed.ok())) {
       // The header names the channels: a configured one missing is the first thing to say.
-      absl::StatusOr<std::vector<v1::SampleBatch>> batches = input.TakeBatches();
+      Recording rows;
+      absl::StatusOr<std::vector<v1::SampleBatch>> batches = input.TakeBatches(&rows);
       if (!batches.ok()) {
         return Failure{absl::StrCat(kSource, ": ", batches.status().message(), "; no session was created")};
       }
       first_ = *std::move(batches);
+      // Channels whose first samples do not look like their declared unit, as detect and replay
+      // warn for a whole file ("is it in Pa?"): advisory, the run goes on.
+      for (const std::string& line : formats::PlausibilityLines(formats::CheckPlausibility(config_, rows))) {
+        std::fprintf(stderr, "warning: %s (first %lld samples): %s\n", kSource, static_cast<long long>(rows.size()),
+                     line.c_str());
+      }
     }
     if (!first_.empty()) {
       if (!parsed.ok()) {  // a bad line right after the first rows: still a run, ended at once

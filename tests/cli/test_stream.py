@@ -11,6 +11,8 @@ tenants).
 - A header-only stdin: exit 1, "no samples", and no session is created.
 - SIGINT: what was read is streamed, the session closed, the files equal detect's on the same
   lines, exit 130.
+- A channel whose first samples do not look like its declared unit is warned of, as detect does;
+  --format json prints replay's document.
 
 No timing assertion: every wait has a generous deadline that only keeps a broken build from
 hanging the suite. Run by /usr/bin/python3; PYTHONPATH holds tests/python_client (harness.py).
@@ -135,6 +137,21 @@ class StreamTest(unittest.TestCase):
                       stderr.decode())
         runs = [s["run_id"] for s in self.sessions_json("list", "--include_closed").get("sessions", [])]
         self.assertNotIn("header_only", runs)
+
+    def test_a_channel_not_in_its_declared_unit_is_warned_of_from_the_first_samples(self):
+        with open(CONFIG) as f:
+            text = f.read()
+        wrong = text.replace('{"name": "p_in", "unit": "Pa"', '{"name": "p_in", "unit": "bar"')
+        self.assertNotEqual(wrong, text)
+        config = os.path.join(self.dir, "p_in_in_bar.json")
+        with open(config, "w") as f:
+            f.write(wrong)
+        r = subprocess.run([harness.CLI, "stream", "--server", self.server.address, "--config", config, "--run_id",
+                            "unit_warning", "--quiet"], input=b"".join(self.lines[:2001]), capture_output=True,
+                           env=self.env(), timeout=DEADLINE_S)
+        self.assertEqual(r.returncode, 0, r.stderr.decode())  # advisory: the run goes on
+        self.assertIn("channel p_in declared in bar has median", r.stderr.decode())
+        self.assertIn("is it in Pa?", r.stderr.decode())
 
     def test_format_json_prints_one_document_with_the_runs_counts(self):
         out = os.path.join(self.dir, "json")
