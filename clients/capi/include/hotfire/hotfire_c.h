@@ -81,7 +81,8 @@ typedef enum hotfire_status {
  * unread outputs past this is refused with HOTFIRE_RESOURCE_EXHAUSTED until the caller reads. */
 #define HOTFIRE_MAX_UNREAD_OUTPUTS 4000000
 /* Alarm events received and not yet read: past this the oldest unread ones are dropped and
- * counted (hotfire_summary.events_dropped); hotfire_session_close still returns them all. */
+ * counted (hotfire_summary.events_dropped); the server keeps every event of the run (`hotfire
+ * sessions export`). */
 #define HOTFIRE_MAX_UNREAD_EVENTS 100000
 #define HOTFIRE_NAME_BYTES 128                  /* hotfire_event's name fields, NUL included */
 
@@ -169,7 +170,7 @@ typedef struct hotfire_summary {
   int64_t invalid_input_samples; /* detector-samples in HOTFIRE_STATE_INPUT_INVALID */
   int64_t first_t_ns;         /* first and last processed sample times */
   int64_t last_t_ns;
-  int64_t events;             /* events of the whole run (all readable after close) */
+  int64_t events;             /* events of the whole run, as the server counts them */
   int64_t events_dropped;     /* unread events dropped past HOTFIRE_MAX_UNREAD_EVENTS */
   int64_t reconnects;         /* times the stream broke and was resumed */
   int64_t reserved[4];        /* 0 */
