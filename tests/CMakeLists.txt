@@ -44,7 +44,7 @@ function(hotfire_add_tests dir)
     if(dir STREQUAL "cli" OR dir STREQUAL "package" OR name MATCHES "^(streamer_test|resume_scenarios_test|hotfired_process_test|daemon_command_line_test|prometheus_test)$")
       set(tier e2e)
     endif()
-    if(dir STREQUAL "cli" AND name STREQUAL "suggest_test")  # the "did you mean" function, in process
+    if(dir STREQUAL "cli" AND name MATCHES "^(suggest_test|parsed_input_test)$")  # in process
       set(tier unit)
     endif()
     if(tier STREQUAL "unit")
@@ -70,6 +70,10 @@ target_link_libraries(cli_jepsen_test PRIVATE hotfire::client)  # the operator a
 target_sources(cli_suggest_test PRIVATE ${PROJECT_SOURCE_DIR}/clients/cli/suggest.cc)
 target_link_libraries(cli_suggest_test PRIVATE hotfire::suggest)
 target_include_directories(cli_suggest_test PRIVATE ${PROJECT_SOURCE_DIR}/clients/cli)
+# `hotfire stream`'s batching of stdin, compiled in from the tool's folder as the suggestion is.
+target_sources(cli_parsed_input_test PRIVATE ${PROJECT_SOURCE_DIR}/clients/cli/parsed_input.cc)
+target_link_libraries(cli_parsed_input_test PRIVATE hotfire::client)
+target_include_directories(cli_parsed_input_test PRIVATE ${PROJECT_SOURCE_DIR}/clients/cli)
 hotfire_add_tests(dashboard hotfire::dashboard hotfire::proto)
 # The exported client package (cmake/HotfireExport.cmake): installs this build's client-dev
 # component into a temporary prefix, builds examples/client_consumer against it, runs it against
@@ -230,3 +234,23 @@ add_test(NAME packaging.debian_packages
          WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/packaging)
 set_tests_properties(packaging.debian_packages PROPERTIES TIMEOUT 600 LABELS e2e
   ENVIRONMENT "HOTFIRE_SOURCE_DIR=${PROJECT_SOURCE_DIR};HOTFIRE_BUILD_DIR=${PROJECT_BINARY_DIR};HOTFIRE_CPACK=${CMAKE_CPACK_COMMAND};HOTFIRE_CMAKE=${CMAKE_COMMAND};PYTHONPATH=${CMAKE_CURRENT_SOURCE_DIR}/support;PYTHONDONTWRITEBYTECODE=1")
+
+# The C API (clients/capi/, docs/c-api.md): a C99 program and Python's ctypes stream the
+# reference run through libhotfire_c.so.1 to a real hotfired and get detect's outputs (e2e).
+enable_language(C)
+add_executable(capi_stream_recording capi/stream_recording.c)
+set_target_properties(capi_stream_recording PROPERTIES C_STANDARD 99 C_STANDARD_REQUIRED ON C_EXTENSIONS OFF)
+target_compile_options(capi_stream_recording PRIVATE -Wall -Wextra -Werror -pedantic)
+target_link_libraries(capi_stream_recording PRIVATE hotfire::c)
+add_test(NAME capi.test_c_api COMMAND /usr/bin/python3 -m unittest -v test_c_api
+         WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/capi)
+set_tests_properties(capi.test_c_api PROPERTIES TIMEOUT 600 LABELS e2e
+  ENVIRONMENT "HOTFIRE_SOURCE_DIR=${PROJECT_SOURCE_DIR};HOTFIRE_CLI_PATH=$<TARGET_FILE:hotfire>;HOTFIRE_HOTFIRED_PATH=$<TARGET_FILE:hotfired>;HOTFIRE_C_LIBRARY=$<TARGET_FILE:hotfire_c>;HOTFIRE_CAPI_PROGRAM=$<TARGET_FILE:capi_stream_recording>;PYTHONPATH=${CMAKE_CURRENT_SOURCE_DIR}/python_client:${CMAKE_CURRENT_SOURCE_DIR}/support;PYTHONDONTWRITEBYTECODE=1")
+
+# `hotfire stream` fed through a pipe as a DAQ program would (tests/cli/test_stream.py, e2e):
+# alarms while the pipe is open, detect's files byte for byte, a malformed line, a header-only
+# stdin, SIGINT.
+add_test(NAME cli.test_stream COMMAND /usr/bin/python3 -m unittest -v test_stream
+         WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/cli)
+set_tests_properties(cli.test_stream PROPERTIES TIMEOUT 600 LABELS e2e
+  ENVIRONMENT "HOTFIRE_SOURCE_DIR=${PROJECT_SOURCE_DIR};HOTFIRE_CLI_PATH=$<TARGET_FILE:hotfire>;HOTFIRE_HOTFIRED_PATH=$<TARGET_FILE:hotfired>;PYTHONPATH=${CMAKE_CURRENT_SOURCE_DIR}/python_client:${CMAKE_CURRENT_SOURCE_DIR}/support;PYTHONDONTWRITEBYTECODE=1")
