@@ -18,9 +18,11 @@ packages=(
   clang-14 libfuzzer-14-dev
   libsqlite3-dev sqlite3
   libcli11-dev dpkg-dev file systemd
+  libhdf5-dev python3-h5py
 )
 # dpkg-dev (dpkg-shlibdeps) and file: CPack's Debian packages (scripts/build-packages.sh);
 # systemd: systemd-analyze, with which the tests verify the packaged units.
+# libhdf5-dev: HDF5 recordings (docs/recordings.md); python3-h5py: scripts/csv_to_hdf5.py.
 # --build-only (the container image's build stage, deploy/Dockerfile): only what compiling,
 # installing and packaging the programs needs, and npm ci of the page only; no test, plotting,
 # Prometheus or browser packages.
@@ -28,7 +30,7 @@ npm_dirs=(clients/dashboard/web tests/dashboard)
 if [[ ${1:-} == --build-only ]]; then
   packages=(cmake ninja-build g++ pkg-config ccache libeigen3-dev libabsl-dev libprotobuf-dev protobuf-compiler
             libgrpc++-dev protobuf-compiler-grpc libssl-dev prometheus-cpp-dev libcivetweb-dev libsqlite3-dev
-            libcli11-dev dpkg-dev file)
+            libcli11-dev dpkg-dev file libhdf5-dev)
   npm_dirs=(clients/dashboard/web)
 fi
 # npm for the dashboard's front-end packages: Debian's unless a node with npm is already there.
