@@ -41,7 +41,7 @@ function(hotfire_add_tests dir)
     # with the folder, like the Python ones ("journal.RecordCodecTest.X"), so `ctest -R journal`
     # selects a folder; a label cannot carry it (gtest_discover_tests splits a list of labels).
     set(tier unit)
-    if(dir STREQUAL "cli" OR dir STREQUAL "package" OR name MATCHES "^(streamer_test|resume_scenarios_test|hotfired_process_test|daemon_command_line_test|prometheus_test)$")
+    if(dir STREQUAL "cli" OR dir STREQUAL "package" OR name MATCHES "^(streamer_test|resume_scenarios_test|hotfired_process_test|daemon_command_line_test|prometheus_test|csv_to_hdf5_test)$")
       set(tier e2e)
     endif()
     if(dir STREQUAL "cli" AND name STREQUAL "suggest_test")  # the "did you mean" function, in process
