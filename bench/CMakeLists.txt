@@ -35,3 +35,10 @@ hotfire_configure_target(hotfire_recovery_bench)
 target_compile_definitions(hotfire_recovery_bench PRIVATE HOTFIRE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 target_link_libraries(hotfire_recovery_bench PRIVATE hotfire::server hotfire::formats hotfire::core absl::flags
                       absl::flags_parse absl::strings absl::time)
+
+# hotfire_recording_read_bench: read time and peak RSS of an HDF5 recording against the same
+# samples in CSV (docs/recordings.md); writes its test files with the HDF5 C API.
+add_executable(hotfire_recording_read_bench hotfire_recording_read_bench.cc)
+hotfire_configure_target(hotfire_recording_read_bench)
+target_link_libraries(hotfire_recording_read_bench PRIVATE hotfire::formats PkgConfig::HOTFIRE_HDF5 absl::flags
+                      absl::flags_parse absl::strings)

@@ -57,8 +57,12 @@ class Handle {
 // not to, per thread too: every entry point calls this first.
 void SilenceHdf5Errors() { H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr); }
 
+// Below a missing filter ("required filter 'lzf' is not registered") HDF5 stacks its failed
+// search for a plugin ("can't open directory: .../plugins"), which says less: skipped.
 herr_t CollectInnermost(unsigned /*n*/, const H5E_error2_t* error, void* out) {
-  if (error->desc != nullptr && error->desc[0] != '\0') *static_cast<std::string*>(out) = error->desc;
+  if (error->desc != nullptr && error->desc[0] != '\0' && error->maj_num != H5E_PLUGIN) {
+    *static_cast<std::string*>(out) = error->desc;
+  }
   return 0;
 }
 

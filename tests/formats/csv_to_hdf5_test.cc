@@ -107,5 +107,22 @@ TEST_F(CsvToHdf5Test, BadCellFailsNamingLineAndColumnAndLeavesNoFile) {
   }
 }
 
+// h5py's own LZF filter is not in Debian's libhdf5: the read fails with HDF5's reason, not with
+// its plugin search ("can't open directory: .../plugins").
+TEST_F(CsvToHdf5Test, DatasetCompressedWithAFilterHdf5LacksNamesTheFilter) {
+  const std::string h5 = (dir_ / "lzf.h5").string();
+  const std::string command = "/usr/bin/python3 -c \"import h5py, numpy; f = h5py.File('" + h5 +
+                              "', 'w'); f.create_dataset('time_ns', data=numpy.arange(10), compression='lzf'); "
+                              "f.close()\"";
+  ASSERT_EQ(std::system(command.c_str()), 0);
+  absl::StatusOr<std::unique_ptr<RecordingReader>> reader = OpenHdf5Recording(h5);
+  ASSERT_TRUE(reader.ok()) << reader.status();
+  SampleBlock block;
+  const absl::Status status = (*reader)->Read(100, &block).status();
+  EXPECT_EQ(status.code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(std::string(status.message()),
+            h5 + ":/time_ns[0]: cannot read rows 0 to 9: required filter 'lzf' is not registered");
+}
+
 }  // namespace
 }  // namespace hotfire::formats
