@@ -18,6 +18,7 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_join.h"
 #include "absl/strings/string_view.h"
+#include "hotfire/formats/csv_text.h"
 
 namespace hotfire::formats {
 namespace {
@@ -534,11 +535,13 @@ class Hdf5RecordingReader : public RecordingReader {
       std::string shown = absl::StrCat(layout_.time_name, " ", t);
       if (layout_.time_kind == TimeKind::kSeconds) {
         const double seconds = seconds_[static_cast<size_t>(i)];
+        std::string seconds_text;  // shortest round trip: 1.0000000001, not StrCat's 1
+        AppendCsvDouble(seconds, &seconds_text);
         if (!SecondsToNs(seconds, &t)) {
-          return absl::InvalidArgumentError(absl::StrCat(layout_.time_where, "[", row, "]: time_s ", seconds,
+          return absl::InvalidArgumentError(absl::StrCat(layout_.time_where, "[", row, "]: time_s ", seconds_text,
                                                          " is not a time (finite, within +-292 years of 0)"));
         }
-        shown = absl::StrCat("time_s ", seconds, " (", t, " ns)");
+        shown = absl::StrCat("time_s ", seconds_text, " (", t, " ns)");
       }
       if (row > 0 && t <= last_time_ns_) {
         return absl::InvalidArgumentError(absl::StrCat(layout_.time_where, "[", row, "]: ", shown,

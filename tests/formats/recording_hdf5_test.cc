@@ -446,7 +446,7 @@ TEST_F(RecordingHdf5Test, TimeSecondsNotIncreasingAfterRoundingOrNotFinite) {
   ASSERT_NE(reader, nullptr);
   SampleBlock block;
   ExpectError(reader->Read(10, &block).status(), absl::StatusCode::kInvalidArgument,
-              path_ + ":/a/time_s[1]: time_s 1 (1000000000 ns) is not after the previous sample's "
+              path_ + ":/a/time_s[1]: time_s 1.0000000001 (1000000000 ns) is not after the previous sample's "
                       "(1000000000 ns, row 0)");
   reader = Open(path_ + ":/b");
   ASSERT_NE(reader, nullptr);
