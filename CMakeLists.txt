@@ -23,13 +23,10 @@ find_package(civetweb 1.15 REQUIRED CONFIG)  # the dashboard's HTTP server (libc
 # The run archive's database (libsqlite3-dev). Here, not in server/archive/, so that the archive's
 # tests, which read the database with the C API, see the imported target too.
 find_package(SQLite3 REQUIRED)
-# HDF5 recordings (libhdf5-dev; formats/include/hotfire/formats/recording_hdf5.h). Required: it is
-# in Debian 12, and one build that reads every recording format is simpler than two. Through
-# pkg-config, whose hdf5.pc links just -lhdf5 (FindHDF5 takes h5cc's line, which adds libcurl and
-# libcrypto to every program). Here, like SQLite, so that the formats' tests, which write HDF5
-# files with the C API, see PkgConfig::HOTFIRE_HDF5 too.
-find_package(PkgConfig REQUIRED)
-pkg_check_modules(HOTFIRE_HDF5 REQUIRED IMPORTED_TARGET hdf5)
+# HDF5 recordings (libhdf5-dev; formats/include/hotfire/formats/recording_hdf5.h): hotfire::hdf5.
+# Required: it is in Debian 12, and one build that reads every recording format is simpler than
+# two. Here, like SQLite, so that the formats' tests, which write HDF5 files, see it too.
+include(HotfireHdf5)
 
 add_subdirectory(version)
 add_subdirectory(cmdline)

@@ -40,5 +40,5 @@ target_link_libraries(hotfire_recovery_bench PRIVATE hotfire::server hotfire::fo
 # samples in CSV (docs/recordings.md); writes its test files with the HDF5 C API.
 add_executable(hotfire_recording_read_bench hotfire_recording_read_bench.cc)
 hotfire_configure_target(hotfire_recording_read_bench)
-target_link_libraries(hotfire_recording_read_bench PRIVATE hotfire::formats PkgConfig::HOTFIRE_HDF5 absl::flags
+target_link_libraries(hotfire_recording_read_bench PRIVATE hotfire::formats "$<LINK_LIBRARY:HOTFIRE_AS_NEEDED,hotfire::hdf5>" absl::flags
                       absl::flags_parse absl::strings)

@@ -51,4 +51,5 @@ configure_package_config_file(${CMAKE_CURRENT_LIST_DIR}/HotfireConfig.cmake.in
 write_basic_package_version_file(${PROJECT_BINARY_DIR}/cmake/HotfireConfigVersion.cmake
                                  COMPATIBILITY SameMinorVersion)
 install(FILES ${PROJECT_BINARY_DIR}/cmake/HotfireConfig.cmake ${PROJECT_BINARY_DIR}/cmake/HotfireConfigVersion.cmake
+              ${CMAKE_CURRENT_LIST_DIR}/HotfireHdf5.cmake
         DESTINATION ${HOTFIRE_CMAKE_DIR} COMPONENT client-dev)

@@ -85,8 +85,24 @@ set(hotfire_linked_common
   " the GNU C and C++ libraries (libc6, libstdc++6, libgcc-s1): LGPL-2.1+ and GPL-3+ with the GCC Runtime Library Exception")
 set(hotfire_eigen " Eigen 3.4 (libeigen3-dev, the detectors' linear algebra): MPL-2.0")
 
+# HDF5 recordings (docs/recordings.md): the CLI loads Debian's libhdf5 and, through it (built
+# with its read-only S3 driver, so with libcurl), these; hotfired and the dashboard link libhdf5
+# --as-needed and do not (formats/CMakeLists.txt).
+set(hotfire_linked_hdf5
+  " HDF5 (libhdf5-103-1, HDF5 recordings): BSD-3-Clause"
+  " libaec (libaec0, libsz2, through HDF5): BSD-2-Clause"
+  " curl (libcurl4, through HDF5): curl"
+  " nghttp2, Brotli, libpsl, libffi (libnghttp2-14, libbrotli1, libpsl5, libffi8, through curl): MIT"
+  " GnuTLS (libgnutls30), libtasn1 (libtasn1-6), librtmp (librtmp1), through curl: LGPL-2.1+"
+  " Nettle (libnettle8, libhogweed6), GMP (libgmp10), libidn2 (libidn2-0), libunistring (libunistring2), through curl: LGPL-3+ or GPL-2+"
+  " p11-kit (libp11-kit0), libssh2 (libssh2-1), zstd (libzstd1), through curl: BSD-3-Clause"
+  " MIT Kerberos (libgssapi-krb5-2, libkrb5-3, libk5crypto3, libkrb5support0), com_err (libcom-err2), through curl: MIT"
+  " keyutils (libkeyutils1, through Kerberos): LGPL-2+"
+  " OpenLDAP (libldap-2.5-0, through curl): OpenLDAP-2.8"
+  " Cyrus SASL (libsasl2-2, through OpenLDAP): BSD-4-Clause-style (CMU)")
+
 # --- hotfire: the command-line tool -------------------------------------------------------------
-hotfire_copyright(hotfire LINKED ${hotfire_linked_common} COMPILED_IN "${hotfire_eigen}")
+hotfire_copyright(hotfire LINKED ${hotfire_linked_common} ${hotfire_linked_hdf5} COMPILED_IN "${hotfire_eigen}")
 install(FILES ${PROJECT_SOURCE_DIR}/README.md ${PROJECT_SOURCE_DIR}/docs/client.md ${PROJECT_SOURCE_DIR}/docs/configuration.md
               ${PROJECT_SOURCE_DIR}/docs/tuning.md ${PROJECT_SOURCE_DIR}/docs/evaluation.md ${PROJECT_SOURCE_DIR}/docs/licenses.md
         DESTINATION ${CMAKE_INSTALL_DATADIR}/doc/hotfire COMPONENT hotfire)

@@ -60,7 +60,7 @@ hotfire_add_tests(sim hotfire::sim hotfire::core)
 hotfire_add_tests(eval hotfire::eval hotfire::core)
 hotfire_add_tests(tune hotfire::tune hotfire::core)
 hotfire_add_tests(formats hotfire::formats hotfire::core hotfire::proto)
-target_link_libraries(formats_recording_hdf5_test PRIVATE PkgConfig::HOTFIRE_HDF5)  # writes its files
+target_link_libraries(formats_recording_hdf5_test PRIVATE "$<LINK_LIBRARY:HOTFIRE_AS_NEEDED,hotfire::hdf5>")  # writes its files
 hotfire_add_tests(cmdline hotfire::cmdline hotfire::suggest absl::flags absl::flags_reflection)
 hotfire_add_tests(server hotfire::server hotfire::formats hotfire::core hotfire::proto)
 hotfire_add_tests(service hotfire::service hotfire::server hotfire::client hotfire::formats hotfire::core hotfire::proto)

@@ -320,7 +320,9 @@ absl::StatusOr<std::vector<std::string>> MemberNames(hid_t group, absl::string_v
                                                      " bytes, longer than ", kMaxHdf5NameBytes));
     }
     std::string name(static_cast<size_t>(length), '\0');
-    H5Lget_name_by_idx(group, ".", order, H5_ITER_INC, i, name.data(), name.size() + 1, H5P_DEFAULT);
+    if (H5Lget_name_by_idx(group, ".", order, H5_ITER_INC, i, name.data(), name.size() + 1, H5P_DEFAULT) < 0) {
+      return absl::InvalidArgumentError(absl::StrCat(where, ": ", TakeHdf5Error()));
+    }
     names.push_back(std::move(name));
   }
   return names;

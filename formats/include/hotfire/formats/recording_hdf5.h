@@ -3,8 +3,8 @@
 // columns of a CSV recording, so one run configuration reads either.
 //
 // Where in the file: `run.h5` reads the root group; `run.h5:/acq/run1` reads the group or dataset
-// /acq/run1 (the part after the first ".h5:" or ".hdf5:" whose next character is '/'; a file that
-// exists under the whole name is that file). What the object is decides the layout:
+// /acq/run1 (the part after the first ".h5:" or ".hdf5:", any case, whose next character is '/').
+// What the object is decides the layout:
 //   (a) a group: one 1-D dataset per channel and a time dataset `time_ns` (any integer type,
 //       nanoseconds) or `time_s` (float32/float64 seconds, rounded to the nearest ns), all of the
 //       same length. Channels are the group's other datasets, in creation order when the group
@@ -26,8 +26,8 @@
 // NotFoundError when the file or the object does not exist (naming what the group holds). HDF5's
 // own error stack is never printed: its innermost message becomes part of the Status.
 //
-// A reader is thread-compatible (one thread at a time); readers in different threads are
-// independent (Debian's HDF5 is built thread-safe).
+// A reader is thread-compatible (one thread at a time). Readers in different threads are safe:
+// Debian's libhdf5 is built thread-safe, which serializes its calls behind one lock.
 #ifndef HOTFIRE_FORMATS_RECORDING_HDF5_H_
 #define HOTFIRE_FORMATS_RECORDING_HDF5_H_
 
