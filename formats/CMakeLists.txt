@@ -7,7 +7,7 @@ hotfire_add_library(formats)
 # for configurations and outputs and would otherwise load libhdf5 and through it libcurl, GnuTLS,
 # Kerberos and LDAP, and depend on their packages.
 target_link_libraries(hotfire_formats
-  PUBLIC hotfire::core hotfire::proto absl::status absl::statusor absl::strings
+  PUBLIC hotfire::core hotfire::proto absl::status absl::statusor absl::strings absl::time
   PRIVATE absl::str_format "$<LINK_LIBRARY:HOTFIRE_AS_NEEDED,hotfire::hdf5>")
 # OpenRecording (recording_reader.cc) reads ".h5"/".hdf5" through OpenHdf5Recording when defined.
 target_compile_definitions(hotfire_formats PUBLIC HOTFIRE_HAVE_HDF5)
