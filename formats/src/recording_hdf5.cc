@@ -78,32 +78,17 @@ std::string TakeHdf5Error() {
   return message;
 }
 
-// A name from the file for a message: control bytes as \xHH, cut after kMaxHdf5NameBytes.
-std::string Printable(absl::string_view name) {
-  std::string out;
-  for (size_t i = 0; i < name.size() && i < static_cast<size_t>(kMaxHdf5NameBytes); ++i) {
-    const unsigned char c = static_cast<unsigned char>(name[i]);
-    if (c < 0x20 || c == 0x7f) {
-      absl::StrAppend(&out, "\\x", absl::Hex(c, absl::kZeroPad2));
-    } else {
-      out.push_back(static_cast<char>(c));
-    }
-  }
-  if (name.size() > static_cast<size_t>(kMaxHdf5NameBytes)) absl::StrAppend(&out, "... (", name.size(), " bytes)");
-  return out;
-}
-
 // A channel or field name must be short and printable (UTF-8 is fine), as a CSV header's are.
-absl::Status CheckName(absl::string_view name, absl::string_view where) {
+absl::Status CheckName(const std::string& name, absl::string_view where) {
   if (name.size() > static_cast<size_t>(kMaxHdf5NameBytes)) {
-    return absl::InvalidArgumentError(absl::StrCat(where, ": name '", Printable(name), "' is longer than ",
+    return absl::InvalidArgumentError(absl::StrCat(where, ": name '", QuoteForError(name), "' is longer than ",
                                                    kMaxHdf5NameBytes, " bytes"));
   }
   for (const char c : name) {
     const unsigned char u = static_cast<unsigned char>(c);
     if (u < 0x20 || u == 0x7f) {
       return absl::InvalidArgumentError(
-          absl::StrCat(where, ": name '", Printable(name), "' holds a control character"));
+          absl::StrCat(where, ": name '", QuoteForError(name, kMaxHdf5NameBytes), "' holds a control character"));
     }
   }
   return absl::OkStatus();
@@ -332,7 +317,7 @@ std::string ListNames(const std::vector<std::string>& names) {
   if (names.empty()) return "nothing";
   std::vector<std::string> shown;
   for (size_t i = 0; i < names.size() && i < static_cast<size_t>(kMaxListedNames); ++i) {
-    shown.push_back(Printable(names[i]));
+    shown.push_back(QuoteForError(names[i], kMaxHdf5NameBytes));
   }
   std::string list = absl::StrJoin(shown, ", ");
   if (names.size() > shown.size()) absl::StrAppend(&list, ", ... (", names.size(), " in all)");
@@ -354,8 +339,8 @@ absl::StatusOr<Layout> OpenGroupLayout(hid_t group, const std::string& file, con
   std::vector<Found> datasets;
   std::vector<std::string> dataset_names;
   for (const std::string& name : *names) {
+    if (absl::Status s = CheckName(name, where); !s.ok()) return s;  // before `name` goes into messages
     const std::string member_where = absl::StrCat(file, ":", JoinPath(object, name));
-    if (absl::Status s = CheckName(name, member_where); !s.ok()) return s;
     Handle member(H5Oopen(group, name.c_str(), H5P_DEFAULT), H5Oclose);
     if (!member.ok()) {
       return absl::InvalidArgumentError(absl::StrCat(member_where, ": cannot open: ", TakeHdf5Error()));
@@ -382,7 +367,7 @@ absl::StatusOr<Layout> OpenGroupLayout(hid_t group, const std::string& file, con
     return absl::InvalidArgumentError(absl::StrCat(
         where, ": no time dataset: expected time_ns (integer nanoseconds) or time_s (float seconds); the group ",
         "holds ", dataset_names.empty() ? "no datasets" : absl::StrCat("datasets ", ListNames(dataset_names)),
-        names->size() > dataset_names.size() ? " and subgroups" : "",
+        names->size() > dataset_names.size() ? (dataset_names.empty() ? ", only subgroups" : " and subgroups") : "",
         " (a table is read by pointing at it: file.h5:/path/to/table)"));
   }
   Layout layout;
@@ -460,7 +445,7 @@ absl::StatusOr<Layout> OpenTableLayout(Handle dataset, const std::string& where)
       continue;
     }
     if (field_class != H5T_INTEGER && field_class != H5T_FLOAT) {
-      return absl::InvalidArgumentError(absl::StrCat(where, ": field '", Printable(name), "' is ",
+      return absl::InvalidArgumentError(absl::StrCat(where, ": field '", QuoteForError(name, kMaxHdf5NameBytes), "' is ",
                                                      ClassName(field_class), "; a channel must be integer or float"));
     }
     layout.channel_names.push_back(name);

@@ -17,8 +17,12 @@ namespace hotfire::formats {
 namespace {
 
 bool IsHdf5Name(const std::string& path) {
+#ifdef HOTFIRE_HAVE_HDF5
+  return IsHdf5Path(path);  // also "run.h5:/acq/run1", an object inside the file
+#else
   const std::string lower = absl::AsciiStrToLower(path);
   return absl::EndsWith(lower, ".h5") || absl::EndsWith(lower, ".hdf5");
+#endif
 }
 
 }  // namespace

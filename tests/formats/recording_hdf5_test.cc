@@ -564,6 +564,43 @@ TEST_F(RecordingHdf5Test, WhatAFileControlsIsBounded) {
               path_ + ":/long: member 1's name is 300 bytes, longer than 255");
 }
 
+// OpenRecording, which every command reads through, sends a path with an object to HDF5 too.
+TEST_F(RecordingHdf5Test, OpenRecordingReadsAnObjectInsideTheFile) {
+  {
+    H5Writer w(path_);
+    w.Group("/acq");
+    WriteTable(w, "/acq/table", {{0, 1.25, -3, 0.5f}, {1000, 2.5, 7, 0.125f}});
+  }
+  absl::StatusOr<std::unique_ptr<RecordingReader>> reader = OpenRecording(path_ + ":/acq/table");
+  ASSERT_TRUE(reader.ok()) << reader.status();
+  absl::StatusOr<Recording> whole = ReadWholeRecording(**reader, 10);
+  ASSERT_TRUE(whole.ok()) << whole.status();
+  EXPECT_THAT(whole->channel_names, ElementsAre("p_in", "valve", "t_out"));
+  EXPECT_THAT(whole->time_ns, ElementsAre(0, 1000));
+  EXPECT_THAT(whole->columns[1], ElementsAre(-3.0, 7.0));
+}
+
+TEST_F(RecordingHdf5Test, ControlCharacterInANameIsQuotedNotPrinted) {
+  {
+    H5Writer w(path_);
+    w.Int64s("/time_ns", {1});
+    w.Doubles("/p\nin", {1});
+  }
+  ExpectError(OpenError(path_), absl::StatusCode::kInvalidArgument,
+              path_ + ":/: name 'p\\x0Ain' holds a control character");
+}
+
+TEST_F(RecordingHdf5Test, GroupOfOnlySubgroupsSaysSo) {
+  {
+    H5Writer w(path_);
+    w.Group("/run1");
+  }
+  ExpectError(OpenError(path_), absl::StatusCode::kInvalidArgument,
+              path_ + ":/: no time dataset: expected time_ns (integer nanoseconds) or time_s (float seconds); "
+                      "the group holds no datasets, only subgroups (a table is read by pointing at it: "
+                      "file.h5:/path/to/table)");
+}
+
 TEST(Hdf5PathTest, SplitsFileAndObject) {
   const auto split = [](std::string_view path) {
     const Hdf5Location location = SplitHdf5Path(path);
