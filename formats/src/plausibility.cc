@@ -69,21 +69,66 @@ std::string Question(const std::vector<std::string>& units) {
 
 PlausibilityReport CheckPlausibility(const RunConfig& config, const Recording& recording,
                                      const PlausibilityOptions& options) {
-  PlausibilityReport report;
+  PlausibilityAccumulator accumulator(config, recording.channel_names, std::max<int64_t>(recording.size(), 2));
+  accumulator.Add(recording.columns);
+  return accumulator.Report(options);
+}
+
+PlausibilityAccumulator::PlausibilityAccumulator(const RunConfig& config, const std::vector<std::string>& channel_names,
+                                                 int64_t max_kept_per_channel)
+    : ambient_pressure_pa_(config.ambient_pressure_pa), max_kept_(std::max<int64_t>(max_kept_per_channel, 2)) {
   for (const ChannelConfig& channel : config.channels) {
     absl::StatusOr<UnitConversion> conversion = ParseUnit(channel.unit);
     if (!conversion.ok()) continue;
     const QuantityRange* range = RangeOf(conversion->quantity);
-    const int column = recording.ChannelIndex(channel.name);
-    if (range == nullptr || column < 0) continue;
-    std::vector<double> values;
-    for (double v : recording.columns[column]) {
-      if (!std::isnan(v)) values.push_back(v);
+    const auto column = std::find(channel_names.begin(), channel_names.end(), channel.name);
+    if (range == nullptr || column == channel_names.end()) continue;
+    Channel c;
+    c.config = channel;
+    c.column = static_cast<size_t>(column - channel_names.begin());
+    c.conversion = *conversion;
+    c.offset_si = channel.gauge && conversion->quantity == Quantity::kPressure ? config.ambient_pressure_pa : 0.0;
+    c.min_si = range->min_si;
+    c.max_si = range->max_si;
+    c.impossible_below_si = range->impossible_below_si;
+    channels_.push_back(std::move(c));
+  }
+}
+
+void PlausibilityAccumulator::Add(const std::vector<std::vector<double>>& columns) {
+  for (Channel& c : channels_) {
+    if (c.column >= columns.size()) continue;
+    for (const double v : columns[c.column]) {
+      if (std::isnan(v)) continue;
+      c.minimum = c.valid == 0 ? v : std::min(c.minimum, v);
+      ++c.valid;
+      const double si = c.conversion.ToSi(v) + c.offset_si;
+      c.outside_range += si < c.min_si || si > c.max_si ? 1 : 0;
+      c.impossible += si < c.impossible_below_si ? 1 : 0;  // false for a NaN bound
+      if (c.until_next_kept > 0) {
+        --c.until_next_kept;
+        continue;
+      }
+      if (static_cast<int64_t>(c.kept.size()) == max_kept_) {  // full: keep every other, twice as sparse from now on
+        for (size_t i = 0; 2 * i < c.kept.size(); ++i) c.kept[i] = c.kept[2 * i];
+        c.kept.resize((c.kept.size() + 1) / 2);
+        c.stride *= 2;
+      }
+      c.kept.push_back(v);
+      c.until_next_kept = c.stride - 1;
     }
-    if (values.empty()) continue;
-    const bool gauge = channel.gauge && conversion->quantity == Quantity::kPressure;
-    const double offset = gauge ? config.ambient_pressure_pa : 0.0;
-    auto si = [&](double raw) { return conversion->ToSi(raw) + offset; };
+  }
+}
+
+PlausibilityReport PlausibilityAccumulator::Report(const PlausibilityOptions& options) const {
+  PlausibilityReport report;
+  for (const Channel& c : channels_) {
+    if (c.valid == 0) continue;
+    const ChannelConfig& channel = c.config;
+    const QuantityRange& range = *RangeOf(c.conversion.quantity);
+    const bool gauge = channel.gauge && c.conversion.quantity == Quantity::kPressure;
+    const double offset = c.offset_si;
+    auto si = [&](double raw) { return c.conversion.ToSi(raw) + offset; };
     const std::string absolute = gauge ? " absolute" : "";
 
     PlausibilityWarning w;
@@ -91,44 +136,45 @@ PlausibilityReport CheckPlausibility(const RunConfig& config, const Recording& r
     w.unit = channel.unit;
     // The middle sample (the upper of the two middle ones for an even count); every unit's
     // scale is positive, so the median in SI is the SI of the median.
+    std::vector<double> values = c.kept;
     std::nth_element(values.begin(), values.begin() + values.size() / 2, values.end());
     const double median = values[values.size() / 2];
-    if (const double median_si = si(median); median_si < range->min_si || median_si > range->max_si) {
+    if (const double median_si = si(median); median_si < range.min_si || median_si > range.max_si) {
       w.statistic = "median";
       w.value = median;
       w.value_si = median_si;
-      w.expected_min_si = range->min_si;
-      w.expected_max_si = range->max_si;
-      for (double v : values) w.samples_outside += si(v) < range->min_si || si(v) > range->max_si ? 1 : 0;
-      w.likely_units = LikelyUnits(*range, channel.unit, median, offset, range->min_si, range->max_si);
+      w.expected_min_si = range.min_si;
+      w.expected_max_si = range.max_si;
+      w.samples_outside = c.outside_range;
+      w.likely_units = LikelyUnits(range, channel.unit, median, offset, range.min_si, range.max_si);
       w.message = absl::StrFormat(
           "channel %s declared in %s%s has median %g %s (%g %s%s), outside the plausible %s range %g to %g %s "
           "(%g to %g %s%s): %s",
-          channel.name, channel.unit, gauge ? " (gauge)" : "", median, channel.unit, median_si, range->si_unit, absolute,
-          QuantityName(conversion->quantity), range->min_si, range->max_si, range->si_unit,
-          conversion->FromSi(range->min_si - offset), conversion->FromSi(range->max_si - offset), channel.unit,
+          channel.name, channel.unit, gauge ? " (gauge)" : "", median, channel.unit, median_si, range.si_unit, absolute,
+          QuantityName(c.conversion.quantity), range.min_si, range.max_si, range.si_unit,
+          c.conversion.FromSi(range.min_si - offset), c.conversion.FromSi(range.max_si - offset), channel.unit,
           gauge ? " gauge" : "", Question(w.likely_units));
-    } else if (!std::isnan(range->impossible_below_si)) {
-      const double bound = range->impossible_below_si;
-      const double minimum = *std::min_element(values.begin(), values.end());
+    } else if (!std::isnan(range.impossible_below_si)) {
+      const double bound = range.impossible_below_si;
+      const double minimum = c.minimum;
       if (si(minimum) >= bound) continue;
       w.statistic = "minimum";
       w.value = minimum;
       w.value_si = si(minimum);
       w.expected_min_si = bound;
       w.expected_max_si = INFINITY;
-      for (double v : values) w.samples_outside += si(v) < bound ? 1 : 0;
-      w.likely_units = LikelyUnits(*range, channel.unit, minimum, offset, bound, INFINITY);
+      w.samples_outside = c.impossible;
+      w.likely_units = LikelyUnits(range, channel.unit, minimum, offset, bound, INFINITY);
       std::string question = Question(w.likely_units);
       // No pressure unit makes a negative value positive; a gauge declaration may.
-      if (conversion->quantity == Quantity::kPressure && !gauge &&
-          conversion->ToSi(minimum) + config.ambient_pressure_pa >= bound) {
+      if (c.conversion.quantity == Quantity::kPressure && !gauge &&
+          c.conversion.ToSi(minimum) + ambient_pressure_pa_ >= bound) {
         question = "is it a gauge pressure (\"gauge\": true)?";
       }
       w.message = absl::StrFormat("channel %s declared in %s%s has %d of %d samples below %s, %g %s%s (minimum %g %s): %s",
-                                  channel.name, channel.unit, gauge ? " (gauge)" : "", w.samples_outside, values.size(),
-                                  conversion->quantity == Quantity::kPressure ? "vacuum" : "absolute zero", bound,
-                                  range->si_unit, absolute, minimum, channel.unit, question);
+                                  channel.name, channel.unit, gauge ? " (gauge)" : "", w.samples_outside, c.valid,
+                                  c.conversion.quantity == Quantity::kPressure ? "vacuum" : "absolute zero", bound,
+                                  range.si_unit, absolute, minimum, channel.unit, question);
     } else {
       continue;
     }

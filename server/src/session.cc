@@ -27,6 +27,7 @@
 #include "google/protobuf/io/zero_copy_stream_impl_lite.h"
 #include "hotfire/formats/outputs_proto.h"
 #include "hotfire/formats/run_config_proto.h"
+#include "hotfire/config_windows.h"
 #include "hotfire/detector_kind.h"
 #include "hotfire/run_monitor.h"
 #include "hotfire/server/proto_time.h"
@@ -90,62 +91,13 @@ absl::Status CheckWindow(int64_t samples, int64_t limit, absl::string_view field
                                                    " (max_theta_samples)"));
 }
 
-absl::Status CheckReference(const ReferenceConfig& reference, int64_t limit, const std::string& field) {
-  if (absl::Status s = CheckWindow(reference.reference_samples, limit, field + ".window"); !s.ok()) return s;
-  return CheckWindow(reference.reference_skip_samples, limit, field + ".skip");
-}
-
 // Every window of the core configuration (after seconds -> samples), against max_theta_samples.
 absl::Status CheckWindows(const RunConfig& config, int64_t limit) {
-  for (size_t i = 0; i < config.detectors.size(); ++i) {
-    const DetectorConfig& detector = config.detectors[i];
-    const std::string field = absl::StrCat("detectors[", i, "]");
-    const ReferenceConfig* reference = nullptr;
-    std::string reference_field;
-    if (const auto* signal = std::get_if<SignalResidualConfig>(&detector.kind)) {
-      reference = &signal->reference;
-      reference_field = field + ".signal.reference";
-    } else if (const auto* rls = std::get_if<RlsResidualConfig>(&detector.kind)) {
-      reference = &rls->reference;
-      reference_field = field + ".rls.reference";
-    } else if (const auto* ekf = std::get_if<EkfResidualConfig>(&detector.kind)) {
-      reference = &ekf->reference;
-      reference_field = field + ".ekf.reference";
-    }
-    if (reference != nullptr) {
-      if (absl::Status s = CheckReference(*reference, limit, reference_field); !s.ok()) return s;
-    }
-    if (const auto* model = std::get_if<MultivariateResidualConfig>(&detector.kind)) {
-      if (absl::Status s = CheckWindow(model->calibration_samples, limit, field + ".multivariate.calibration");
-          !s.ok()) {
-        return s;
-      }
-      if (absl::Status s = CheckWindow(model->calibration_skip_samples, limit, field + ".multivariate.skip");
-          !s.ok()) {
-        return s;
-      }
-    }
-    if (const auto* group = std::get_if<GroupConfig>(&detector.kind)) {
-      if (absl::Status s = CheckWindow(group->coincidence_samples, limit, field + ".group.coincidence"); !s.ok()) {
-        return s;
-      }
-    }
-    if (absl::Status s = CheckWindow(detector.hold.max_hold_samples, limit, field + ".hold.max_hold"); !s.ok()) {
-      return s;
-    }
-    if (!UsesCusum(KindOf(detector))) continue;  // no delta
-    const DeltaConfig& delta = detector.delta;
-    const std::pair<int64_t, const char*> windows[] = {{delta.theta_samples, ".delta.theta"},
-                                                       {delta.guard_samples, ".delta.guard"},
-                                                       {delta.holdoff_samples, ".delta.holdoff"},
-                                                       {delta.calibration_samples, ".delta.calibration"}};
-    for (const auto& [samples, name] : windows) {
-      if (absl::Status s = CheckWindow(samples, limit, field + name); !s.ok()) return s;
-    }
+  for (const ConfigWindow& window : ListWindows(config)) {
+    if (absl::Status s = CheckWindow(window.samples, limit, window.field); !s.ok()) return s;
   }
   return absl::OkStatus();
 }
-
 
 // The engine converts every channel to SI on input, so a residual on a channel is in the SI unit
 // of the channel's quantity; "other" channels are not converted and keep the unit as given.

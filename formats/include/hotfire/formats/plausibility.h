@@ -20,7 +20,14 @@
 //   volume flow          -1e-3 m3/s .. 5 m3/s
 //   temperature          1 K .. 4000 K
 // Channels missing from the recording, with an unknown unit, or with no valid sample are
-// skipped (the run's own checks report those). Thread-compatible: a pure function.
+// skipped (the run's own checks report those).
+//
+// A recording read in blocks (hotfire detect streams it) goes through PlausibilityAccumulator,
+// which holds a bounded, evenly spaced subsample of each channel for the median and counts the
+// rest exactly (samples outside, minimum): the median is exact up to `max_kept_per_channel` valid
+// samples and, past that, the median of every k-th sample (k doubling as the run grows), which
+// for a unit error off by 10^3 or 10^5 gives the same answer. CheckPlausibility on a whole
+// Recording keeps every sample, so it is exact. Thread-compatible.
 #ifndef HOTFIRE_FORMATS_PLAUSIBILITY_H_
 #define HOTFIRE_FORMATS_PLAUSIBILITY_H_
 
@@ -30,6 +37,7 @@
 
 #include "hotfire/recording.h"
 #include "hotfire/run_config.h"
+#include "hotfire/units.h"
 
 namespace hotfire::formats {
 
@@ -57,6 +65,37 @@ struct PlausibilityOptions {
 
 PlausibilityReport CheckPlausibility(const RunConfig& config, const Recording& recording,
                                      const PlausibilityOptions& options = {});
+
+class PlausibilityAccumulator {
+ public:
+  // `channel_names`: the recording's columns, in order (RecordingReader::channel_names()).
+  PlausibilityAccumulator(const RunConfig& config, const std::vector<std::string>& channel_names,
+                          int64_t max_kept_per_channel = 1 << 16);
+  // The next samples: one column per recording channel, all the same length (SampleBlock's or
+  // Recording's columns).
+  void Add(const std::vector<std::vector<double>>& columns);
+  PlausibilityReport Report(const PlausibilityOptions& options = {}) const;
+
+ private:
+  // One channel with a physical unit found in the recording, and its running statistics in SI.
+  struct Channel {
+    ChannelConfig config;
+    size_t column = 0;           // in the recording
+    double offset_si = 0;        // the ambient pressure of a gauge pressure, else 0
+    double min_si = 0, max_si = 0, impossible_below_si = 0;  // the quantity's ranges (NaN: none)
+    UnitConversion conversion;
+    int64_t valid = 0;
+    double minimum = 0;          // of the valid samples, declared unit
+    int64_t outside_range = 0;   // valid samples outside [min_si, max_si]
+    int64_t impossible = 0;      // valid samples below impossible_below_si
+    std::vector<double> kept;    // every stride-th valid sample, declared unit
+    int64_t stride = 1;
+    int64_t until_next_kept = 0;
+  };
+  double ambient_pressure_pa_;
+  std::vector<Channel> channels_;
+  int64_t max_kept_;
+};
 
 // The lines to show a person: every warning's message, then "N more channels look implausible"
 // when some were not shown.
