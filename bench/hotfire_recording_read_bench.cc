@@ -1,21 +1,22 @@
 // hotfire_recording_read_bench: read time and peak memory of one recording, HDF5 through
-// OpenHdf5Recording in blocks or CSV through ReadRecordingCsv (docs/recordings.md, "Reading
-// speed and memory"). Run one reading per process so that its peak RSS is its own:
+// OpenRecording in blocks, CSV through ReadRecordingCsv whole or, with --csv_blocks, through
+// OpenRecording in blocks (docs/recordings.md, "Reading speed and memory"). Run one reading per
+// process so that its peak RSS is its own:
 //
 //   hotfire_recording_read_bench --generate_rows 50000000 --h5 /tmp/big.h5 --csv /tmp/big.csv
 //   hotfire_recording_read_bench --read /tmp/big.h5 [--block_rows 65536]
-//   hotfire_recording_read_bench --read /tmp/big.csv
+//   hotfire_recording_read_bench --read /tmp/big.csv [--csv_blocks]
 //
 // --generate_rows writes the same samples to both files (either may be left out): time_ns at
 // 1 kHz and --channels float64 channels of a deterministic pseudo-random walk; the HDF5 file in
-// layout (a), chunked by 65536 rows as DAQ exports are, the CSV in shortest round-trip form, so
-// both read back the same doubles. --read prints rows, seconds, peak RSS and a checksum of every
-// value, which must agree between the formats.
+// layout (a), chunked by --chunk_rows rows (65536 by default, --gzip compresses), the CSV in
+// shortest round-trip form, so both read back the same doubles. --read prints rows, seconds,
+// peak RSS and a checksum of every value, which must agree between the formats.
 #include <hdf5.h>
 #include <sys/resource.h>
 
-#include <bit>
 #include <algorithm>
+#include <bit>
 #include <chrono>
 #include <cstdint>
 #include <cstdio>
@@ -30,13 +31,17 @@
 #include "hotfire/formats/csv_text.h"
 #include "hotfire/formats/recording_csv.h"
 #include "hotfire/formats/recording_hdf5.h"
+#include "hotfire/formats/recording_reader.h"
 
 ABSL_FLAG(int64_t, generate_rows, 0, "write a recording of this many samples to --h5 and --csv");
 ABSL_FLAG(int32_t, channels, 4, "channels of the generated recording");
 ABSL_FLAG(std::string, h5, "", "HDF5 file to generate");
 ABSL_FLAG(std::string, csv, "", "CSV file to generate");
 ABSL_FLAG(std::string, read, "", "recording to read and time (.h5[:/group] or .csv)");
-ABSL_FLAG(int64_t, block_rows, 65536, "rows per Read of an HDF5 recording");
+ABSL_FLAG(int64_t, block_rows, 65536, "rows per Read (HDF5, or CSV with --csv_blocks)");
+ABSL_FLAG(int64_t, chunk_rows, 65536, "rows per HDF5 chunk of the generated file");
+ABSL_FLAG(bool, gzip, false, "compress the generated HDF5 datasets (deflate level 4)");
+ABSL_FLAG(bool, csv_blocks, false, "read a CSV through OpenRecording in blocks instead of ReadRecordingCsv");
 
 namespace {
 
@@ -67,10 +72,11 @@ int GenerateFiles(int64_t rows, int channels, const std::string& h5_path, const 
   if (!h5_path.empty()) {
     file = H5Fcreate(h5_path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT);
     const hsize_t dims[1] = {static_cast<hsize_t>(rows)};
-    const hsize_t chunk[1] = {static_cast<hsize_t>(std::min(rows, kChunkRows))};
+    const hsize_t chunk[1] = {static_cast<hsize_t>(std::min(rows, absl::GetFlag(FLAGS_chunk_rows)))};
     hid_t space = H5Screate_simple(1, dims, nullptr);
     hid_t create = H5Pcreate(H5P_DATASET_CREATE);
     if (rows > 0) H5Pset_chunk(create, 1, chunk);
+    if (rows > 0 && absl::GetFlag(FLAGS_gzip)) H5Pset_deflate(create, 4);
     datasets.push_back(H5Dcreate2(file, "time_ns", H5T_STD_I64LE, space, H5P_DEFAULT, create, H5P_DEFAULT));
     for (int c = 0; c < channels; ++c) {
       datasets.push_back(H5Dcreate2(file, absl::StrCat("ch", c).c_str(), H5T_IEEE_F64LE, space, H5P_DEFAULT,
@@ -153,8 +159,8 @@ int Read(const std::string& path, int64_t block_rows) {
   const auto start = std::chrono::steady_clock::now();
   Checksum checksum;
   int64_t rows = 0;
-  if (hotfire::formats::IsHdf5Path(path)) {
-    auto reader = hotfire::formats::OpenHdf5Recording(path);
+  if (hotfire::formats::IsHdf5Path(path) || absl::GetFlag(FLAGS_csv_blocks)) {
+    auto reader = hotfire::formats::OpenRecording(path);
     if (!reader.ok()) {
       std::fprintf(stderr, "%s\n", std::string(reader.status().message()).c_str());
       return 1;

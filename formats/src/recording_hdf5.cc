@@ -324,6 +324,49 @@ std::string ListNames(const std::vector<std::string>& names) {
   return list;
 }
 
+// The dataset `name` in `location` opened again, when it is chunked, with a chunk cache that
+// holds a whole chunk. HDF5's default cache is 1 MiB a dataset: a bigger chunk would be read and
+// decompressed again for every Read of fewer rows than a chunk (8 MB gzip chunks, 4096 rows a
+// Read, as detect reads: 249 s instead of 1.6 s for 4 M samples). A chunk is at most
+// kMaxHdf5ChunkBytes and the caches at most kMaxHdf5ChunkCacheBytes in all (`*cache_bytes`
+// sums them), so the file does not decide how much memory reading it takes.
+absl::StatusOr<Handle> OpenWithChunkCache(hid_t location, const std::string& name, const std::string& where,
+                                          uint64_t* cache_bytes) {
+  Handle dataset(H5Dopen2(location, name.c_str(), H5P_DEFAULT), H5Dclose);
+  Handle create(dataset.ok() ? H5Dget_create_plist(dataset.get()) : -1, H5Pclose);
+  Handle type(dataset.ok() ? H5Dget_type(dataset.get()) : -1, H5Tclose);
+  if (!create.ok() || !type.ok()) return absl::InvalidArgumentError(absl::StrCat(where, ": ", TakeHdf5Error()));
+  if (H5Pget_layout(create.get()) != H5D_CHUNKED) return dataset;
+  hsize_t chunk[H5S_MAX_RANK] = {0};
+  const int rank = H5Pget_chunk(create.get(), H5S_MAX_RANK, chunk);
+  uint64_t bytes = H5Tget_size(type.get());
+  for (int d = 0; d < rank; ++d) bytes *= chunk[d];
+  if (bytes > static_cast<uint64_t>(kMaxHdf5ChunkBytes)) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        where, ": chunks of ", chunk[0], " rows (", bytes, " bytes), more than ", kMaxHdf5ChunkBytes / (1 << 20),
+        " MiB; re-export it with smaller chunks (h5repack -l CHUNK=65536)"));
+  }
+  *cache_bytes += bytes;
+  if (*cache_bytes > static_cast<uint64_t>(kMaxHdf5ChunkCacheBytes)) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        where, ": its chunks bring the chunk caches of this recording's datasets to ", *cache_bytes,
+        " bytes, more than ", kMaxHdf5ChunkCacheBytes / (1 << 20), " MiB; re-export it with smaller chunks"));
+  }
+  constexpr uint64_t kDefaultCacheBytes = 1 << 20;
+  if (bytes <= kDefaultCacheBytes) return dataset;
+  Handle access(H5Pcreate(H5P_DATASET_ACCESS), H5Pclose);
+  if (!access.ok() || H5Pset_chunk_cache(access.get(), H5D_CHUNK_CACHE_NSLOTS_DEFAULT, bytes,
+                                         H5D_CHUNK_CACHE_W0_DEFAULT) < 0) {
+    return absl::InternalError(absl::StrCat(where, ": ", TakeHdf5Error()));
+  }
+  // HDF5 shares one dataset object among the opens of a dataset, with the first open's cache:
+  // every other handle on it must be closed before it is opened again with this one.
+  dataset = Handle();
+  dataset = Handle(H5Dopen2(location, name.c_str(), access.get()), H5Dclose);
+  if (!dataset.ok()) return absl::InvalidArgumentError(absl::StrCat(where, ": ", TakeHdf5Error()));
+  return dataset;
+}
+
 // Layout (a). `object` is the group's path ("/acq"), `where` "run.h5:/acq".
 absl::StatusOr<Layout> OpenGroupLayout(hid_t group, const std::string& file, const std::string& object) {
   const std::string where = absl::StrCat(file, ":", object);
@@ -338,6 +381,7 @@ absl::StatusOr<Layout> OpenGroupLayout(hid_t group, const std::string& file, con
   };
   std::vector<Found> datasets;
   std::vector<std::string> dataset_names;
+  uint64_t cache_bytes = 0;
   for (const std::string& name : *names) {
     if (absl::Status s = CheckName(name, where); !s.ok()) return s;  // before `name` goes into messages
     const std::string member_where = absl::StrCat(file, ":", JoinPath(object, name));
@@ -350,8 +394,11 @@ absl::StatusOr<Layout> OpenGroupLayout(hid_t group, const std::string& file, con
     const H5T_class_t type_class = type.ok() ? H5Tget_class(type.get()) : H5T_NO_CLASS;
     absl::StatusOr<int64_t> rows = RowsOf1D(member.get(), member_where);
     if (!rows.ok()) return rows.status();
+    member = Handle();  // closed before OpenWithChunkCache opens it again
+    absl::StatusOr<Handle> dataset = OpenWithChunkCache(group, name, member_where, &cache_bytes);
+    if (!dataset.ok()) return dataset.status();
     dataset_names.push_back(name);
-    datasets.push_back({name, {std::move(member), member_where}, type_class, *rows});
+    datasets.push_back({name, {std::move(*dataset), member_where}, type_class, *rows});
   }
 
   const auto find = [&](absl::string_view name) {
@@ -402,8 +449,10 @@ absl::StatusOr<Layout> OpenGroupLayout(hid_t group, const std::string& file, con
   return layout;
 }
 
-// Layout (b). `where` is "run.h5:/acq/table".
-absl::StatusOr<Layout> OpenTableLayout(Handle dataset, const std::string& where) {
+// Layout (b): the dataset `object` ("/acq/table") of `file`, `where` "run.h5:/acq/table".
+absl::StatusOr<Layout> OpenTableLayout(hid_t file, const std::string& object, const std::string& where) {
+  Handle dataset(H5Dopen2(file, object.c_str(), H5P_DEFAULT), H5Dclose);
+  if (!dataset.ok()) return absl::InvalidArgumentError(absl::StrCat(where, ": ", TakeHdf5Error()));
   Handle type(H5Dget_type(dataset.get()), H5Tclose);
   if (!type.ok()) return absl::InvalidArgumentError(absl::StrCat(where, ": ", TakeHdf5Error()));
   const H5T_class_t type_class = H5Tget_class(type.get());
@@ -414,6 +463,11 @@ absl::StatusOr<Layout> OpenTableLayout(Handle dataset, const std::string& where)
   }
   absl::StatusOr<int64_t> rows = RowsOf1D(dataset.get(), where);
   if (!rows.ok()) return rows.status();
+  uint64_t cache_bytes = 0;
+  dataset = Handle();  // closed before OpenWithChunkCache opens it again
+  absl::StatusOr<Handle> cached = OpenWithChunkCache(file, object, where, &cache_bytes);
+  if (!cached.ok()) return cached.status();
+  dataset = std::move(*cached);
   const int fields = H5Tget_nmembers(type.get());
   if (fields > kMaxHdf5Channels + 1) {
     return absl::InvalidArgumentError(
@@ -633,7 +687,10 @@ absl::StatusOr<std::unique_ptr<RecordingReader>> OpenHdf5Recording(const std::st
   absl::StatusOr<Layout> layout;
   switch (H5Iget_type(object.get())) {
     case H5I_GROUP: layout = OpenGroupLayout(object.get(), location.file, location.object); break;
-    case H5I_DATASET: layout = OpenTableLayout(std::move(object), where); break;
+    case H5I_DATASET:
+      object = Handle();  // OpenTableLayout opens it with its own chunk cache
+      layout = OpenTableLayout(file.get(), location.object, where);
+      break;
     default:
       return absl::InvalidArgumentError(
           absl::StrCat(where, ": is neither a group nor a dataset (a named datatype?)"));

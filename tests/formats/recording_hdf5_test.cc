@@ -601,6 +601,48 @@ TEST_F(RecordingHdf5Test, GroupOfOnlySubgroupsSaysSo) {
                       "file.h5:/path/to/table)");
 }
 
+// An empty, extendible dataset of float64 chunked by `chunk_rows`: its chunks are the file's
+// claim on memory, and nothing is written.
+void ChunkedDoubles(H5Writer& w, const std::string& path, hsize_t chunk_rows) {
+  const hsize_t dims[1] = {0};
+  const hsize_t max_dims[1] = {H5S_UNLIMITED};
+  hid_t space = H5Screate_simple(1, dims, max_dims);
+  hid_t create = H5Pcreate(H5P_DATASET_CREATE);
+  H5Pset_chunk(create, 1, &chunk_rows);
+  hid_t dataset = H5Dcreate2(w.file(), path.c_str(), H5T_IEEE_F64LE, space, H5P_DEFAULT, create, H5P_DEFAULT);
+  EXPECT_GE(dataset, 0) << path;
+  H5Dclose(dataset);
+  H5Pclose(create);
+  H5Sclose(space);
+}
+
+TEST_F(RecordingHdf5Test, ChunksAndChunkCachesAreBounded) {
+  constexpr hsize_t kRowsIn64MiB = (64 << 20) / 8;
+  {
+    H5Writer w(path_);
+    w.Group("/huge");
+    w.Int64s("/huge/time_ns", {});
+    ChunkedDoubles(w, "/huge/p", kRowsIn64MiB + 1);
+    w.Group("/many");
+    w.Int64s("/many/time_ns", {});
+    for (int c = 0; c < 17; ++c) ChunkedDoubles(w, "/many/c" + std::to_string(c), kRowsIn64MiB);  // 17 x 64 MiB
+    w.Group("/fine");
+    w.Int64s("/fine/time_ns", {});
+    ChunkedDoubles(w, "/fine/p", kRowsIn64MiB);  // 64 MiB: the most a chunk may be
+  }
+  ExpectError(OpenError(path_ + ":/huge"), absl::StatusCode::kInvalidArgument,
+              path_ + ":/huge/p: chunks of 8388609 rows (67108872 bytes), more than 64 MiB; re-export it with "
+                      "smaller chunks (h5repack -l CHUNK=65536)");
+  // By name, c0, c1, c10, ..., c16, c2, ...: the 17th is c9.
+  ExpectError(OpenError(path_ + ":/many"), absl::StatusCode::kInvalidArgument,
+              path_ + ":/many/c9: its chunks bring the chunk caches of this recording's datasets to 1140850688 "
+                      "bytes, more than 1024 MiB; re-export it with smaller chunks");
+  std::unique_ptr<RecordingReader> reader = Open(path_ + ":/fine");
+  ASSERT_NE(reader, nullptr);
+  SampleBlock block;
+  EXPECT_EQ(*reader->Read(10, &block), 0);
+}
+
 TEST(Hdf5PathTest, SplitsFileAndObject) {
   const auto split = [](std::string_view path) {
     const Hdf5Location location = SplitHdf5Path(path);

@@ -18,7 +18,8 @@
 // Memory is bounded by the block, not the file: each Read reads at most max_rows rows of every
 // dataset through a hyperslab, never a whole dataset. Time must increase strictly, across blocks
 // too. What a file controls is bounded: at most kMaxHdf5Channels channels (and kMaxHdf5Members
-// members of the group), names of at most kMaxHdf5NameBytes bytes of printable ASCII.
+// members of the group), names of at most kMaxHdf5NameBytes bytes without control characters,
+// chunks and chunk caches as below.
 //
 // Errors are InvalidArgumentError "<file>:<object>[<row>]: <what>", e.g.
 // "run.h5:/acq/p_in: has 1199 rows, /acq/time_ns has 1200" or
@@ -31,6 +32,7 @@
 #ifndef HOTFIRE_FORMATS_RECORDING_HDF5_H_
 #define HOTFIRE_FORMATS_RECORDING_HDF5_H_
 
+#include <cstdint>
 #include <memory>
 #include <string>
 #include <string_view>
@@ -43,6 +45,10 @@ namespace hotfire::formats {
 inline constexpr int kMaxHdf5Channels = 1024;
 inline constexpr int kMaxHdf5Members = 4096;  // links in the group, datasets or not
 inline constexpr int kMaxHdf5NameBytes = 255;
+// A chunked dataset's chunk cache holds a whole chunk, so a Read of fewer rows than a chunk
+// does not decompress it again: chunks of at most 64 MiB, caches of at most 1 GiB in all.
+inline constexpr int64_t kMaxHdf5ChunkBytes = int64_t{64} << 20;
+inline constexpr int64_t kMaxHdf5ChunkCacheBytes = int64_t{1} << 30;
 
 // `path` split into the file and the object inside it ("/" when the path names no object).
 struct Hdf5Location {
