@@ -23,6 +23,10 @@ find_package(civetweb 1.15 REQUIRED CONFIG)  # the dashboard's HTTP server (libc
 # The run archive's database (libsqlite3-dev). Here, not in server/archive/, so that the archive's
 # tests, which read the database with the C API, see the imported target too.
 find_package(SQLite3 REQUIRED)
+# HDF5 recordings (libhdf5-dev; formats/include/hotfire/formats/recording_hdf5.h): hotfire::hdf5.
+# Required: it is in Debian 12, and one build that reads every recording format is simpler than
+# two. Here, like SQLite, so that the formats' tests, which write HDF5 files, see it too.
+include(HotfireHdf5)
 
 add_subdirectory(version)
 add_subdirectory(cmdline)

@@ -41,7 +41,7 @@ function(hotfire_add_tests dir)
     # with the folder, like the Python ones ("journal.RecordCodecTest.X"), so `ctest -R journal`
     # selects a folder; a label cannot carry it (gtest_discover_tests splits a list of labels).
     set(tier unit)
-    if(dir STREQUAL "cli" OR dir STREQUAL "package" OR name MATCHES "^(streamer_test|resume_scenarios_test|hotfired_process_test|daemon_command_line_test|prometheus_test)$")
+    if(dir STREQUAL "cli" OR dir STREQUAL "package" OR name MATCHES "^(streamer_test|resume_scenarios_test|hotfired_process_test|daemon_command_line_test|prometheus_test|csv_to_hdf5_test)$")
       set(tier e2e)
     endif()
     if(dir STREQUAL "cli" AND name MATCHES "^(suggest_test|parsed_input_test)$")  # in process
@@ -60,6 +60,7 @@ hotfire_add_tests(sim hotfire::sim hotfire::core)
 hotfire_add_tests(eval hotfire::eval hotfire::core)
 hotfire_add_tests(tune hotfire::tune hotfire::core)
 hotfire_add_tests(formats hotfire::formats hotfire::core hotfire::proto)
+target_link_libraries(formats_recording_hdf5_test PRIVATE "$<LINK_LIBRARY:HOTFIRE_AS_NEEDED,hotfire::hdf5>")  # writes its files
 hotfire_add_tests(cmdline hotfire::cmdline hotfire::suggest absl::flags absl::flags_reflection)
 hotfire_add_tests(server hotfire::server hotfire::formats hotfire::core hotfire::proto)
 hotfire_add_tests(service hotfire::service hotfire::server hotfire::client hotfire::formats hotfire::core hotfire::proto)
