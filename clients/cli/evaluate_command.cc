@@ -33,6 +33,7 @@
 #include "commands.h"
 #include "evaluate_report.h"
 #include "evaluate_runs.h"
+#include "recording_input.h"
 #include "hotfire/eval/aggregate.h"
 #include "hotfire/eval/episode.h"
 #include "hotfire/eval/episode_scorer.h"
@@ -56,12 +57,14 @@ struct EvaluateFlags {
   std::string nab_function = "skab";
   std::string format = "text";
   bool quiet = false;
+  std::string timezone;
 };
 
 void AddFlags(CLI::App& app, EvaluateFlags* f) {
   app.add_option("--episodes", f->episodes, "one run: CSV of alarm episodes (written by `hotfire detect`)");
   app.add_option("--labels", f->labels, "one run: CSV labels, start_ns,end_ns,kind,name");
   app.add_option("--recording", f->recording, "one run: the CSV recording (it gives the time axis; channels unread)");
+  AddTimezoneFlag(app, &f->timezone);
   app.add_option("--changepoints", f->changepoints,
                  "one run: a labels CSV whose fault labels' starts and ends are NAB's changepoints instead of "
                  "--labels' (SKAB's changepoint column as zero-length fault labels)");
@@ -243,7 +246,7 @@ int EvaluateOneRun(const EvaluateFlags& f, const Settings& settings) {
     if (!changepoints.ok()) return Failure(changepoints.status());
     run.changepoints = *std::move(changepoints);
   }
-  absl::StatusOr<Recording> recording = formats::ReadRecordingCsv(files.recording);
+  absl::StatusOr<Recording> recording = ReadWholeRecordingFile(files.recording, f.timezone);
   if (!recording.ok()) return Failure(recording.status());
 
   absl::StatusOr<std::set<std::string>> names = NamedDetectors(f);
@@ -306,7 +309,7 @@ int EvaluateManyRuns(const EvaluateFlags& f, const Settings& settings) {
   std::vector<RunReport> reports;
   std::map<std::string, std::vector<eval::RunScore>> by_detector;
   for (const RunInputs& run : inputs) {
-    absl::StatusOr<std::vector<int64_t>> times = ReadRunSampleTimes(run.files);
+    absl::StatusOr<std::vector<int64_t>> times = ReadRunSampleTimes(run.files, f.timezone);
     if (!times.ok()) return Failure(times.status());
     eval::ScoringOptions options = settings.options;
     options.scored_from_ns = ScoredFrom(settings, *times);

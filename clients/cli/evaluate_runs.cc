@@ -1,5 +1,7 @@
 #include "evaluate_runs.h"
 
+#include "recording_input.h"
+
 #include <algorithm>
 #include <filesystem>
 #include <string>
@@ -82,8 +84,8 @@ absl::StatusOr<RunInputs> ReadRunInputs(const eval::RunFiles& files) {
   return run;
 }
 
-absl::StatusOr<std::vector<int64_t>> ReadRunSampleTimes(const eval::RunFiles& files) {
-  absl::StatusOr<Recording> recording = formats::ReadRecordingCsv(files.recording);
+absl::StatusOr<std::vector<int64_t>> ReadRunSampleTimes(const eval::RunFiles& files, const std::string& timezone) {
+  absl::StatusOr<Recording> recording = ReadWholeRecordingFile(files.recording, timezone);
   if (!recording.ok()) return RunError(files, recording.status());
   return std::move(recording->time_ns);
 }

@@ -51,7 +51,7 @@ struct RunInputs {
 absl::StatusOr<RunInputs> ReadRunInputs(const eval::RunFiles& files);
 
 // The recording's sample times (its channels are not kept).
-absl::StatusOr<std::vector<int64_t>> ReadRunSampleTimes(const eval::RunFiles& files);
+absl::StatusOr<std::vector<int64_t>> ReadRunSampleTimes(const eval::RunFiles& files, const std::string& timezone);
 
 // `status` with its message prefixed by "run '<name>' (<source>): ".
 absl::Status RunError(const eval::RunFiles& files, const absl::Status& status);

@@ -30,6 +30,7 @@
 #include "client_flags.h"
 #include "command_line.h"
 #include "commands.h"
+#include "recording_input.h"
 #include "hotfire/client/connection.h"
 #include "hotfire/client/episodes_from_events.h"
 #include "hotfire/client/recording_batcher.h"
@@ -194,6 +195,7 @@ struct ReplayFlags {
   std::string progress_name = "auto";
   bool close = true;
   bool quiet = false;
+  std::string timezone;
   std::string bench;
   std::string operator_name;
   int64_t max_unacked_samples = 20'000;
@@ -209,6 +211,7 @@ struct ReplayFlags {
 
 void AddFlags(CLI::App& app, ReplayFlags* f) {
   app.add_option("--recording", f->recording, "CSV recording to stream: a time_ns column, then one column per channel");
+  AddTimezoneFlag(app, &f->timezone);
   app.add_option("--config", f->config, "JSON run configuration of the session (docs/configuration.md)");
   app.add_option("--out_dir", f->out_dir, "write outputs.csv and episodes.csv here, byte for byte detect's");
   app.add_option("--run_id", f->run_id,
@@ -471,7 +474,7 @@ int ReplayCommand(const std::vector<std::string>& args) {
   if (!config.ok()) return Fail(std::string(config.status().message()));
   flags->config_value = *config;
   if (!flags->quiet) std::fprintf(stderr, "reading %s\n", flags->recording.c_str());
-  absl::StatusOr<Recording> recording = formats::ReadRecordingCsv(flags->recording);
+  absl::StatusOr<Recording> recording = ReadWholeRecordingFile(flags->recording, flags->timezone);
   if (!recording.ok()) return Fail(std::string(recording.status().message()));
   if (recording->size() == 0) return Fail(absl::StrCat(flags->recording, ": no samples"));
   for (const std::string& line : formats::PlausibilityLines(formats::CheckPlausibility(*config, *recording))) {

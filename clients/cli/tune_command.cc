@@ -28,6 +28,7 @@
 #include "absl/strings/str_split.h"
 #include "command_line.h"
 #include "commands.h"
+#include "recording_input.h"
 #include "hotfire/formats/auto_fields.h"
 #include "hotfire/formats/recording_csv.h"
 #include "hotfire/formats/run_config_json.h"
@@ -40,7 +41,7 @@ namespace hotfire::cli {
 namespace {
 
 struct TuneFlags {
-  std::string config, out, report, design_step, design_ramp_per_s, keep;
+  std::string config, out, report, design_step, design_ramp_per_s, keep, timezone;
   std::vector<std::string> recordings;
   double target_false_alarms_per_hour = 0.0;
   int bootstrap_replicates = 30;
@@ -51,6 +52,7 @@ struct TuneFlags {
 };
 
 void AddFlags(CLI::App& app, TuneFlags* f) {
+  AddTimezoneFlag(app, &f->timezone);
   app.add_option("--config", f->config, "the base run configuration (JSON; tuning values may be \"auto\")");
   app.add_option("--recording", f->recordings,
                  "fault-free CSV recording; repeat the flag (or separate paths with commas) for several")
@@ -189,7 +191,7 @@ int TuneCommand(const std::vector<std::string>& args) {
   std::vector<Recording> data;
   for (const std::string& path : recordings) {
     if (!quiet) std::fprintf(stderr, "reading %s\n", path.c_str());
-    absl::StatusOr<Recording> r = formats::ReadRecordingCsv(path);
+    absl::StatusOr<Recording> r = ReadWholeRecordingFile(path, flags.timezone);
     if (!r.ok()) {
       std::fprintf(stderr, "hotfire tune: %s\n", std::string(r.status().message()).c_str());
       return 1;
