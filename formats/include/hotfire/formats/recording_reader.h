@@ -10,8 +10,9 @@
 // and maps channels by name for both, so one run configuration reads either.
 //
 // Errors name the source and where in it ("run.csv:12:3: ..." for CSV, "run.h5:/p_in[1200]: ..."
-// for HDF5) and quote at most a short, printable prefix of a bad value (QuoteForError). After an
-// error a reader is done: every later Read returns the same error.
+// for HDF5) and quote at most a short, printable prefix of a bad value (QuoteForError). The
+// samples read before an error come first (Read returns them); then the reader is done: every
+// later Read returns the same error. OpenRecording fails only for what stops the header.
 //
 // A reader is thread-compatible: one thread at a time.
 #ifndef HOTFIRE_FORMATS_RECORDING_READER_H_
