@@ -10,7 +10,7 @@ endif()
 set(HOTFIRE_FUZZ_SANITIZERS -fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
 
 # The libraries under test get coverage instrumentation without libFuzzer's main.
-foreach(library hotfire_journal)
+foreach(library hotfire_journal hotfire_formats)
   target_compile_options(${library} PRIVATE -fsanitize=fuzzer-no-link ${HOTFIRE_FUZZ_SANITIZERS})
   target_link_options(${library} INTERFACE -fsanitize=address,undefined)
 endforeach()
@@ -22,3 +22,11 @@ hotfire_configure_target(journal_decode_fuzzer)
 target_compile_options(journal_decode_fuzzer PRIVATE -fsanitize=fuzzer ${HOTFIRE_FUZZ_SANITIZERS})
 target_link_options(journal_decode_fuzzer PRIVATE -fsanitize=fuzzer,address,undefined)
 target_link_libraries(journal_decode_fuzzer PRIVATE hotfire::journal)
+
+# csv_recording_parser_fuzzer: CsvRecordingParser on arbitrary bytes, checking that a split
+# anywhere gives what the whole input gives; seeds in corpus/csv_recording.
+add_executable(csv_recording_parser_fuzzer csv_recording_parser_fuzzer.cc)
+hotfire_configure_target(csv_recording_parser_fuzzer)
+target_compile_options(csv_recording_parser_fuzzer PRIVATE -fsanitize=fuzzer ${HOTFIRE_FUZZ_SANITIZERS})
+target_link_options(csv_recording_parser_fuzzer PRIVATE -fsanitize=fuzzer,address,undefined)
+target_link_libraries(csv_recording_parser_fuzzer PRIVATE hotfire::formats)

@@ -1,5 +1,6 @@
 #include "hotfire/formats/plausibility.h"
 
+#include <algorithm>
 #include <cmath>
 #include <string>
 #include <vector>
@@ -153,6 +154,53 @@ TEST(PlausibilityTest, WarningsAreBoundedAndTheRestCounted) {
   ASSERT_EQ(lines.size(), 4u);
   EXPECT_EQ(lines[0], report.warnings[0].message);
   EXPECT_EQ(lines[3], "7 more channels look implausible too");
+}
+
+// The accumulator fed in blocks, as detect feeds it.
+PlausibilityReport InBlocks(const TestRun& run, size_t block, int64_t max_kept) {
+  PlausibilityAccumulator accumulator(run.config, run.recording.channel_names, max_kept);
+  for (size_t start = 0; start < run.recording.time_ns.size(); start += block) {
+    std::vector<std::vector<double>> columns;
+    for (const std::vector<double>& column : run.recording.columns) {
+      columns.emplace_back(column.begin() + start, column.begin() + std::min(start + block, column.size()));
+    }
+    accumulator.Add(columns);
+  }
+  return accumulator.Report();
+}
+
+TEST(PlausibilityAccumulatorTest, BlocksWithRoomForEverySampleGiveTheWholeRecordingsReport) {
+  TestRun run;
+  run.Channel("p_inlet", "bar", {3.9e6, 4.1e6, NAN, 4.0e6, 3.95e6, 4.05e6, 1.0})  // Pa declared as bar
+      .Channel("t", "K", {300, -5, 290, 280, 310, 305, 299});                   // two below 0 K
+  const PlausibilityReport whole = CheckPlausibility(run.config, run.recording);
+  ASSERT_EQ(whole.warnings.size(), 2u);
+  for (size_t block : {1u, 2u, 3u, 7u}) {
+    const PlausibilityReport blocks = InBlocks(run, block, 64);
+    ASSERT_EQ(blocks.warnings.size(), 2u) << block;
+    for (size_t i = 0; i < 2; ++i) {
+      EXPECT_EQ(blocks.warnings[i].message, whole.warnings[i].message) << block;
+      EXPECT_EQ(blocks.warnings[i].samples_outside, whole.warnings[i].samples_outside);
+    }
+  }
+  // By hand: median of the 6 valid p_inlet values {1, 3.9e6, 3.95e6, 4e6, 4.05e6, 4.1e6} is the
+  // upper middle one, 4e6; all but 1.0 bar (1e5 Pa) are outside 100 Pa .. 1e8 Pa.
+  EXPECT_EQ(whole.warnings[0].value, 4.0e6);
+  EXPECT_EQ(whole.warnings[0].samples_outside, 5);
+}
+
+TEST(PlausibilityAccumulatorTest, PastItsRoomTheMedianIsOfAnEvenSubsampleAndTheCountsStayExact) {
+  // 1000 samples of a pressure in Pa declared as bar, 4e6 + i: kept 16 at most, so the median is
+  // of every 64th sample (0, 64, ..., 960; the stride doubles at 16, 32, ... kept samples).
+  std::vector<double> values;
+  for (int i = 0; i < 1000; ++i) values.push_back(4.0e6 + i);
+  TestRun run;
+  run.Channel("p", "bar", values);
+  const PlausibilityReport report = InBlocks(run, 100, 16);
+  ASSERT_EQ(report.warnings.size(), 1u);
+  EXPECT_EQ(report.warnings[0].samples_outside, 1000);  // exact, not from the subsample
+  // Kept: 0, 64, ..., 960 (16 values); the upper middle is the 9th, 8 * 64 = 512.
+  EXPECT_EQ(report.warnings[0].value, 4.0e6 + 512);
 }
 
 }  // namespace
