@@ -194,7 +194,7 @@ void RemoveStaleOutputs(const std::vector<std::string>& paths) {
 
 int DetectCommand(const std::vector<std::string>& args) {
   std::unique_ptr<CLI::App> app = NewCommandApp(
-      "hotfire detect", "Runs a configuration's detectors over a CSV recording: writes the per-sample outputs and the "
+      "hotfire detect", "Runs a configuration's detectors over a recording, streamed: writes the per-sample outputs and the "
                         "alarm episodes, prints a summary per detector.");
   std::string recording, config, out_dir, outputs, episodes, timezone;
   int64_t max_window_memory_mb = 1024;

@@ -1,5 +1,6 @@
 #include "recording_input.h"
 
+#include <algorithm>
 #include <cstdio>
 #include <memory>
 
@@ -19,7 +20,9 @@ absl::StatusOr<Recording> ReadWholeRecordingFile(const std::string& path, const 
   options.timezone = timezone;
   absl::StatusOr<std::unique_ptr<formats::RecordingReader>> reader = formats::OpenRecording(path, options);
   if (!reader.ok()) return reader.status();
-  absl::StatusOr<Recording> recording = formats::ReadWholeRecording(**reader, max_samples);
+  const auto channels = static_cast<int64_t>(std::max<size_t>((*reader)->channel_names().size(), 1));
+  absl::StatusOr<Recording> recording =
+      formats::ReadWholeRecording(**reader, std::min(max_samples, kMaxWholeRecordingValues / channels));
   for (const std::string& line : (*reader)->TakeWarnings()) std::fprintf(stderr, "warning: %s\n", line.c_str());
   return recording;
 }

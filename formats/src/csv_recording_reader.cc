@@ -14,6 +14,8 @@ namespace hotfire::formats {
 namespace {
 
 constexpr size_t kChunkBytes = 1 << 16;
+// Values (rows x channels) a Read returns at most: 8 MiB of doubles, whatever the header's width.
+constexpr int64_t kMaxBlockValues = 1 << 20;
 
 struct FileCloser {
   void operator()(std::FILE* file) const { std::fclose(file); }
@@ -36,8 +38,10 @@ class CsvRecordingReader final : public RecordingReader {
   std::vector<std::string> TakeWarnings() override { return parser_.TakeWarnings(); }
 
   // The rows parsed before an error come first; then every Read returns the error.
+  // A file with very many columns gets fewer rows a block: at most about kMaxBlockValues values.
   absl::StatusOr<int64_t> Read(int64_t max_rows, SampleBlock* block) override {
-    max_rows = std::max<int64_t>(max_rows, 1);
+    const auto width = static_cast<int64_t>(std::max<size_t>(parser_.channel_names().size(), 1));
+    max_rows = std::clamp<int64_t>(kMaxBlockValues / width, 1, std::max<int64_t>(max_rows, 1));
     while (parser_.pending_rows() < max_rows && !at_end_ && error_.ok()) FeedChunk();
     if (parser_.pending_rows() == 0 && !error_.ok()) return error_;
     return parser_.TakeRows(block, max_rows);

@@ -125,6 +125,20 @@ TEST_F(RecordingReaderTest, TheWarningOfAnAssumedZoneComesOnce) {
   EXPECT_TRUE((*reader)->TakeWarnings().empty());
 }
 
+TEST_F(RecordingReaderTest, AWideFileGetsFewerRowsABlockSoABlockStaysBounded) {
+  // 4096 channels: a block holds at most 2^20 values, so 256 rows, whatever was asked.
+  std::string text = "time_ns";
+  for (int c = 0; c < 4096; ++c) text += ",c" + std::to_string(c);
+  text += "\n";
+  for (int i = 0; i < 300; ++i) text += std::to_string(i) + std::string(4096, ',') + "\n";
+  absl::StatusOr<std::unique_ptr<RecordingReader>> reader = OpenRecording(Write("wide.csv", text));
+  ASSERT_TRUE(reader.ok()) << reader.status();
+  SampleBlock block;
+  EXPECT_EQ(*(*reader)->Read(100000, &block), 256);
+  EXPECT_EQ(*(*reader)->Read(100000, &block), 44);
+  EXPECT_EQ(block.time_ns.front(), 256);
+}
+
 #ifndef HOTFIRE_HAVE_HDF5
 TEST_F(RecordingReaderTest, Hdf5WithoutHdf5SupportIsAClearError) {
   for (const char* name : {"run.h5", "RUN.HDF5"}) {
