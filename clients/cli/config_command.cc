@@ -24,6 +24,7 @@
 #include "hotfire/formats/auto_fields.h"
 #include "hotfire/formats/run_config_json.h"
 #include "hotfire/formats/text_file.h"
+#include "hotfire/config_windows.h"
 #include "hotfire/run_monitor.h"
 
 namespace hotfire::cli {
@@ -44,6 +45,11 @@ absl::Status CheckOne(const std::string& path, bool allow_auto, size_t* autos) {
   }
   absl::StatusOr<RunConfig> config = formats::ParseRunConfigJson(json, path);
   if (!config.ok()) return config.status();
+  // As detect refuses it by default, and before Create allocates the windows.
+  if (absl::Status s = CheckWindowMemory(*config, kDefaultMaxWindowBytes, "hotfire detect's --max_window_memory_mb");
+      !s.ok()) {
+    return absl::InvalidArgumentError(absl::StrCat(path, ": ", s.message()));
+  }
   absl::StatusOr<RunMonitor> monitor = RunMonitor::Create(*config);
   if (!monitor.ok()) return absl::Status(monitor.status().code(), absl::StrCat(path, ": ", monitor.status().message()));
   return absl::OkStatus();

@@ -50,8 +50,12 @@ absl::StatusOr<std::vector<int>> MapChannels(const RunConfig& config, const std:
   for (size_t c = 0; c < config.channels.size(); ++c) {
     const auto found = std::find(channel_names.begin(), channel_names.end(), config.channels[c].name);
     if (found == channel_names.end()) {
+      // At most 20 names, each cut short: the header comes from the file.
       std::string names;
-      for (const std::string& n : channel_names) absl::StrAppend(&names, names.empty() ? "" : ", ", n);
+      for (size_t i = 0; i < channel_names.size() && i < 20; ++i) {
+        absl::StrAppend(&names, i == 0 ? "" : ", ", formats::QuoteForError(channel_names[i]));
+      }
+      if (channel_names.size() > 20) absl::StrAppend(&names, ", and ", channel_names.size() - 20, " more");
       return absl::InvalidArgumentError(absl::StrCat(recording_path, ":1: no column '", config.channels[c].name,
                                                      "' for channels[", c, "] of ", config_path,
                                                      " (columns: ", names, ")"));
@@ -197,7 +201,7 @@ int DetectCommand(const std::vector<std::string>& args) {
       "hotfire detect", "Runs a configuration's detectors over a recording, streamed: writes the per-sample outputs and the "
                         "alarm episodes, prints a summary per detector.");
   std::string recording, config, out_dir, outputs, episodes, timezone;
-  int64_t max_window_memory_mb = 1024;
+  int64_t max_window_memory_mb = kDefaultMaxWindowBytes >> 20;
   bool quiet = false;
   OutputFormat format = OutputFormat::kText;
   app->add_option("--recording", recording,

@@ -206,4 +206,24 @@ TEST_F(DetectInputsTest, WindowsThatWouldNotFitAreRefusedNamingTheDetectorAndFie
   EXPECT_FALSE(fs::exists(dir_ / "outputs.csv"));
 }
 
+TEST_F(DetectInputsTest, ConfigCheckRefusesWhatDetectWouldRefuseByDefault) {
+  // 16 detectors with theta = 10^7: 16 * (10^7 + 1000 reference) * 8 bytes = 1220.8 MiB > 1 GiB.
+  std::string detectors;
+  for (int i = 0; i < 16; ++i) {
+    detectors += std::string(i == 0 ? "" : ",") + R"({"name": "d)" + std::to_string(i) +
+                 R"(", "signal": {"channel": "p"}, "delta": {"theta": {"samples": 10000000}}})";
+  }
+  const std::string path = Write("sixteen.json", R"({"run_id": "r", "sample_rate_hz": 1000, "channels": )"
+                                                 R"([{"name": "p", "unit": "Pa"}], "detectors": [)" +
+                                                     detectors + "]}");
+  const Result r = Run("config check " + path);
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_THAT(r.err, HasSubstr(path + ": the detectors' windows would hold about 1220.8 MiB, over the limit of 1024.0 "
+                                      "MiB (hotfire detect's --max_window_memory_mb); the largest is "
+                                      "detectors[0].delta.theta of detector 'd0'"));
+  const Result detect = Detect(kReferenceRecording, path, dir_.string());
+  EXPECT_EQ(detect.exit_code, 1);
+  EXPECT_THAT(detect.err, HasSubstr("over the limit of 1024.0 MiB (--max_window_memory_mb)"));
+}
+
 }  // namespace

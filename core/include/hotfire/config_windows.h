@@ -25,6 +25,8 @@
 namespace hotfire {
 
 inline constexpr int64_t kWindowBytesPerSample = 8;
+// The default bound of `hotfire detect --max_window_memory_mb` (and of `hotfire config check`).
+inline constexpr int64_t kDefaultMaxWindowBytes = int64_t{1024} << 20;
 
 struct ConfigWindow {
   int detector = 0;    // index in RunConfig::detectors
