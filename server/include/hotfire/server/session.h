@@ -32,6 +32,10 @@
 #include "hotfire/server/session_observer.h"
 #include "hotfire/v1/session_service.pb.h"
 
+namespace hotfire {
+class RunMonitor;  // run_monitor.h
+}  // namespace hotfire
+
 namespace hotfire::server {
 
 // The attached bench stream, as the session sees it.
@@ -182,16 +186,25 @@ class Session {
   Session& operator=(const Session&) = delete;
 
  private:
-  struct State;  // everything behind the mutex (the RunMonitor, buffers, events, sinks)
-  Session(std::string session_id, std::string tenant, std::unique_ptr<State> state);
+  // The parts (docs/design.md, "The session"): what never changes after creation (the request,
+  // its core configuration, the detectors' infos, the limits) is the const Definition, read
+  // without the lock; everything else is State, behind mu_, which composes the event log
+  // (event_log.h), the arming log (arming_log.h), the stream attachment and resume cursor
+  // (stream_attachment.h), the watchers (watcher_set.h), the batch observer (batch_observer.h),
+  // the detectors, the replay buffer and the journal. The create request is checked by
+  // create_request_validation.h.
+  struct Definition;
+  struct State;
+  Session(std::unique_ptr<const Definition> definition, RunMonitor monitor, absl::Time now);
 
   const std::string session_id_;
   const std::string tenant_;
   // The journal's group-commit report, from the store's syncer thread (session_journal.h).
-  void OnJournalSynced(uint64_t through, const absl::Status& status);
+  void OnJournalSynced(uint64_t through, const absl::Status& status) ABSL_LOCKS_EXCLUDED(mu_);
 
+  const std::unique_ptr<const Definition> definition_;
   mutable absl::Mutex mu_;
-  std::unique_ptr<State> state_ ABSL_GUARDED_BY(mu_);
+  const std::unique_ptr<State> state_ ABSL_PT_GUARDED_BY(mu_);
   std::atomic<bool> archived_{false};
   // How the journal's syncer reaches this session: null once it is destroyed. Lock order: the
   // relay's mutex, then the session's (the destructor holds only the relay's).
