@@ -23,7 +23,7 @@ add_executable(hotfired hotfired_main.cc)
 hotfire_configure_target(hotfired)
 target_compile_definitions(hotfired PRIVATE HOTFIRE_VERSION="${HOTFIRE_VERSION}")
 target_link_libraries(hotfired PRIVATE hotfire::service hotfire::metrics hotfire::cmdline prometheus-cpp::pull
-                      gRPC::grpc++_reflection absl::flags absl::synchronization absl::time)
+                      gRPC::grpc++_reflection absl::cleanup absl::flags absl::synchronization absl::time)
 
 # hotfire-health-probe: grpc.health.v1 Check as an exit code, for HEALTHCHECK and people.
 add_executable(hotfire-health-probe health_probe_main.cc)

@@ -10,6 +10,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cstdlib>
 #include <atomic>
 #include <limits>
 #include <cstdio>
@@ -28,6 +29,7 @@
 #include "absl/synchronization/notification.h"
 #include "absl/time/clock.h"
 #include "absl/time/time.h"
+#include "absl/cleanup/cleanup.h"
 #include "absl/container/flat_hash_map.h"
 #include "grpc/support/log.h"
 #include "grpcpp/ext/proto_server_reflection_plugin.h"
@@ -50,6 +52,7 @@
 #include "hotfire/server/session_recovery.h"
 #include "hotfire/server/session_registry.h"
 #include "hotfire/server/tenants.h"
+#include "prometheus/counter.h"
 #include "prometheus/exposer.h"
 #include "hotfire/service/hotfire_service.h"
 #include "hotfire/service/structured_log.h"
@@ -332,6 +335,10 @@ int main(int argc, char** argv) {
 
   StructuredLog& log = *new StructuredLog(2, ParseLevel(absl::GetFlag(FLAGS_log_level)));
   grpc_log.store(&log);
+  // The log is asynchronous: every way out of main (return, exit) writes what it queued first.
+  std::atexit([] {
+    if (StructuredLog* queued = grpc_log.load()) (void)queued->Flush(absl::Seconds(5));
+  });
   gpr_set_log_function(LogFromGrpc);
   const std::string tenants_path = absl::GetFlag(FLAGS_tenants);
   if (tenants_path.empty()) {
@@ -355,6 +362,9 @@ int main(int argc, char** argv) {
   // Metrics: families created here, before any session exists.
   const std::string metrics_listen = absl::GetFlag(FLAGS_metrics_listen);
   std::unique_ptr<hotfire::metrics::ServiceMetrics> metrics;
+  // The log outlives main (gRPC's threads may still write): it stops counting drops into the
+  // metrics before they go.
+  absl::Cleanup forget_log_counter = [&log] { log.SetDropObserver(nullptr); };
   if (!metrics_listen.empty()) {
     hotfire::metrics::MetricsOptions metrics_options;
     metrics_options.nis_window_samples = absl::GetFlag(FLAGS_metrics_nis_window);
@@ -370,6 +380,12 @@ int main(int argc, char** argv) {
     }
     metrics = std::make_unique<hotfire::metrics::ServiceMetrics>(metrics_options);
     hotfire::metrics::RegisterBuildInfo(*metrics->registry(), Version());
+    prometheus::Counter& log_dropped = prometheus::BuildCounter()
+                                           .Name("hotfire_log_lines_dropped_total")
+                                           .Help("Structured log lines dropped because stderr could not keep up")
+                                           .Register(*metrics->registry())
+                                           .Add({});
+    log.SetDropObserver([&log_dropped] { log_dropped.Increment(); });
   }
 
   hotfire::server::RegistryOptions registry_options;
