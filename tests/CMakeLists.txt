@@ -63,6 +63,12 @@ hotfire_add_tests(formats hotfire::formats hotfire::core hotfire::proto)
 hotfire_add_tests(cmdline hotfire::cmdline hotfire::suggest absl::flags absl::flags_reflection)
 hotfire_add_tests(server hotfire::server hotfire::formats hotfire::core hotfire::proto)
 hotfire_add_tests(service hotfire::service hotfire::server hotfire::client hotfire::formats hotfire::core hotfire::proto)
+# Clang's -Wthread-safety over the server's sources (syntax only: about two minutes). Once, in
+# the normal build: the sanitizer tree's pass would only repeat it.
+if(NOT HOTFIRE_SANITIZE)
+  add_test(NAME server.thread_safety COMMAND ${PROJECT_SOURCE_DIR}/scripts/check-thread-safety.sh ${CMAKE_BINARY_DIR})
+  set_tests_properties(server.thread_safety PROPERTIES TIMEOUT 900 LABELS unit)
+endif()
 hotfire_add_tests(client hotfire::client hotfire::formats hotfire::core hotfire::grpc_service)
 hotfire_add_tests(cli hotfire::formats hotfire::core hotfire::eval)
 target_link_libraries(cli_jepsen_test PRIVATE hotfire::client)  # the operator acknowledging alarms
