@@ -6,7 +6,6 @@
 #include <chrono>
 #include <cmath>
 #include <cstdint>
-#include <deque>
 #include <optional>
 #include <span>
 #include <string>
@@ -30,6 +29,7 @@
 #include "hotfire/server/create_request_validation.h"
 #include "hotfire/server/event_log.h"
 #include "hotfire/server/proto_time.h"
+#include "hotfire/server/reply_gate.h"
 #include "hotfire/server/session_journal.h"
 #include "hotfire/server/stream_attachment.h"
 #include "hotfire/server/watcher_set.h"
@@ -225,9 +225,8 @@ struct Session::State {
 
   void SendToStream(v1::StreamResponse response) {
     if (stream.sink() == nullptr) return;
-    if (GroupCommit() && (appended_records > durable_through || !held.empty())) {
-      held.push_back(Held{appended_records, std::move(response)});
-      if (held.size() > kMaxHeld) (void)SyncAndRelease();
+    if (GroupCommit() && replies.MustHold()) {
+      if (replies.Hold(std::move(response))) (void)SyncAndRelease();
       return;
     }
     stream.sink()->Send(std::move(response));
@@ -244,17 +243,15 @@ struct Session::State {
       }
       // What is held may not be on disk: it is never told. The run resumes from what the disk
       // has once hotfired restarts (docs/durability.md).
-      held.clear();
+      replies.Clear();
       stream.End(absl::UnavailableError(absl::StrCat(
           "session ", def.session_id, ": ", journal_failure.message(),
           "; nothing after the last acknowledgement is kept: restart hotfired to recover the run from its log")));
       return;
     }
-    durable_through = std::max(durable_through, through);
-    while (!held.empty() && held.front().through <= durable_through) {
-      if (stream.sink() != nullptr) stream.sink()->Send(std::move(held.front().response));
-      held.pop_front();
-    }
+    replies.Release(through, [this](v1::StreamResponse response) {
+      if (stream.sink() != nullptr) stream.sink()->Send(std::move(response));
+    });
   }
 
   // Waits here for every appended record to reach the disk, then sends what was held: for the
@@ -262,7 +259,7 @@ struct Session::State {
   absl::Status SyncAndRelease() {
     if (!GroupCommit()) return absl::OkStatus();
     if (!journal_failure.ok()) return journal_failure;
-    if (durable_through >= appended_records && held.empty()) return absl::OkStatus();
+    if (replies.AllDurable()) return absl::OkStatus();
     absl::StatusOr<uint64_t> through = journal->SyncNow();
     OnSynced(through.ok() ? *through : 0, through.status());
     return journal_failure;
@@ -375,7 +372,7 @@ struct Session::State {
     fill(record);
     absl::Status appended = journal->Append(record);
     if (appended.ok()) {
-      ++appended_records;
+      replies.RecordAppended();
       if (journal->group_commit()) journal->RequestSync();
     }
     return appended;
@@ -805,7 +802,7 @@ struct Session::State {
         r.mutable_close()->set_reason(reason);
       });
     }
-    (void)SyncAndRelease();  // the last batches' answers go before the close notice (held is empty after)
+    (void)SyncAndRelease();  // the last batches' answers go before the close notice (none wait after)
     journal.reset();
     engine_events.clear();
     monitor->Finish(&engine_events);
@@ -911,19 +908,9 @@ struct Session::State {
   // at close. `replaying` while Recover feeds the journal's own records back.
   std::unique_ptr<SessionJournal> journal;
   bool replaying = false;
-  // Group commit (session_journal.h): what the stream is to be told about records not yet on
-  // disk waits in `held`, each message with the number of records appended when it was made,
-  // and goes out in order once the syncer reports those records durable. Bounded: past
-  // kMaxHeld messages the session waits for the disk itself (SyncAndRelease).
-  struct Held {
-    uint64_t through;
-    v1::StreamResponse response;
-  };
-  static constexpr size_t kMaxHeld = 4096;
-  std::deque<Held> held;
-  uint64_t appended_records = 0;  // in the journal
-  uint64_t durable_through = 0;   // of those, known to be on disk
-  absl::Status journal_failure;   // a failed sync: nothing more is told or accepted
+  // Group commit: the stream's answers about records not yet on disk (reply_gate.h).
+  ReplyGate replies;
+  absl::Status journal_failure;  // a failed sync: nothing more is told or accepted
 };
 
 // ---------------------------------------------------------------------------------------------
@@ -973,7 +960,7 @@ absl::StatusOr<uint64_t> Session::Attach(const v1::Attach& attach, StreamSink* s
 void Session::Detach(uint64_t attachment) {
   absl::MutexLock lock(&mu_);
   if (!state_->stream.Detach(attachment)) return;
-  state_->held.clear();  // the next attach replays from the buffer what this stream was not told
+  state_->replies.Clear();  // the next attach replays from the buffer what this stream was not told
 }
 
 absl::Status Session::ProcessBatch(uint64_t attachment, const v1::SampleBatch& batch, absl::Time now) {
@@ -1113,8 +1100,7 @@ void Session::SetJournal(std::unique_ptr<SessionJournal> journal) {
   s.journal = std::move(journal);
   if (s.journal == nullptr) return;
   // What the journal holds when it is handed over is on disk (Open and OpenForAppend sync).
-  s.appended_records = s.journal->appended();
-  s.durable_through = s.appended_records;
+  s.replies.Start(s.journal->appended());
   s.journal->SetSyncedCallback([relay = sync_relay_](uint64_t through, const absl::Status& status) {
     absl::MutexLock relay_lock(&relay->mu);
     if (relay->session != nullptr) relay->session->OnJournalSynced(through, status);

@@ -191,8 +191,8 @@ class Session {
   // without the lock; everything else is State, behind mu_, which composes the event log
   // (event_log.h), the arming log (arming_log.h), the stream attachment and resume cursor
   // (stream_attachment.h), the watchers (watcher_set.h), the batch observer (batch_observer.h),
-  // the detectors, the replay buffer and the journal. The create request is checked by
-  // create_request_validation.h.
+  // the detectors, the replay buffer and the journal with its reply gate (reply_gate.h). The
+  // create request is checked by create_request_validation.h.
   struct Definition;
   struct State;
   Session(std::unique_ptr<const Definition> definition, RunMonitor monitor, absl::Time now);
