@@ -105,8 +105,39 @@ TEST_F(LabelsCsvFileTest, RefusesLabelsThatWouldNotReadBack) {
   status = WriteLabelsCsv({{1, 2, LabelKind::kFault, "ok"}, {1, 2, LabelKind::kFault, "a,b"}}, path);
   EXPECT_EQ(status.code(), absl::StatusCode::kInvalidArgument);
   EXPECT_EQ(std::string(status.message()),
-            "labels[1].name: 'a,b' cannot be a CSV cell (holds ',', ';', a line break or edge spaces)");
+            "labels[1].name: 'a,b' cannot be a labels cell (holds ',', a control character or edge spaces)");
+  for (const std::string name : {" lead", "trail\t", "cr\rinside", "new\nline", "esc\x1b[2J"}) {
+    status = WriteLabelsCsv({{1, 2, LabelKind::kFault, name}}, path);
+    EXPECT_EQ(status.code(), absl::StatusCode::kInvalidArgument) << name;
+  }
   EXPECT_FALSE(fs::exists(path));
+}
+
+// Found by fuzz/labels_csv_fuzzer (corpus/labels_csv/crash_cr_inside_name): a carriage return
+// that does not end its line was read into the name, which WriteLabelsCsv then refused. It is an
+// error naming the line and the name's field now.
+TEST(LabelsCsvTest, RefusesANameHoldingAControlCharacter) {
+  ExpectParseError("start_ns,end_ns,kind,name\r\n0,10,fault, leak \r\x1a\r\n",
+                   "l.csv:2:4: name 'leak \\x0D\\x1A' holds a control character (byte 0x0D at offset 5); a "
+                   "label name is one line of printable text");
+  ExpectParseError("start_ns,end_ns,kind,name\n1,2,fault,ok\n3,4,nuisance,a\x7f\n",
+                   "l.csv:3:4: name 'a\\x7F' holds a control character (byte 0x7F at offset 1); a label name is "
+                   "one line of printable text");
+}
+
+// What reads is written back to a text that reads the same, ';' and inner tabs included (the
+// labels format's only separator is ','): the round trip labels_csv_fuzzer checks on every input.
+TEST_F(LabelsCsvFileTest, NamesThatReadAreWrittenBackAsTheyAre) {
+  const std::string text = "start_ns,end_ns,kind,name\n-5,-5,fault,leak; valve 3\n0,9,nuisance,a\tb\n";
+  absl::StatusOr<Labels> labels = ParseLabelsCsv(text, "l.csv");
+  ASSERT_TRUE(labels.ok()) << labels.status();
+  ASSERT_EQ(labels->size(), 2u);
+  EXPECT_EQ((*labels)[0].name, "leak; valve 3");
+  EXPECT_EQ((*labels)[1].name, "a\tb");
+  EXPECT_EQ(*FormatLabelsCsv(*labels), text);
+  const std::string path = dir_ / "labels.csv";
+  ASSERT_TRUE(WriteLabelsCsv(*labels, path).ok());
+  EXPECT_EQ(*ReadTextFile(path), text);
 }
 
 TEST_F(LabelsCsvFileTest, MissingFileIsNotFound) {
