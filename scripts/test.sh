@@ -26,8 +26,14 @@ echo "== in-process tests under sanitizers"
 echo "== fuzzing (libFuzzer, clang 14, ASan + UBSan): a short run of each target"
 cmake -S . -B build-fuzz -G Ninja -DCMAKE_CXX_COMPILER=clang++-14 -DHOTFIRE_FUZZ=ON -DHOTFIRE_BUILD_TESTS=OFF \
   -DHOTFIRE_BUILD_BENCHMARKS=OFF >/dev/null
-cmake --build build-fuzz -j"$jobs" --target journal_decode_fuzzer
-mkdir -p build-fuzz/corpus-journal
-build-fuzz/fuzz/journal_decode_fuzzer build-fuzz/corpus-journal fuzz/corpus/journal -max_total_time=30 \
-  -print_final_stats=1 2>build-fuzz/journal_decode_fuzzer.log || { tail -n 40 build-fuzz/journal_decode_fuzzer.log; exit 1; }
-grep -E '^stat::number_of_executed_units|^Done' build-fuzz/journal_decode_fuzzer.log || true
+# 15 s each (docs/fuzzing.md): seeds from fuzz/corpus/<name>/, what a run adds kept in build-fuzz/.
+fuzz_targets="journal_decode recording_csv labels_csv run_config tenants"
+cmake --build build-fuzz -j"$jobs" --target $(for t in $fuzz_targets; do printf '%s_fuzzer ' "$t"; done)
+for target in $fuzz_targets; do
+  seeds=$target; [ "$target" = journal_decode ] && seeds=journal
+  dict=(); [ -f "fuzz/$target.dict" ] && dict=(-dict="fuzz/$target.dict")
+  mkdir -p "build-fuzz/corpus-$target"
+  build-fuzz/fuzz/"$target"_fuzzer "${dict[@]}" "build-fuzz/corpus-$target" "fuzz/corpus/$seeds" -max_total_time=15 \
+    -print_final_stats=1 2>"build-fuzz/${target}_fuzzer.log" || { tail -n 40 "build-fuzz/${target}_fuzzer.log"; exit 1; }
+  printf '%s_fuzzer: ' "$target"; grep -E '^stat::number_of_executed_units' "build-fuzz/${target}_fuzzer.log" || true
+done
