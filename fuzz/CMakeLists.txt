@@ -15,6 +15,10 @@ foreach(library hotfire_journal hotfire_formats hotfire_core)
   target_compile_options(${library} PRIVATE -fsanitize=fuzzer-no-link ${HOTFIRE_FUZZ_SANITIZERS})
   target_link_options(${library} INTERFACE -fsanitize=address,undefined)
 endforeach()
+# The engine is Eigen templates: under the sanitizers at -O2 it was 45 % of this tree's cold
+# compile (multivariate_residual.cc alone 120 s on the shared 2-core machine, docs/fuzzing.md).
+# -O1 with line tables (what OSS-Fuzz builds with) is enough for the reports and for coverage.
+target_compile_options(hotfire_core PRIVATE -O1 -gline-tables-only)
 
 # The tenants file loader alone (server/src/tenants.cc), instrumented like the libraries above,
 # so that its fuzzer does not compile and link the whole of hotfire::server (sessions, journal,
