@@ -47,9 +47,18 @@ async function login(page, token) {
 }
 
 // An alarm of an event several detectors raised is a row inside its group's: expanded first.
+// The alarm list is rebuilt as the run's history arrives (and emptied when the page follows the
+// run anew), so the row is looked up when it is there, not at one instant that may fall between.
 async function showEpisode(page, id) {
-  const group = await page.$eval(`#alarms tr[data-episode="${id}"]`, (tr) => (tr.hidden ? tr.dataset.memberOf : null));
+  const row = `#alarms tr[data-episode="${id}"]`;
+  const found = await page.waitForFunction((selector) => {
+    const tr = document.querySelector(selector);
+    if (!tr) return null;
+    return tr.hidden ? { group: tr.dataset.memberOf } : { group: null };
+  }, row, { timeout: 30000 });
+  const { group } = await found.jsonValue();
   if (group) await page.click(`button[data-expand="${group}"]`);
+  await page.waitForSelector(`${row} button[data-ack]`, { state: 'visible', timeout: 30000 });
 }
 
 async function main() {
