@@ -483,7 +483,7 @@ TEST_F(RecordingHdf5Test, TableErrorsNameTheField) {
     hid_t no_time = H5Tcreate(H5T_COMPOUND, 16);
     H5Tinsert(no_time, "p", 0, H5T_NATIVE_DOUBLE);
     H5Tinsert(no_time, "t", 8, H5T_NATIVE_DOUBLE);
-    w.Dataset<double>("/no_time", no_time, no_time, {1, 2});
+    w.Dataset<double>("/no_time", no_time, no_time, {1, 2}, {1});  // one row: p = 1, t = 2
     H5Tclose(no_time);
     H5Tclose(type);
     H5Tclose(text);
