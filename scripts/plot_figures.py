@@ -258,40 +258,38 @@ QUANTITY_AXES = (  # quantity -> (axis label, SI -> plotted unit); others are pl
 )
 
 
+def as_recorded(channel, values):
+    return values
+
+
 def channel_groups(names, raw, config=None):
-    """[(axis label, [channels], to the plotted unit)] for signals.png; the last is a function of
-    the values as recorded."""
+    """[(axis label, [channels], to_axis)] for signals.png; to_axis(channel, values) converts a
+    channel's values as recorded to the axis' unit."""
     if raw:
-        return [(name, [name], lambda v: v) for name in names]
+        return [(name, [name], as_recorded) for name in names]
     if config is not None:
         groups = []
         known = [n for n in names if n in config.channels]
         for quantity, label, from_si in QUANTITY_AXES:
             members = [n for n in known if config.channels[n].quantity == quantity]
             if members:
-                # Every member of a group shares the conversion of its own unit to the axis' unit.
-                groups.append((label, members, {n: (lambda v, c=config.channels[n], k=from_si: c.to_si(v) * k)
-                                                for n in members}))
+                # Each member converts from its own unit, through SI, to the axis' unit.
+                groups.append((label, members, lambda c, v, k=from_si: config.channels[c].to_si(v) * k))
         grouped = {n for _, members, _ in groups for n in members}
         for n in names:
             if n not in grouped:
                 unit = config.channels[n].unit if n in config.channels else ""
-                groups.append((f"{n} ({unit})" if unit else n, [n], lambda v: v))
+                groups.append((f"{n} ({unit})" if unit else n, [n], as_recorded))
         return groups
     pressures = [n for n in names if is_pressure(n)]
     flows = [n for n in names if is_mass_flow(n)]
     groups = []
     if pressures:
-        groups.append(("pressure (bar)", pressures, lambda v: v / PA_PER_BAR))
+        groups.append(("pressure (bar)", pressures, lambda c, v: v / PA_PER_BAR))
     if flows:
-        groups.append(("mass flow (kg/s)", flows, lambda v: v))
-    groups += [(name, [name], lambda v: v) for name in names if name not in pressures and name not in flows]
+        groups.append(("mass flow (kg/s)", flows, as_recorded))
+    groups += [(name, [name], as_recorded) for name in names if name not in pressures and name not in flows]
     return groups
-
-
-def converter(convert, channel):
-    """A group's conversion for one of its channels (one function, or one per channel)."""
-    return convert[channel] if isinstance(convert, dict) else convert
 
 
 def redline_lines(config, channel):
@@ -353,15 +351,14 @@ def plot_signals(args, recording, labels, timebase, written):
     keep = timebase.visible(x_all)
     x = x_all[keep]
     fig, axes = new_figure(len(groups), height_per_lane=1.9)
-    for i, (ax, (ylabel, channels, convert)) in enumerate(zip(axes, groups)):
+    for i, (ax, (ylabel, channels, to_axis)) in enumerate(zip(axes, groups)):
         handles = []
         for channel in channels:
-            to_axis = converter(convert, channel)
-            (line,) = ax.plot(x, to_axis(recording.channels[channel][keep]), linewidth=0.7, label=channel)
+            (line,) = ax.plot(x, to_axis(channel, recording.channels[channel][keep]), linewidth=0.7, label=channel)
             handles.append(line)
             for label, value in redline_lines(args.run_config, channel):
-                handles.append(ax.axhline(to_axis(value), color=line.get_color(), linestyle="--", linewidth=1.0,
-                                          label=label))
+                handles.append(ax.axhline(to_axis(channel, value), color=line.get_color(), linestyle="--",
+                                          linewidth=1.0, label=label))
         handles += shade_labels(ax, labels, timebase, annotate=(i == 0))
         ax.set_ylabel(ylabel)
         finish_axis(ax, handles)
