@@ -9,5 +9,3 @@ hotfire_add_library(formats)
 target_link_libraries(hotfire_formats
   PUBLIC hotfire::core hotfire::proto absl::status absl::statusor absl::strings absl::time
   PRIVATE absl::str_format "$<LINK_LIBRARY:HOTFIRE_AS_NEEDED,hotfire::hdf5>")
-# OpenRecording (recording_reader.cc) reads ".h5"/".hdf5" through OpenHdf5Recording when defined.
-target_compile_definitions(hotfire_formats PUBLIC HOTFIRE_HAVE_HDF5)

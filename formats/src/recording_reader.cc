@@ -4,40 +4,17 @@
 #include <algorithm>
 #include <utility>
 
-#include "absl/strings/ascii.h"
-#include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "hotfire/formats/recording_csv.h"
-#ifdef HOTFIRE_HAVE_HDF5
 #include "hotfire/formats/recording_hdf5.h"
-#endif
 
 namespace hotfire::formats {
-namespace {
-
-bool IsHdf5Name(const std::string& path) {
-#ifdef HOTFIRE_HAVE_HDF5
-  return IsHdf5Path(path);  // also "run.h5:/acq/run1", an object inside the file
-#else
-  const std::string lower = absl::AsciiStrToLower(path);
-  return absl::EndsWith(lower, ".h5") || absl::EndsWith(lower, ".hdf5");
-#endif
-}
-
-}  // namespace
 
 absl::StatusOr<std::unique_ptr<RecordingReader>> OpenRecording(const std::string& path,
                                                                const RecordingOptions& options) {
-  if (IsHdf5Name(path)) {
-#ifdef HOTFIRE_HAVE_HDF5
-    return OpenHdf5Recording(path, options);
-#else
-    return absl::UnimplementedError(absl::StrCat(
-        path, ": an HDF5 recording (by its name), but this build of Hotfire reads no HDF5 (it was built without "
-              "libhdf5-dev): export the recording as CSV, or use a build with HDF5 support"));
-#endif
-  }
+  // ".h5"/".hdf5", also with an object inside the file ("run.h5:/acq/run1").
+  if (IsHdf5Path(path)) return OpenHdf5Recording(path, options);
   return OpenCsvRecording(path, options);
 }
 

@@ -139,18 +139,5 @@ TEST_F(RecordingReaderTest, AWideFileGetsFewerRowsABlockSoABlockStaysBounded) {
   EXPECT_EQ(block.time_ns.front(), 256);
 }
 
-#ifndef HOTFIRE_HAVE_HDF5
-TEST_F(RecordingReaderTest, Hdf5WithoutHdf5SupportIsAClearError) {
-  for (const char* name : {"run.h5", "RUN.HDF5"}) {
-    const std::string path = Write(name, "not read");
-    absl::StatusOr<std::unique_ptr<RecordingReader>> reader = OpenRecording(path);
-    ASSERT_FALSE(reader.ok());
-    EXPECT_EQ(reader.status().code(), absl::StatusCode::kUnimplemented);
-    EXPECT_THAT(reader.status().message(), HasSubstr(path + ": an HDF5 recording"));
-    EXPECT_THAT(reader.status().message(), HasSubstr("export the recording as CSV"));
-  }
-}
-#endif
-
 }  // namespace
 }  // namespace hotfire::formats
