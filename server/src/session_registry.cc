@@ -11,6 +11,7 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "absl/strings/strip.h"
+#include "hotfire/server/create_request_validation.h"
 #include "hotfire/server/proto_time.h"
 #include "hotfire/server/session_filter.h"
 #include "hotfire/server/status_reason.h"
@@ -49,11 +50,6 @@ uint64_t RandomBits() {
 
 }  // namespace
 
-SessionRegistry::SessionRegistry(RegistryOptions options, SessionLimits limits)
-    : options_(std::move(options)),
-      limits_(limits),
-      boot_id_(options_.boot_id != 0 ? options_.boot_id : NonZeroRandom32()) {}
-
 std::optional<uint32_t> SessionRegistry::BootIdOf(std::string_view session_id) {
   // "s-" + 8 hex + "-" + 16 hex.
   if (session_id.size() != 2 + 8 + 1 + 16 || session_id.substr(0, 2) != "s-" || session_id[10] != '-') {
@@ -71,56 +67,95 @@ std::optional<uint32_t> SessionRegistry::BootIdOf(std::string_view session_id) {
   return boot;
 }
 
+SessionRegistry::SessionRegistry(RegistryOptions options, SessionLimits limits)
+    : options_(std::move(options)),
+      limits_(limits),
+      boot_id_(options_.boot_id != 0 ? options_.boot_id : NonZeroRandom32()),
+      admission_(options_.max_sessions_total, options_.max_watchers_total) {}
+
 absl::StatusOr<SessionRegistry::CreateResult> SessionRegistry::Create(const std::string& tenant,
                                                                        const TenantAllowance& allowance,
                                                                        const v1::CreateSessionRequest& request,
                                                                        absl::Time now) {
-  // Held for the whole creation (RunMonitor::Create is quick) so that two concurrent creates of
-  // one run_id cannot both succeed.
-  absl::MutexLock lock(&mu_);
-  if (draining_) return absl::UnavailableError("the server is draining: no new sessions");
-  const auto existing = by_tenant_run_.find(TenantRunKey(tenant, request.run_id()));
-  if (existing != by_tenant_run_.end()) {
-    const std::shared_ptr<Session>& session = by_id_.at(existing->second);
-    if (session->SameRequest(request)) return CreateResult{session, false};
-    return absl::AlreadyExistsError(absl::StrCat("run_id '", request.run_id(), "' already has session ",
-                                                 session->session_id(),
-                                                 " with a different record or configuration"));
+  // The request's shape, without the lock (cheap: no engine yet). The factory checks it again as
+  // it builds; here it gives admission the run's detectors and declared rate.
+  absl::StatusOr<RunConfig> valid = ValidateCreateRequest(request, limits_);
+  if (!valid.ok()) return valid.status();
+  const std::string key = TenantRunKey(tenant, request.run_id());
+
+  // 1. Under the lock: the run is new, and admitted; a reservation holds its place.
+  std::string id;
+  Admission::Reservation reservation = 0;
+  {
+    absl::MutexLock lock(&mu_);
+    for (;;) {
+      const auto existing = by_tenant_run_.find(key);
+      if (existing != by_tenant_run_.end()) {
+        const std::shared_ptr<Session>& session = by_id_.at(existing->second);
+        if (session->SameRequest(request)) return CreateResult{session, false};
+        return absl::AlreadyExistsError(absl::StrCat("run_id '", request.run_id(), "' already has session ",
+                                                     session->session_id(),
+                                                     " with a different record or configuration"));
+      }
+      if (!building_.contains(key)) break;
+      // A create of this run is being built (a client's retry, or two clients at once): its
+      // outcome decides this one's, as if this one had come just after it.
+      ++waiting_;
+      build_settled_.Wait(&mu_);
+      --waiting_;
+    }
+    if (draining_) return absl::UnavailableError("the server is draining: no new sessions");
+    absl::StatusOr<Admission::Reservation> admitted = admission_.Reserve(
+        {tenant, allowance, static_cast<int32_t>(valid->detectors.size()), valid->sample_rate_hz},
+        OpenLoadLocked(tenant));
+    if (!admitted.ok()) return admitted.status();
+    reservation = *admitted;
+    id = NewSessionIdLocked();
+    building_[key] = id;
   }
-  int32_t tenant_open = 0;
-  int32_t total_open = 0;
-  double tenant_rate = 0;  // declared samples per second of the tenant's open sessions
-  for (const std::shared_ptr<Session>& session : order_) {
-    if (!session->open()) continue;
-    ++total_open;
-    if (session->tenant() != tenant) continue;
-    ++tenant_open;
-    tenant_rate += session->sample_rate_hz();
+
+  // 2. Without the lock: the engine (RunMonitor::Create: ~2 s for several tuned detectors under
+  // the sanitizers) and the journal's first record (a disk write). Finds, lists and other
+  // creates go on meanwhile.
+  absl::StatusOr<std::shared_ptr<Session>> built = Build(id, tenant, allowance, request, now);
+
+  // 3. Under the lock: inserted (it now counts as open), or its place given back.
+  bool forget_journal = false;
+  absl::StatusOr<CreateResult> result;
+  {
+    absl::MutexLock lock(&mu_);
+    admission_.Release(reservation);
+    building_.erase(key);
+    build_settled_.SignalAll();
+    if (!built.ok()) {
+      result = built.status();
+    } else if (draining_) {
+      // Draining began while it was built: refused like any new session, before anyone heard of it.
+      forget_journal = options_.store != nullptr;
+      result = absl::UnavailableError("the server is draining: no new sessions");
+    } else {
+      AddLocked(*built);
+      result = CreateResult{*std::move(built), true};
+    }
   }
-  if (tenant_open >= allowance.max_open_sessions) {
-    return absl::ResourceExhaustedError(absl::StrCat("open sessions: tenant '", tenant, "' has ", tenant_open,
-                                                     " open, the limit is ", allowance.max_open_sessions));
+  if (forget_journal) {
+    built->reset();  // closes the journal before its file goes
+    options_.store->Forget(id);
   }
-  if (total_open >= options_.max_sessions_total) {
-    return absl::ResourceExhaustedError(absl::StrCat("open sessions: the server has ", total_open,
-                                                     " open, the limit is ", options_.max_sessions_total,
-                                                     " (max_sessions_total)"));
-  }
+  return result;
+}
+
+absl::StatusOr<std::shared_ptr<Session>> SessionRegistry::Build(const std::string& id, const std::string& tenant,
+                                                                const TenantAllowance& allowance,
+                                                                const v1::CreateSessionRequest& request,
+                                                                absl::Time now) const {
   SessionLimits limits = limits_;
   limits.max_detectors = std::min(limits.max_detectors, allowance.max_detectors_per_session);
-  // Unique, and not derivable from another tenant's ids (the tenant check is the boundary).
-  std::string id;
-  do {
-    id = absl::StrFormat("s-%08x-%016x", boot_id_, RandomBits());
-  } while (by_id_.contains(id));
-  absl::StatusOr<std::unique_ptr<Session>> created = Session::Create(id, tenant, request, limits, now);
+  absl::StatusOr<std::unique_ptr<Session>> created =
+      options_.session_factory ? options_.session_factory(id, tenant, request, limits, now)
+                               : Session::Create(id, tenant, request, limits, now);
   if (!created.ok()) return created.status();
   std::shared_ptr<Session> session = *std::move(created);
-  if (tenant_rate + session->sample_rate_hz() > allowance.max_samples_per_second) {
-    return absl::ResourceExhaustedError(absl::StrFormat(
-        "samples per second: tenant '%s' has %g declared by its open sessions, this run declares %g, the limit is %g",
-        tenant, tenant_rate, session->sample_rate_hz(), allowance.max_samples_per_second));
-  }
   if (options_.store != nullptr) {
     // Stored before anyone hears of the session: a created run is a recoverable run.
     v1::SessionLogRecord record;
@@ -135,8 +170,32 @@ absl::StatusOr<SessionRegistry::CreateResult> SessionRegistry::Create(const std:
     }
     session->SetJournal(*std::move(journal));
   }
-  AddLocked(std::move(session));
-  return CreateResult{by_id_.at(id), true};
+  return session;
+}
+
+Admission::OpenLoad SessionRegistry::OpenLoadLocked(const std::string& tenant) const {
+  Admission::OpenLoad load;
+  for (const std::shared_ptr<Session>& session : order_) {
+    if (!session->open()) continue;
+    ++load.total;
+    if (session->tenant() != tenant) continue;
+    ++load.tenant;
+    load.tenant_samples_per_second += session->sample_rate_hz();
+  }
+  return load;
+}
+
+std::string SessionRegistry::NewSessionIdLocked() const {
+  // Unique (also among the ids reserved by builds), and not derivable from another tenant's ids
+  // (the tenant check is the boundary).
+  std::string id;
+  bool taken = true;
+  while (taken) {
+    id = absl::StrFormat("s-%08x-%016x", boot_id_, RandomBits());
+    taken = by_id_.contains(id);
+    for (const auto& [key, building] : building_) taken = taken || building == id;
+  }
+  return id;
 }
 
 void SessionRegistry::AddLocked(std::shared_ptr<Session> session) {
@@ -287,6 +346,7 @@ void SessionRegistry::StartDraining(absl::Time deadline) {
   std::vector<std::shared_ptr<Session>> open;
   {
     absl::MutexLock lock(&mu_);
+    if (draining_) return;  // told once
     draining_ = true;
     for (const std::shared_ptr<Session>& session : order_) {
       if (session->open()) open.push_back(session);
@@ -326,6 +386,31 @@ int32_t SessionRegistry::open_sessions(const std::string& tenant) const {
   int32_t count = 0;
   for (const std::shared_ptr<Session>& session : order_) count += session->tenant() == tenant && session->open();
   return count;
+}
+
+int32_t SessionRegistry::creates_building() const {
+  absl::MutexLock lock(&mu_);
+  return admission_.reservations();
+}
+
+int32_t SessionRegistry::creates_waiting() const {
+  absl::MutexLock lock(&mu_);
+  return waiting_;
+}
+
+absl::Status SessionRegistry::AdmitWatcher() {
+  absl::MutexLock lock(&mu_);
+  return admission_.AdmitWatcher();
+}
+
+void SessionRegistry::ReleaseWatcher() {
+  absl::MutexLock lock(&mu_);
+  admission_.ReleaseWatcher();
+}
+
+int32_t SessionRegistry::watchers() const {
+  absl::MutexLock lock(&mu_);
+  return admission_.watchers();
 }
 
 void SessionRegistry::ForEach(const std::function<void(const std::shared_ptr<Session>&)>& fn) const {

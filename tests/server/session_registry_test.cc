@@ -4,6 +4,7 @@
 #include <limits>
 #include <memory>
 #include <optional>
+#include <ostream>
 #include <set>
 #include <string>
 #include <thread>
@@ -12,6 +13,8 @@
 #include "absl/status/status.h"
 #include "absl/strings/escaping.h"
 #include "absl/strings/str_cat.h"
+#include "absl/synchronization/mutex.h"
+#include "absl/synchronization/notification.h"
 #include "absl/time/time.h"
 #include "hotfire/server/status_reason.h"
 #include "gmock/gmock.h"
@@ -174,7 +177,7 @@ TEST(SessionRegistryTest, OpenSessionLimitsAreResourceExhaustedNamingTheLimit) {
   for (int i = 0; i < 3; ++i) ASSERT_TRUE(registry.Create("acme", allowance, Request(absl::StrCat("a", i)), kT0).ok());
   absl::StatusOr<SessionRegistry::CreateResult> over = registry.Create("acme", allowance, Request("a3"), kT0);
   EXPECT_EQ(over.status().code(), absl::StatusCode::kResourceExhausted);
-  EXPECT_EQ(over.status().message(), "open sessions: tenant 'acme' has 3 open, the limit is 3");
+  EXPECT_EQ(over.status().message(), "open sessions: tenant 'acme' has 3 open, the limit is 3 (max_open_sessions)");
   for (int i = 0; i < 2; ++i) ASSERT_TRUE(registry.Create("globex", allowance, Request(absl::StrCat("g", i)), kT0).ok());
   over = registry.Create("initech", allowance, Request("i0"), kT0);
   EXPECT_EQ(over.status().code(), absl::StatusCode::kResourceExhausted);
@@ -187,36 +190,239 @@ TEST(SessionRegistryTest, OpenSessionLimitsAreResourceExhaustedNamingTheLimit) {
   EXPECT_TRUE(registry.Create("acme", allowance, Request("a3"), kT0).ok());
 }
 
-// The sample-rate quota is the registry's, under its lock: 8 creates at once against an
-// allowance that fits exactly 2 of their 1 kHz runs (the default rate) let exactly 2 through.
-TEST(SessionRegistryTest, TheSampleRateAllowanceHoldsAgainstConcurrentCreates) {
-  SessionRegistry registry({}, {});
-  TenantAllowance allowance;
-  allowance.max_open_sessions = 1000;
-  allowance.max_samples_per_second = 2500;
-  std::atomic<int> created{0};
-  std::atomic<int> refused{0};
-  std::vector<std::thread> threads;
-  for (int i = 0; i < 8; ++i) {
-    threads.emplace_back([&, i] {
-      absl::StatusOr<SessionRegistry::CreateResult> result =
-          registry.Create("acme", allowance, Request(absl::StrCat("rate-", i)), kT0);
-      if (result.ok()) {
-        ++created;
-      } else {
-        EXPECT_EQ(result.status().code(), absl::StatusCode::kResourceExhausted) << result.status();
-        EXPECT_THAT(std::string(result.status().message()),
-                    HasSubstr("samples per second: tenant 'acme' has 2000 declared by its open sessions, this run "
-                              "declares 1000, the limit is 2500"));
-        ++refused;
-      }
-    });
+// Builds that wait, inside the session factory, until every create of a race has either been
+// refused or reached a build: so the race is real on every run, whatever the scheduler does. If
+// admitted creates did not hold their place while building, more of them would reach the
+// factory than the quota admits, and all would succeed.
+class HeldBuilds {
+ public:
+  explicit HeldBuilds(int creates) : creates_(creates) {}
+  RegistryOptions::SessionFactory Factory() {
+    return [this](std::string id, std::string tenant, const v1::CreateSessionRequest& request,
+                  const SessionLimits& limits, absl::Time now) {
+      absl::MutexLock lock(&mu_);
+      ++building_;
+      mu_.Await(absl::Condition(+[](HeldBuilds* h) { return h->building_ + h->refused_ == h->creates_; }, this));
+      return Session::Create(std::move(id), std::move(tenant), request, limits, now);
+    };
   }
-  for (std::thread& t : threads) t.join();
-  EXPECT_EQ(created.load(), 2);
-  EXPECT_EQ(refused.load(), 6);
-  // Another tenant has its own allowance.
-  EXPECT_TRUE(registry.Create("other", allowance, Request("rate-0"), kT0).ok());
+  void Refused() {
+    absl::MutexLock lock(&mu_);
+    ++refused_;
+  }
+
+ private:
+  const int creates_;
+  absl::Mutex mu_;
+  int building_ = 0;
+  int refused_ = 0;
+};
+
+// One quota that admits exactly `admits` of the race's creates, and the refusal it must give.
+struct QuotaRace {
+  std::string name;
+  int admits;
+  int32_t max_sessions_total;
+  TenantAllowance allowance;
+  bool one_tenant_per_create;
+  std::string refusal;  // with `admits` creates reserved and none yet open
+};
+
+void PrintTo(const QuotaRace& race, std::ostream* os) { *os << race.name; }
+
+class SessionRegistryQuotaRaceTest : public ::testing::TestWithParam<QuotaRace> {};
+
+TEST_P(SessionRegistryQuotaRaceTest, ExactlyTheQuotaOfManyConcurrentCreatesSucceedsEveryTime) {
+  const QuotaRace& race = GetParam();
+  constexpr int kCreates = 12;
+  for (int round = 0; round < 20; ++round) {
+    HeldBuilds held(kCreates);
+    RegistryOptions options;
+    options.max_sessions_total = race.max_sessions_total;
+    options.session_factory = held.Factory();
+    SessionRegistry registry(options, {});
+    std::atomic<int> created{0};
+    std::vector<std::string> refusals(kCreates);
+    std::vector<std::thread> threads;
+    for (int i = 0; i < kCreates; ++i) {
+      threads.emplace_back([&, i] {
+        const std::string tenant = race.one_tenant_per_create ? absl::StrCat("t", i) : "acme";
+        absl::StatusOr<SessionRegistry::CreateResult> result =
+            registry.Create(tenant, race.allowance, Request(absl::StrCat("race-", i)), kT0);
+        if (result.ok()) {
+          ++created;
+          return;
+        }
+        refusals[i] = absl::StrCat(absl::StatusCodeToString(result.status().code()), ": ", result.status().message());
+        held.Refused();
+      });
+    }
+    for (std::thread& t : threads) t.join();
+    ASSERT_EQ(created.load(), race.admits) << "round " << round;
+    EXPECT_EQ(registry.open_sessions(), race.admits);
+    EXPECT_EQ(registry.creates_building(), 0);
+    int refused = 0;
+    for (const std::string& refusal : refusals) {
+      if (refusal.empty()) continue;
+      ++refused;
+      EXPECT_EQ(refusal, "RESOURCE_EXHAUSTED: " + race.refusal) << "round " << round;
+    }
+    EXPECT_EQ(refused, kCreates - race.admits);
+  }
+}
+
+TenantAllowance Allowance(int32_t open_sessions, double samples_per_second) {
+  TenantAllowance allowance;
+  allowance.max_open_sessions = open_sessions;
+  allowance.max_samples_per_second = samples_per_second;
+  return allowance;
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    EveryQuota, SessionRegistryQuotaRaceTest,
+    ::testing::Values(
+        QuotaRace{"TenantOpenSessions", 3, 10'000, Allowance(3, 1e9), false,
+                  "open sessions: tenant 'acme' has 0 open and 3 being created, the limit is 3 (max_open_sessions)"},
+        QuotaRace{"ServerOpenSessions", 2, 2, Allowance(100, 1e9), true,
+                  "open sessions: the server has 0 open and 2 being created, the limit is 2 (max_sessions_total)"},
+        // Two of the 1 kHz runs (the default rate) fit in 2500 samples per second, a third does not.
+        QuotaRace{"TenantSamplesPerSecond", 2, 10'000, Allowance(100, 2500), false,
+                  "samples per second: tenant 'acme' has 0 declared by its open sessions and 2000 by sessions being "
+                  "created, this run declares 1000, the limit is 2500 (max_samples_per_second)"}),
+    [](const ::testing::TestParamInfo<QuotaRace>& info) { return info.param.name; });
+
+TEST(SessionRegistryTest, TheSampleRateAllowanceCountsTheOpenSessionsDeclaredRates) {
+  SessionRegistry registry({}, {});
+  const TenantAllowance allowance = Allowance(100, 2500);
+  ASSERT_TRUE(registry.Create("acme", allowance, Request("a"), kT0).ok());
+  ASSERT_TRUE(registry.Create("acme", allowance, Request("b"), kT0).ok());
+  absl::StatusOr<SessionRegistry::CreateResult> over = registry.Create("acme", allowance, Request("c"), kT0);
+  EXPECT_EQ(over.status(), absl::ResourceExhaustedError(
+                               "samples per second: tenant 'acme' has 2000 declared by its open sessions, this run "
+                               "declares 1000, the limit is 2500 (max_samples_per_second)"));
+  EXPECT_TRUE(registry.Create("acme", allowance, Request("a"), kT0).ok()) << "an existing run is not a new load";
+  EXPECT_TRUE(registry.Create("other", allowance, Request("c"), kT0).ok()) << "another tenant has its own allowance";
+}
+
+// A build held in the factory, and released by the test.
+struct HeldBuild {
+  absl::Notification entered;
+  absl::Notification release;
+  std::atomic<int> builds{0};
+  std::atomic<int> failures_left{0};  // the first builds of the held run fail
+  RegistryOptions::SessionFactory Factory(const std::string& held_run) {
+    return [this, held_run](std::string id, std::string tenant, const v1::CreateSessionRequest& request,
+                            const SessionLimits& limits, absl::Time now) -> absl::StatusOr<std::unique_ptr<Session>> {
+      if (request.run_id() == held_run) {
+        ++builds;
+        if (!entered.HasBeenNotified()) entered.Notify();
+        release.WaitForNotification();
+        if (failures_left.fetch_sub(1) > 0) return absl::InternalError("the engine refused it");
+      }
+      return Session::Create(std::move(id), std::move(tenant), request, limits, now);
+    };
+  }
+};
+
+// While one create builds its session (RunMonitor::Create can take seconds), the registry's lock
+// is free: if the build held it, the Find below would wait for the release that comes after it
+// (the test would hang until ctest's timeout).
+TEST(SessionRegistryTest, ABuildingCreateHoldsUpNoFindListOrOtherCreate) {
+  HeldBuild held;
+  RegistryOptions options;
+  options.session_factory = held.Factory("slow");
+  SessionRegistry registry(options, {});
+  const std::string before = MustCreate(registry, "acme", "before").session->session_id();
+  absl::StatusOr<SessionRegistry::CreateResult> slow;
+  std::thread building([&] { slow = registry.Create("acme", {}, Request("slow"), kT0); });
+  held.entered.WaitForNotification();
+
+  EXPECT_TRUE(registry.Find("acme", before).ok());
+  EXPECT_EQ(registry.List("acme", {})->sessions_size(), 1) << "a session being built is not listed yet";
+  EXPECT_EQ(registry.open_sessions(), 1);
+  EXPECT_EQ(registry.creates_building(), 1);
+  EXPECT_TRUE(MustCreate(registry, "acme", "other").created);
+  held.release.Notify();
+  building.join();
+  ASSERT_TRUE(slow.ok()) << slow.status();
+  EXPECT_TRUE(slow->created);
+  EXPECT_EQ(registry.List("acme", {})->sessions_size(), 3);
+  EXPECT_EQ(registry.creates_building(), 0);
+}
+
+TEST(SessionRegistryTest, ACreateOfARunBeingBuiltWaitsAndGetsTheSameSession) {
+  HeldBuild held;
+  RegistryOptions options;
+  options.session_factory = held.Factory("run");
+  SessionRegistry registry(options, {});
+  absl::StatusOr<SessionRegistry::CreateResult> first, retry;
+  std::thread a([&] { first = registry.Create("acme", {}, Request("run"), kT0); });
+  held.entered.WaitForNotification();
+  std::thread b([&] { retry = registry.Create("acme", {}, Request("run"), kT0); });
+  while (registry.creates_waiting() != 1) std::this_thread::yield();
+  held.release.Notify();
+  a.join();
+  b.join();
+  ASSERT_TRUE(first.ok()) << first.status();
+  ASSERT_TRUE(retry.ok()) << retry.status();
+  EXPECT_TRUE(first->created);
+  EXPECT_FALSE(retry->created);
+  EXPECT_EQ(retry->session, first->session);
+  EXPECT_EQ(held.builds.load(), 1);
+}
+
+TEST(SessionRegistryTest, AFailedBuildGivesItsPlaceBackAndAWaitingCreateBuildsItself) {
+  HeldBuild held;
+  held.failures_left = 1;
+  RegistryOptions options;
+  options.session_factory = held.Factory("run");
+  SessionRegistry registry(options, {});
+  const TenantAllowance one = Allowance(1, 1e9);  // room for one session only
+  absl::StatusOr<SessionRegistry::CreateResult> first, retry;
+  std::thread a([&] { first = registry.Create("acme", one, Request("run"), kT0); });
+  held.entered.WaitForNotification();
+  std::thread b([&] { retry = registry.Create("acme", one, Request("run"), kT0); });
+  while (registry.creates_waiting() != 1) std::this_thread::yield();
+  held.release.Notify();
+  a.join();
+  b.join();
+  EXPECT_EQ(first.status(), absl::InternalError("the engine refused it"));
+  ASSERT_TRUE(retry.ok()) << retry.status();
+  EXPECT_TRUE(retry->created);
+  EXPECT_EQ(held.builds.load(), 2);
+  EXPECT_EQ(registry.open_sessions("acme"), 1);
+}
+
+TEST(SessionRegistryTest, ACreateBuiltWhileTheDrainBeganIsRefusedAndNeverListed) {
+  HeldBuild held;
+  RegistryOptions options;
+  options.session_factory = held.Factory("late");
+  SessionRegistry registry(options, {});
+  absl::StatusOr<SessionRegistry::CreateResult> late;
+  std::thread building([&] { late = registry.Create("acme", {}, Request("late"), kT0); });
+  held.entered.WaitForNotification();
+  registry.StartDraining(kT0 + absl::Minutes(1));
+  held.release.Notify();
+  building.join();
+  EXPECT_EQ(late.status(), absl::UnavailableError("the server is draining: no new sessions"));
+  EXPECT_EQ(registry.open_sessions(), 0);
+  EXPECT_EQ(registry.creates_building(), 0);
+  v1::ListSessionsRequest all;
+  all.set_include_closed(true);
+  EXPECT_EQ(registry.List("acme", all)->sessions_size(), 0);
+}
+
+TEST(SessionRegistryTest, WatchersOverAllSessionsAreAdmittedUpToTheServersLimit) {
+  RegistryOptions options;
+  options.max_watchers_total = 2;
+  SessionRegistry registry(options, {});
+  EXPECT_TRUE(registry.AdmitWatcher().ok());
+  EXPECT_TRUE(registry.AdmitWatcher().ok());
+  EXPECT_EQ(registry.AdmitWatcher(),
+            absl::ResourceExhaustedError("watchers: the server's limit of 2 is reached (max_watchers_total)"));
+  registry.ReleaseWatcher();
+  EXPECT_EQ(registry.watchers(), 1);
+  EXPECT_TRUE(registry.AdmitWatcher().ok());
 }
 
 TEST(SessionRegistryTest, TheTenantsDetectorQuotaLowersTheServersLimit) {
@@ -225,7 +431,7 @@ TEST(SessionRegistryTest, TheTenantsDetectorQuotaLowersTheServersLimit) {
   allowance.max_detectors_per_session = 2;
   absl::StatusOr<SessionRegistry::CreateResult> result = registry.Create("acme", allowance, Request("run", 3), kT0);
   EXPECT_EQ(result.status().code(), absl::StatusCode::kResourceExhausted);
-  EXPECT_EQ(result.status().message(), "detectors: 3 exceeds the limit of 2 (max_detectors)");
+  EXPECT_EQ(result.status().message(), "detectors: 3 exceeds the limit of 2 (max_detectors_per_session of tenant 'acme')");
   EXPECT_TRUE(registry.Create("acme", allowance, Request("run", 2), kT0).ok());
 }
 
@@ -393,9 +599,23 @@ TEST(SessionRegistryTest, DrainingRefusesNewSessionsAndAbandonAllClosesTheOpenOn
   std::shared_ptr<Session> open = MustCreate(registry, "acme", "a").session;
   std::shared_ptr<Session> closed = MustCreate(registry, "acme", "b").session;
   ASSERT_TRUE(registry.Close("acme", closed->session_id(), "done", kT0).ok());
+  class DrainNotices : public StreamSink {
+   public:
+    void Send(v1::StreamResponse response) override {
+      count += response.has_notice() && response.notice().kind() == v1::Notice::KIND_DRAINING;
+    }
+    void End(absl::Status) override {}
+    int count = 0;
+  } stream;
+  v1::Attach attach;
+  attach.set_has_received_outputs(true);
+  attach.set_received_outputs_through(-1);
+  ASSERT_TRUE(open->Attach(attach, &stream, Caller{}, kT0).ok());
   EXPECT_FALSE(registry.draining());
   registry.StartDraining(kT0 + absl::Minutes(1));
   EXPECT_TRUE(registry.draining());
+  registry.StartDraining(kT0 + absl::Minutes(1));  // the lifecycle's and the service's: told once
+  EXPECT_EQ(stream.count, 1);
   absl::StatusOr<SessionRegistry::CreateResult> refused = registry.Create("acme", {}, Request("c"), kT0);
   EXPECT_EQ(refused.status().code(), absl::StatusCode::kUnavailable);
   const std::vector<std::shared_ptr<Session>> abandoned = registry.AbandonAll(kT0 + absl::Minutes(2));

@@ -22,12 +22,10 @@ WatchReactor::WatchReactor(HotfireService* service, grpc::CallbackServerContext*
     RequestFinish(ToGrpc(context, session.status()), false);
     return;
   }
-  const int limit = service_->options().max_watchers_total;
-  if (service_->open_watchers_counter().fetch_add(1) >= limit) {
-    service_->open_watchers_counter()--;
-    RequestFinish(grpc::Status(grpc::StatusCode::RESOURCE_EXHAUSTED,
-                               absl::StrCat("watchers: the server's limit of ", limit, " is reached")),
-                  false);
+  // The server-wide watcher quota is the registry's (admission.h); the session's own is checked
+  // by AddWatcher.
+  if (absl::Status admitted = service_->registry()->AdmitWatcher(); !admitted.ok()) {
+    RequestFinish(ToGrpc(admitted), false);
     return;
   }
   counted_ = true;
@@ -88,7 +86,7 @@ void WatchReactor::OnCancel() {
 
 void WatchReactor::OnDone() {
   if (session_ != nullptr) session_->RemoveWatcher(watcher_);
-  if (counted_) service_->open_watchers_counter()--;
+  if (counted_) service_->registry()->ReleaseWatcher();
   if (session_ != nullptr) {
     service_->log()->Info("watch_ended", {{"request_id", request_id_}, {"session", session_id_}});
   }

@@ -2,6 +2,15 @@
 // finds them for their own tenant only, pages lists, closes, expires idle ones and forgets closed
 // ones after their retention. No gRPC here.
 //
+// Admission (admission.h) is decided here, under the registry's lock, for every quota on what is
+// open at once (sessions per tenant and in total, declared samples per second, detectors per
+// session, watchers in total). A create is three steps: (1) under the lock, the quotas admit it
+// and a reservation holds its place; (2) without the lock, the session is built (RunMonitor::Create
+// can take seconds for tuned detectors) and its journal opened; (3) under the lock again, the
+// session is inserted, or the reservation released if building failed. A reservation counts
+// against the quotas as an open session does, so concurrent creates cannot overrun a quota, and
+// no Find, List or other create waits for a build.
+//
 // Thread-safe (one mutex for the maps; sessions have their own). Lock order: registry, then
 // session; a session is never locked while calling back into the registry.
 #ifndef HOTFIRE_SERVER_SESSION_REGISTRY_H_
@@ -20,6 +29,7 @@
 #include "absl/status/statusor.h"
 #include "absl/synchronization/mutex.h"
 #include "absl/time/time.h"
+#include "hotfire/server/admission.h"
 #include "hotfire/server/session.h"
 #include "hotfire/server/session_journal.h"
 #include "hotfire/server/session_limits.h"
@@ -32,6 +42,7 @@ struct RegistryOptions {
   absl::Duration idle_timeout = absl::Minutes(30);      // open session with no activity: EXPIRED
   absl::Duration closed_retention = absl::Hours(24);    // summaries of closed sessions kept
   int32_t max_sessions_total = 10'000;                  // open sessions, all tenants
+  int32_t max_watchers_total = 1'000;                   // watchers, all sessions
   int32_t max_page_size = 500;
   int32_t default_page_size = 50;
   // Monitoring: every new session gets an observer from here (null: none). Not owned; outlives
@@ -51,15 +62,12 @@ struct RegistryOptions {
   // With a run archive (docs/archive.md): a closed session is forgotten, and its journal
   // dropped, only once the archive holds it, so a run is always in one place or the other.
   bool forget_only_archived = false;
-};
-
-// What a tenant may have open now (from its quotas, capped by the server's limits).
-struct TenantAllowance {
-  int32_t max_open_sessions = 100;
-  int32_t max_detectors_per_session = 32;
-  // The declared sample rates (RunConfig.sample_rate_hz) of the tenant's open sessions, this one
-  // included, must not exceed this; samples per second.
-  double max_samples_per_second = std::numeric_limits<double>::infinity();
+  // Builds a new session (null: Session::Create). A seam for tests, which hold a build to show
+  // that nothing else waits for it; called without the registry's lock.
+  using SessionFactory = std::function<absl::StatusOr<std::unique_ptr<Session>>(
+      std::string session_id, std::string tenant, const v1::CreateSessionRequest& request,
+      const SessionLimits& limits, absl::Time now)>;
+  SessionFactory session_factory;
 };
 
 class SessionRegistry {
@@ -70,12 +78,13 @@ class SessionRegistry {
     std::shared_ptr<Session> session;
     bool created = false;
   };
-  // Same tenant + run_id + same request: the existing session (created = false), also when it is
-  // closed. Different request: ALREADY_EXISTS naming the run_id. Past the tenant's or the
-  // server's open-session limit, or the tenant's sample-rate allowance: RESOURCE_EXHAUSTED naming
-  // the limit and its value. Every quota is checked here, under the registry's lock, so two
-  // concurrent creates cannot both pass one. While
-  // draining: UNAVAILABLE. Validation errors from Session::Create.
+  // The request is validated first (create_request_validation.h: INVALID_ARGUMENT, or
+  // RESOURCE_EXHAUSTED for its shape), without the lock. Same tenant + run_id + same request: the
+  // existing session (created = false), also when it is closed; while another create of that run
+  // is being built, this one waits for its outcome and answers as if it came after it. Different
+  // request: ALREADY_EXISTS naming the run_id. While draining: UNAVAILABLE. Then admission
+  // (admission.h): RESOURCE_EXHAUSTED naming the quota and its value. Then the engine's errors
+  // (RunMonitor::Create) and the journal's (--data_dir).
   absl::StatusOr<CreateResult> Create(const std::string& tenant, const TenantAllowance& allowance,
                                       const v1::CreateSessionRequest& request, absl::Time now);
 
@@ -109,7 +118,8 @@ class SessionRegistry {
   // sessions it expired (for the log and metrics).
   std::vector<std::shared_ptr<Session>> Sweep(absl::Time now);
 
-  // Draining: Create refused with UNAVAILABLE; every open session is notified.
+  // Draining: Create refused with UNAVAILABLE; every open session is notified. Only the first
+  // call notifies: draining again changes nothing.
   void StartDraining(absl::Time deadline);
   bool draining() const;
   // Closes every open session with state ABANDONED (at the end of a shutdown). Returns them.
@@ -117,6 +127,16 @@ class SessionRegistry {
 
   int32_t open_sessions() const;
   int32_t open_sessions(const std::string& tenant) const;
+  // Creates admitted and being built now, and creates waiting for a build of their run.
+  int32_t creates_building() const;
+  int32_t creates_waiting() const;
+
+  // Watchers over all sessions (RegistryOptions::max_watchers_total): RESOURCE_EXHAUSTED at the
+  // limit (admission.h), else the watcher counts until ReleaseWatcher. Call before
+  // Session::AddWatcher, and release if that refuses.
+  absl::Status AdmitWatcher();
+  void ReleaseWatcher();
+  int32_t watchers() const;
   // Every session, open or kept (for metrics).
   void ForEach(const std::function<void(const std::shared_ptr<Session>&)>& fn) const;
 
@@ -128,8 +148,14 @@ class SessionRegistry {
   const RegistryOptions& options() const { return options_; }
 
  private:
-  struct Entry;
   void AddLocked(std::shared_ptr<Session> session) ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
+  // What the open sessions hold, for admission.
+  Admission::OpenLoad OpenLoadLocked(const std::string& tenant) const ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
+  std::string NewSessionIdLocked() const ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
+  // Step 2 of Create, without the lock: the session, its journal opened.
+  absl::StatusOr<std::shared_ptr<Session>> Build(const std::string& id, const std::string& tenant,
+                                                 const TenantAllowance& allowance,
+                                                 const v1::CreateSessionRequest& request, absl::Time now) const;
   const RegistryOptions options_;
   const SessionLimits limits_;
   const uint32_t boot_id_;
@@ -140,6 +166,11 @@ class SessionRegistry {
   std::vector<std::shared_ptr<Session>> order_ ABSL_GUARDED_BY(mu_);  // creation order
   // Session id -> creation number (from 1, never reused): the position page tokens encode.
   absl::flat_hash_map<std::string, uint64_t> creation_ ABSL_GUARDED_BY(mu_);
+  Admission admission_ ABSL_GUARDED_BY(mu_);
+  // Creates being built: tenant+'\0'+run_id -> the session id reserved for it.
+  absl::flat_hash_map<std::string, std::string> building_ ABSL_GUARDED_BY(mu_);
+  int32_t waiting_ ABSL_GUARDED_BY(mu_) = 0;
+  absl::CondVar build_settled_;  // signalled whenever a build ends (inserted or released)
   bool draining_ ABSL_GUARDED_BY(mu_) = false;
   uint64_t next_id_ ABSL_GUARDED_BY(mu_) = 1;
 };

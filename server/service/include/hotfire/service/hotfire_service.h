@@ -39,7 +39,6 @@ struct ServiceOptions {
   int32_t max_stream_queue = 64;  // messages queued to a bench stream before it stops reading
   int32_t max_watch_queue = 256;  // a watcher's queue bound (SessionLimits::watch_queue_drop)
   int64_t max_message_bytes = 4 << 20;
-  int32_t max_watchers_total = 1'000;  // over all sessions
   bool allow_insecure_tokens_from_any_peer = false;  // tests behind a proxy only; never in production
   // Behind a proxy routing by run (docs/scaling.md): CreateSession and StreamSamples without the
   // x-hotfire-run-id metadata are refused (INVALID_ARGUMENT), since the proxy could not have
@@ -101,7 +100,7 @@ class HotfireService final : public SessionServiceBase {
   bool draining() const { return draining_.load(); }
   // Streams and watchers currently open (for shutdown and tests).
   int open_streams() const { return open_streams_.load(); }
-  int open_watchers() const { return open_watchers_.load(); }
+  int open_watchers() const { return registry_->watchers(); }
 
   // Internal to the reactors (sample_stream_reactor.cc, watch_reactor.cc).
   struct CallInfo {
@@ -126,7 +125,6 @@ class HotfireService final : public SessionServiceBase {
   StructuredLog* log() const { return log_; }
   const ServiceOptions& options() const { return options_; }
   std::atomic<int>& open_streams_counter() { return open_streams_; }
-  std::atomic<int>& open_watchers_counter() { return open_watchers_; }
   DelayedCalls& delayed_calls() { return delayed_calls_; }
 
  private:
@@ -146,7 +144,6 @@ class HotfireService final : public SessionServiceBase {
   const absl::Time start_time_;
   std::atomic<bool> draining_{false};
   std::atomic<int> open_streams_{0};
-  std::atomic<int> open_watchers_{0};
   DelayedCalls delayed_calls_;
   std::unique_ptr<BlockingWork> archive_work_;  // null without an archive
   absl::Mutex buckets_mu_;
