@@ -30,7 +30,6 @@
 #include "absl/time/clock.h"
 #include "absl/time/time.h"
 #include "absl/cleanup/cleanup.h"
-#include "absl/container/flat_hash_map.h"
 #include "grpc/support/log.h"
 #include "grpcpp/ext/proto_server_reflection_plugin.h"
 #include "grpcpp/grpcpp.h"
@@ -48,7 +47,9 @@
 #include "hotfire/journal/log_file.h"
 #include "hotfire/archive/run_archive.h"
 #include "hotfire/server/file_session_store.h"
+#include "hotfire/server/clock.h"
 #include "hotfire/server/housekeeper.h"
+#include "hotfire/server/session_lifecycle.h"
 #include "hotfire/server/session_recovery.h"
 #include "hotfire/server/session_registry.h"
 #include "hotfire/server/tenants.h"
@@ -268,6 +269,27 @@ void LogHousekeeping(StructuredLog& log, const hotfire::server::Housekeeper::Pas
   }
 }
 
+// The end of a drain: each session still open then, kept in its log for the next start or lost.
+void LogDrain(StructuredLog& log, const hotfire::server::DrainReport& report,
+              const hotfire::server::FileSessionStore* store) {
+  for (const hotfire::server::DrainReport::Unfinished& u : report.unfinished) {
+    if (report.kept) {
+      log.Info("session_kept_for_restart", {{"tenant", u.tenant},
+                                            {"session", u.session_id},
+                                            {"run_id", u.run_id},
+                                            {"samples_processed", u.samples_processed},
+                                            {"data_dir", store->data_dir()}});
+    } else {
+      log.Warning("session_lost_on_shutdown", {{"tenant", u.tenant},
+                                               {"session", u.session_id},
+                                               {"run_id", u.run_id},
+                                               {"samples_processed", u.samples_processed},
+                                               {"alarms_raised", u.alarms_raised},
+                                               {"attached", u.attached}});
+    }
+  }
+}
+
 void LogRecovery(StructuredLog& log, const hotfire::server::FileSessionStore& store,
                  const hotfire::server::RecoveryReport& report) {
   int64_t recovered = 0;
@@ -393,6 +415,7 @@ int main(int argc, char** argv) {
   registry_options.idle_timeout = durations->idle_timeout;
   registry_options.closed_retention = durations->closed_retention;
   registry_options.max_sessions_total = absl::GetFlag(FLAGS_max_sessions);
+  registry_options.max_watchers_total = absl::GetFlag(FLAGS_max_watchers);
   registry_options.max_page_size = absl::GetFlag(FLAGS_max_page_size);
   absl::StatusOr<std::string> instance_name = InstanceName(absl::GetFlag(FLAGS_instance_name));
   if (!instance_name.ok()) {
@@ -439,7 +462,6 @@ int main(int argc, char** argv) {
   service_options.version = Version();
   service_options.max_stream_queue = absl::GetFlag(FLAGS_max_stream_queue);
   service_options.max_message_bytes = absl::GetFlag(FLAGS_max_message_bytes);
-  service_options.max_watchers_total = absl::GetFlag(FLAGS_max_watchers);
   service_options.allow_insecure_tokens_from_any_peer = absl::GetFlag(FLAGS_allow_plaintext_tokens_from_any_peer);
   service_options.require_routing_key = absl::GetFlag(FLAGS_require_routing_key);
   service_options.archive = archive.get();
@@ -527,7 +549,7 @@ int main(int argc, char** argv) {
     return 1;
   }
   grpc::HealthCheckServiceInterface* health = server->GetHealthCheckService();
-  constexpr const char* kReadiness[] = {"", "hotfire.v1.SessionService"};
+  static constexpr const char* kReadiness[] = {"", "hotfire.v1.SessionService"};
   for (const char* name : kReadiness) health->SetServingStatus(name, true);
   health->SetServingStatus("hotfire.liveness", true);  // alive while draining: not to be killed
 
@@ -549,41 +571,44 @@ int main(int argc, char** argv) {
     std::rename((port_file + ".tmp").c_str(), port_file.c_str());
   }
 
-  // Housekeeping: idle sessions expire, closed runs go to the archive, old summaries are
-  // forgotten, the archive's retention holds.
-  hotfire::server::HousekeeperOptions housekeeper_options;
-  housekeeper_options.build_version = Version();
-  hotfire::server::Housekeeper housekeeper(&registry, archive.get(), housekeeper_options);
-  absl::Notification stop_housekeeping;
-  std::atomic<bool> draining{false};
-  std::thread housekeeping([&] {
-    bool store_failing = false;
-    while (!stop_housekeeping.WaitForNotificationWithTimeout(absl::Seconds(1))) {
-      // A data directory that refuses writes: no new sessions here (open ones refuse in-band).
-      if (store != nullptr && store->failing() != store_failing && !draining.load()) {
-        store_failing = !store_failing;
-        for (const char* name : kReadiness) health->SetServingStatus(name, !store_failing);
-        if (store_failing) {
-          log.Error("data_dir_failing", {{"data_dir", store->data_dir()}});
-        } else {
-          log.Info("data_dir_writable_again", {{"data_dir", store->data_dir()}});
-        }
-      }
-      LogHousekeeping(log, housekeeper.RunOnce(absl::Now()), archive.get());
+  // Sweeping and draining are the lifecycle's (session_lifecycle.h); here they are wired to
+  // health, the service and the log.
+  hotfire::server::SystemClock clock;
+  hotfire::server::LifecycleOptions lifecycle_options;
+  lifecycle_options.drain_timeout = durations->drain_timeout;
+  lifecycle_options.build_version = Version();
+  lifecycle_options.keep_open_sessions = store != nullptr;
+  if (store != nullptr) lifecycle_options.data_dir_failing = [&store] { return store->failing(); };
+  hotfire::server::LifecycleEvents lifecycle_events;
+  lifecycle_events.readiness = [health](bool ready) {
+    for (const char* name : kReadiness) health->SetServingStatus(name, ready);
+  };
+  lifecycle_events.data_dir = [&log, &store](bool failing) {
+    if (failing) {
+      log.Error("data_dir_failing", {{"data_dir", store->data_dir()}});
+    } else {
+      log.Info("data_dir_writable_again", {{"data_dir", store->data_dir()}});
     }
-  });
+  };
+  lifecycle_events.swept = [&log, &archive](const hotfire::server::Housekeeper::Pass& pass) {
+    LogHousekeeping(log, pass, archive.get());
+  };
+  lifecycle_events.drain_started = [&service](absl::Time deadline) { service.StartDraining(deadline); };
+  hotfire::server::SessionLifecycle lifecycle(&registry, archive.get(), &clock, lifecycle_options,
+                                              std::move(lifecycle_events));
+  lifecycle.StartSweeping();
 
   // interval:N: the session logs are synced at least every N.
+  absl::Notification stop_syncing;
   std::thread syncer;
   if (store != nullptr && store->policy().mode == hotfire::journal::FsyncMode::kInterval) {
     syncer = std::thread([&] {
       const absl::Duration period = std::max(absl::Milliseconds(1), store->policy().interval / 2);
-      while (!stop_housekeeping.WaitForNotificationWithTimeout(period)) store->SyncDue(absl::Now());
+      while (!stop_syncing.WaitForNotificationWithTimeout(period)) store->SyncDue(absl::Now());
     });
   }
 
   // Signals until the first SIGTERM/SIGINT.
-  std::atomic<bool> hurry{false};
   for (;;) {
     int sig = 0;
     sigwait(&signals, &sig);
@@ -599,52 +624,24 @@ int main(int argc, char** argv) {
     break;
   }
 
-  const absl::Time deadline = absl::Now() + durations->drain_timeout;
-  draining.store(true);
-  for (const char* name : kReadiness) health->SetServingStatus(name, false);
-  service.StartDraining(deadline);
-  // A second SIGTERM/SIGINT ends the wait.
+  // A second SIGTERM/SIGINT ends the drain's wait.
   std::thread second_signal([&] {
     int sig = 0;
     while (sigwait(&signals, &sig) == 0) {
       if (sig == SIGTERM || sig == SIGINT) {
-        hurry.store(true);
+        lifecycle.Hurry();
         return;
       }
     }
   });
   second_signal.detach();
-  while (registry.open_sessions() > 0 && absl::Now() < deadline && !hurry.load()) {
-    absl::SleepFor(absl::Milliseconds(200));
-  }
-  // Which runs still had a stream is read before AbandonAll closes them (and detaches it).
-  absl::flat_hash_map<std::string, bool> attached_at_end;
-  registry.ForEach([&](const std::shared_ptr<hotfire::server::Session>& session) {
-    if (session->open()) attached_at_end[session->session_id()] = session->Snapshot().attached();
-  });
-  const std::vector<std::shared_ptr<hotfire::server::Session>> lost = registry.AbandonAll(absl::Now());
-  for (const auto& session : lost) {
-    const hotfire::v1::Session s = session->Snapshot();
-    if (store != nullptr) {  // its log keeps it open: the next start on this --data_dir recovers it
-      log.Info("session_kept_for_restart", {{"tenant", s.tenant()},
-                                            {"session", s.session_id()},
-                                            {"run_id", s.run_id()},
-                                            {"samples_processed", s.counts().samples_processed()},
-                                            {"data_dir", store->data_dir()}});
-      continue;
-    }
-    log.Warning("session_lost_on_shutdown", {{"tenant", s.tenant()},
-                                             {"session", s.session_id()},
-                                             {"run_id", s.run_id()},
-                                             {"samples_processed", s.counts().samples_processed()},
-                                             {"alarms_raised", s.counts().alarms_raised()},
-                                             {"attached", attached_at_end[s.session_id()]}});
-  }
+  const hotfire::server::DrainReport drained = lifecycle.Drain();
+  LogDrain(log, drained, store.get());
   server->Shutdown(absl::ToChronoTime(absl::Now() + absl::Seconds(5)));
   server->Wait();
-  stop_housekeeping.Notify();
-  housekeeping.join();
+  lifecycle.StopSweeping();
+  stop_syncing.Notify();
   if (syncer.joinable()) syncer.join();
-  log.Info("stopped", {{"sessions_lost", store != nullptr ? int64_t{0} : static_cast<int64_t>(lost.size())}});
+  log.Info("stopped", {{"sessions_lost", drained.kept ? int64_t{0} : static_cast<int64_t>(drained.unfinished.size())}});
   return 0;
 }
