@@ -23,6 +23,9 @@ std::string TenantRunKey(const std::string& tenant, const std::string& run_id) {
   return absl::StrCat(tenant, std::string(1, '\0'), run_id);
 }
 
+// What a new session is told while the server drains (docs/operations.md, "Draining on SIGTERM").
+absl::Status DrainingError() { return absl::UnavailableError("the server is draining; create the session elsewhere"); }
+
 std::string NotFound(const std::string& session_id) { return absl::StrCat("session ", session_id, " not found"); }
 
 uint32_t NonZeroRandom32() {
@@ -104,7 +107,7 @@ absl::StatusOr<SessionRegistry::CreateResult> SessionRegistry::Create(const std:
       build_settled_.Wait(&mu_);
       --waiting_;
     }
-    if (draining_) return absl::UnavailableError("the server is draining: no new sessions");
+    if (draining_) return DrainingError();
     absl::StatusOr<Admission::Reservation> admitted = admission_.Reserve(
         {tenant, allowance, static_cast<int32_t>(valid->detectors.size()), valid->sample_rate_hz},
         OpenLoadLocked(tenant));
@@ -132,7 +135,7 @@ absl::StatusOr<SessionRegistry::CreateResult> SessionRegistry::Create(const std:
     } else if (draining_) {
       // Draining began while it was built: refused like any new session, before anyone heard of it.
       forget_journal = options_.store != nullptr;
-      result = absl::UnavailableError("the server is draining: no new sessions");
+      result = DrainingError();
     } else {
       AddLocked(*built);
       result = CreateResult{*std::move(built), true};

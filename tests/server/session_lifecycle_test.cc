@@ -173,7 +173,7 @@ TEST(SessionLifecycleTest, TheDrainEndsWhenTheLastRunClosesAndRefusesNewSessions
   };
   const DrainReport report = lifecycle.Drain();
   EXPECT_EQ(heard.events, (std::vector<std::string>{"not ready", "drain until +1m"}));
-  EXPECT_EQ(refused, absl::UnavailableError("the server is draining: no new sessions"));
+  EXPECT_EQ(refused, absl::UnavailableError("the server is draining; create the session elsewhere"));
   EXPECT_EQ(report.end, DrainReport::End::kAllClosed);
   EXPECT_EQ(report.deadline, kT0 + absl::Seconds(60));
   EXPECT_EQ(report.ended_at, kT0 + absl::Seconds(3));

@@ -404,7 +404,7 @@ TEST(SessionRegistryTest, ACreateBuiltWhileTheDrainBeganIsRefusedAndNeverListed)
   registry.StartDraining(kT0 + absl::Minutes(1));
   held.release.Notify();
   building.join();
-  EXPECT_EQ(late.status(), absl::UnavailableError("the server is draining: no new sessions"));
+  EXPECT_EQ(late.status(), absl::UnavailableError("the server is draining; create the session elsewhere"));
   EXPECT_EQ(registry.open_sessions(), 0);
   EXPECT_EQ(registry.creates_building(), 0);
   v1::ListSessionsRequest all;
@@ -617,7 +617,12 @@ TEST(SessionRegistryTest, DrainingRefusesNewSessionsAndAbandonAllClosesTheOpenOn
   registry.StartDraining(kT0 + absl::Minutes(1));  // the lifecycle's and the service's: told once
   EXPECT_EQ(stream.count, 1);
   absl::StatusOr<SessionRegistry::CreateResult> refused = registry.Create("acme", {}, Request("c"), kT0);
-  EXPECT_EQ(refused.status().code(), absl::StatusCode::kUnavailable);
+  EXPECT_EQ(refused.status(), absl::UnavailableError("the server is draining; create the session elsewhere"));
+  // A bench repeating the create of its run (a lost answer) still learns its session.
+  absl::StatusOr<SessionRegistry::CreateResult> again = registry.Create("acme", {}, Request("a"), kT0);
+  ASSERT_TRUE(again.ok()) << again.status();
+  EXPECT_EQ(again->session, open);
+  EXPECT_FALSE(again->created);
   const std::vector<std::shared_ptr<Session>> abandoned = registry.AbandonAll(kT0 + absl::Minutes(2));
   ASSERT_EQ(abandoned.size(), 1u);
   EXPECT_EQ(abandoned[0], open);

@@ -180,8 +180,7 @@ grpc::ServerUnaryReactor* HotfireService::CreateSession(grpc::CallbackServerCont
       !routed.ok()) {
     return Finish(context, routed);
   }
-  if (draining()) return Finish(context, absl::UnavailableError("the server is draining; create the session elsewhere"));
-
+  // Draining, run ids, and every quota: the registry's (admission.h).
   server::TenantAllowance allowance;
   allowance.max_open_sessions = who.quotas.max_open_sessions;
   allowance.max_detectors_per_session = who.quotas.max_detectors_per_session;
