@@ -26,9 +26,11 @@
 //
 // Not here, and why: the shape of one request (channels, detectors <= max_detectors, windows <=
 // max_theta_samples, arming commands, strings) is checked by create_request_validation.h; it
-// depends on nothing else that is open, so it cannot race. The samples a stream actually sends
-// per second are held to the tenant's rate by a token bucket (token_bucket.h) through
-// backpressure, not refused.
+// depends on nothing else that is open, so it cannot race. What grows during one run (alarm
+// events, controls, the replay ring: max_events_per_session, max_controls_per_session,
+// replay_buffer_samples) is bounded by the session itself, under its own lock. The samples a
+// stream actually sends per second are held to the tenant's rate by a token bucket
+// (token_bucket.h) through backpressure, not refused.
 //
 // What is open is counted by the caller (the registry walks its sessions) and passed in as
 // OpenLoad; Admission adds its own reservations. Thread-compatible: the registry calls it under
