@@ -5,6 +5,7 @@ option(HOTFIRE_SANITIZE "Build every project target with AddressSanitizer and Un
 option(HOTFIRE_BUILD_TESTS "Build the unit and integration tests" ON)
 option(HOTFIRE_BUILD_BENCHMARKS "Build the Google Benchmark programs" ON)
 option(HOTFIRE_FUZZ "libFuzzer targets (clang)" OFF)
+option(HOTFIRE_FULL_DEBUG_INFO "Full debug information (-g) in RelWithDebInfo builds instead of line tables (-g1)" OFF)
 
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE RelWithDebInfo CACHE STRING "Build type" FORCE)

@@ -24,8 +24,8 @@ while (($#)); do
 done
 
 scripts/install-deps.sh
-echo "== building" >&2
-scripts/build.sh
+echo "== building the three programs the demo runs" >&2
+scripts/build.sh --target hotfire --target hotfired --target hotfire-dashboard
 hotfire=build/clients/cli/hotfire
 hotfired=build/server/hotfired
 dashboard=build/clients/dashboard/hotfire-dashboard

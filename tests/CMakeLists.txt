@@ -11,7 +11,7 @@ function(hotfire_add_tests dir)
     get_filename_component(name ${source} NAME_WE)
     set(target ${dir}_${name})
     add_executable(${target} ${source})
-    hotfire_configure_target(${target})
+    hotfire_configure_test(${target})
     target_link_libraries(${target} PRIVATE ${ARGN} GTest::gtest GTest::gmock GTest::gtest_main)
     target_compile_definitions(${target} PRIVATE HOTFIRE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
     target_include_directories(${target} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})  # support/
@@ -64,9 +64,12 @@ target_link_libraries(formats_recording_hdf5_test PRIVATE "$<LINK_LIBRARY:HOTFIR
 hotfire_add_tests(cmdline hotfire::cmdline hotfire::suggest absl::flags absl::flags_reflection)
 hotfire_add_tests(server hotfire::server hotfire::formats hotfire::core hotfire::proto)
 hotfire_add_tests(service hotfire::service hotfire::server hotfire::client hotfire::formats hotfire::core hotfire::proto)
-# Clang's -Wthread-safety over the server's sources (syntax only: about two minutes). Once, in
-# the normal build: the sanitizer tree's pass would only repeat it.
-if(NOT HOTFIRE_SANITIZE)
+# Clang's -Wthread-safety over the server's sources (syntax only: about a minute on 2 cores), for a
+# GCC tree. A clang tree needs no such test: it compiles every target with -Wthread-safety -Werror
+# (cmake/HotfireTarget.cmake), and scripts/test.sh's sanitizer tree is a clang tree, so the test
+# command turns this one off in its GCC tree rather than run the analysis twice.
+option(HOTFIRE_THREAD_SAFETY_TEST "Register the test server.thread_safety (clang's analysis over server/) in a GCC build" ON)
+if(HOTFIRE_THREAD_SAFETY_TEST AND NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
   add_test(NAME server.thread_safety COMMAND ${PROJECT_SOURCE_DIR}/scripts/check-thread-safety.sh ${CMAKE_BINARY_DIR})
   set_tests_properties(server.thread_safety PROPERTIES TIMEOUT 900 LABELS unit)
 endif()
@@ -222,12 +225,14 @@ endforeach()
 
 # Scaling past one machine (tests/scaling/test_nginx_scaling.py): three real hotfired behind
 # Debian's nginx with deploy/nginx/'s configuration, thirty concurrent replays of 100 s each
-# through it, an instance killed mid-run and returned. About four minutes.
+# through it, an instance killed mid-run and returned. About two and a half minutes, mostly waiting
+# on the runs' pace: COST makes ctest start it first (a fresh tree has no timing history), so the
+# other tests run beside it instead of the whole pass waiting for it at the end.
 if(TARGET hotfire_python_wheel AND EXISTS /usr/sbin/nginx)
   add_test(NAME scaling.nginx  # the Python client from the wheel's venv (python_client.install_wheel)
            COMMAND ${HOTFIRE_VENV_PYTHON} -m unittest -v test_nginx_scaling
            WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/scaling)
-  set_tests_properties(scaling.nginx PROPERTIES TIMEOUT 1200 LABELS e2e FIXTURES_REQUIRED hotfire_python_venv
+  set_tests_properties(scaling.nginx PROPERTIES TIMEOUT 1200 COST 1000 LABELS e2e FIXTURES_REQUIRED hotfire_python_venv
     ENVIRONMENT "HOTFIRE_SOURCE_DIR=${PROJECT_SOURCE_DIR};HOTFIRE_CLI_PATH=$<TARGET_FILE:hotfire>;HOTFIRE_HOTFIRED_PATH=$<TARGET_FILE:hotfired>;PYTHONDONTWRITEBYTECODE=1")
 elseif(NOT EXISTS /usr/sbin/nginx)
   message(WARNING "nginx not found: the scaling test is not registered (scripts/install-deps.sh)")

@@ -645,8 +645,9 @@ absl::StatusOr<std::shared_ptr<LiveWatch>> DashboardServer::Impl::AcquireWatch(c
     replaced = std::move(it->second);
     watches_.erase(it);
   }
-  // Room: per login, then in all; an unread watch makes way, a read one does not.
-  auto make_room = [&](bool same_login_only, int limit) -> bool {
+  // Room: per login, then in all; an unread watch makes way, a read one does not. (Called under the
+  // lock above: the annotation tells clang's analysis, which does not look into a lambda's caller.)
+  auto make_room = [&](bool same_login_only, int limit) ABSL_EXCLUSIVE_LOCKS_REQUIRED(watches_mu_) -> bool {
     int count = 0;
     auto idlest = watches_.end();
     for (auto w = watches_.begin(); w != watches_.end(); ++w) {
