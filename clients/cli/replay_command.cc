@@ -1,12 +1,14 @@
 // hotfire replay: streams a CSV recording to hotfired as a bench would, in real time (--speed 1),
 // N times faster, or as fast as the server takes it (--speed 0).
 //
-// Creates (or finds again: idempotent on --run_id) the run's session with the JSON
-// configuration, streams the recording in batches through a SampleStreamer (which reconnects
-// and resumes by itself), prints alarm episodes as they arrive, closes the session (--close)
-// and prints its summary. With --out_dir it writes outputs.csv and episodes.csv through the same
-// writers as `hotfire detect`, so the files are byte for byte detect's on the same recording and
-// configuration. Nothing partial is written when the run fails.
+// The run itself is client::ReplayRun (hotfire/client/replay_run.h): it creates (or finds again:
+// idempotent on --run_id) the run's session with the JSON configuration, streams the recording
+// in batches through a SampleStreamer (which reconnects and resumes by itself), closes the
+// session (--close), and starts the run again as a new session when its session is lost. This
+// file is its command line and its terminal: the alarm episodes printed as they arrive, the
+// summary, and with --out_dir outputs.csv and episodes.csv through the same writers as `hotfire
+// detect`, so the files are byte for byte detect's on the same recording and configuration.
+// Nothing partial is written when the run fails.
 #include <unistd.h>
 
 #include <atomic>
@@ -35,6 +37,7 @@
 #include "hotfire/client/episodes_from_events.h"
 #include "hotfire/client/recording_batcher.h"
 #include "hotfire/client/replay_pacer.h"
+#include "hotfire/client/replay_run.h"
 #include "hotfire/client/sample_streamer.h"
 #include "hotfire/client/retry.h"
 #include "hotfire/client/run_session.h"
@@ -78,7 +81,6 @@ struct ReplayFlags {
   // Derived by CheckFlags / ReplayCommand.
   v1::OutputMode mode = v1::OUTPUT_MODE_EVERY_SAMPLE;
   bool progress = false;
-  RunConfig config_value;  // read from `config` by ReplayCommand
 };
 
 void AddFlags(CLI::App& app, ReplayFlags* f) {
@@ -156,156 +158,87 @@ int FailStatus(const absl::Status& status, const std::string& what, const std::s
 }
 
 
-// One attempt at the run: a session created (or found again) for it, the recording streamed,
-// the session closed. What it produced is in `out`; a failure's status has its message ready to
-// print (what failed and why), its reason kept (client::IsSessionLost), and `exit_code` set.
-struct Attempt {
-  v1::Session session;
-  std::optional<formats::OutputsCsvWriter> writer;  // written, not yet committed
-  std::string outputs_path;
-  std::string episodes_path;
-  std::vector<v1::AlarmEvent> events;
-  std::optional<v1::RunSummary> summary;
-  client::StreamerStats stats;
-};
+// The replay's side of each attempt of client::ReplayRun: the session's first line, the
+// outputs.csv writer and the handler of its stream (new ones per attempt: a restarted run's
+// files are its new session's), retries and restarts said on stderr, the progress bar.
+class ReplayTerminalListener final : public client::ReplayListener {
+ public:
+  ReplayTerminalListener(const ReplayFlags& flags, const std::string& run_id, const client::ConnectionOptions& connection,
+                         const v1::ServerInfo& info, Terminal* terminal)
+      : flags_(flags), run_id_(run_id), connection_(connection), info_(info), terminal_(terminal) {
+    outputs_path_ = flags.out_dir.empty() ? "" : flags.out_dir + "/outputs.csv";
+    episodes_path_ = flags.out_dir.empty() ? "" : flags.out_dir + "/episodes.csv";
+  }
 
-// `status` described for the terminal (DescribeError), with its code and reason kept.
-// The unary calls of a run (GetServerInfo, CreateSession, CloseSession) are idempotent: retried
-// through a restart of the server or a cut connection, as the stream is, for up to --give_up_s.
-client::BackoffOptions RetryBackoff(const ReplayFlags& flags) {
-  client::BackoffOptions backoff;
-  backoff.give_up_after = absl::Seconds(flags.give_up_s);
-  return backoff;
-}
+  absl::StatusOr<client::StreamHandler*> OnSession(const v1::CreateSessionResponse& created, int) override {
+    const v1::Session& session = created.session();
+    if (!flags_.quiet) {
+      std::fprintf(stderr, "session %s for run %s %s on %s, instance %s (%s)\n", session.session_id().c_str(),
+                   run_id_.c_str(), created.created() ? "created" : "found again", connection_.target.c_str(),
+                   session.instance().empty() ? "unnamed" : session.instance().c_str(), info_.version().c_str());
+    }
+    // outputs.csv needs every sample's outputs; its columns are the server's detectors.
+    handler_.reset();
+    writer_.reset();
+    if (!flags_.out_dir.empty() && flags_.mode == v1::OUTPUT_MODE_EVERY_SAMPLE) {
+      absl::StatusOr<formats::OutputsCsvWriter> opened = OpenOutputsWriter(session, outputs_path_);
+      if (!opened.ok()) return absl::InternalError(opened.status().message());
+      writer_.emplace(*std::move(opened));
+    } else if (!flags_.out_dir.empty() && !flags_.quiet) {
+      std::fprintf(stderr, "--mode changes: no per-sample outputs come back, so only %s is written\n",
+                   episodes_path_.c_str());
+    }
+    handler_ = std::make_unique<LiveRunHandler>("replay", session.detectors_size(), writer_ ? &*writer_ : nullptr,
+                                                session.record().t0_ns(), terminal_);
+    return handler_.get();
+  }
 
-client::RetryListener RetryLog(const ReplayFlags& flags, const std::string& what) {
-  return [&flags, what](const absl::Status& status, absl::Duration delay) {
-    if (!flags.quiet) {
+  void OnRetry(const std::string& what, const absl::Status& status, absl::Duration delay) override {
+    if (!flags_.quiet) {
       std::fprintf(stderr, "replay: %s: %s; trying again in %s\n", what.c_str(), status.ToString().c_str(),
                    absl::FormatDuration(delay).c_str());
     }
-  };
-}
-
-template <typename T>
-absl::StatusOr<T> Retried(const std::shared_ptr<grpc::Channel>& channel, const std::string& what,
-                          const ReplayFlags& flags, const std::function<absl::StatusOr<T>()>& call) {
-  return client::RetryIdempotent<T>(channel, RetryBackoff(flags), call, RetryLog(flags, what));
-}
-
-absl::Status Described(const ReplayFlags& flags, const absl::Status& status, const std::string& what, int* exit_code) {
-  *exit_code = ExitCodeFor(status);
-  return client::WithMessage(status, DescribeError(status, what, flags.connection.server));
-}
-
-absl::Status Local(const std::string& message, int code, int* exit_code) {
-  *exit_code = code;
-  return absl::InternalError(message);
-}
-
-absl::Status ReplayOnce(const ReplayFlags& flags, const std::shared_ptr<grpc::Channel>& channel,
-                        client::ConnectionOptions connection, const std::string& run_id, const Recording& recording,
-                        const client::RecordingBatcher& batcher, const v1::ServerInfo& info, Terminal* terminal,
-                        Attempt* out, int* exit_code) {
-
-  v1::RunRecord record;
-  record.set_t0_ns(recording.time_ns[0]);
-  record.set_bench(flags.bench);
-  record.set_operator_name(flags.operator_name);
-  record.set_description(absl::StrCat("replay of ", std::filesystem::path(flags.recording).filename().string()));
-  const std::string creating = absl::StrCat("CreateSession for run '", run_id, "'");
-  absl::StatusOr<v1::CreateSessionResponse> created = client::CreateRunSession(
-      client::SessionClient(channel, connection), run_id, flags.config_value, record, RetryBackoff(flags),
-      RetryLog(flags, creating));
-  if (!created.ok()) return Described(flags, created.status(), creating, exit_code);
-  out->session = created->session();
-  const v1::Session& session = out->session;
-  if (absl::Status fresh = client::CheckSessionIsFresh(session, run_id, "replay with another --run_id",
-                                                       "a replay before this one");
-      !fresh.ok()) {
-    return Local(std::string(fresh.message()), kExitError, exit_code);
-  }
-  if (!flags.quiet) {
-    std::fprintf(stderr, "session %s for run %s %s on %s, instance %s (%s)\n", session.session_id().c_str(),
-                 run_id.c_str(), created->created() ? "created" : "found again", connection.target.c_str(),
-                 session.instance().empty() ? "unnamed" : session.instance().c_str(), info.version().c_str());
-  }
-  // From now on every call of the run names the session's instance (the proxy's pin).
-  connection.instance = session.instance();
-  const client::SessionClient sessions(channel, connection);
-
-  // outputs.csv needs every sample's outputs; its columns are the server's detectors.
-  out->outputs_path = flags.out_dir.empty() ? "" : flags.out_dir + "/outputs.csv";
-  out->episodes_path = flags.out_dir.empty() ? "" : flags.out_dir + "/episodes.csv";
-  if (!flags.out_dir.empty() && flags.mode == v1::OUTPUT_MODE_EVERY_SAMPLE) {
-    absl::StatusOr<formats::OutputsCsvWriter> opened = OpenOutputsWriter(session, out->outputs_path);
-    if (!opened.ok()) return Local(std::string(opened.status().message()), kExitError, exit_code);
-    out->writer.emplace(*std::move(opened));
-  } else if (!flags.out_dir.empty() && !flags.quiet) {
-    std::fprintf(stderr, "--mode changes: no per-sample outputs come back, so only %s is written\n",
-                 out->episodes_path.c_str());
   }
 
-  LiveRunHandler handler("replay", session.detectors_size(), out->writer ? &*out->writer : nullptr,
-                         session.record().t0_ns(), terminal);
-  // What is in flight when a stream breaks is what the server must re-send from its replay
-  // buffer on resume: StreamerOptionsFor keeps it within half that buffer.
-  const client::StreamerOptions options = client::StreamerOptionsFor(
-      info, flags.mode, "hotfire-replay/0.1", flags.max_unacked_samples, absl::Seconds(flags.give_up_s));
-  absl::StatusOr<std::unique_ptr<client::SampleStreamer>> streamer =
-      client::SampleStreamer::Start(channel, connection, session.session_id(), &handler, options);
-  if (!streamer.ok()) return Described(flags, streamer.status(), "StreamSamples", exit_code);
+  void OnProgress(int64_t sent, int64_t acknowledged, int64_t total, absl::Duration elapsed) override {
+    sent_ = sent;
+    total_ = total;
+    elapsed_ = elapsed;
+    terminal_->Progress(sent, acknowledged, total, absl::ToDoubleSeconds(elapsed));
+  }
 
-  client::SystemClock clock;
-  absl::StatusOr<client::ReplayPacer> pacer = client::ReplayPacer::Create(flags.speed, recording.time_ns[0], &clock);
-  if (!pacer.ok()) return Local(std::string(pacer.status().message()), kExitUsage, exit_code);
-  const absl::Time start = absl::Now();
-  const int64_t total = recording.size();
-  absl::Status stream_status;
-  int64_t sent = 0;
-  for (int64_t b = 0; b < batcher.batch_count(); ++b) {
-    pacer->WaitFor(batcher.last_time_ns(b));
-    absl::StatusOr<int64_t> sequence = (*streamer)->Send(batcher.Batch(b));
-    if (!sequence.ok()) {
-      stream_status = sequence.status();
-      break;
-    }
-    sent += batcher.size(b);
-    terminal->Progress(sent, handler.processed_through() + 1, total, absl::ToDoubleSeconds(absl::Now() - start));
+  absl::Status OnStreamEnded(const absl::Status&, const client::StreamerStats& stats) override {
+    terminal_->Progress(sent_, stats.processed_through + 1, total_, absl::ToDoubleSeconds(elapsed_));
+    terminal_->EndProgress();
+    return handler_ ? handler_->error() : absl::OkStatus();
   }
-  if (stream_status.ok()) stream_status = (*streamer)->Finish();
-  (*streamer)->Stop();
-  out->stats = (*streamer)->stats();
-  const client::StreamerStats& stats = out->stats;
-  terminal->Progress(sent, stats.processed_through + 1, total, absl::ToDoubleSeconds(absl::Now() - start));
-  terminal->EndProgress();
-  if (!stream_status.ok()) {
-    return Described(flags, stream_status,
-                     absl::StrCat("streaming run '", run_id, "' (", stats.processed_through + 1, " of ", total,
-                                  " samples acknowledged; nothing written)"),
-                     exit_code);
-  }
-  if (!handler.error().ok()) return Local(std::string(handler.error().message()), kExitError, exit_code);
 
-  // The run's events: all of them from the summary when closing (closing ends open episodes),
-  // else those the stream delivered.
-  out->events = handler.events();
-  if (flags.close) {
-    absl::StatusOr<v1::RunSummary> closed =
-        Retried<v1::RunSummary>(channel, absl::StrCat("CloseSession ", session.session_id()), flags,
-                                [&] { return sessions.CloseSession(session.session_id(), "replay finished"); });
-    if (!closed.ok()) return Described(flags, closed.status(), absl::StrCat("CloseSession ", session.session_id()), exit_code);
-    const uint64_t seen = out->events.empty() ? 0 : out->events.back().id();
-    for (const v1::AlarmEvent& e : closed->alarms()) {
-      if (e.id() > seen && e.kind() != v1::AlarmEvent::KIND_ACKNOWLEDGED) {
-        terminal->Line(terminal->events(), EventLine(e, session.record().t0_ns()));
-      }
-    }
-    out->events.assign(closed->alarms().begin(), closed->alarms().end());
-    out->summary = *std::move(closed);
+  void OnRestart(const absl::Status& lost, const std::string& call, int restart, int max_restarts) override {
+    terminal_->Line(stderr, absl::StrCat("replay: ", DescribeError(lost, call, flags_.connection.server),
+                                         "; starting run '", run_id_,
+                                         "' again from its recording as a new session (restart ", restart,
+                                         " of at most ", max_restarts, "; its episodes are printed again)"));
   }
-  return absl::OkStatus();
-}
+
+  std::optional<formats::OutputsCsvWriter>& writer() { return writer_; }
+  const std::string& outputs_path() const { return outputs_path_; }
+  const std::string& episodes_path() const { return episodes_path_; }
+  const LiveRunHandler* handler() const { return handler_.get(); }
+
+ private:
+  const ReplayFlags& flags_;
+  const std::string& run_id_;
+  const client::ConnectionOptions& connection_;
+  const v1::ServerInfo& info_;
+  Terminal* const terminal_;
+  std::string outputs_path_;
+  std::string episodes_path_;
+  std::optional<formats::OutputsCsvWriter> writer_;  // written, not yet committed
+  std::unique_ptr<LiveRunHandler> handler_;
+  int64_t sent_ = 0;
+  int64_t total_ = 0;
+  absl::Duration elapsed_;
+};
 
 }  // namespace
 
@@ -328,7 +261,6 @@ int ReplayCommand(const std::vector<std::string>& args) {
   // Everything local first: a bad file is reported before anything is created on the server.
   absl::StatusOr<RunConfig> config = formats::ReadRunConfigJson(flags->config);
   if (!config.ok()) return Fail(std::string(config.status().message()));
-  flags->config_value = *config;
   if (!flags->quiet) std::fprintf(stderr, "reading %s\n", flags->recording.c_str());
   absl::StatusOr<Recording> recording = ReadWholeRecordingFile(flags->recording, flags->timezone);
   if (!recording.ok()) return Fail(std::string(recording.status().message()));
@@ -351,50 +283,67 @@ int ReplayCommand(const std::vector<std::string>& args) {
   // One channel for the whole run, every attempt included: each call carries its own routing.
   absl::StatusOr<client::SessionClient> sessions = client::SessionClient::Connect(*connection);
   if (!sessions.ok()) return Fail(std::string(sessions.status().message()), kExitUsage);
-  const absl::StatusOr<v1::ServerInfo> info =
-      Retried<v1::ServerInfo>(sessions->channel(), absl::StrCat("GetServerInfo on ", connection->target), *flags,
-                              [&] { return sessions->GetServerInfo(); });
-  if (!info.ok()) return FailStatus(info.status(), absl::StrCat("GetServerInfo on ", connection->target), connection->target);
+  // The unary calls of a run (GetServerInfo, CreateSession, CloseSession) are idempotent: retried
+  // through a restart of the server or a cut connection, as the stream is, for up to --give_up_s.
+  client::BackoffOptions retry;
+  retry.give_up_after = absl::Seconds(flags->give_up_s);
+  const std::string asking = absl::StrCat("GetServerInfo on ", connection->target);
+  const absl::StatusOr<v1::ServerInfo> info = client::RetryIdempotent<v1::ServerInfo>(
+      sessions->channel(), retry, [&] { return sessions->GetServerInfo(); },
+      [&](const absl::Status& status, absl::Duration delay) {
+        if (!flags->quiet) {
+          std::fprintf(stderr, "replay: %s: %s; trying again in %s\n", asking.c_str(), status.ToString().c_str(),
+                       absl::FormatDuration(delay).c_str());
+        }
+      });
+  if (!info.ok()) return FailStatus(info.status(), asking, connection->target);
   const int32_t max_batch = info->limits().max_batch_samples();
   if (max_batch > 0 && flags->batch_samples > max_batch) {
     return Fail(absl::StrCat("--batch_samples: ", flags->batch_samples, " exceeds the server's limit of ", max_batch),
                 kExitUsage);
   }
 
-  // Behind a proxy routing by run (docs/scaling.md) every call of the run carries its id, so
-  // that creating the session and streaming to it reach one instance; once the session exists,
-  // its instance as well, so that the run stays there when the proxy's instances change.
-  connection->run_id = run_id;
-  const int max_restarts = flags->max_restarts;
+  client::ReplayRunOptions options;
+  options.run_id = run_id;
+  options.config = *config;
+  options.record.set_t0_ns(recording->time_ns[0]);
+  options.record.set_bench(flags->bench);
+  options.record.set_operator_name(flags->operator_name);
+  options.record.set_description(
+      absl::StrCat("replay of ", std::filesystem::path(flags->recording).filename().string()));
+  options.speed = flags->speed;
+  options.mode = flags->mode;
+  options.max_unacked_samples = flags->max_unacked_samples;
+  options.give_up_after = absl::Seconds(flags->give_up_s);
+  options.close = flags->close;
+  options.max_restarts = flags->max_restarts;
+  absl::StatusOr<client::ReplayRun> replay = client::ReplayRun::Create(*sessions, &*batcher, std::move(options));
+  if (!replay.ok()) return Fail(std::string(replay.status().message()), kExitUsage);
+
   const bool json = flags->format == OutputFormat::kJson;
   Terminal terminal(flags->progress, json ? stderr : stdout);
-  Attempt attempt;
-  absl::Status failed;
-  int exit_code = kExitError;
-  int restarts = 0;
-  for (;;) {
-    connection->instance.clear();  // a new session: wherever the proxy routes the run now
-    attempt = Attempt();
-    failed = ReplayOnce(*flags, sessions->channel(), *connection, run_id, *recording, *batcher, *info, &terminal,
-                        &attempt, &exit_code);
-    if (failed.ok() || !client::IsSessionLost(failed) || restarts >= max_restarts) break;
-    ++restarts;
-    terminal.Line(stderr, absl::StrCat("replay: ", failed.message(), "; starting run '", run_id,
-                                       "' again from its recording as a new session (restart ", restarts, " of at most ",
-                                       max_restarts, "; its episodes are printed again)"));
-  }
-  if (!failed.ok()) {
-    return Fail(restarts > 0 ? absl::StrCat(failed.message(), " (after ", restarts, " restarts, --max_restarts)")
-                             : std::string(failed.message()),
+  ReplayTerminalListener listener(*flags, run_id, *connection, *info, &terminal);
+  const client::ReplayResult result = replay->Run(*info, &listener);
+  const int restarts = result.restarts;
+  if (!result.status.ok()) {
+    const std::string message = result.call.empty()
+                                    ? std::string(result.status.message())
+                                    : DescribeError(result.status, result.call, flags->connection.server);
+    const int exit_code = result.call.empty() ? kExitError : ExitCodeFor(result.status);
+    return Fail(restarts > 0 ? absl::StrCat(message, " (after ", restarts, " restarts, --max_restarts)") : message,
                 exit_code);
   }
-  const v1::Session& session = attempt.session;
-  std::optional<formats::OutputsCsvWriter>& writer = attempt.writer;
-  const std::string& outputs_path = attempt.outputs_path;
-  const std::string& episodes_path = attempt.episodes_path;
-  const std::vector<v1::AlarmEvent>& events = attempt.events;
-  const std::optional<v1::RunSummary>& summary = attempt.summary;
-  const client::StreamerStats& stats = attempt.stats;
+  const v1::Session& session = result.session;
+  std::optional<formats::OutputsCsvWriter>& writer = listener.writer();
+  const std::string& outputs_path = listener.outputs_path();
+  const std::string& episodes_path = listener.episodes_path();
+  // The run's events: all of them from the summary when closing (closing ends open episodes),
+  // else those the stream delivered.
+  const std::vector<v1::AlarmEvent> events =
+      result.summary ? std::vector<v1::AlarmEvent>(result.summary->alarms().begin(), result.summary->alarms().end())
+                     : listener.handler()->events();
+  const std::optional<v1::RunSummary>& summary = result.summary;
+  const client::StreamerStats& stats = result.stats;
   const std::vector<formats::AlarmEpisode> episodes = client::EpisodesFromEvents(events);
   if (absl::Status s = WriteRunFiles(writer, outputs_path, episodes_path, episodes); !s.ok()) {
     return Fail(std::string(s.message()));
