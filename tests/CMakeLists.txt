@@ -73,6 +73,7 @@ endif()
 hotfire_add_tests(client hotfire::client hotfire::formats hotfire::core hotfire::grpc_service)
 hotfire_add_tests(cli hotfire::formats hotfire::core hotfire::eval)
 target_link_libraries(cli_jepsen_test PRIVATE hotfire::client)  # the operator acknowledging alarms
+target_link_libraries(cli_keep_run_test PRIVATE hotfire::client)  # the operator, and the second server's record
 # The command line's "did you mean", compiled in from the tool's folder (the tool is one program).
 target_sources(cli_suggest_test PRIVATE ${PROJECT_SOURCE_DIR}/clients/cli/suggest.cc)
 target_link_libraries(cli_suggest_test PRIVATE hotfire::suggest)

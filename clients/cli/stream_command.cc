@@ -15,6 +15,10 @@
 //     dropped), the session closed, the files written; exit 130/143. Closed rather than left
 //     open: the input is gone, a session left open would only hold its episodes open until the
 //     server expires it, and `stream` never appends to a session that already holds samples.
+//   --keep_run: the run survives its server (client::KeptRun): every sample since T0 is kept
+//     (--keep_run_max_mb) and, when the session is lost or its server stays unreachable for
+//     --keep_run_move_after_s, the run is re-created on the next of --keep_run_servers and sent
+//     again whole; alarms already printed are not printed again, acknowledgements are made again.
 //   a malformed line: the error names its line and column; the rows before it are sent and the
 //     session is closed with the error as its reason (the server holds those samples: `hotfire
 //     sessions export`); --out_dir is not written (detect writes nothing for such a file); exit 1.
@@ -33,7 +37,10 @@
 
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
+#include "absl/strings/ascii.h"
+#include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
+#include "absl/strings/str_split.h"
 #include "absl/time/clock.h"
 #include "absl/time/time.h"
 #include "client_flags.h"
@@ -41,6 +48,7 @@
 #include "commands.h"
 #include "hotfire/client/connection.h"
 #include "hotfire/client/episodes_from_events.h"
+#include "hotfire/client/kept_run.h"
 #include "hotfire/client/retry.h"
 #include "hotfire/client/run_session.h"
 #include "hotfire/client/sample_streamer.h"
@@ -86,6 +94,13 @@ struct StreamFlags {
   std::string timezone;
   int64_t max_unacked_samples = 20'000;
   double give_up_s = 300;
+  // Keep the run (client::KeptRun): every sample since T0 held, the run moved to another server
+  // when its session is lost.
+  bool keep_run = false;
+  double keep_run_max_mb = 256;
+  std::string keep_run_servers;  // comma-separated
+  double keep_run_move_after_s = 30;
+  int32_t keep_run_max_moves = 10;
   OutputFormat format = OutputFormat::kText;
   ConnectionFlags connection;
 };
@@ -106,6 +121,18 @@ void AddFlags(CLI::App& app, StreamFlags* f) {
   app.add_option("--max_unacked_samples", f->max_unacked_samples,
                  "samples sent and not yet acknowledged before reading stdin waits");
   app.add_option("--give_up_s", f->give_up_s, "stop reconnecting after the stream has been down this long, s");
+  app.add_flag("--keep_run", f->keep_run,
+               "keep every sample since T0 and, when the run's session is lost with its server instance, re-create "
+               "the run on the next server (--keep_run_servers, else --server again behind a proxy), send it all "
+               "again and go on: alarms already printed are not printed again, acknowledgements are made again");
+  app.add_option("--keep_run_max_mb", f->keep_run_max_mb,
+                 "with --keep_run: the most the kept samples may take, MiB (8 bytes a time and a value); past it "
+                 "the run stops with an error rather than dropping any");
+  app.add_option("--keep_run_servers", f->keep_run_servers,
+                 "with --keep_run: other hotfired to move the run to, host:port,host:port, tried in order after --server");
+  app.add_option("--keep_run_move_after_s", f->keep_run_move_after_s,
+                 "with --keep_run: a stream down this long means its server is not coming back: the run moves, s");
+  app.add_option("--keep_run_max_moves", f->keep_run_max_moves, "with --keep_run: the most times the run moves");
   AddFormatFlag(app, &f->format);
   AddConnectionFlags(app, &f->connection, /*with_instance=*/false);
 }
@@ -121,6 +148,29 @@ absl::Status CheckFlags(const StreamFlags& f) {
     return absl::InvalidArgumentError(absl::StrCat("--max_unacked_samples: must be >= 1, got ", f.max_unacked_samples));
   }
   if (!(f.give_up_s >= 0)) return absl::InvalidArgumentError(absl::StrCat("--give_up_s: must be >= 0, got ", f.give_up_s));
+  if (!(f.keep_run_max_mb > 0) || f.keep_run_max_mb > 1'048'576) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("--keep_run_max_mb: must be in (0, 1048576], got ", f.keep_run_max_mb));
+  }
+  if (!(f.keep_run_move_after_s > 0) || f.keep_run_move_after_s > 86'400) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("--keep_run_move_after_s: must be in (0, 86400], got ", f.keep_run_move_after_s));
+  }
+  if (f.keep_run_max_moves < 0 || f.keep_run_max_moves > 100) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("--keep_run_max_moves: must be in [0, 100], got ", f.keep_run_max_moves));
+  }
+  for (absl::string_view server : absl::StrSplit(f.keep_run_servers, ',', absl::SkipWhitespace())) {
+    if (absl::StrContains(server, ' ')) {
+      return absl::InvalidArgumentError(absl::StrCat("--keep_run_servers: '", server, "' is not a host:port"));
+    }
+  }
+  const bool keep_flags = f.keep_run_max_mb != 256 || !f.keep_run_servers.empty() || f.keep_run_move_after_s != 30 ||
+                          f.keep_run_max_moves != 10;
+  if (keep_flags && !f.keep_run) {
+    return absl::InvalidArgumentError("--keep_run_max_mb, --keep_run_servers, --keep_run_move_after_s and "
+                                      "--keep_run_max_moves need --keep_run");
+  }
   return absl::OkStatus();
 }
 
@@ -166,6 +216,7 @@ class StreamRun {
     return {DescribeError(status, what, connection_.target), ExitCodeFor(status)};
   }
   void Send(const std::vector<v1::SampleBatch>& batches);
+  void OnMoved(const client::RunMove& move);
   void SendParsed(ParsedInput& input);
   void Warn(ParsedInput& input) const {
     for (const std::string& w : input.TakeWarnings()) std::fprintf(stderr, "warning: %s: %s\n", kSource, w.c_str());
@@ -184,7 +235,7 @@ class StreamRun {
   // Alarm lines on stdout; on stderr when stdout carries the --format json document.
   Terminal terminal_{/*progress=*/false, json_ ? stderr : stdout};
   std::unique_ptr<LiveRunHandler> handler_;
-  std::unique_ptr<client::SampleStreamer> streamer_;
+  std::unique_ptr<client::KeptRun> run_;
   absl::Status stream_status_;  // the first Send that failed
   int64_t sent_ = 0;
   bool input_open_ = true;  // stdin neither ended nor stopped by a bad line
@@ -286,10 +337,30 @@ std::optional<Failure> StreamRun::OpenSession() {
   const client::StreamerOptions options =
       client::StreamerOptionsFor(info_, v1::OUTPUT_MODE_EVERY_SAMPLE, "hotfire-stream/0.1", flags_.max_unacked_samples,
                                  absl::Seconds(flags_.give_up_s));
-  absl::StatusOr<std::unique_ptr<client::SampleStreamer>> streamer = client::SampleStreamer::Start(
-      sessions_->channel(), connection_, session_.session_id(), handler_.get(), options);
-  if (!streamer.ok()) return FromStatus(streamer.status(), "StreamSamples");
-  streamer_ = *std::move(streamer);
+  client::KeptRunSpec spec;
+  spec.connection = connection_;
+  spec.run_id = flags_.run_id;
+  spec.config = config_;
+  spec.record = record;
+  spec.streamer = options;
+  spec.retry = Retry();
+  spec.keep.enabled = flags_.keep_run;
+  spec.keep.max_bytes = static_cast<int64_t>(flags_.keep_run_max_mb * (1 << 20));
+  for (absl::string_view server : absl::StrSplit(flags_.keep_run_servers, ',', absl::SkipWhitespace())) {
+    spec.keep.other_targets.emplace_back(absl::StripAsciiWhitespace(server));
+  }
+  spec.keep.move_after = absl::Seconds(flags_.keep_run_move_after_s);
+  spec.keep.max_moves = flags_.keep_run_max_moves;
+  absl::StatusOr<std::unique_ptr<client::KeptRun>> run = client::KeptRun::Start(
+      std::move(spec), sessions_->channel(), session_, handler_.get(),
+      [this](const client::RunMove& move) { OnMoved(move); });
+  if (!run.ok()) return FromStatus(run.status(), "StreamSamples");
+  run_ = *std::move(run);
+  if (flags_.keep_run && !flags_.quiet) {
+    std::fprintf(stderr, "keeping the run: every sample since T0 held (at most %g MiB), moved to %s if its session "
+                 "is lost\n", flags_.keep_run_max_mb,
+                 flags_.keep_run_servers.empty() ? "--server again" : flags_.keep_run_servers.c_str());
+  }
   Send(first_);
   return std::nullopt;
 }
@@ -297,13 +368,23 @@ std::optional<Failure> StreamRun::OpenSession() {
 void StreamRun::Send(const std::vector<v1::SampleBatch>& batches) {
   for (const v1::SampleBatch& batch : batches) {
     if (!stream_status_.ok()) return;
-    absl::StatusOr<int64_t> sequence = streamer_->Send(batch);  // blocks under backpressure
+    absl::StatusOr<int64_t> sequence = run_->Send(batch);  // blocks under backpressure, and while the run moves
     if (!sequence.ok()) {
       stream_status_ = sequence.status();
       return;
     }
     sent_ += batch.t_ns_size();
   }
+}
+
+void StreamRun::OnMoved(const client::RunMove& move) {
+  const char* what = client::IsSessionLost(move.why) ? "is lost" : "cannot be reached any more";
+  terminal_.Line(stderr, absl::StrCat("stream: session ", move.lost_session, " of run '", flags_.run_id, "' ", what, " (",
+                                      absl::StatusCodeToString(move.why.code()), ": ", move.why.message(),
+                                      "); the run moved to ", move.target, " as session ", move.session.session_id(),
+                                      " (instance ", move.session.instance(), "): ", move.samples_resent,
+                                      " samples sent again, alarms already printed not repeated, acknowledgements "
+                                      "made again (move ", move.move, " of at most ", flags_.keep_run_max_moves, ")"));
 }
 
 void StreamRun::SendParsed(ParsedInput& input) {
@@ -347,10 +428,11 @@ void StreamRun::PumpInput(ParsedInput& input) {
 }
 
 std::optional<Failure> StreamRun::Close() {
-  if (stream_status_.ok()) stream_status_ = streamer_->Finish();
-  streamer_->Stop();
-  const client::StreamerStats stats = streamer_->stats();
+  if (stream_status_.ok()) stream_status_ = run_->Finish();
+  session_ = run_->session();  // a moved run's
   if (!stream_status_.ok()) {
+    run_->Stop();
+    const client::StreamerStats stats = run_->stats();
     return FromStatus(stream_status_, absl::StrCat("streaming run '", flags_.run_id, "' (", stats.processed_through + 1,
                                                    " of ", sent_, " samples acknowledged; session ",
                                                    session_.session_id(), " left open; nothing written)"));
@@ -362,30 +444,29 @@ std::optional<Failure> StreamRun::Close() {
   if (end_ == InputEnd::kSignal) reason = absl::StrCat("hotfire stream stopped by ", strsignal(signo));
   if (end_ == InputEnd::kBadInput) reason = absl::StrCat("hotfire stream: ", input_error_);
   if (reason.size() > 200) reason.resize(200);  // within the server's bound on a close reason
-  connection_.run_id = flags_.run_id;
-  const client::SessionClient run_calls(sessions_->channel(), connection_);
-  const std::string closing = absl::StrCat("CloseSession ", session_.session_id());
-  absl::StatusOr<v1::RunSummary> closed = client::RetryIdempotent<v1::RunSummary>(
-      sessions_->channel(), Retry(), [&] { return run_calls.CloseSession(session_.session_id(), reason); },
-      RetryLog(closing));
-  if (!closed.ok()) return FromStatus(closed.status(), closing);
-  // The events the close produced (the episodes it ended), then the run's summary.
-  const uint64_t seen = handler_->events().empty() ? 0 : handler_->events().back().id();
-  for (const v1::AlarmEvent& e : client::EventsAfter(*closed, seen)) {
-    if (e.kind() != v1::AlarmEvent::KIND_ACKNOWLEDGED) {
-      terminal_.Line(terminal_.events(), EventLine(e, session_.record().t0_ns()));
-    }
-  }
+  // The events the close produced (the episodes it ended) reach the handler, which prints them;
+  // then the run's summary.
+  absl::StatusOr<v1::RunSummary> closed = run_->Close(reason);
+  run_->Stop();
+  const client::StreamerStats stats = run_->stats();
+  session_ = run_->session();
+  if (!closed.ok()) return FromStatus(closed.status(), absl::StrCat("closing run '", flags_.run_id, "'"));
   const std::vector<v1::AlarmEvent> events(closed->alarms().begin(), closed->alarms().end());
   const std::vector<formats::AlarmEpisode> episodes = client::EpisodesFromEvents(events);
   const bool write_files = end_ != InputEnd::kBadInput;
   if (json_) {
-    const LiveRunReport report{&session_,       flags_.run_id, &*closed, stats, &episodes, /*restarts=*/0,
+    const LiveRunReport report{&session_,       flags_.run_id, &*closed, stats, &episodes, run_->moves(),
                                write_files && writer_ ? outputs_path_ : "", write_files ? episodes_path_ : ""};
     std::fputs(LiveRunJson(report).c_str(), stdout);
   } else {
     PrintSummary(stdout, *closed);
     PrintStreamStats(stdout, stats);
+    if (run_->moves() > 0) {
+      std::printf("run moved %d time%s: its session was lost with its server instance; the summary is of session %s "
+                  "on %s\n",
+                  run_->moves(), run_->moves() == 1 ? "" : "s", session_.session_id().c_str(),
+                  session_.instance().c_str());
+    }
   }
 
   if (end_ == InputEnd::kBadInput) {
