@@ -135,9 +135,10 @@ void KeptRun::OnSessionEvent(const v1::AlarmEvent& event) {
     absl::MutexLock lock(&mu_);
     admitted = ledger_.Admit(event);
     // The run's acknowledgements of this episode, made again in this session.
+    // On the stream when it still takes controls; once Finish has begun, by a call after it.
     if (current_ != nullptr) {
       for (const v1::Acknowledge& ack : ledger_.TakeAcksFor(event)) {
-        (void)current_->Acknowledge(ack.event_id(), ack.by(), ack.note());  // a failure stops the stream: seen there
+        if (!current_->Acknowledge(ack.event_id(), ack.by(), ack.note()).ok()) unapplied_acks_.push_back(ack);
       }
     }
   }
@@ -194,9 +195,32 @@ absl::Status KeptRun::Acknowledge(uint64_t event_id, const std::string& by, cons
 absl::Status KeptRun::Finish() {
   for (;;) {
     absl::Status finished = streamer_->Finish();
+    // Every batch is processed, so every episode the samples raise has been raised: the
+    // acknowledgements that came due after the stream stopped taking controls are made now.
+    if (finished.ok()) finished = ApplyLateAcks();
     if (finished.ok() || !ShouldMove(finished)) return finished;
     if (absl::Status moved = Move(finished); !moved.ok()) return moved;
   }
+}
+
+absl::Status KeptRun::ApplyLateAcks() {
+  std::vector<v1::Acknowledge> late;
+  v1::Session session;
+  {
+    absl::MutexLock lock(&mu_);
+    late.swap(unapplied_acks_);
+    session = session_;
+  }
+  const SessionClient calls(channel_, connection_);
+  for (const v1::Acknowledge& ack : late) {
+    absl::StatusOr<v1::AlarmEvent> made = calls.AcknowledgeAlarm(session.session_id(), ack);
+    if (!made.ok()) {
+      return WithMessage(made.status(), absl::StrCat("AcknowledgeAlarm ", session.session_id(), " event ",
+                                                     ack.event_id(), " (made again after the run moved): ",
+                                                     made.status().message()));
+    }
+  }
+  return absl::OkStatus();
 }
 
 absl::StatusOr<v1::RunSummary> KeptRun::Close(const std::string& reason) {
@@ -253,6 +277,7 @@ absl::Status KeptRun::MoveOnce(const absl::Status& why) {
     absl::MutexLock lock(&mu_);
     Add(&past_stats_, streamer_->stats());
     current_ = nullptr;
+    unapplied_acks_.clear();  // the new session makes every acknowledgement again
     move = ++moves_;
     lost = session_.session_id();
   }

@@ -132,6 +132,7 @@ class KeptRun {
   absl::Status Move(absl::Status why);
   absl::Status MoveOnce(const absl::Status& why);
   void OnSessionEvent(const v1::AlarmEvent& event);  // from the Filter
+  absl::Status ApplyLateAcks();
 
   const KeptRunSpec spec_;
   StreamHandler* const handler_;
@@ -151,6 +152,9 @@ class KeptRun {
   AlarmLedger ledger_ ABSL_GUARDED_BY(mu_);
   StreamerStats past_stats_ ABSL_GUARDED_BY(mu_);  // of the sessions before the current one
   int moves_ ABSL_GUARDED_BY(mu_) = 0;
+  // Due in the current session when its streamer no longer took controls (after Finish began):
+  // made by AcknowledgeAlarm once it has finished.
+  std::vector<v1::Acknowledge> unapplied_acks_ ABSL_GUARDED_BY(mu_);
 };
 
 }  // namespace hotfire::client
