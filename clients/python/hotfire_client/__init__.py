@@ -11,11 +11,12 @@ from .decimated import DecimatedSeries
 from .errors import HotfireError
 from .events import AlarmEvent, Episode, episodes_from_events
 from .files import load_config, read_recording
+from .kept_run import AlarmLedger, KeptRun, RunMove
 from .outputs import DetectorOutputs, OutputsCollector, RunOutputs
 from .streamer import StreamResult, StreamStats, Streamer
 from ._version import __version__  # after the stubs' import, whose error says what to install
 
-__all__ = ["AlarmEvent", "Client", "DecimatedSeries", "DetectorInfo", "DetectorOutputs", "Episode", "HotfireError",
+__all__ = ["AlarmEvent", "AlarmLedger", "Client", "KeptRun", "RunMove", "DecimatedSeries", "DetectorInfo", "DetectorOutputs", "Episode", "HotfireError",
            "OutputsCollector", "RunOutputs", "RunSummary", "Session", "StreamResult", "StreamStats",
            "Streamer", "TlsOptions", "Watch", "__version__", "episodes_from_events", "load_config",
            "read_recording"]

@@ -21,7 +21,7 @@ import dataclasses
 import datetime
 import os
 from types import TracebackType
-from typing import Any, Iterator, List, Literal, Mapping, Optional, Sequence, Tuple, Type, Union
+from typing import Any, Dict, Iterator, List, Literal, Mapping, Optional, Sequence, Tuple, Type, Union
 
 import grpc
 from numpy.typing import ArrayLike
@@ -38,6 +38,7 @@ from .events import AlarmEvent, Episode, episodes_from_events
 from .files import load_config
 from .files import ConfigLike
 from .streamer import StreamResult, Streamer
+from .kept_run import KeptRun
 
 # gRPC metadata pairs, such as Session.routing()'s.
 Metadata = Sequence[Tuple[str, str]]
@@ -117,6 +118,10 @@ class Client:
             raise invalid_argument("keepalive_s: must be > 0, got %r" % keepalive_s)
         if token is None:
             token = os.environ.get("HOTFIRE_TOKEN")
+        # What another server's Client needs to be this one's sibling (KeptRun's other servers).
+        self._settings: Dict[str, Any] = dict(token=token, tls=tls, call_timeout_s=call_timeout_s,
+                                              keepalive_s=keepalive_s, max_message_bytes=max_message_bytes,
+                                              channel_options=channel_options)
         self.address = address
         self.call_timeout_s = call_timeout_s
         self._metadata: Tuple[Tuple[str, str], ...] = (("authorization", "Bearer " + token),) if token else ()
@@ -146,6 +151,10 @@ class Client:
 
     def close(self) -> None:
         self._channel.close()
+
+    def _sibling(self, address: str) -> Client:
+        """A Client of another server with this one's token, TLS and options."""
+        return Client(address, **self._settings)
 
     def __enter__(self) -> Client:
         return self
@@ -199,6 +208,18 @@ class Client:
         session = Session(self, response.session, close_on_exit=close_on_exit)
         session.created = response.created
         return session
+
+    def keep_run(self, run_id: str, config: ConfigLike, *, servers: Sequence[str] = (), max_bytes: int = 256 << 20,
+                 move_after_s: float = 30.0, max_moves: int = 10, **options: Any) -> KeptRun:
+        """A started KeptRun: a new session for `run_id` streamed live, every sample kept since
+        T0 (at most max_bytes, 8 bytes a time and a value) so that, when the session is lost with
+        its server (or the server stays unreachable for move_after_s), the run moves to the next
+        of `servers` (this client's address first, round again) and goes on, alarms delivered
+        once, acknowledgements made again. Options: create_session's record fields (bench,
+        description, operator_name, t0_ns), on_outputs, on_event, on_moved, collect, and
+        Streamer's (mode, max_unacked_samples, ...). A context manager that closes the run."""
+        return KeptRun(self, run_id, config, servers=servers, max_bytes=max_bytes, move_after_s=move_after_s,
+                       max_moves=max_moves, **options).start()
 
     def get_session(self, session_id: str, *, close_on_exit: bool = False) -> Session:
         """The Session of an id (its own tenant's only); by default not closed on exit."""
