@@ -257,3 +257,33 @@ TEST(KeepRunTest, ARunWhoseServerIsKilledMovesToTheNextServerAndCompletesAsDetec
 }
 
 }  // namespace
+
+namespace {
+
+// The keep-the-run flags are checked before anything connects: usage errors (exit 2) naming them.
+TEST(KeepRunTest, KeepRunFlagsWithoutKeepRunOrOutOfRangeAreUsageErrorsNamingTheFlag) {
+  const fs::path dir = fs::temp_directory_path() / ("hotfire_keep_run_flags_" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  const std::string stream = kCli + " stream --config " + kConfig + " --run_id r --server 127.0.0.1:1 </dev/null ";
+  struct Case {
+    std::string flags;
+    std::string message;
+  };
+  const std::vector<Case> cases = {
+      {"--keep_run_servers 127.0.0.1:2",
+       "hotfire stream: --keep_run_max_mb, --keep_run_servers, --keep_run_move_after_s and --keep_run_max_moves "
+       "need --keep_run"},
+      {"--keep_run --keep_run_max_mb 0", "hotfire stream: --keep_run_max_mb: must be in (0, 1048576], got 0"},
+      {"--keep_run --keep_run_move_after_s -1", "hotfire stream: --keep_run_move_after_s: must be in (0, 86400], got -1"},
+      {"--keep_run --keep_run_max_moves 101", "hotfire stream: --keep_run_max_moves: must be in [0, 100], got 101"},
+  };
+  for (const Case& c : cases) {
+    const hotfire::testing::CommandResult r =
+        hotfire::testing::RunShell(stream + c.flags, dir / "out.txt", dir / "err.txt");
+    EXPECT_EQ(r.exit_code, 2) << c.flags << "\n" << r.err;
+    EXPECT_THAT(r.err, HasSubstr(c.message)) << c.flags;
+  }
+  fs::remove_all(dir);
+}
+
+}  // namespace
