@@ -31,9 +31,11 @@ streamer's thread, as Streamer's do.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import threading
+import time
 from types import TracebackType
-from typing import TYPE_CHECKING, Any, Callable, Dict, List, Literal, Mapping, Optional, Sequence, Tuple, Type
+from typing import TYPE_CHECKING, Any, Callable, Dict, List, Literal, Mapping, Optional, Sequence, Tuple, Type, TypeVar
 
 import grpc
 import numpy as np
@@ -51,6 +53,8 @@ if TYPE_CHECKING:
 
 # (detector, direction, start_ns): an episode, the same in every session of a run.
 Episode = Tuple[int, str, int]
+T = TypeVar("T")
+_TRANSIENT = (grpc.StatusCode.UNAVAILABLE, grpc.StatusCode.DEADLINE_EXCEEDED)
 
 
 @dataclasses.dataclass
@@ -288,9 +292,10 @@ class KeptRun:
         last session's, which holds every sample, alarm and acknowledgement of the run."""
         while True:
             self.finish()
-            assert self.session is not None
+            session = self.session
+            assert session is not None
             try:
-                summary = self.session.close(reason)
+                summary = self._retrying(functools.partial(session.close, reason))
             except HotfireError as error:
                 self._move_or_raise(error)
                 continue
@@ -326,10 +331,24 @@ class KeptRun:
             raise failed_precondition("the kept run is not started: Client.keep_run() starts it")
         return self._streamer
 
+    def _retrying(self, call: Callable[[], T]) -> T:
+        """`call` (an idempotent unary call: CreateSession, CloseSession) tried again through
+        UNAVAILABLE and DEADLINE_EXCEEDED for move_after_s, as the C++ client does."""
+        deadline = time.monotonic() + self.move_after_s
+        delay = 0.1
+        while True:
+            try:
+                return call()
+            except HotfireError as error:
+                if error.code not in _TRANSIENT or time.monotonic() + delay > deadline:
+                    raise
+                time.sleep(delay)
+                delay = min(2 * delay, 2.0)
+
     def _open(self, client: Client) -> Session:
-        session = client.create_session(self._run_id, self._config, close_on_exit=False, bench=self._bench,
+        session = self._retrying(lambda: client.create_session(self._run_id, self._config, close_on_exit=False, bench=self._bench,
                                         description=self._description, operator_name=self._operator_name,
-                                        t0_ns=self._t0_ns)
+                                        t0_ns=self._t0_ns))
         if session.info.state != pb.SESSION_STATE_OPEN or session.info.next_sequence > 0:
             raise failed_precondition("run '%s' already has session %s (%s, %d samples streamed): a kept run starts "
                                       "a fresh session; use another run id" % (
@@ -344,7 +363,7 @@ class KeptRun:
             self._streamer = streamer
 
     def _should_move(self, error: HotfireError) -> bool:
-        return error.session_lost or error.code in (grpc.StatusCode.UNAVAILABLE, grpc.StatusCode.DEADLINE_EXCEEDED)
+        return error.session_lost or error.code in _TRANSIENT
 
     def _move_or_raise(self, error: HotfireError) -> None:
         while True:
