@@ -31,8 +31,9 @@ class KeepRunTest(unittest.TestCase):
         os.makedirs(os.path.join(directory, "b"))
         first = harness.Hotfired(os.path.join(directory, "a"))
         second = harness.Hotfired(os.path.join(directory, "b"))
-        self.addCleanup(second.stop)
-        self.addCleanup(first.stop)
+        # Nothing of theirs is kept after the test: killed rather than drained (which takes seconds).
+        self.addCleanup(second.kill)
+        self.addCleanup(first.kill)
         header, table, episodes = harness.offline()
         t_ns, columns = hc.read_recording(harness.RECORDING)
         events = []
@@ -98,7 +99,7 @@ class KeepRunTest(unittest.TestCase):
     def test_a_batch_past_the_memory_limit_is_refused_and_not_sent(self):
         directory = tempfile.mkdtemp(prefix="hotfire_pykeep_limit_")
         server = harness.Hotfired(directory)
-        self.addCleanup(server.stop)
+        self.addCleanup(server.kill)
         t_ns, columns = hc.read_recording(harness.RECORDING)
         per_sample = 8 * (1 + len(columns))
         with hc.Client(server.address, harness.token("mascotte", "writer")) as client:
