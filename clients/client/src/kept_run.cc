@@ -259,8 +259,8 @@ absl::Status KeptRun::Move(absl::Status why) {
     {
       absl::MutexLock lock(&mu_);
       if (moves_ >= spec_.keep.max_moves) {
-        return WithMessage(why, absl::StrCat(why.message(), " (the run moved ", moves_,
-                                             " times, the most allowed: --keep_run_max_moves)"));
+        return WithMessage(why, absl::StrCat(why.message(), " (the run moved ", moves_, " times, the most allowed: ",
+                                             "keep.max_moves, hotfire stream --keep_run_max_moves)"));
       }
     }
     absl::Status moved = MoveOnce(why);
