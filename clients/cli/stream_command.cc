@@ -40,6 +40,7 @@
 #include "absl/strings/ascii.h"
 #include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
 #include "absl/strings/str_split.h"
 #include "absl/time/clock.h"
 #include "absl/time/time.h"
@@ -50,6 +51,7 @@
 #include "hotfire/client/episodes_from_events.h"
 #include "hotfire/client/kept_run.h"
 #include "hotfire/client/retry.h"
+#include "hotfire/client/run_history.h"
 #include "hotfire/client/run_session.h"
 #include "hotfire/client/sample_streamer.h"
 #include "hotfire/client/session_client.h"
@@ -369,6 +371,19 @@ void StreamRun::Send(const std::vector<v1::SampleBatch>& batches) {
   for (const v1::SampleBatch& batch : batches) {
     if (!stream_status_.ok()) return;
     absl::StatusOr<int64_t> sequence = run_->Send(batch);  // blocks under backpressure, and while the run moves
+    if (!sequence.ok() && run_->keeping() &&
+        run_->kept_bytes() + client::RunHistory::BytesOf(batch) > static_cast<int64_t>(flags_.keep_run_max_mb * (1 << 20))) {
+      // The keep limit (KeptRun refuses the batch before sending it). The firing is watched on:
+      // the run goes on unkept, and the operator is told it can no longer move.
+      terminal_.Line(stderr, absl::StrFormat("stream: the samples kept since T0 reached --keep_run_max_mb (%g MiB, %d "
+                                             "samples sent): keeping the run stops here; it goes on streaming to "
+                                             "session %s, but can no longer move to another server if that session "
+                                             "is lost",
+                                             flags_.keep_run_max_mb, run_->next_sequence(),
+                                             run_->session().session_id()));
+      run_->StopKeeping();
+      sequence = run_->Send(batch);
+    }
     if (!sequence.ok()) {
       stream_status_ = sequence.status();
       return;

@@ -261,6 +261,44 @@ TEST(KeepRunTest, ARunWhoseServerIsKilledMovesToTheNextServerAndCompletesAsDetec
 namespace {
 
 // The keep-the-run flags are checked before anything connects: usage errors (exit 2) naming them.
+// Past --keep_run_max_mb the firing is still watched: the run goes on unkept, and says so once.
+TEST(KeepRunTest, ARunPastTheKeepLimitGoesOnStreamingUnkeptAndSaysSo) {
+  ::signal(SIGPIPE, SIG_IGN);
+  const fs::path dir = fs::temp_directory_path() / ("hotfire_keep_limit_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  ASSERT_EQ(std::system((kCli + " detect --quiet --recording " + kRecording + " --config " + kConfig + " --out_dir " +
+                         (dir / "detect").string() + " >/dev/null 2>&1")
+                            .c_str()),
+            0);
+  hotfire::testing::LoopbackHotfired server(dir, "only");
+  ASSERT_GT(server.port(), 0) << server.log();
+  const std::string writer = hotfire::testing::ExampleToken("mascotte", "writer");
+  ASSERT_FALSE(writer.empty());
+  // The reference run's 60 000 samples of 5 channels count 60 000 x 48 bytes = 2.75 MiB, over 1 MiB.
+  PipedCli cli({"stream", "--server", server.address(), "--keep_run", "--keep_run_max_mb", "1", "--config", kConfig,
+                "--run_id", "kept_past_limit", "--out_dir", (dir / "out").string()},
+               writer, dir / "stream.stdout.txt", dir / "stream.stderr.txt");
+  ASSERT_TRUE(cli.Write(ReadFile(kRecording)));
+  cli.CloseInput();
+  const int exit_code = cli.Wait(std::chrono::seconds(120));
+  const std::string err = cli.err();
+  ASSERT_EQ(exit_code, 0) << cli.out() << err << server.log();
+  EXPECT_THAT(err, HasSubstr("the samples kept since T0 reached --keep_run_max_mb (1 MiB, "));
+  EXPECT_THAT(err, HasSubstr("keeping the run stops here; it goes on streaming to session s-"));
+  size_t said = 0;
+  for (size_t at = err.find("keeping the run stops here"); at != std::string::npos;
+       at = err.find("keeping the run stops here", at + 1)) {
+    ++said;
+  }
+  EXPECT_EQ(said, 1u);
+  EXPECT_THAT(cli.out(), HasSubstr("samples: 60000 processed"));
+  EXPECT_TRUE(ReadFile(dir / "out" / "outputs.csv") == ReadFile(dir / "detect" / "outputs.csv"))
+      << "outputs.csv differs from detect's";
+  EXPECT_EQ(ReadFile(dir / "out" / "episodes.csv"), ReadFile(dir / "detect" / "episodes.csv"));
+  fs::remove_all(dir);
+}
+
 TEST(KeepRunTest, KeepRunFlagsWithoutKeepRunOrOutOfRangeAreUsageErrorsNamingTheFlag) {
   const fs::path dir = fs::temp_directory_path() / ("hotfire_keep_run_flags_" + std::to_string(::getpid()));
   fs::create_directories(dir);

@@ -96,7 +96,7 @@ class KeepRunTest(unittest.TestCase):
         self.assertEqual([(a.detector_name, a.start_ns, a.acknowledged_by, a.note) for a in acks],
                          [("p_out_cusum", 37363000000, "alice", "valve checked")])
 
-    def test_a_batch_past_the_memory_limit_is_refused_and_not_sent(self):
+    def test_a_batch_past_the_memory_limit_is_refused_and_not_sent_until_keeping_stops(self):
         directory = tempfile.mkdtemp(prefix="hotfire_pykeep_limit_")
         server = harness.Hotfired(directory)
         self.addCleanup(server.kill)
@@ -110,8 +110,12 @@ class KeepRunTest(unittest.TestCase):
             self.assertEqual(caught.exception.code.name, "RESOURCE_EXHAUSTED")
             self.assertIn("the batch at sequence 1000 (1 samples)", caught.exception.message)
             self.assertIn("(1000 samples kept); it was not sent", caught.exception.message)
+            # Past the limit the caller may go on unkept: the refused sample and the next are sent.
+            run.stop_keeping()
+            self.assertEqual(run.kept_bytes, 0)
+            self.assertEqual(run.send(t_ns[1000:1002], {k: v[1000:1002] for k, v in columns.items()}), 1000)
             summary = run.close("limit")
-            self.assertEqual(summary.session.next_sequence, 1000)
+            self.assertEqual(summary.session.next_sequence, 1002)
 
 
 if __name__ == "__main__":

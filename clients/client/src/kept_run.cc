@@ -102,7 +102,7 @@ absl::StatusOr<std::unique_ptr<KeptRun>> KeptRun::Start(KeptRunSpec spec, std::s
 
 KeptRun::KeptRun(KeptRunSpec spec, const v1::Session& session, StreamHandler* handler,
                  std::function<void(const RunMove&)> on_move, RunHistory history)
-    : spec_(std::move(spec)), handler_(handler), on_move_(std::move(on_move)),
+    : spec_(std::move(spec)), keeping_(spec_.keep.enabled), handler_(handler), on_move_(std::move(on_move)),
       filter_(std::make_unique<Filter>(this, handler)), connection_(spec_.connection),
       session_(session), history_(std::move(history)) {
   connection_.run_id = spec_.run_id;
@@ -124,7 +124,7 @@ absl::Status KeptRun::StartStreamer(const v1::Session& session, std::shared_ptr<
 }
 
 bool KeptRun::ShouldMove(const absl::Status& status) const {
-  if (!spec_.keep.enabled) return false;
+  if (!keeping_.load()) return false;
   return IsSessionLost(status) || status.code() == absl::StatusCode::kUnavailable ||
          status.code() == absl::StatusCode::kDeadlineExceeded;
 }
@@ -146,7 +146,7 @@ void KeptRun::OnSessionEvent(const v1::AlarmEvent& event) {
 }
 
 absl::StatusOr<int64_t> KeptRun::Send(v1::SampleBatch batch) {
-  const bool keep = spec_.keep.enabled;
+  const bool keep = keeping_.load();
   for (;;) {
     if (keep) {
       batch.set_first_sequence(streamer_->next_sequence());
@@ -168,8 +168,14 @@ absl::StatusOr<int64_t> KeptRun::Send(v1::SampleBatch batch) {
   }
 }
 
+void KeptRun::StopKeeping() {
+  keeping_.store(false);
+  absl::MutexLock lock(&mu_);
+  history_.Release();
+}
+
 absl::Status KeptRun::Arm(const std::string& detector, bool armed) {
-  if (spec_.keep.enabled) {
+  if (keeping_.load()) {
     absl::MutexLock lock(&mu_);
     history_.AddArming(streamer_->next_sequence(), detector, armed);
   }
@@ -225,7 +231,7 @@ absl::Status KeptRun::ApplyLateAcks() {
 
 absl::StatusOr<v1::RunSummary> KeptRun::Close(const std::string& reason) {
   BackoffOptions retry = spec_.retry;
-  if (spec_.keep.enabled) retry.give_up_after = std::min(retry.give_up_after, spec_.keep.move_after);
+  if (keeping_.load()) retry.give_up_after = std::min(retry.give_up_after, spec_.keep.move_after);
   for (;;) {
     if (absl::Status finished = Finish(); !finished.ok()) return finished;
     const v1::Session session = this->session();

@@ -12,6 +12,13 @@ std::string Mib(int64_t bytes) { return absl::StrFormat("%.1f MiB", static_cast<
 
 }  // namespace
 
+void RunHistory::Release() {
+  std::vector<v1::SampleBatch>().swap(batches_);
+  std::vector<Arming>().swap(armings_);
+  bytes_ = 0;
+  samples_ = 0;
+}
+
 absl::StatusOr<RunHistory> RunHistory::Create(int64_t max_bytes) {
   if (max_bytes < 1) return absl::InvalidArgumentError(absl::StrCat("max_bytes: must be >= 1, got ", max_bytes));
   return RunHistory(max_bytes);

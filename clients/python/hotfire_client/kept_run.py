@@ -189,6 +189,7 @@ class KeptRun:
         self._history: List[Tuple[int, NDArray[np.int64], Dict[str, NDArray[np.float64]]]] = []
         self._armings: List[Tuple[int, str, bool]] = []  # (position, detector, armed)
         self.kept_bytes = 0
+        self.keeping = True  # until stop_keeping()
         self.moves: List[RunMove] = []
         self._move_attempts = 0
         self._outputs_through = -1
@@ -228,7 +229,7 @@ class KeptRun:
         size = _bytes_of(t, cols)
         while True:
             streamer = self._current()
-            if self.kept_bytes + size > self.max_bytes:
+            if self.keeping and self.kept_bytes + size > self.max_bytes:
                 raise HotfireError(grpc.StatusCode.RESOURCE_EXHAUSTED, (
                     "keep the run: the batch at sequence %d (%d samples) would take the samples kept since T0 to "
                     "%.1f MiB, over the limit of %.1f MiB (%d samples kept); it was not sent. Raise max_bytes for "
@@ -240,9 +241,18 @@ class KeptRun:
             except HotfireError as error:
                 self._move_or_raise(error)
                 continue
-            self._history.append((sequence, t, cols))
-            self.kept_bytes += size
+            if self.keeping:
+                self._history.append((sequence, t, cols))
+                self.kept_bytes += size
             return sequence
+
+    def stop_keeping(self) -> None:
+        """Lets go of the kept samples and goes on as an unkept run: a lost session is raised, not
+        moved. What a caller does when send() reports the limit and the firing must stay watched."""
+        self.keeping = False
+        self._history = []
+        self._armings = []
+        self.kept_bytes = 0
 
     def send_all(self, t_ns: ArrayLike, columns: Mapping[str, ArrayLike], batch_samples: int = 500) -> None:
         t = np.ascontiguousarray(t_ns, dtype=np.int64).reshape(-1)
@@ -254,7 +264,8 @@ class KeptRun:
     def arm(self, detector: str, armed: bool) -> None:
         """Arms or disarms a detector from the next sample on (kept: a move arms it there too)."""
         streamer = self._current()
-        self._armings.append((streamer.next_sequence, detector, armed))
+        if self.keeping:
+            self._armings.append((streamer.next_sequence, detector, armed))
         try:
             streamer.arm(detector, armed)
         except HotfireError as error:
@@ -363,7 +374,7 @@ class KeptRun:
             self._streamer = streamer
 
     def _should_move(self, error: HotfireError) -> bool:
-        return error.session_lost or error.code in _TRANSIENT
+        return self.keeping and (error.session_lost or error.code in _TRANSIENT)
 
     def _move_or_raise(self, error: HotfireError) -> None:
         while True:

@@ -29,6 +29,7 @@
 #ifndef HOTFIRE_CLIENT_KEPT_RUN_H_
 #define HOTFIRE_CLIENT_KEPT_RUN_H_
 
+#include <atomic>
 #include <cstdint>
 #include <functional>
 #include <memory>
@@ -100,6 +101,11 @@ class KeptRun {
   // RESOURCE_EXHAUSTED past max_bytes, the batch not sent). Blocks under backpressure, and while
   // the run moves.
   absl::StatusOr<int64_t> Send(v1::SampleBatch batch);
+  // Stops keeping the run: what is held is freed, and from now on the run is streamed as without
+  // keep (a lost session is the caller's error, no move). What a caller does when Send reports the
+  // limit and the stream must go on (`hotfire stream` does, and says so). From the sending thread.
+  void StopKeeping();
+  bool keeping() const { return keeping_.load(); }
   // Arms or disarms a detector from the next sample on (kept, so a move arms it again there).
   absl::Status Arm(const std::string& detector, bool armed);
   // Acknowledges the run's RAISED event `event_id` (an id the handler was given). After a move
@@ -135,6 +141,8 @@ class KeptRun {
   absl::Status ApplyLateAcks();
 
   const KeptRunSpec spec_;
+  // spec_.keep.enabled until StopKeeping. Written by the sending thread, read by the Filter's.
+  std::atomic<bool> keeping_;
   StreamHandler* const handler_;
   const std::function<void(const RunMove&)> on_move_;
   std::unique_ptr<Filter> filter_;

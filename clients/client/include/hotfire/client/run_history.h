@@ -45,6 +45,8 @@ class RunHistory {
   // keeping nothing of it.
   absl::Status Append(v1::SampleBatch batch);
   void AddArming(int64_t position, std::string detector, bool armed);
+  // Lets go of everything held (the run is no longer kept): memory freed, counts back to zero.
+  void Release();
 
   const std::vector<v1::SampleBatch>& batches() const { return batches_; }
   const std::vector<Arming>& armings() const { return armings_; }
