@@ -1,5 +1,6 @@
 #include "hotfire/cusum.h"
 
+#include <algorithm>
 #include <cmath>
 
 #include "absl/status/status.h"
@@ -20,6 +21,10 @@ absl::StatusOr<Cusum> Cusum::Create(const CusumConfig& config) {
     return absl::InvalidArgumentError(absl::StrCat("target_false_alarms_per_hour: must be >= 0 and finite, got ",
                                                    config.target_false_alarms_per_hour));
   }
+  if (config.variance_guard_samples < 0 || config.variance_guard_samples > kMaxVarianceGuardSamples) {
+    return absl::InvalidArgumentError(absl::StrCat("variance_guard_samples: must be in [0, ", kMaxVarianceGuardSamples,
+                                                   "], got ", config.variance_guard_samples));
+  }
   if (config.episode_merge_gap_ns < 0) {
     return absl::InvalidArgumentError(
         absl::StrCat("episode_merge_gap_ns: must be >= 0, got ", config.episode_merge_gap_ns));
@@ -30,6 +35,21 @@ absl::StatusOr<Cusum> Cusum::Create(const CusumConfig& config) {
 void Cusum::Reset() {
   s1_ = 0.0;
   s2_ = 0.0;
+  above1_ = above2_ = 0;
+  quiet1_ = quiet2_ = config_.variance_guard_samples;
+}
+
+void Cusum::GuardFlags(double s1, double s2, double threshold, bool* flag_s1, bool* flag_s2,
+                       bool* variance_change) {
+  const int64_t w = config_.variance_guard_samples;
+  const double half = 0.5 * threshold;
+  above1_ = *flag_s1 ? std::min(above1_ + 1, w) : 0;
+  above2_ = *flag_s2 ? std::min(above2_ + 1, w) : 0;
+  quiet1_ = s1 > half ? 0 : std::min(quiet1_ + 1, w);
+  quiet2_ = s2 > half ? 0 : std::min(quiet2_ + 1, w);
+  *flag_s1 = above1_ >= w && quiet2_ >= w;
+  *flag_s2 = above2_ >= w && quiet1_ >= w;
+  *variance_change = quiet1_ < w && quiet2_ < w;
 }
 
 }  // namespace hotfire

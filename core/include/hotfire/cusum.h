@@ -16,12 +16,24 @@
 // - sum_cap c > 0: after Eq. (7), S1 = min(S1, c lambda delta) and S2 likewise (c >= 1), so a
 //   flag held up by a long fault drops within about (c - 1) lambda + 1 samples of the residual
 //   returning within delta instead of as long again as the fault lasted.
+// - Drift (StepWithDrift): the sums may subtract a drift other than delta while the decision stays
+//   S > lambda * delta: S1(t) = max(S1(t-1) + r(t) - drift(t), 0), likewise S2. A held detector
+//   passes drift = release_fraction * delta (FaultHoldConfig), hysteresis that keeps an open
+//   episode while the residual stays off nominal. Step(r, delta) is StepWithDrift(r, delta, delta).
+// - variance_guard_samples w > 0 (the variance guard): with h = lambda * delta, flag_s1 is raised
+//   only when S1 > h on each of the last w samples (this one included) and S2 <= h / 2 on each of
+//   them; flag_s2 likewise. Under a change of the residual's mean by mu > delta, E[S1] grows by
+//   mu - delta per sample while S2 stays at 0; under a change of its spread both sums gather the
+//   large excursions of either sign. variance_change is true when both sums exceeded h / 2 within
+//   the last w samples: the detector then lets delta adapt instead of holding (detector.h).
+//   A flag is raised at most w - 1 samples later than without the guard.
 // - A non-finite r or delta (the caller should never pass one) leaves the sums unchanged and
 //   raises no flag: the output is the current sums with both flags down.
 #ifndef HOTFIRE_CUSUM_H_
 #define HOTFIRE_CUSUM_H_
 
 #include <cmath>
+#include <cstdint>
 
 #if defined(__SSE2__)
 #include <emmintrin.h>
@@ -49,24 +61,31 @@ inline double PositivePart(double x) {
 struct CusumStep {
   double s1, s2;
   bool flag_s1, flag_s2;
+  bool variance_change = false;  // the variance guard saw both sums build (off: always false)
 };
 
 class Cusum {
  public:
-  // lambda > 0 and finite; sum_cap 0 or in [1, 1e6]; target_false_alarms_per_hour >= 0 and
+  static constexpr int64_t kMaxVarianceGuardSamples = 1'000'000;
+
+  // lambda > 0 and finite; sum_cap 0 or in [1, 1e6]; variance_guard_samples in [0, 1e6]; target_false_alarms_per_hour >= 0 and
   // finite (turned into lambda before, by RunMonitor); episode_merge_gap_ns >= 0. InvalidArgumentError whose message starts
   // with the field name relative to CusumConfig ("lambda: must be > 0 and finite, got 0").
   static absl::StatusOr<Cusum> Create(const CusumConfig& config);
 
   // Eq. (7) with the decision rule; see the conventions above. Inline: the per-sample path.
-  CusumStep Step(double r, double delta) {
+  CusumStep Step(double r, double delta) { return StepWithDrift(r, delta, delta); }
+
+  // Eq. (7) with `drift` subtracted instead of delta, deciding S > lambda * delta (drift finite,
+  // >= 0; the caller derives it from delta).
+  CusumStep StepWithDrift(double r, double delta, double drift) {
     // r + delta is finite only if both are (or if it overflowed: the exact test decides then).
     if (!std::isfinite(r + delta)) [[unlikely]] {
       if (!std::isfinite(r) || !std::isfinite(delta)) return CusumStep{s1_, s2_, false, false};
     }
     // Eq. (7) of the paper.
-    const double up = s1_ + r - delta;
-    const double down = s2_ - r - delta;
+    const double up = s1_ + r - drift;
+    const double down = s2_ - r - drift;
     double s1 = cusum_internal::PositivePart(up);
     double s2 = cusum_internal::PositivePart(down);
     const double threshold = config_.lambda * delta;
@@ -75,29 +94,40 @@ class Cusum {
       s1 = s1 < cap ? s1 : cap;
       s2 = s2 < cap ? s2 : cap;
     }
-    const bool flag_s1 = s1 > threshold;
-    const bool flag_s2 = s2 > threshold;
+    bool flag_s1 = s1 > threshold;
+    bool flag_s2 = s2 > threshold;
+    bool variance_change = false;
+    if (config_.variance_guard_samples > 0) [[unlikely]] GuardFlags(s1, s2, threshold, &flag_s1, &flag_s2, &variance_change);
     s1_ = s1;
     s2_ = s2;
     if ((flag_s1 || flag_s2) && config_.restart_after_detection) [[unlikely]] {
       if (flag_s1) s1_ = 0.0;
       if (flag_s2) s2_ = 0.0;
     }
-    return CusumStep{s1, s2, flag_s1, flag_s2};
+    return CusumStep{s1, s2, flag_s1, flag_s2, variance_change};
   }
 
-  void Reset();  // both sums to 0
+  void Reset();  // both sums to 0 (and the variance guard's counters to a quiet start)
 
   double s1() const { return s1_; }
   double s2() const { return s2_; }
   const CusumConfig& config() const { return config_; }
 
  private:
-  explicit Cusum(const CusumConfig& config) : config_(config) {}
+  explicit Cusum(const CusumConfig& config)
+      : config_(config), quiet1_(config.variance_guard_samples), quiet2_(config.variance_guard_samples) {}
+  // The variance guard (see the conventions): updates the run counters and narrows the flags.
+  void GuardFlags(double s1, double s2, double threshold, bool* flag_s1, bool* flag_s2, bool* variance_change);
 
   CusumConfig config_;
   double s1_ = 0.0;
   double s2_ = 0.0;
+  // Variance guard: consecutive samples with S > lambda delta (above) and with S <= lambda delta / 2
+  // (quiet), each saturating at w.
+  int64_t above1_ = 0;
+  int64_t above2_ = 0;
+  int64_t quiet1_ = 0;
+  int64_t quiet2_ = 0;
 };
 
 }  // namespace hotfire
