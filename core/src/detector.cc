@@ -93,9 +93,27 @@ absl::Status ValidateHold(const FaultHoldConfig& hold, DetectorKind kind, const 
     return absl::InvalidArgumentError(
         absl::StrCat(path, ".hold.settle_samples: must be >= 0, got ", hold.settle_samples));
   }
+  if (!(hold.release_fraction > 0.0 && hold.release_fraction <= 1.0)) {
+    return absl::InvalidArgumentError(
+        absl::StrCat(path, ".hold.release_fraction: must be in (0, 1], got ", hold.release_fraction));
+  }
   if (hold.max_hold_samples < 0) {
     return absl::InvalidArgumentError(
         absl::StrCat(path, ".hold.max_hold_samples: must be >= 0, got ", hold.max_hold_samples));
+  }
+  return absl::OkStatus();
+}
+
+absl::Status ValidateArmingSettle(const DetectorConfig& config, DetectorKind kind, const std::string& path) {
+  const int64_t settle = config.arming_settle_samples;
+  if (settle == 0) return absl::OkStatus();
+  if (!UsesCusum(kind)) {
+    return absl::InvalidArgumentError(absl::StrCat(path, ".arming_settle: a ", std::string(DetectorKindName(kind)),
+                                                   " has no references to settle (arming_settle is for CUSUM detectors)"));
+  }
+  if (settle < 0 || settle > Detector::kMaxArmingSettleSamples) {
+    return absl::InvalidArgumentError(absl::StrCat(path, ".arming_settle: must be in [0, ",
+                                                   Detector::kMaxArmingSettleSamples, "] samples, got ", settle));
   }
   return absl::OkStatus();
 }
@@ -110,6 +128,7 @@ absl::StatusOr<Detector> Detector::Create(const DetectorConfig& config, int inde
   absl::StatusOr<Generator> generator = MakeGenerator(config, channels, path, earlier);
   if (!generator.ok()) return generator.status();
   if (absl::Status s = ValidateHold(config.hold, kind, path); !s.ok()) return s;
+  if (absl::Status s = ValidateArmingSettle(config, kind, path); !s.ok()) return s;
   std::optional<AdaptiveDelta> delta;
   std::optional<Cusum> cusum;
   if (UsesCusum(kind)) {
@@ -121,8 +140,16 @@ absl::StatusOr<Detector> Detector::Create(const DetectorConfig& config, int inde
   absl::StatusOr<Cusum> c = Cusum::Create(config.cusum);
   if (!c.ok()) return absl::InvalidArgumentError(absl::StrCat(path, ".cusum.", c.status().message()));
   if (UsesCusum(kind)) cusum = *std::move(c);
-  return Detector(config.name, kind, *std::move(generator), std::move(delta), std::move(cusum), config.hold, index,
-                  config.cusum.episode_merge_gap_ns);
+  Detector detector(config.name, kind, *std::move(generator), std::move(delta), std::move(cusum), config.hold, index,
+                    config.cusum.episode_merge_gap_ns);
+  detector.arming_settle_samples_ = config.arming_settle_samples;
+  detector.settle_remaining_ = config.arming_settle_samples;  // a run starts armed: it settles first
+  return detector;
+}
+
+void Detector::SetArmed(bool armed) {
+  if (armed && !armed_) settle_remaining_ = arming_settle_samples_;
+  armed_ = armed;
 }
 
 Detector::Detector(std::string name, DetectorKind kind, Generator generator, std::optional<AdaptiveDelta> delta,
@@ -162,6 +189,9 @@ template <ResidualGenerator G>
 [[gnu::flatten, gnu::noinline]] void Detector::StepWith(G& generator, const SampleView& sample,
                                                         std::vector<AlarmEvent>* events, DetectorOutput* output) {
   const bool held = holding_;
+  // arming_settle: the first armed samples after arming decide nothing (reported as calibrating).
+  settling_ = armed_ && settle_remaining_ > 0;
+  if (settling_) [[unlikely]] --settle_remaining_;
   const ResidualSample r = generator.Step(sample, !held);
   if (r.fault != InputFault::kNone) [[unlikely]] {
     *output = HeldOutput(r.fault);
@@ -186,16 +216,21 @@ template <ResidualGenerator G>
       out.delta_at_floor = d.at_floor;
       last_delta_ = d.delta;
       last_at_floor_ = d.at_floor;
-      if (d.calibrating || !armed_) [[unlikely]] {
-        out.state = d.calibrating ? DetectorState::kCalibrating : DetectorState::kDisarmed;
+      if (d.calibrating || !armed_ || settling_) [[unlikely]] {
+        out.state = d.calibrating || settling_ ? DetectorState::kCalibrating : DetectorState::kDisarmed;
         cusum_->Reset();
+        variance_change_ = false;
       } else {
-        const CusumStep c = cusum_->Step(r.residual, d.delta);
+        // While held, the sums drift by release_fraction * delta (hysteresis, FaultHoldConfig).
+        const CusumStep c = held && hold_.release_fraction != 1.0
+                                ? cusum_->StepWithDrift(r.residual, d.delta, hold_.release_fraction * d.delta)
+                                : cusum_->Step(r.residual, d.delta);
         out.state = DetectorState::kMonitoring;
         out.s1 = c.s1;
         out.s2 = c.s2;
         out.flag_s1 = c.flag_s1;
         out.flag_s2 = c.flag_s2;
+        variance_change_ = c.variance_change;
       }
     }
   }
@@ -206,7 +241,10 @@ template <ResidualGenerator G>
 void Detector::UpdateHold(const DetectorOutput& out) {
   const bool monitoring = out.state == DetectorState::kMonitoring;
   const double building = hold_.sum_fraction * cusum_->config().lambda * out.delta;
-  const bool condition = monitoring && (out.flag_s1 || out.flag_s2 || out.s1 > building || out.s2 > building);
+  // A variance change (the variance guard saw both sums build) is not held: delta adapts to the
+  // wider residual (Eq. 8-9), as the paper's adaptive threshold intends for a noise burst.
+  const bool condition = monitoring && !variance_change_ &&
+                         (out.flag_s1 || out.flag_s2 || out.s1 > building || out.s2 > building);
   if (!condition) {
     released_ = false;
     held_samples_ = 0;

@@ -121,6 +121,69 @@ TEST(FaultHoldTest, SumCapBoundsBothSums) {
             "sum_cap: must be 0 (no cap) or in [1, 1e6], got 0.5");
 }
 
+// release_fraction: while held the sums drift by release_fraction * delta (hysteresis). A
+// passthrough residual with a fixed delta of 1, lambda 2 (h = 2), sum_cap 2 (cap 4), hold from
+// the first sample (settle 0); r = 3, 3, then 0.5 x 6 (a fault smaller than delta), then 0 x 10.
+// Sample 0 is not held (nothing before it); S1 = 2 > h / 2 holds sample 1 on, and every later one
+// while S1 > 1.
+//   sample        0   1   2    3    4    5    6    7    8    9    10   11   12   13   14   15
+//   r             3   3   .5   .5   .5   .5   .5   .5   0    0    0    0    0    0    0    0
+//   S1, drift 1   2   4   3.5  3    2.5  2    1.5  1    0    ...                           (flags 1-4)
+//   S1, drift .25 2   4   4    4    4    4    4    4    3.75 3.5  3.25 3    2.75 2.5  2.25 2  (flags 1-14)
+std::vector<DetectorOutput> ReleaseRun(double release_fraction) {
+  RunConfig config;
+  config.run_id = "release";
+  config.channels = {{"x", "", false, ChannelRole::kOther}};
+  DetectorConfig d;
+  d.name = "pass";
+  d.kind = PassthroughResidualConfig{"x"};
+  d.delta.method = DeltaMethod::kFixed;
+  d.delta.fixed_delta = 1.0;
+  d.cusum.lambda = 2.0;
+  d.cusum.sum_cap = 2.0;
+  d.hold.enabled = true;
+  d.hold.settle_samples = 0;
+  d.hold.release_fraction = release_fraction;
+  config.detectors = {d};
+  absl::StatusOr<RunMonitor> monitor = RunMonitor::Create(config);
+  EXPECT_TRUE(monitor.ok()) << monitor.status();
+  const double r[] = {3, 3, 0.5, 0.5, 0.5, 0.5, 0.5, 0.5, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0};
+  std::vector<DetectorOutput> all;
+  std::vector<DetectorOutput> out(1);
+  std::vector<AlarmEvent> events;
+  for (int i = 0; i < 18; ++i) {
+    monitor->Step((i + 1) * kMs, std::vector<double>{r[i]}, out, &events);
+    all.push_back(out[0]);
+  }
+  return all;
+}
+
+TEST(FaultHoldTest, ReleaseFractionKeepsAFaultSmallerThanDeltaFlagged) {
+  const std::vector<DetectorOutput> eq7 = ReleaseRun(1.0);
+  const double s1_eq7[] = {2, 4, 3.5, 3, 2.5, 2, 1.5, 1, 0};
+  for (int i = 0; i < 9; ++i) {
+    EXPECT_EQ(eq7[i].s1, s1_eq7[i]) << i;
+    EXPECT_EQ(eq7[i].flag_s1, i >= 1 && i <= 4) << i;
+  }
+  const std::vector<DetectorOutput> held = ReleaseRun(0.25);
+  const double s1_held[] = {2, 4, 4, 4, 4, 4, 4, 4, 3.75, 3.5, 3.25, 3, 2.75, 2.5, 2.25, 2};
+  for (int i = 0; i < 16; ++i) {
+    EXPECT_EQ(held[i].s1, s1_held[i]) << i;
+    EXPECT_EQ(held[i].flag_s1, i >= 1 && i <= 14) << i;
+  }
+}
+
+TEST(FaultHoldTest, ReleaseFractionOutOfRangeIsRefused) {
+  RunConfig config;
+  config.run_id = "hold";
+  config.channels = {{"x", "", false, ChannelRole::kOther}};
+  DetectorConfig d = RollingSignal(true, 2.0);
+  d.hold.release_fraction = 0.0;
+  config.detectors = {d};
+  EXPECT_EQ(RunMonitor::Create(config).status().message(),
+            "detectors[0].hold.release_fraction: must be in (0, 1], got 0");
+}
+
 TEST(FaultHoldTest, HoldIsRefusedForKindsThatLearnNothing) {
   RunConfig config;
   config.run_id = "hold";

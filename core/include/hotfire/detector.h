@@ -24,6 +24,14 @@
 // nominal monitoring samples (after arming, after a hold): a flag raised before is a change while
 // the references settle, so it is not held. Disarmed samples are never held: a commanded
 // transient is learned, so the references follow a set-point change that arming announced.
+// While held, the sums drift by release_fraction * delta (hysteresis: the episode lasts while the
+// residual stays that far off nominal); a sample on which the CUSUM's variance guard sees both sums
+// build (a change of spread, not of mean: cusum.h) is not held, so delta adapts to a noise burst.
+//
+// arming_settle_samples (DetectorConfig): after the run starts armed and after each disarmed ->
+// armed change, that many armed samples are stepped as in 4. (state kCalibrating: the references
+// and delta learn the armed operating point, the sums are held at 0, no flag). A detector is never
+// "monitoring, nominal" while it cannot yet tell a fault from its own start-up.
 //
 // Value type: copyable, movable; not thread-safe. Step never allocates except when appending an
 // alarm event (rare), and touches only *this (and, for a group, reads the sample's earlier outputs).
@@ -69,6 +77,7 @@ class Detector {
  public:
   static constexpr size_t kMaxNameLength = 64;
   static constexpr size_t kMaxMeaningLength = 200;
+  static constexpr int64_t kMaxArmingSettleSamples = 100'000'000;
 
   // `index` is the detector's position in the run (AlarmEvent::detector); `field` its config
   // path ("detectors[3]") for error messages; `earlier` the names of detectors[0 .. index-1]
@@ -85,8 +94,12 @@ class Detector {
   // Closes open episodes at the end of the run (t_ns: the last sample's time).
   void Finish(int64_t t_ns, std::vector<AlarmEvent>* events);
 
-  void SetArmed(bool armed) { armed_ = armed; }
+  // A disarmed -> armed change starts DetectorConfig::arming_settle_samples of settling.
+  void SetArmed(bool armed);
   bool armed() const { return armed_; }
+  // Whether the last sample stepped was armed but settling after arming (arming_settle_samples):
+  // not monitoring, sums held at 0, reported as kCalibrating.
+  bool settling() const { return settling_; }
   DetectorKind kind() const { return kind_; }
   const std::string& name() const { return name_; }
   const FlagNames& flag_names() const { return flag_names_; }
@@ -127,6 +140,10 @@ class Detector {
   bool released_ = false;       // max_hold_samples reached: learning until the condition clears
   int64_t held_samples_ = 0;    // consecutive held samples so far
   int64_t nominal_samples_ = 0;  // consecutive monitoring samples without the hold condition
+  int64_t arming_settle_samples_ = 0;
+  int64_t settle_remaining_ = 0;  // armed samples of settling left
+  bool settling_ = false;         // the last sample stepped was settling
+  bool variance_change_ = false;  // the last CUSUM step's variance guard saw both sums build
   double last_delta_ = DetectorOutput::kNaN;
   bool last_at_floor_ = false;
   std::array<int64_t, kInputFaultCount> input_faults_{};

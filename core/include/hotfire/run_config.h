@@ -163,6 +163,11 @@ struct CusumConfig {
   // With target_false_alarms_per_hour: the residual's long-run variance over its variance
   // (run_length.h; 1 for white noise), measured on fault-free data by `hotfire tune`.
   double residual_variance_ratio = 1.0;
+  // > 0: the variance guard (cusum.h), w samples. A flag is raised only once its sum has been above
+  // lambda * delta for w consecutive samples while the opposite sum stayed at or below
+  // lambda * delta / 2 on each of them. A mean change (a fault) drives one sum and leaves the other
+  // at 0; a change of the residual's spread (a sensor-noise burst) drives both. 0: off (Eq. 7).
+  int64_t variance_guard_samples = 0;
 };
 
 // A learned multivariate residual: a linear model of normal operation fitted on a calibration
@@ -213,6 +218,10 @@ struct FaultHoldConfig {
   // change while the references settle, not a departure from an established nominal, and holding
   // it would freeze an unsettled reference for the rest of the run.
   int64_t settle_samples = 1000;
+  // Hysteresis, in (0, 1]: while held, the sums subtract release_fraction * delta instead of delta
+  // (Eq. 7's drift; the decision is still S > lambda * delta), so a fault that started an episode
+  // keeps it while the residual stays more than release_fraction * delta off nominal. 1: as Eq. 7.
+  double release_fraction = 1.0;
 };
 
 struct DetectorConfig {
@@ -223,6 +232,11 @@ struct DetectorConfig {
   DeltaConfig delta;   // unused by redlines and groups
   CusumConfig cusum;   // a redline or a group uses only episode_merge_gap_ns
   FaultHoldConfig hold;
+  // CUSUM detectors: after the run starts armed and after every disarmed -> armed change, this many
+  // armed samples in which the detector is not yet monitoring (state kCalibrating: delta and the
+  // references learn, the sums are held at 0, no flag), so the references settle on the armed
+  // operating point before anything is decided. 0: monitoring from the first armed sample.
+  int64_t arming_settle_samples = 0;
   // What each flag means to the people reading it ("leak or blockage upstream"); empty: the
   // kind's flag names. At most 200 characters each.
   std::string s1_meaning;
