@@ -272,6 +272,7 @@ absl::StatusOr<FaultHoldConfig> HoldFromProto(bool present, const pb::Hold& prot
       WindowSamples(proto.has_settle(), proto.settle(), config.settle_samples, 0, rate, path + ".settle");
   if (!settle.ok()) return settle.status();
   config.settle_samples = *settle;
+  if (proto.has_release_fraction()) config.release_fraction = proto.release_fraction();
   return config;
 }
 
@@ -392,6 +393,10 @@ absl::StatusOr<DetectorConfig> DetectorFromProto(const pb::Detector& proto, doub
   absl::StatusOr<FaultHoldConfig> hold = HoldFromProto(proto.has_hold(), proto.hold(), rate, path + ".hold");
   if (!hold.ok()) return hold.status();
   config.hold = *hold;
+  absl::StatusOr<int64_t> settle = WindowSamples(proto.has_arming_settle(), proto.arming_settle(),
+                                                 config.arming_settle_samples, 0, rate, path + ".arming_settle");
+  if (!settle.ok()) return settle.status();
+  config.arming_settle_samples = *settle;
   config.s1_meaning = proto.s1_meaning();
   config.s2_meaning = proto.s2_meaning();
   absl::StatusOr<DeltaConfig> delta = DeltaFromProto(proto.has_delta(), proto.delta(), rate, path + ".delta");
@@ -414,6 +419,11 @@ absl::StatusOr<DetectorConfig> DetectorFromProto(const pb::Detector& proto, doub
     config.cusum.target_false_alarms_per_hour = cusum.target_false_alarms_per_hour();
     config.cusum.sum_cap = cusum.sum_cap();
     if (cusum.has_residual_variance_ratio()) config.cusum.residual_variance_ratio = cusum.residual_variance_ratio();
+    absl::StatusOr<int64_t> guard =
+        WindowSamples(cusum.has_variance_guard(), cusum.variance_guard(), config.cusum.variance_guard_samples, 0, rate,
+                      path + ".cusum.variance_guard");
+    if (!guard.ok()) return guard.status();
+    config.cusum.variance_guard_samples = *guard;
   }
   return config;
 }
@@ -557,13 +567,19 @@ pb::RunConfig RunConfigToProto(const RunConfig& config) {
     cusum->set_target_false_alarms_per_hour(detector.cusum.target_false_alarms_per_hour);
     cusum->set_sum_cap(detector.cusum.sum_cap);
     cusum->set_residual_variance_ratio(detector.cusum.residual_variance_ratio);
+    if (detector.cusum.variance_guard_samples != 0) {
+      cusum->mutable_variance_guard()->set_samples(detector.cusum.variance_guard_samples);
+    }
+    if (detector.arming_settle_samples != 0) p->mutable_arming_settle()->set_samples(detector.arming_settle_samples);
     if (detector.hold.enabled || detector.hold.max_hold_samples != 0 ||
-        detector.hold.settle_samples != FaultHoldConfig{}.settle_samples) {
+        detector.hold.settle_samples != FaultHoldConfig{}.settle_samples ||
+        detector.hold.release_fraction != FaultHoldConfig{}.release_fraction) {
       pb::Hold* hold = p->mutable_hold();
       hold->set_enabled(detector.hold.enabled);
       hold->set_sum_fraction(detector.hold.sum_fraction);
       hold->mutable_max_hold()->set_samples(detector.hold.max_hold_samples);
       hold->mutable_settle()->set_samples(detector.hold.settle_samples);
+      hold->set_release_fraction(detector.hold.release_fraction);
     }
     p->set_s1_meaning(detector.s1_meaning);
     p->set_s2_meaning(detector.s2_meaning);

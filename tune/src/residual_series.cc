@@ -52,7 +52,9 @@ absl::StatusOr<ResidualSeries> RecordResidual(const RunConfig& config, int detec
     monitor->Step(recording.time_ns[i], raw, std::span<DetectorOutput>(&output, 1), &events);
     events.clear();
     // Step applies the arming due at this sample before stepping: armed() is this sample's state.
-    series.armed[i] = monitor->detector(0).armed() ? 1 : 0;
+    // A detector settling after arming (arming_settle_samples) decides as a disarmed one: delta
+    // steps, the sums are held at 0, no flag. So the replay sees those samples as disarmed.
+    series.armed[i] = monitor->detector(0).armed() && !monitor->detector(0).settling() ? 1 : 0;
     if (output.state == DetectorState::kInputInvalid) {
       series.use[i] = SampleUse::kHeld;
       series.residual[i] = DetectorOutput::kNaN;

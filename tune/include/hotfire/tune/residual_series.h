@@ -33,7 +33,7 @@ struct ResidualSeries {
   std::vector<int64_t> t_ns;
   std::vector<double> residual;  // NaN unless use == kAvailable
   std::vector<SampleUse> use;
-  std::vector<uint8_t> armed;  // the arming state applied on that sample (0 or 1)
+  std::vector<uint8_t> armed;  // the arming state applied on that sample (0 or 1); 0 while settling after arming
 
   int64_t size() const { return static_cast<int64_t>(t_ns.size()); }
 };
