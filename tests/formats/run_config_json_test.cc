@@ -271,6 +271,35 @@ TEST(RunConfigJsonTest, ProtoToCoreToProtoKeepsEveryField) {
   EXPECT_EQ(std::get<EkfResidualConfig>(back->detectors[0].kind).reference.reference_skip_samples, 5);
 }
 
+// The settle after arming, the variance guard and the hysteresis (docs/tuning.md): read in
+// seconds, converted at the run's rate, and kept through core -> proto -> JSON -> core.
+TEST(RunConfigJsonTest, ReadsSettleGuardAndReleaseAndKeepsThem) {
+  absl::StatusOr<RunConfig> config = ParseRunConfigJson(R"({
+    "run_id": "r", "sample_rate_hz": 2000, "channels": [{"name": "x"}],
+    "detectors": [{"name": "d", "signal": {"channel": "x"},
+                   "cusum": {"variance_guard": {"seconds": 0.02}},
+                   "hold": {"enabled": true, "release_fraction": 0.5},
+                   "arming_settle": {"seconds": 3}}]})",
+                                                       "test.json");
+  ASSERT_TRUE(config.ok()) << config.status();
+  const DetectorConfig& d = config->detectors[0];
+  EXPECT_EQ(d.cusum.variance_guard_samples, 40);
+  EXPECT_EQ(d.hold.release_fraction, 0.5);
+  EXPECT_EQ(d.arming_settle_samples, 6000);
+  ExpectRoundTrip(*config);
+  // Left out, they are off: Eq. (7) as written, monitoring from the first armed sample.
+  absl::StatusOr<RunConfig> plain = ParseRunConfigJson(
+      R"({"run_id": "r", "channels": [{"name": "x"}], "detectors": [{"name": "d", "signal": {"channel": "x"}}]})",
+      "test.json");
+  ASSERT_TRUE(plain.ok()) << plain.status();
+  EXPECT_EQ(plain->detectors[0].cusum.variance_guard_samples, 0);
+  EXPECT_EQ(plain->detectors[0].hold.release_fraction, 1.0);
+  EXPECT_EQ(plain->detectors[0].arming_settle_samples, 0);
+  ExpectInvalid(R"({"run_id": "r", "channels": [{"name": "x"}],
+    "detectors": [{"name": "d", "signal": {"channel": "x"}, "arming_settle": {"seconds": -1}}]})",
+                "test.json: detectors[0].arming_settle: seconds must be finite and >= 0, got -1");
+}
+
 // Seconds -> samples: round(seconds * rate), at several rates.
 struct SecondsCase {
   double rate_hz;
