@@ -73,6 +73,46 @@ INSTANTIATE_TEST_SUITE_P(Settings, EvaluatorVersusMonitorTest,
                                          Setting{DeltaMethod::kMaxAbs, 0.2, 100, 0.97, 1.5, 4},
                                          Setting{DeltaMethod::kFixed, 1.0, 2, 0.0, 1.0, 5}));
 
+// A detector settling after arming (arming_settle_samples) decides its settling samples as a
+// disarmed one; RecordResidual marks them disarmed, so the replay stays bit-identical to the
+// monitor and no design fault or false alarm is counted in them.
+TEST(EvaluatorVersusMonitorSettleTest, SettlingSamplesAreDisarmedInTheSeriesAndTheFlagsMatch) {
+  const Recording recording = NoiseRecording(20'000, 0.6, 7, /*nan_every=*/997);
+  RunConfig config = SignalConfig();
+  config.arming = {
+      {0, "", false}, {300'000'000, "", true}, {9'000'000'000, "x_signal", false}, {12'000'000'000, "", true}};
+  for (DetectorConfig& d : config.detectors) {
+    d.delta.t_det = 0.5;
+    d.delta.theta_samples = 200;
+    d.cusum.lambda = 2.0;
+    d.arming_settle_samples = 500;
+  }
+  for (int d = 0; d < 2; ++d) {
+    const std::vector<std::pair<bool, bool>> expected = MonitorFlags(config, d, recording);
+    const ResidualSeries series = *RecordResidual(config, d, recording, "synthetic");
+    // Armed at sample 300 (t = 300 ms): samples 300-799 settle.
+    EXPECT_EQ(series.armed[299], 0);
+    EXPECT_EQ(series.armed[799], 0);
+    EXPECT_EQ(series.armed[800], 1);
+    const Flags flags = *EvaluateFlags(series, config.detectors[d].delta, config.detectors[d].cusum);
+    int64_t flagged = 0, mismatches = 0;
+    for (int64_t i = 0; i < recording.size(); ++i) {
+      flagged += expected[i].first || expected[i].second;
+      mismatches += (flags.s1[i] != expected[i].first) || (flags.s2[i] != expected[i].second);
+      if (i >= 300 && i < 800) {
+        EXPECT_FALSE(expected[i].first || expected[i].second) << i;
+      }
+    }
+    EXPECT_EQ(mismatches, 0) << config.detectors[d].name;
+    EXPECT_GT(flagged, 0) << config.detectors[d].name;
+  }
+  // The signal detector is disarmed from 9 s and armed again at 12 s: it settles again.
+  const ResidualSeries signal = *RecordResidual(config, 0, recording, "synthetic");
+  EXPECT_EQ(signal.armed[12'000], 0);
+  EXPECT_EQ(signal.armed[12'499], 0);
+  EXPECT_EQ(signal.armed[12'500], 1);
+}
+
 // A series by hand: every sample available and armed, residual 0, at 1 kHz.
 ResidualSeries ZeroSeries(int64_t n) {
   ResidualSeries s;
