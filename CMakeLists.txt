@@ -34,6 +34,8 @@ include(HotfireHdf5)
 add_subdirectory(version)
 add_subdirectory(cmdline)
 add_subdirectory(proto)
+add_subdirectory(protocol)  # the wire contract both sides link
+add_subdirectory(auth)      # token hashing (tenants files)
 add_subdirectory(core)
 add_subdirectory(sim)
 add_subdirectory(eval)

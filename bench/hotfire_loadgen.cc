@@ -58,8 +58,8 @@
 #include "google/protobuf/struct.pb.h"
 #include "google/protobuf/util/json_util.h"
 #include "grpcpp/grpcpp.h"
+#include "hotfire/auth/token_hash.h"
 #include "hotfire/formats/recording_csv.h"
-#include "hotfire/server/tenants.h"
 #include "hotfire/v1/session_service.grpc.pb.h"
 #include "hotfire/v1/tenants.pb.h"
 #include "loadgen_processes.h"
@@ -214,7 +214,7 @@ class Runner {
           v1::Tenant& tenant = *file.add_tenants();
           tenant.set_name(absl::StrCat("load", t));
           v1::TenantToken& token = *tenant.add_tokens();
-          token.set_sha256(server::HashToken(target.tokens.back()));
+          token.set_sha256(auth::HashToken(target.tokens.back()));
           token.set_role(v1::ROLE_WRITER);
           token.set_label(absl::StrCat("hotfire_loadgen writer ", t));
           // As high as they go: the server caps them (hotfired's flags raise the caps they can).

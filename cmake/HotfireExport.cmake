@@ -5,10 +5,10 @@
 #
 # Installed with `cmake --install build --prefix P --component client-dev`: the libraries
 # hotfire::client needs and their public headers (the client's, the formats' and the engine's
-# it includes, and the generated hotfire/v1/*.pb.h), the .proto files, and
+# it includes, the protocol's, and the generated hotfire/v1/*.pb.h), the .proto files, and
 # lib/cmake/Hotfire/{HotfireConfig,HotfireConfigVersion,HotfireTargets}.cmake. The exported
 # targets are Hotfire::client and what it links: Hotfire::grpc_service, Hotfire::proto,
-# Hotfire::formats, Hotfire::core. None of them links prometheus-cpp, civetweb, SQLite or the
+# Hotfire::protocol (the wire contract it shares with hotfired), Hotfire::formats, Hotfire::core. None of them links prometheus-cpp, civetweb, SQLite or the
 # server: the client's dependencies are Abseil, Eigen (the engine's headers), protobuf and gRPC,
 # which HotfireConfig.cmake finds again in the consumer (Debian's -dev packages).
 #
@@ -21,7 +21,7 @@
 include(GNUInstallDirs)
 include(CMakePackageConfigHelpers)
 
-set(HOTFIRE_CLIENT_EXPORTED_TARGETS hotfire_core hotfire_formats hotfire_proto hotfire_grpc_service hotfire_client hotfire_c)
+set(HOTFIRE_CLIENT_EXPORTED_TARGETS hotfire_core hotfire_formats hotfire_proto hotfire_protocol hotfire_grpc_service hotfire_client hotfire_c)
 foreach(target ${HOTFIRE_CLIENT_EXPORTED_TARGETS})
   string(REGEX REPLACE "^hotfire_" "" short ${target})
   set_target_properties(${target} PROPERTIES EXPORT_NAME ${short})
@@ -35,7 +35,7 @@ install(TARGETS ${HOTFIRE_CLIENT_EXPORTED_TARGETS}
 
 # Public headers: each library's include/ folder as it is (they hold only public headers), and
 # the generated messages and stubs (build/proto/hotfire/v1/*.pb.h).
-foreach(dir core/include formats/include clients/client/include clients/capi/include)
+foreach(dir core/include formats/include protocol/include clients/client/include clients/capi/include)
   install(DIRECTORY ${PROJECT_SOURCE_DIR}/${dir}/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}
           COMPONENT client-dev FILES_MATCHING PATTERN "*.h")
 endforeach()

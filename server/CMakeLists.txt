@@ -2,7 +2,7 @@
 # the reactors and hotfired's main live beside it and link gRPC).
 hotfire_add_library(server)
 target_link_libraries(hotfire_server
-  PUBLIC hotfire::core hotfire::formats hotfire::proto hotfire::journal hotfire::archive absl::status absl::statusor
+  PUBLIC hotfire::core hotfire::formats hotfire::proto hotfire::protocol hotfire::auth hotfire::journal hotfire::archive absl::status absl::statusor
          absl::strings absl::synchronization absl::time absl::flat_hash_map
   PRIVATE absl::str_format OpenSSL::Crypto)
 add_subdirectory(service)

@@ -62,6 +62,8 @@ hotfire_add_tests(tune hotfire::tune hotfire::core)
 hotfire_add_tests(formats hotfire::formats hotfire::core hotfire::proto)
 target_link_libraries(formats_recording_hdf5_test PRIVATE "$<LINK_LIBRARY:HOTFIRE_AS_NEEDED,hotfire::hdf5>")  # writes its files
 hotfire_add_tests(cmdline hotfire::cmdline hotfire::suggest absl::flags absl::flags_reflection)
+hotfire_add_tests(protocol hotfire::protocol hotfire::formats)
+hotfire_add_tests(auth hotfire::auth)
 hotfire_add_tests(server hotfire::server hotfire::formats hotfire::core hotfire::proto)
 hotfire_add_tests(service hotfire::service hotfire::server hotfire::client hotfire::formats hotfire::core hotfire::proto)
 # Clang's -Wthread-safety over the server's sources (syntax only: about two minutes). Once, in

@@ -6,7 +6,7 @@ file(GLOB HOTFIRE_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cc
 add_executable(hotfire ${HOTFIRE_CLI_SOURCES})
 hotfire_configure_target(hotfire)
 target_link_libraries(hotfire PRIVATE hotfire::tune hotfire::version hotfire::suggest CLI11::CLI11)
-target_link_libraries(hotfire PRIVATE hotfire::core hotfire::sim hotfire::eval hotfire::formats hotfire::client hotfire::server
+target_link_libraries(hotfire PRIVATE hotfire::core hotfire::sim hotfire::eval hotfire::formats hotfire::client hotfire::auth
                       absl::status absl::statusor absl::strings absl::str_format absl::time)
 
 # Installed (cmake --install; the hotfire Debian package, cmake/HotfirePackaging.cmake) into <prefix>/bin.

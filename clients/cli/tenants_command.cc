@@ -13,8 +13,8 @@
 #include "client_flags.h"
 #include "command_line.h"
 #include "commands.h"
+#include "hotfire/auth/token_hash.h"
 #include "hotfire/formats/text_file.h"
-#include "hotfire/server/tenants.h"
 
 namespace hotfire::cli {
 namespace {
@@ -52,7 +52,7 @@ int TenantsCommand(const std::vector<std::string>& args) {
   for (unsigned char c : token) {
     if (c < 0x21 || c > 0x7e) return Fail("a token is visible ASCII only (no spaces or control characters)", kExitUsage);
   }
-  std::printf("%s\n", server::HashToken(token).c_str());
+  std::printf("%s\n", auth::HashToken(token).c_str());
   return kExitOk;
 }
 

@@ -5,6 +5,6 @@
 hotfire_add_library(client)
 find_package(Threads REQUIRED)
 target_link_libraries(hotfire_client
-  PUBLIC hotfire::grpc_service hotfire::formats hotfire::proto absl::status absl::statusor absl::time
+  PUBLIC hotfire::grpc_service hotfire::formats hotfire::proto hotfire::protocol absl::status absl::statusor absl::time
          absl::synchronization
   PRIVATE absl::strings absl::str_format Threads::Threads)

@@ -23,6 +23,7 @@
 #include "google/protobuf/io/zero_copy_stream_impl_lite.h"
 #include "hotfire/detector_kind.h"
 #include "hotfire/formats/outputs_proto.h"
+#include "hotfire/protocol/batch_shape.h"
 #include "hotfire/run_monitor.h"
 #include "hotfire/server/arming_log.h"
 #include "hotfire/server/batch_observer.h"
@@ -139,7 +140,8 @@ std::vector<v1::DetectorInfo> DetectorInfos(const RunConfig& config, const RunMo
 
 struct Session::Definition {
   Definition(std::string id, std::string tenant_name, const SessionLimits& session_limits,
-             v1::CreateSessionRequest create_request, RunConfig core, const RunMonitor& monitor, absl::Time now)
+             v1::CreateSessionRequest create_request, RunConfig core, protocol::BatchShape batch_shape,
+             const RunMonitor& monitor, absl::Time now)
       : session_id(std::move(id)),
         tenant(std::move(tenant_name)),
         limits(session_limits),
@@ -149,9 +151,8 @@ struct Session::Definition {
         channels(static_cast<int>(config.channels.size())),
         detectors(monitor.detector_count()),
         detector_infos(DetectorInfos(config, monitor)),
-        create_time(now) {
-    for (int c = 0; c < channels; ++c) channel_index[config.channels[c].name] = c;
-  }
+        shape(std::move(batch_shape)),
+        create_time(now) {}
 
   const std::string session_id;
   const std::string tenant;
@@ -162,7 +163,7 @@ struct Session::Definition {
   const int channels;
   const int detectors;
   const std::vector<v1::DetectorInfo> detector_infos;
-  absl::flat_hash_map<std::string, int> channel_index;  // filled by the constructor, then read only
+  const protocol::BatchShape shape;  // the batch rules for config.channels and limits.max_batch_samples
   const absl::Time create_time;  // the create request's time (recovery: the logged one)
 };
 
@@ -326,39 +327,6 @@ struct Session::State {
     SendToStream(std::move(response));
   }
 
-  // The structure of a batch: every channel exactly once, every column as long as t_ns. Fills
-  // column_of_channel. Returns REASON_UNSPECIFIED when fine.
-  v1::BatchRejected::Reason CheckStructure(const v1::SampleBatch& batch, std::string* message) {
-    std::fill(column_of_channel.begin(), column_of_channel.end(), -1);
-    const int n = batch.t_ns_size();
-    for (int j = 0; j < batch.columns_size(); ++j) {
-      const v1::Column& column = batch.columns(j);
-      const auto it = def.channel_index.find(column.channel());
-      if (it == def.channel_index.end()) {
-        *message = absl::StrCat("columns[", j, "]: '", column.channel(), "' is not a channel of the run");
-        return v1::BatchRejected::REASON_UNKNOWN_CHANNEL;
-      }
-      if (column_of_channel[it->second] >= 0) {
-        *message = absl::StrCat("columns[", j, "]: channel '", column.channel(), "' already in columns[",
-                                column_of_channel[it->second], "]");
-        return v1::BatchRejected::REASON_DUPLICATE_CHANNEL;
-      }
-      if (column.values_size() != n) {
-        *message = absl::StrCat("columns[", j, "] ('", column.channel(), "'): ", column.values_size(),
-                                " values, t_ns has ", n);
-        return v1::BatchRejected::REASON_RAGGED;
-      }
-      column_of_channel[it->second] = j;
-    }
-    for (int c = 0; c < def.channels; ++c) {
-      if (column_of_channel[c] < 0) {
-        *message = absl::StrCat("channel '", def.config.channels[c].name, "' (channels[", c, "]) has no column");
-        return v1::BatchRejected::REASON_MISSING_CHANNEL;
-      }
-    }
-    return v1::BatchRejected::REASON_UNSPECIFIED;
-  }
-
   // ------------------------------------------------------------------------------------------
   // Durability: every input that changes the session goes to the journal before it takes effect.
 
@@ -389,16 +357,8 @@ struct Session::State {
     last_activity = now;
     const int64_t n = batch.t_ns_size();
     const int64_t first = batch.first_sequence();
-    const SessionLimits& limits = def.limits;
-    if (n == 0) {
-      Reject(batch, v1::BatchRejected::REASON_EMPTY, "batch: no samples (t_ns is empty)", false);
-      return;
-    }
-    if (n > limits.max_batch_samples) {
-      Reject(batch, v1::BatchRejected::REASON_TOO_LARGE,
-             absl::StrCat("batch: ", n, " samples exceeds the limit of ", limits.max_batch_samples,
-                          " (max_batch_samples)"),
-             false);
+    if (std::optional<protocol::BatchProblem> problem = def.shape.CheckSize(batch)) {
+      Reject(batch, problem->reason, std::move(problem->message), false);
       return;
     }
     if (first < 0) {
@@ -424,14 +384,12 @@ struct Session::State {
       return;
     }
     watchers.BeginBatch();
-    std::string message;
-    if (const v1::BatchRejected::Reason reason = CheckStructure(batch, &message);
-        reason != v1::BatchRejected::REASON_UNSPECIFIED) {
+    if (std::optional<protocol::BatchProblem> problem = def.shape.CheckColumns(batch, column_of_channel)) {
       // The new sequence numbers are consumed: the detectors never see these samples.
       const int64_t fresh = first + n - next_sequence;
       next_sequence = first + n;
       counts.set_samples_rejected(counts.samples_rejected() + fresh);
-      Reject(batch, reason, std::move(message), true);
+      Reject(batch, problem->reason, std::move(problem->message), true);
       watchers.SendComplete(next_sequence);
       watchers.RemoveDropped();
       return;
@@ -922,8 +880,12 @@ absl::StatusOr<std::unique_ptr<Session>> Session::Create(std::string session_id,
   if (!core.ok()) return core.status();
   absl::StatusOr<RunMonitor> monitor = RunMonitor::Create(*core);
   if (!monitor.ok()) return monitor.status();
-  auto definition =
-      std::make_unique<const Definition>(session_id, tenant, limits, request, *std::move(core), *monitor, now);
+  std::vector<std::string> channel_names;
+  for (const ChannelConfig& channel : core->channels) channel_names.push_back(channel.name);
+  absl::StatusOr<protocol::BatchShape> shape = protocol::BatchShape::Create(std::move(channel_names), limits.max_batch_samples);
+  if (!shape.ok()) return shape.status();
+  auto definition = std::make_unique<const Definition>(session_id, tenant, limits, request, *std::move(core),
+                                                       *std::move(shape), *monitor, now);
   return std::unique_ptr<Session>(new Session(std::move(definition), *std::move(monitor), now));
 }
 

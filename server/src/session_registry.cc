@@ -11,9 +11,9 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "absl/strings/strip.h"
+#include "hotfire/protocol/status_reason.h"
 #include "hotfire/server/proto_time.h"
 #include "hotfire/server/session_filter.h"
-#include "hotfire/server/status_reason.h"
 
 namespace hotfire::server {
 namespace {
@@ -173,7 +173,7 @@ absl::StatusOr<std::shared_ptr<Session>> SessionRegistry::Find(const std::string
   // (or of this one's earlier life) cannot be another tenant's session here: it is lost.
   const std::optional<uint32_t> boot = BootIdOf(session_id);
   if (it == by_id_.end() && boot.has_value() && *boot != boot_id_) {
-    return SessionLostError(absl::StrFormat(
+    return protocol::SessionLostError(absl::StrFormat(
         "session %s is lost: it was issued by server instance boot %08x, and this is instance '%s' boot %08x "
         "(its instance died or restarted, or the call was routed elsewhere); start the run again as a new session",
         session_id, *boot, options_.instance_name, boot_id_));

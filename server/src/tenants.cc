@@ -3,7 +3,6 @@
 #include <arpa/inet.h>
 #include <netinet/in.h>
 #include <openssl/crypto.h>
-#include <openssl/evp.h>
 
 #include <algorithm>
 #include <cmath>
@@ -18,6 +17,7 @@
 #include "absl/strings/numbers.h"
 #include "absl/strings/str_format.h"
 #include "google/protobuf/util/json_util.h"
+#include "hotfire/auth/token_hash.h"
 #include "hotfire/formats/text_file.h"
 
 namespace hotfire::server {
@@ -26,7 +26,7 @@ namespace {
 
 constexpr size_t kMaxTenantNameLength = 64;
 constexpr size_t kMaxLabelLength = 128;  // labels are logged: short, one line
-constexpr size_t kSha256HexLength = 64;
+constexpr size_t kSha256HexLength = auth::kTokenHashLength;
 
 // Debian's Abseil is built with its own absl::string_view, not std::string_view: convert.
 absl::string_view Absl(std::string_view text) { return absl::string_view(text.data(), text.size()); }
@@ -266,19 +266,6 @@ std::string_view RoleName(Role role) {
   return "unknown";
 }
 
-std::string HashToken(std::string_view token) {
-  unsigned char digest[EVP_MAX_MD_SIZE];
-  unsigned int digest_length = 0;
-  // One-shot digest. With SHA-256 from the default provider it fails only when memory runs out;
-  // then the result is empty, which no stored hash equals (never a fixed digest a file could hold).
-  if (EVP_Digest(token.data(), token.size(), digest, &digest_length, EVP_sha256(), nullptr) != 1 ||
-      digest_length * 2 != kSha256HexLength) {
-    return std::string();
-  }
-  return absl::BytesToHexString(
-      absl::string_view(reinterpret_cast<const char*>(digest), digest_length));  // lowercase
-}
-
 absl::StatusOr<v1::TenantsFile> ParseTenantsJson(std::string_view json) {
   v1::TenantsFile file;
   google::protobuf::util::JsonParseOptions options;
@@ -347,7 +334,7 @@ absl::StatusOr<Principal> TenantRegistry::Authenticate(std::string_view token) c
   if (token.empty()) return absl::UnauthenticatedError("empty token");
   // Hashing first: the lookup below then depends only on the digest, whose timing tells a caller
   // nothing about how close a guess came to a real token.
-  const std::string hash = HashToken(token);
+  const std::string hash = auth::HashToken(token);
   if (hash.size() != kSha256HexLength) return absl::InternalError("cannot hash the token");
   std::shared_ptr<const Table> table;
   {
@@ -376,30 +363,6 @@ std::optional<Quotas> TenantRegistry::TenantQuotas(const std::string& tenant) co
 int TenantRegistry::tenant_count() const {
   absl::MutexLock lock(&mu_);
   return static_cast<int>(table_->quotas_by_tenant.size());
-}
-
-absl::StatusOr<std::string_view> BearerToken(std::string_view authorization) {
-  constexpr std::string_view kScheme = "bearer";
-  if (authorization.empty()) return absl::UnauthenticatedError("authorization: missing");
-  const size_t space = authorization.find(' ');
-  const std::string_view scheme = authorization.substr(0, space);
-  if (!absl::EqualsIgnoreCase(Absl(scheme), Absl(kScheme))) {
-    return absl::UnauthenticatedError("authorization: expected the scheme \"Bearer <token>\"");
-  }
-  if (space == std::string_view::npos || space + 1 == authorization.size()) {
-    return absl::UnauthenticatedError("authorization: no token after \"Bearer\"");
-  }
-  const std::string_view token = authorization.substr(space + 1);
-  // RFC 6750's b64token has no spaces. Two spaces or a trailing one is refused, not trimmed: a
-  // token is compared byte for byte, and a client that pads it has a bug worth seeing.
-  for (const char c : token) {
-    if (c <= 0x20 || c >= 0x7f) {
-      return absl::UnauthenticatedError(
-          "authorization: the token must follow \"Bearer\" after exactly one space and hold only "
-          "visible ASCII characters");
-    }
-  }
-  return token;
 }
 
 bool IsLoopbackPeer(std::string_view peer) {

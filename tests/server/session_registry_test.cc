@@ -13,13 +13,15 @@
 #include "absl/strings/escaping.h"
 #include "absl/strings/str_cat.h"
 #include "absl/time/time.h"
-#include "hotfire/server/status_reason.h"
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
+#include "hotfire/protocol/status_reason.h"
 
 namespace hotfire::server {
 namespace {
 
+using ::hotfire::protocol::IsSessionLost;
+using ::hotfire::protocol::StatusReason;
 using ::testing::HasSubstr;
 using ::testing::MatchesRegex;
 

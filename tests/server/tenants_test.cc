@@ -62,32 +62,6 @@ std::string WriteTempFile(const std::string& name, const std::string& contents) 
   return path;
 }
 
-// --- HashToken -------------------------------------------------------------------------------
-
-// The vectors are those of FIPS 180-2, appendix B, typed from the standard.
-TEST(HashTokenTest, EmptyStringGivesTheStandardDigest) {
-  EXPECT_EQ(HashToken(""), "e3b0c44298fc1c149afbf4c8996fb92427ae41e4649b934ca495991b7852b855");
-}
-
-TEST(HashTokenTest, AbcGivesTheFips180OneBlockDigest) {
-  EXPECT_EQ(HashToken("abc"), "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad");
-}
-
-TEST(HashTokenTest, TwoBlockMessageGivesTheFips180Digest) {
-  EXPECT_EQ(HashToken("abcdbcdecdefdefgefghfghighijhijkijkljklmklmnlmnomnopnopq"),
-            "248d6a61d20638b8e5c026930c3e6039a33ce45964ff2167f6ecedd419db06c1");
-}
-
-TEST(HashTokenTest, HashesOnlyTheViewsBytes) {
-  const std::string buffer = "abcdef";
-  EXPECT_EQ(HashToken(std::string_view(buffer.data(), 3)),
-            "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad");
-}
-
-TEST(HashTokenTest, MatchesAnExternallyComputedDigest) {
-  EXPECT_EQ(HashToken("alpha-writer"), kAlphaWriterSha);
-}
-
 // --- ParseTenantsJson ------------------------------------------------------------------------
 
 TEST(ParseTenantsJsonTest, ParsesAGoodFileIntoTheProto) {
@@ -590,52 +564,6 @@ TEST(TenantsExampleTest, ParsesAndEveryListedTokenAuthenticatesWithItsRole) {
   EXPECT_EQ(hashes, lines);
   EXPECT_EQ(registry.tenant_count(), 2);
 }
-
-// --- BearerToken -------------------------------------------------------------------------------
-
-struct BearerCase {
-  std::string test_name;
-  std::string authorization;
-  bool ok;
-  std::string token;  // when ok
-};
-
-class BearerTokenTest : public ::testing::TestWithParam<BearerCase> {};
-
-TEST_P(BearerTokenTest, ExtractsTheTokenOrIsUnauthenticated) {
-  const BearerCase& c = GetParam();
-  absl::StatusOr<std::string_view> token = BearerToken(c.authorization);
-  if (c.ok) {
-    ASSERT_TRUE(token.ok()) << token.status();
-    EXPECT_EQ(*token, c.token);
-    // A view into the header value, not a copy.
-    EXPECT_EQ(token->data(), c.authorization.data() + c.authorization.size() - token->size());
-  } else {
-    ASSERT_FALSE(token.ok()) << "got token \"" << *token << "\"";
-    EXPECT_EQ(token.status().code(), absl::StatusCode::kUnauthenticated);
-    EXPECT_THAT(std::string(token.status().message()), StartsWith("authorization: "));
-  }
-}
-
-INSTANTIATE_TEST_SUITE_P(
-    Cases, BearerTokenTest,
-    ::testing::Values(BearerCase{"Canonical", "Bearer abc", true, "abc"},
-                      BearerCase{"LowercaseScheme", "bearer abc", true, "abc"},
-                      BearerCase{"UppercaseScheme", "BEARER abc", true, "abc"},
-                      BearerCase{"TokenWithPunctuation", "Bearer a-b_c.d~e+f/g=", true, "a-b_c.d~e+f/g="},
-                      BearerCase{"BasicScheme", "Basic abc", false, ""},
-                      BearerCase{"SchemeOnly", "Bearer", false, ""},
-                      BearerCase{"SchemeAndSpaceOnly", "Bearer ", false, ""},
-                      BearerCase{"TwoSpaces", "Bearer  abc", false, ""},
-                      BearerCase{"TrailingSpace", "Bearer abc ", false, ""},
-                      BearerCase{"SpaceInsideToken", "Bearer a bc", false, ""},
-                      BearerCase{"TabSeparator", "Bearer\tabc", false, ""},
-                      BearerCase{"LeadingSpace", " Bearer abc", false, ""},
-                      BearerCase{"NoSeparator", "Bearerabc", false, ""},
-                      BearerCase{"TokenOnly", "abc", false, ""},
-                      BearerCase{"NonAsciiToken", "Bearer ab\xc3\xa9", false, ""},
-                      BearerCase{"Empty", "", false, ""}),
-    [](const auto& info) { return info.param.test_name; });
 
 // --- IsLoopbackPeer ----------------------------------------------------------------------------
 

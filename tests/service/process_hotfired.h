@@ -27,7 +27,7 @@
 #include "google/protobuf/util/json_util.h"
 #include "grpcpp/grpcpp.h"
 #include "gtest/gtest.h"
-#include "hotfire/server/tenants.h"
+#include "hotfire/auth/token_hash.h"
 #include "hotfire/v1/tenants.pb.h"
 #include "process_child.h"
 
@@ -75,7 +75,7 @@ inline std::string TenantsJson(const std::vector<std::pair<std::string, v1::Role
   tenant.set_name("bench");
   for (const auto& [token, role] : tokens) {
     v1::TenantToken& t = *tenant.add_tokens();
-    t.set_sha256(server::HashToken(token));
+    t.set_sha256(auth::HashToken(token));
     t.set_role(role);
     t.set_label(absl::StrCat("bench-", v1::Role_Name(role)));
   }

@@ -14,6 +14,7 @@
 #include "google/protobuf/util/json_util.h"
 #include "grpcpp/grpcpp.h"
 #include "gtest/gtest.h"
+#include "hotfire/auth/token_hash.h"
 #include "hotfire/formats/outputs_proto.h"
 #include "hotfire/formats/recording_csv.h"
 #include "hotfire/formats/run_config_proto.h"
@@ -175,7 +176,7 @@ class TestServer {
     tenant.set_name(name);
     for (const auto& [token, role] : tokens) {
       v1::TenantToken& t = *tenant.add_tokens();
-      t.set_sha256(server::HashToken(token));
+      t.set_sha256(auth::HashToken(token));
       t.set_role(role);
       t.set_label(absl::StrCat(name, "-", v1::Role_Name(role)));
     }

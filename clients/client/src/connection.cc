@@ -1,9 +1,10 @@
 #include "hotfire/client/connection.h"
 
-#include <algorithm>
 #include <chrono>
 #include <cstdint>
 #include <limits>
+#include <string_view>
+#include <utility>
 
 #include <grpc/grpc.h>
 #include <grpcpp/create_channel.h>
@@ -13,6 +14,8 @@
 #include "absl/strings/cord.h"
 #include "absl/strings/str_cat.h"
 #include "hotfire/formats/text_file.h"
+#include "hotfire/protocol/authorization.h"
+#include "hotfire/protocol/routing_metadata.h"
 
 namespace hotfire::client {
 namespace {
@@ -97,19 +100,16 @@ absl::StatusOr<std::shared_ptr<grpc::Channel>> MakeChannel(const ConnectionOptio
 
 std::unique_ptr<grpc::ClientContext> NewContext(const ConnectionOptions& options, absl::Duration timeout) {
   auto context = std::make_unique<grpc::ClientContext>();
-  if (!options.token.empty()) context->AddMetadata("authorization", absl::StrCat("Bearer ", options.token));
-  if (!options.run_id.empty()) context->AddMetadata(kRunIdMetadata, options.run_id);
-  if (!options.instance.empty()) context->AddMetadata(kInstanceMetadata, options.instance);
+  if (!options.token.empty()) {
+    context->AddMetadata(protocol::kAuthorizationMetadata, protocol::BearerAuthorization(options.token));
+  }
+  if (!options.run_id.empty()) context->AddMetadata(protocol::kRunIdMetadata, options.run_id);
+  if (!options.instance.empty()) context->AddMetadata(protocol::kInstanceMetadata, options.instance);
   if (timeout != absl::InfiniteDuration()) {
     context->set_deadline(absl::ToChronoTime(absl::Now() + timeout));
   }
   return context;
 }
-
-namespace {
-// Where the reason lives inside an absl::Status (a payload; never on the wire).
-constexpr char kReasonPayloadUrl[] = "type.hotfire.dev/hotfire.reason";
-}  // namespace
 
 absl::Status FromGrpc(const grpc::Status& status, const grpc::ClientContext* context) {
   if (status.ok()) return absl::OkStatus();
@@ -118,25 +118,12 @@ absl::Status FromGrpc(const grpc::Status& status, const grpc::ClientContext* con
   const absl::StatusCode mapped = (code >= 0 && code <= 16) ? static_cast<absl::StatusCode>(code)
                                                             : absl::StatusCode::kUnknown;
   absl::Status result(mapped, status.error_message());
-  if (context != nullptr) {
-    const auto& trailers = context->GetServerTrailingMetadata();
-    if (const auto it = trailers.find(kReasonTrailer); it != trailers.end()) {
-      // Bounded: the server's reasons are short words.
-      const size_t size = std::min<size_t>(it->second.size(), 64);
-      result.SetPayload(kReasonPayloadUrl, absl::Cord(absl::string_view(it->second.data(), size)));
-    }
-  }
-  return result;
-}
-
-std::string StatusReason(const absl::Status& status) {
-  const auto payload = status.GetPayload(kReasonPayloadUrl);
-  if (!payload.has_value()) return {};
-  return std::string(*payload);
-}
-
-bool IsSessionLost(const absl::Status& status) {
-  return status.code() == absl::StatusCode::kAborted && StatusReason(status) == kSessionLostReason;
+  if (context == nullptr) return result;
+  const auto& trailers = context->GetServerTrailingMetadata();
+  const auto it = trailers.find(protocol::kReasonTrailer);
+  if (it == trailers.end()) return result;
+  const std::string_view reason = protocol::ParseReasonTrailer(std::string_view(it->second.data(), it->second.size()));
+  return reason.empty() ? result : protocol::WithReason(std::move(result), reason);
 }
 
 absl::Status WithMessage(const absl::Status& status, std::string message) {

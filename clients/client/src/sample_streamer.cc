@@ -103,31 +103,13 @@ void SampleStreamer::Join() {
   if (worker_.joinable()) worker_.join();
 }
 
+// The server's own rules (hotfire::protocol::BatchShape), with its message: a batch refused here
+// would have been rejected in the stream, and for a column problem its samples consumed.
 absl::Status SampleStreamer::CheckBatch(const v1::SampleBatch& batch) const {
-  const int n = batch.t_ns_size();
-  if (n == 0) return absl::InvalidArgumentError("batch: no samples (t_ns is empty)");
-  if (options_.max_batch_samples > 0 && n > options_.max_batch_samples) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("batch: ", n, " samples exceeds max_batch_samples ", options_.max_batch_samples));
-  }
-  std::set<std::string_view> seen;
-  for (int c = 0; c < batch.columns_size(); ++c) {
-    const v1::Column& column = batch.columns(c);
-    if (std::find(channels_.begin(), channels_.end(), column.channel()) == channels_.end()) {
-      return absl::InvalidArgumentError(absl::StrCat("batch: columns[", c, "] names channel '", column.channel(),
-                                                     "', which is not a channel of the session (",
-                                                     absl::StrJoin(channels_, ", "), ")"));
-    }
-    if (!seen.insert(column.channel()).second) {
-      return absl::InvalidArgumentError(absl::StrCat("batch: channel '", column.channel(), "' has two columns"));
-    }
-    if (column.values_size() != n) {
-      return absl::InvalidArgumentError(absl::StrCat("batch: column '", column.channel(), "' has ",
-                                                     column.values_size(), " values for ", n, " times"));
-    }
-  }
-  for (const std::string& name : channels_) {
-    if (!seen.contains(name)) return absl::InvalidArgumentError(absl::StrCat("batch: no column for channel '", name, "'"));
+  if (!shape_.has_value()) return absl::FailedPreconditionError("the stream never attached");
+  std::vector<int> column_of_channel(shape_->channel_count());
+  if (std::optional<protocol::BatchProblem> problem = shape_->Check(batch, column_of_channel)) {
+    return absl::InvalidArgumentError(problem->message);
   }
   return absl::OkStatus();
 }
@@ -324,7 +306,17 @@ absl::Status SampleStreamer::RunStream() {
     const v1::Attached& attached = response.attached();
     const int64_t next = attached.next_sequence();
     if (!ever_attached_) {
-      for (const v1::Channel& c : attached.session().config().channels()) channels_.push_back(c.name());
+      std::vector<std::string> channels;
+      for (const v1::Channel& c : attached.session().config().channels()) channels.push_back(c.name());
+      absl::StatusOr<protocol::BatchShape> shape =
+          protocol::BatchShape::Create(std::move(channels), options_.max_batch_samples);
+      if (shape.ok()) {
+        shape_ = *std::move(shape);
+      } else {
+        fatal_ = absl::InternalError(
+            absl::StrCat("session ", session_id_, ": the server's session has channels no batch can carry (",
+                         shape.status().message(), ")"));
+      }
       if (absl::Status s = unacked_.Rebase(next); !s.ok()) fatal_ = s;
       ever_attached_ = true;
     } else if (next < unacked_.first_sequence()) {

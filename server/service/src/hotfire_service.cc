@@ -13,7 +13,9 @@
 #include "absl/time/clock.h"
 #include "hotfire/server/proto_time.h"
 #include "hotfire/server/session_filter.h"
-#include "hotfire/server/status_reason.h"
+#include "hotfire/protocol/authorization.h"
+#include "hotfire/protocol/routing_metadata.h"
+#include "hotfire/protocol/status_reason.h"
 #include "hotfire/service/sample_stream_reactor.h"
 #include "hotfire/service/watch_reactor.h"
 
@@ -61,7 +63,7 @@ grpc::ServerUnaryReactor* Finish(grpc::CallbackServerContext* context, const abs
 // (forgotten after --closed_retention_s), or session-lost (an id from an earlier life of this
 // instance, closed then and not recovered since).
 bool MayBeArchived(const absl::Status& status) {
-  return absl::IsNotFound(status) || server::IsSessionLost(status);
+  return absl::IsNotFound(status) || protocol::IsSessionLost(status);
 }
 
 absl::Status ArchiveBusy() {
@@ -76,18 +78,18 @@ grpc::Status ToGrpc(const absl::Status& status) {
 }
 
 grpc::Status ToGrpc(grpc::CallbackServerContext* context, const absl::Status& status) {
-  const std::string reason = server::StatusReason(status);
-  if (!reason.empty()) context->AddTrailingMetadata(server::kReasonTrailer, reason);
+  const std::string reason = protocol::StatusReason(status);
+  if (!reason.empty()) context->AddTrailingMetadata(protocol::kReasonTrailer, reason);
   return ToGrpc(status);
 }
 
 absl::Status HotfireService::CheckRoutingKey(const grpc::CallbackServerContext* context, std::string_view run_id,
                                              std::string_view what, bool routing_key_required) const {
-  const std::string_view key = Metadata(context, kRunIdMetadata);
+  const std::string_view key = Metadata(context, protocol::kRunIdMetadata);
   if (key.empty()) {
     if (routing_key_required && options_.require_routing_key) {
       return absl::InvalidArgumentError(absl::StrCat(
-          kRunIdMetadata, " metadata: missing; this server sits behind a proxy routing by run and requires it (",
+          protocol::kRunIdMetadata, " metadata: missing; this server sits behind a proxy routing by run and requires it (",
           std::string(what), " has run id '", std::string(run_id), "')"));
     }
     return absl::OkStatus();
@@ -95,7 +97,7 @@ absl::Status HotfireService::CheckRoutingKey(const grpc::CallbackServerContext* 
   if (key != run_id) {
     // Bounded in the message: the key is the client's.
     const std::string_view shown = key.substr(0, 160);
-    return absl::InvalidArgumentError(absl::StrCat(kRunIdMetadata, " metadata: '", std::string(shown),
+    return absl::InvalidArgumentError(absl::StrCat(protocol::kRunIdMetadata, " metadata: '", std::string(shown),
                                                    key.size() > shown.size() ? "...'" : "'",
                                                    " is not the run id of ", std::string(what), " ('",
                                                    std::string(run_id),
@@ -135,11 +137,11 @@ absl::StatusOr<HotfireService::CallInfo> HotfireService::Authorize(grpc::Callbac
   CallInfo info;
   info.peer = context->peer();
   info.request_id = RequestId(context);
-  const std::string_view authorization = Metadata(context, "authorization");
+  const std::string_view authorization = Metadata(context, protocol::kAuthorizationMetadata);
   if (authorization.empty()) {
     return absl::UnauthenticatedError("missing 'authorization: Bearer <token>' metadata");
   }
-  absl::StatusOr<std::string_view> token = server::BearerToken(authorization);
+  absl::StatusOr<std::string_view> token = protocol::BearerToken(authorization);
   if (!token.ok()) return token.status();
   if (!OverTls(context) && !server::IsLoopbackPeer(info.peer) && !options_.allow_insecure_tokens_from_any_peer) {
     return absl::UnauthenticatedError(absl::StrCat("tokens are accepted over plaintext only from loopback (peer ",

@@ -6,7 +6,7 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "absl/time/clock.h"
-#include "hotfire/server/status_reason.h"
+#include "hotfire/protocol/status_reason.h"
 
 namespace hotfire::service {
 
@@ -63,7 +63,7 @@ void SampleStreamReactor::Send(v1::StreamResponse response) {
 }
 
 void SampleStreamReactor::End(absl::Status status) {
-  const bool taken_over = status.code() == absl::StatusCode::kAborted && !server::IsSessionLost(status);
+  const bool taken_over = status.code() == absl::StatusCode::kAborted && !protocol::IsSessionLost(status);
   if (taken_over) {
     service_->log()->Info("stream_taken_over", {{"request_id", call_ ? call_->request_id : ""},
                                                 {"session", session_id_},
@@ -178,7 +178,7 @@ absl::Duration SampleStreamReactor::Handle(const v1::StreamRequest& request) {
   // ABORTED (taken over) and a closed session were already ended by the session itself; this
   // is a no-op then.
   if (!status.ok()) {
-    RequestFinish(ToGrpc(status), status.code() == absl::StatusCode::kAborted && !server::IsSessionLost(status));
+    RequestFinish(ToGrpc(status), status.code() == absl::StatusCode::kAborted && !protocol::IsSessionLost(status));
   }
   return wait;
 }

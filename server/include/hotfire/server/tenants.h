@@ -1,7 +1,8 @@
 // Tenants: who may call hotfired, with which role, within which quotas; loaded from the tenants
 // file (proto/hotfire/v1/tenants.proto, JSON) at start and on SIGHUP.
 //
-// Tokens are never held: only their SHA-256, compared in constant time. Thread-safe: Reload
+// Tokens are never held: only their SHA-256 (hotfire::auth::HashToken), compared in constant
+// time; the `authorization` value they arrive in is read by hotfire::protocol::BearerToken. Thread-safe: Reload
 // swaps an immutable table under a mutex; lookups take a shared reference to the current table.
 #ifndef HOTFIRE_SERVER_TENANTS_H_
 #define HOTFIRE_SERVER_TENANTS_H_
@@ -43,9 +44,6 @@ struct QuotaDefaults {
   int32_t max_detectors_per_session = 32;
 };
 
-// Lowercase hex SHA-256 of the token's bytes (what the tenants file stores).
-std::string HashToken(std::string_view token);
-
 // Parses and validates a tenants file's JSON: names unique and well-formed, every token hash 64
 // lowercase hex digits and unique across tenants, roles set, quotas positive. Errors are
 // INVALID_ARGUMENT naming the field ("tenants[1].tokens[0].sha256: ...").
@@ -74,10 +72,6 @@ class TenantRegistry {
   mutable absl::Mutex mu_;
   std::shared_ptr<const Table> table_ ABSL_GUARDED_BY(mu_);
 };
-
-// Extracts the token from an `authorization` metadata value: "Bearer <token>" (scheme
-// case-insensitive, one space). UNAUTHENTICATED naming what is wrong otherwise.
-absl::StatusOr<std::string_view> BearerToken(std::string_view authorization);
 
 // Whether a gRPC peer string ("ipv4:127.0.0.1:5000", "ipv6:[::1]:5000", "unix:...") is this
 // machine: loopback addresses and unix sockets. Tokens over plaintext are accepted only then.

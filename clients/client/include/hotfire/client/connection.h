@@ -24,6 +24,8 @@
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
 #include "absl/time/time.h"
+#include "hotfire/protocol/routing_metadata.h"
+#include "hotfire/protocol/status_reason.h"
 
 namespace hotfire::client {
 
@@ -49,25 +51,14 @@ struct ConnectionOptions {
   int max_message_bytes = 64 << 20;  // receive limit; outputs of large batches are big
 
   // Routing behind a proxy that spreads runs over instances (docs/scaling.md). When not empty,
-  // sent on every call: run_id as `x-hotfire-run-id` (the proxy's hash key: set it to the run's
-  // id before CreateSession, so that creating and streaming reach one instance), instance as
+  // sent on every call (hotfire/protocol/routing_metadata.h): run_id as `x-hotfire-run-id` (the
+  // proxy's hash key: set it to the run's id before CreateSession, so that creating and streaming reach one instance), instance as
   // `x-hotfire-instance` (Session.instance once the session exists: keeps the run on its
   // instance when the proxy's set of instances changes). A connection carrying them serves one
   // run; the server refuses a call naming a session of another run.
   std::string run_id;
   std::string instance;
 };
-
-// The routing metadata keys, and the trailing metadata that carries a status's reason.
-inline constexpr char kRunIdMetadata[] = "x-hotfire-run-id";
-inline constexpr char kInstanceMetadata[] = "x-hotfire-instance";
-inline constexpr char kReasonTrailer[] = "hotfire-reason";
-// ABORTED with this reason: the session named is lost with the server instance that held it
-// (it died, restarted, or the call reached another instance). Retrying the call cannot help;
-// the run can only start again as a new session (hotfire replay does): gRPC's "retry at a higher
-// level" (server/include/hotfire/server/status_reason.h says why this code). A take-over also
-// ends a stream with ABORTED, without the reason: check IsSessionLost first.
-inline constexpr char kSessionLostReason[] = "session-lost";
 
 // Checks the options (target not empty, a certificate and its key together and only with a CA,
 // durations positive) and builds the channel. Reads the TLS files here, so a missing one is a
@@ -83,12 +74,19 @@ std::unique_ptr<grpc::ClientContext> NewContext(const ConnectionOptions& options
 // gRPC's codes are absl's codes, number for number; the message is kept, and a status detail
 // string, if any, is not (Hotfire's server puts everything a person needs in the message).
 // With the call's context, the server's `hotfire-reason` trailer becomes the status's reason
-// (StatusReason, IsSessionLost).
+// (StatusReason, IsSessionLost) when it is a well-formed one (protocol::ParseReasonTrailer).
 absl::Status FromGrpc(const grpc::Status& status, const grpc::ClientContext* context = nullptr);
 
-// The reason a status carries (from the hotfire-reason trailer); empty when none.
-std::string StatusReason(const absl::Status& status);
-bool IsSessionLost(const absl::Status& status);
+// The reason a status carries (from the hotfire-reason trailer; empty when none), and whether it
+// is ABORTED with the session-lost reason: the session named is lost with the server instance
+// that held it (it died, restarted, or the call reached another instance). Retrying the call
+// cannot help; the run can only start again as a new session (hotfire replay does): gRPC's
+// "retry at a higher level" (hotfire/protocol/status_reason.h says why this code). A take-over
+// also ends a stream with ABORTED, without the reason: check IsSessionLost first. These are
+// hotfire::protocol's own functions, which hotfired uses too, named here for the client's users.
+using protocol::IsSessionLost;
+using protocol::StatusReason;
+
 // `status` with another message (e.g. what failed, prefixed), keeping its code and its reason.
 absl::Status WithMessage(const absl::Status& status, std::string message);
 

@@ -50,6 +50,7 @@
 #include <cstdint>
 #include <deque>
 #include <memory>
+#include <optional>
 #include <string>
 #include <thread>
 #include <vector>
@@ -66,6 +67,7 @@
 #include "hotfire/client/connection.h"
 #include "hotfire/client/delivery_cursor.h"
 #include "hotfire/client/unacked_batches.h"
+#include "hotfire/protocol/batch_shape.h"
 #include "hotfire/v1/session_service.grpc.pb.h"
 
 namespace hotfire::client {
@@ -193,7 +195,8 @@ class SampleStreamer {
   UnackedBatches unacked_ ABSL_GUARDED_BY(mu_);
   DeliveryCursor cursor_ ABSL_GUARDED_BY(mu_);
   std::deque<Control> controls_ ABSL_GUARDED_BY(mu_);  // unanswered, in order
-  std::vector<std::string> channels_ ABSL_GUARDED_BY(mu_);  // the session's, from the first Attached
+  // The session's batch rules (its channels, from the first Attached; max_batch_samples).
+  std::optional<protocol::BatchShape> shape_ ABSL_GUARDED_BY(mu_);
   v1::Attached attached_ ABSL_GUARDED_BY(mu_);
   bool ever_attached_ ABSL_GUARDED_BY(mu_) = false;
   int64_t write_cursor_ ABSL_GUARDED_BY(mu_) = 0;     // next sequence to write on this stream

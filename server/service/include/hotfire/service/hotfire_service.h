@@ -55,10 +55,6 @@ struct ServiceOptions {
   size_t archive_max_queued = 256;
 };
 
-// Routing metadata (docs/scaling.md): the run a call concerns, which the proxy hashes. (The proxy
-// also reads x-hotfire-instance; hotfired does not.)
-inline constexpr char kRunIdMetadata[] = "x-hotfire-run-id";
-
 // The callback service, but StreamSamples raw (SampleStreamReactor parses its frames itself).
 using SessionServiceBase = v1::SessionService::WithCallbackMethod_CreateSession<
     v1::SessionService::WithCallbackMethod_GetSession<v1::SessionService::WithCallbackMethod_ListSessions<

@@ -1,7 +1,9 @@
 // StatusReason: a machine-readable reason carried by an absl::Status, for the few failures a
-// client must tell apart from others of the same code and act on differently. Inside the server
-// it is a status payload; at the gRPC boundary (hotfire::service) it becomes the trailing
-// metadata `hotfire-reason: <reason>`, which clients read back (hotfire::client::FromGrpc).
+// client must tell apart from others of the same code and act on differently. Inside a process
+// (the server's session logic, the client's calls) it is a payload of the absl::Status; on the
+// wire it is the trailing metadata `hotfire-reason: <reason>` (kReasonTrailer), which the
+// server's gRPC boundary writes (hotfire::service::ToGrpc) and the client reads back
+// (hotfire::client::FromGrpc, through ParseReasonTrailer).
 //
 // The one reason so far: kSessionLost ("session-lost"), with ABORTED: the session named was
 // issued by another server instance, or by this one before it restarted, and is gone with it.
@@ -18,30 +20,42 @@
 // another client ends with; the reason tells the two apart, so a client checks IsSessionLost
 // before treating an ABORTED as a take-over.
 //
+// The Python client (clients/python/hotfire_client/errors.py) spells the same two strings.
+//
 // Plain functions on values; thread-safe.
-#ifndef HOTFIRE_SERVER_STATUS_REASON_H_
-#define HOTFIRE_SERVER_STATUS_REASON_H_
+#ifndef HOTFIRE_PROTOCOL_STATUS_REASON_H_
+#define HOTFIRE_PROTOCOL_STATUS_REASON_H_
 
+#include <cstddef>
 #include <string>
 #include <string_view>
 
 #include "absl/status/status.h"
 
-namespace hotfire::server {
+namespace hotfire::protocol {
 
-// The payload's type URL inside the server, and the trailing metadata key on the wire.
-inline constexpr char kReasonPayloadUrl[] = "type.hotfire.dev/hotfire.reason";
+// The trailing metadata key that carries a status's reason.
 inline constexpr char kReasonTrailer[] = "hotfire-reason";
+// The reason of a session lost with its server instance (with ABORTED).
 inline constexpr char kSessionLost[] = "session-lost";
+// A reason is 1 to kMaxReasonLength characters of [a-z0-9-]: a short word, never free text.
+inline constexpr size_t kMaxReasonLength = 64;
 
-// `status` with `reason` attached (an OK status stays OK, without a reason).
+// `status` with `reason` attached (an OK status stays OK, without a reason). Every payload and
+// the message are kept.
 absl::Status WithReason(absl::Status status, std::string_view reason);
 // The reason attached to `status`; empty when none.
 std::string StatusReason(const absl::Status& status);
 // ABORTED with `message` and the session-lost reason.
 absl::Status SessionLostError(std::string_view message);
+// ABORTED with the session-lost reason: both, since a take-over is ABORTED without it.
 bool IsSessionLost(const absl::Status& status);
 
-}  // namespace hotfire::server
+// The reason in a received `hotfire-reason` trailer value: the value itself when it is a reason
+// (see kMaxReasonLength), else empty. A peer's trailer is the peer's bytes: a value that is no
+// reason (too long, upper case, spaces, control bytes) names none rather than a truncated one.
+std::string_view ParseReasonTrailer(std::string_view value);
 
-#endif  // HOTFIRE_SERVER_STATUS_REASON_H_
+}  // namespace hotfire::protocol
+
+#endif  // HOTFIRE_PROTOCOL_STATUS_REASON_H_

@@ -1,9 +1,17 @@
-#include "hotfire/server/status_reason.h"
+#include "hotfire/protocol/status_reason.h"
 
 #include "absl/strings/cord.h"
 #include "absl/strings/string_view.h"
 
-namespace hotfire::server {
+namespace hotfire::protocol {
+namespace {
+
+// Where the reason lives inside an absl::Status: a payload, never itself on the wire.
+constexpr char kReasonPayloadUrl[] = "type.hotfire.dev/hotfire.reason";
+
+bool ReasonChar(char c) { return (c >= 'a' && c <= 'z') || (c >= '0' && c <= '9') || c == '-'; }
+
+}  // namespace
 
 absl::Status WithReason(absl::Status status, std::string_view reason) {
   if (status.ok()) return status;
@@ -25,4 +33,12 @@ bool IsSessionLost(const absl::Status& status) {
   return status.code() == absl::StatusCode::kAborted && StatusReason(status) == kSessionLost;
 }
 
-}  // namespace hotfire::server
+std::string_view ParseReasonTrailer(std::string_view value) {
+  if (value.empty() || value.size() > kMaxReasonLength) return {};
+  for (const char c : value) {
+    if (!ReasonChar(c)) return {};
+  }
+  return value;
+}
+
+}  // namespace hotfire::protocol
