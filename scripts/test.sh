@@ -27,7 +27,7 @@ echo "== fuzzing (libFuzzer, clang 14, ASan + UBSan): a short run of each target
 cmake -S . -B build-fuzz -G Ninja -DCMAKE_CXX_COMPILER=clang++-14 -DHOTFIRE_FUZZ=ON -DHOTFIRE_BUILD_TESTS=OFF \
   -DHOTFIRE_BUILD_BENCHMARKS=OFF >/dev/null
 # 15 s each (docs/fuzzing.md): seeds from fuzz/corpus/<name>/, what a run adds kept in build-fuzz/.
-fuzz_targets="journal_decode recording_csv labels_csv run_config tenants"
+fuzz_targets="journal_decode recording_csv labels_csv run_config tenants batch_validation"
 cmake --build build-fuzz -j"$jobs" --target $(for t in $fuzz_targets; do printf '%s_fuzzer ' "$t"; done)
 for target in $fuzz_targets; do
   seeds=$target; [ "$target" = journal_decode ] && seeds=journal
