@@ -19,7 +19,7 @@ target_link_options(hotfire_c PRIVATE "-Wl,--version-script=${CMAKE_CURRENT_SOUR
                     "-Wl,--no-undefined")
 set_property(TARGET hotfire_c APPEND PROPERTY LINK_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/hotfire_c.map)
 # A shared library needs position-independent code in the static libraries it takes in.
-set_target_properties(hotfire_core hotfire_formats hotfire_proto hotfire_grpc_service hotfire_client hotfire_version
+set_target_properties(hotfire_core hotfire_formats hotfire_proto hotfire_protocol hotfire_grpc_service hotfire_client hotfire_version
                       PROPERTIES POSITION_INDEPENDENT_CODE ON)
 
 # Installed and exported with the C++ client's development files (component client-dev) by
