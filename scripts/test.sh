@@ -22,7 +22,7 @@ echo "== tests"
 echo "== build (clang 14, ASan + UBSan, -Wthread-safety; unit tests and fuzz targets)"
 # One sanitizer tree for both: the libraries the fuzzers exercise carry libFuzzer's coverage
 # instrumentation (fuzz/CMakeLists.txt), which the unit tests linked against them run through too.
-fuzz_targets="journal_decode recording_csv labels_csv run_config tenants"
+fuzz_targets="journal_decode recording_csv labels_csv run_config tenants batch_validation"
 # (A build-asan/ of an earlier GCC sanitizer tree is configured afresh: CMake keeps a tree's compiler.)
 grep -qs 'CMAKE_CXX_COMPILER:.*clang++-14' build-asan/CMakeCache.txt || rm -rf build-asan
 cmake -S . -B build-asan -G Ninja -DCMAKE_CXX_COMPILER=clang++-14 -DHOTFIRE_SANITIZE=ON -DHOTFIRE_FUZZ=ON \
