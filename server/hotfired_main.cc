@@ -10,14 +10,15 @@
 #include <unistd.h>
 
 #include <algorithm>
-#include <cstdlib>
 #include <atomic>
-#include <limits>
 #include <cstdio>
+#include <cstdlib>
 #include <fstream>
+#include <limits>
 #include <memory>
 #include <string>
 #include <thread>
+#include <utility>
 #include <vector>
 
 #include "absl/flags/flag.h"
@@ -381,6 +382,16 @@ int main(int argc, char** argv) {
   limits.replay_buffer_samples = absl::GetFlag(FLAGS_replay_buffer_samples);
   limits.max_events_per_session = absl::GetFlag(FLAGS_max_events_per_session);
   limits.max_watchers_per_session = absl::GetFlag(FLAGS_max_watchers_per_session);
+  // A run needs room for one sample, one channel and one detector: 0 would refuse every run
+  // (the protocol reads a max_batch_samples of 0 in ServerInfo as "no limit", never meant here).
+  for (const auto& [flag, value] : {std::pair<const char*, int32_t>{"max_batch_samples", limits.max_batch_samples},
+                                    {"max_channels", limits.max_channels},
+                                    {"max_detectors", limits.max_detectors}}) {
+    if (value < 1) {
+      std::fprintf(stderr, "hotfired: --%s: must be >= 1, got %d\n", flag, value);
+      return 2;
+    }
+  }
   // Metrics: families created here, before any session exists.
   const std::string metrics_listen = absl::GetFlag(FLAGS_metrics_listen);
   std::unique_ptr<hotfire::metrics::ServiceMetrics> metrics;

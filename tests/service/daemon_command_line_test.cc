@@ -103,6 +103,9 @@ TEST_F(DaemonCommandLineTest, ABadValueExitsTwoNamingTheFlag) {
   r = Run(kHotfired, "--tenants=" + kExampleTenants + " --drain_timeout_s=-1");
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_EQ(r.err, "hotfired: --drain_timeout_s: must be a number of seconds >= 0 (or inf: never), got -1\n");
+  r = Run(kHotfired, "--tenants=" + kExampleTenants + " --max_batch_samples=0");
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_EQ(r.err, "hotfired: --max_batch_samples: must be >= 1, got 0\n");
   r = Run(kProbe, "--timeout_s=0");
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_EQ(r.err, "hotfire-health-probe: --timeout_s: must be a number of seconds >= 0.001, got 0\n");

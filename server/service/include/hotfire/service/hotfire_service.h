@@ -148,7 +148,7 @@ class HotfireService final : public SessionServiceBase {
 
 // absl::Status -> grpc::Status (the codes have the same numbers).
 grpc::Status ToGrpc(const absl::Status& status);
-// The same, and the status's reason (server/status_reason.h), if any, added to the call's
+// The same, and the status's reason (protocol/include/hotfire/protocol/status_reason.h), if any, added to the call's
 // trailing metadata as `hotfire-reason`. Call before the call is finished.
 grpc::Status ToGrpc(grpc::CallbackServerContext* context, const absl::Status& status);
 
