@@ -1,5 +1,6 @@
 #include "hotfire/server/batch_observer.h"
 
+#include <algorithm>
 #include <cmath>
 #include <utility>
 #include <variant>
@@ -22,12 +23,16 @@ void BatchObserver::Set(std::unique_ptr<SessionObserver> observer, const RunConf
 void BatchObserver::Observe(std::span<const DetectorOutput> outputs, std::span<const AlarmEvent> engine_events,
                             int64_t m, int64_t skip) {
   if (!observer_) return;
+  if (!observed_) {  // the batch's first slice
+    observation_.samples_accepted = 0;
+    observation_.duplicate_samples = 0;
+    std::fill(per_detector_.begin(), per_detector_.end(), DetectorBatchObservation{});
+  }
   observed_ = true;
-  observation_.samples_accepted = m;
-  observation_.duplicate_samples = skip;
+  observation_.samples_accepted += m;
+  observation_.duplicate_samples += skip;
   for (int d = 0; d < detectors_; ++d) {
     DetectorBatchObservation& o = per_detector_[d];
-    o = DetectorBatchObservation{};
     bool delta_seen = false;
     // Backwards for the "last sample" fields, so the scan of those stops early.
     for (int64_t i = m - 1; i >= 0; --i) {

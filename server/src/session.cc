@@ -384,8 +384,10 @@ struct Session::State {
   }
 
   // A batch from the stream or from the journal: checks, then steps or rejects it. Replies only
-  // through the sink, so it never fails.
-  void AcceptBatch(const v1::SampleBatch& batch, absl::Time now) {
+  // through the sink, so it never fails. With `sliced`, a well-formed batch whose new samples
+  // take more than one slice (SliceSamples) steps only its first slice here and is left in
+  // `pending` for ContinuePending; otherwise it is processed whole.
+  void AcceptBatch(const v1::SampleBatch& batch, absl::Time now, bool sliced = false) {
     last_activity = now;
     const int64_t n = batch.t_ns_size();
     const int64_t first = batch.first_sequence();
@@ -436,19 +438,68 @@ struct Session::State {
       watchers.RemoveDropped();
       return;
     }
-    Step(batch, first, n, now);
+    const int64_t end = sliced ? std::min(n, next_sequence - first + SliceSamples()) : n;
+    Step(batch, first, n, end, now, /*first_slice=*/true);
     watchers.RemoveDropped();
+    if (end < n) pending = PendingBatch{&batch, first, n, now};
   }
 
-  // The new part of a well-formed batch: steps the detectors, keeps the buffers, sends.
-  void Step(const v1::SampleBatch& batch, int64_t first, int64_t n, absl::Time now) {
+  // ------------------------------------------------------------------------------------------
+  // Slices: a large batch is stepped a bounded number of samples at a time (session_limits.h,
+  // slice_detector_steps), so that no caller holds a thread (a gRPC reaction) for a whole batch.
+
+  struct PendingBatch {
+    const v1::SampleBatch* batch = nullptr;  // sliced_batch, or a caller's batch while it waits
+    int64_t first = 0;
+    int64_t n = 0;
+    absl::Time now;
+  };
+
+  int64_t SliceSamples() const {
+    return std::max<int64_t>(1, def.limits.slice_detector_steps / std::max(1, def.detectors));
+  }
+
+  bool has_pending() const { return pending.batch != nullptr; }
+
+  // The batch's last slice was stepped: its observation goes out, its storage is kept for the next.
+  void EndPending() {
+    observer.End(pending_seconds);
+    pending_seconds = 0;
+    sliced_batch.Clear();
+  }
+
+  // Before any other input: the pending batch's remaining slices, at once (rare: an input that
+  // does not come from the stream that is feeding the batch, or a take-over).
+  void FinishPending() {
+    if (!has_pending()) return;
+    ContinuePending(/*whole=*/true);
+    EndPending();
+  }
+
+  // Steps the pending batch's next slice (all of it with `whole`); true while some is left.
+  bool ContinuePending(bool whole = false) {
+    if (!has_pending()) return false;
+    const PendingBatch p = pending;
+    const int64_t end = whole ? p.n : std::min(p.n, next_sequence - p.first + SliceSamples());
+    pending = PendingBatch{};
+    Step(*p.batch, p.first, p.n, end, p.now, /*first_slice=*/false);
+    watchers.RemoveDropped();
+    if (end < p.n) pending = p;
+    return has_pending();
+  }
+
+  // The new part of a well-formed batch, up to index `end` (n: all of it): steps the detectors,
+  // keeps the buffers, sends. The first slice of a batch counts its resent samples; the last one
+  // counts the batch and acknowledges it.
+  void Step(const v1::SampleBatch& batch, int64_t first, int64_t n, int64_t end, absl::Time now, bool first_slice) {
     const int detectors = def.detectors;
-    const int64_t skip = next_sequence - first;
-    const int64_t m = n - skip;
+    const int64_t offset = next_sequence - first;  // where this slice starts in the batch
+    const int64_t skip = first_slice ? offset : 0;  // samples of the batch sent before
+    const int64_t m = end - offset;
     if (!replaying) counts.set_duplicate_samples(counts.duplicate_samples() + skip);
-    const std::span<const int64_t> t(batch.t_ns().data() + skip, static_cast<size_t>(m));
+    const std::span<const int64_t> t(batch.t_ns().data() + offset, static_cast<size_t>(m));
     for (int c = 0; c < def.channels; ++c) {
-      columns[c] = std::span<const double>(batch.columns(column_of_channel[c]).values().data() + skip,
+      columns[c] = std::span<const double>(batch.columns(column_of_channel[c]).values().data() + offset,
                                            static_cast<size_t>(m));
     }
     outputs.clear();
@@ -460,7 +511,7 @@ struct Session::State {
     const bool want_changes = changes_to_stream || !watchers.empty();
     v1::DetectorChanges changes;
     changes.set_first_sequence(first_new);
-    changes.set_last_sequence(first + n - 1);
+    changes.set_last_sequence(first + end - 1);
     int64_t invalid = 0;
     for (int64_t i = 0; i < m; ++i) {
       const int64_t sequence = first_new + i;
@@ -481,9 +532,9 @@ struct Session::State {
       watchers.AddSample(sequence, t_ns, row, row_inputs);
     }
     last_t_ns = t[m - 1];
-    next_sequence = first + n;
+    next_sequence = first + end;
     counts.set_samples_processed(counts.samples_processed() + m);
-    counts.set_batches_processed(counts.batches_processed() + 1);
+    if (end == n) counts.set_batches_processed(counts.batches_processed() + 1);
     counts.set_invalid_input_samples(counts.invalid_input_samples() + invalid);
     last_sample_time = now;
 
@@ -500,7 +551,7 @@ struct Session::State {
     watchers.SendComplete(next_sequence, &changes);
     EmitEngineEvents(t, first_new, now);
     observer.Observe(outputs, engine_events, m, skip);
-    SendAck();
+    if (end == n) SendAck();  // one acknowledgement per batch, after its last slice
   }
 
   // Outputs messages of at most max_samples_per_output_message samples each.
@@ -897,6 +948,12 @@ struct Session::State {
   WatcherSet watchers;
   BatchObserver observer;
 
+  // A batch accepted (journaled) and partly stepped: ContinuePending steps the rest. Every other
+  // input finishes it first (FinishPending), so the order of inputs is the journal's.
+  PendingBatch pending;
+  v1::SampleBatch sliced_batch;  // the batch StartBatch took (its storage reused)
+  double pending_seconds = 0;    // the slices' processing time so far, for the observer
+
   // Reused per batch (no allocation once grown).
   std::vector<DetectorOutput> outputs;
   std::vector<AlarmEvent> engine_events;
@@ -954,6 +1011,7 @@ absl::StatusOr<uint64_t> Session::Attach(const v1::Attach& attach, StreamSink* s
                                          absl::Time now) {
   (void)caller;  // the reactor logs who attached; the session keeps no identity
   absl::MutexLock lock(&mu_);
+  state_->FinishPending();
   return state_->Attach(attach, sink, now);
 }
 
@@ -963,25 +1021,70 @@ void Session::Detach(uint64_t attachment) {
   state_->replies.Clear();  // the next attach replays from the buffer what this stream was not told
 }
 
+namespace {
+
+// Runs `work`, returning its wall time in seconds when `timed` (the observer wants it), else 0.
+template <typename Work>
+double Timed(bool timed, Work work) {
+  if (!timed) {
+    work();
+    return 0;
+  }
+  const auto start = std::chrono::steady_clock::now();
+  work();
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+}
+
+}  // namespace
+
 absl::Status Session::ProcessBatch(uint64_t attachment, const v1::SampleBatch& batch, absl::Time now) {
   absl::MutexLock lock(&mu_);
   State& s = *state_;
   if (absl::Status status = s.CheckAttachment(attachment); !status.ok()) return status;
-  if (!s.observer.active()) {
-    s.AcceptBatch(batch, now);
-    return absl::OkStatus();
-  }
-  const auto start = std::chrono::steady_clock::now();
+  s.FinishPending();
   s.observer.Begin();
-  s.AcceptBatch(batch, now);
-  s.observer.End(std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
+  s.observer.End(Timed(s.observer.active(), [&] { s.AcceptBatch(batch, now); }));
   return absl::OkStatus();
+}
+
+absl::StatusOr<bool> Session::StartBatch(uint64_t attachment, v1::SampleBatch batch, absl::Time now) {
+  absl::MutexLock lock(&mu_);
+  State& s = *state_;
+  if (absl::Status status = s.CheckAttachment(attachment); !status.ok()) return status;
+  s.FinishPending();
+  s.sliced_batch.Swap(&batch);
+  s.observer.Begin();
+  const double seconds =
+      Timed(s.observer.active(), [&] { s.AcceptBatch(s.sliced_batch, now, /*sliced=*/true); });
+  if (s.has_pending()) {
+    s.pending_seconds = seconds;
+    return true;
+  }
+  s.observer.End(seconds);
+  s.sliced_batch.Clear();
+  return false;
+}
+
+bool Session::ContinueBatch() {
+  absl::MutexLock lock(&mu_);
+  State& s = *state_;
+  if (!s.has_pending()) return false;
+  bool more = false;
+  s.pending_seconds += Timed(s.observer.active(), [&] { more = s.ContinuePending(); });
+  if (!more) s.EndPending();
+  return more;
+}
+
+bool Session::batch_pending() const {
+  absl::MutexLock lock(&mu_);
+  return state_->has_pending();
 }
 
 absl::Status Session::ApplyArm(uint64_t attachment, const v1::Arm& arm, const Caller& caller, absl::Time now) {
   (void)caller;
   absl::MutexLock lock(&mu_);
   if (absl::Status status = state_->CheckAttachment(attachment); !status.ok()) return status;
+  state_->FinishPending();
   state_->AcceptArm(arm, now);
   return absl::OkStatus();
 }
@@ -992,6 +1095,7 @@ absl::Status Session::ApplyAcknowledge(uint64_t attachment, const v1::Acknowledg
   absl::MutexLock lock(&mu_);
   State& s = *state_;
   if (absl::Status status = s.CheckAttachment(attachment); !status.ok()) return status;
+  s.FinishPending();
   s.last_activity = now;
   absl::StatusOr<v1::AlarmEvent> event = s.Acknowledge(ack, now);
   v1::StreamResponse response;
@@ -1012,6 +1116,7 @@ absl::StatusOr<v1::AlarmEvent> Session::Acknowledge(const v1::Acknowledge& ack, 
                                                     absl::Time now) {
   (void)caller;
   absl::MutexLock lock(&mu_);
+  state_->FinishPending();
   absl::StatusOr<v1::AlarmEvent> event = state_->Acknowledge(ack, now);
   if (event.ok()) state_->SendEventToAll(*event);
   return event;
@@ -1019,12 +1124,14 @@ absl::StatusOr<v1::AlarmEvent> Session::Acknowledge(const v1::Acknowledge& ack, 
 
 v1::RunSummary Session::Close(v1::SessionState state, std::string reason, absl::Time now) {
   absl::MutexLock lock(&mu_);
+  state_->FinishPending();
   return state_->Close(state, std::move(reason), now);
 }
 
 absl::StatusOr<uint64_t> Session::AddWatcher(const v1::WatchRequest& request, WatchSink* sink, absl::Time now) {
   (void)now;  // watching is not activity: it does not keep an idle session open
   absl::MutexLock lock(&mu_);
+  state_->FinishPending();
   return state_->AddWatcher(request, sink);
 }
 

@@ -1768,5 +1768,114 @@ TEST(SessionRecoveryTest, RecordsThatDoNotMakeASessionAreDataLoss) {
   EXPECT_THAT(refused.status().message(), HasSubstr("no longer passes"));
 }
 
+
+// ---------------------------------------------------------------------------------------------
+// Slices: StartBatch / ContinueBatch step a large batch a bounded number of samples at a time
+// (what the stream reactor does), with the outputs, events and acknowledgements of ProcessBatch.
+
+// 300 samples per slice with the reference run's detectors.
+SessionLimits SlicedLimits() {
+  SessionLimits limits;
+  limits.slice_detector_steps = 300 * ReferenceOffline().detectors;
+  return limits;
+}
+
+int CountOutputs(const std::vector<v1::StreamResponse>& messages) {
+  return static_cast<int>(std::count_if(messages.begin(), messages.end(), [](const auto& m) { return m.has_outputs(); }));
+}
+
+int CountAcks(const std::vector<v1::StreamResponse>& messages) {
+  return static_cast<int>(std::count_if(messages.begin(), messages.end(), [](const auto& m) { return m.has_ack(); }));
+}
+
+TEST(SessionSliceTest, ALargeBatchIsSteppedInSeveralSlicesWithTheOfflineOutputsAndOneAcknowledgement) {
+  const Recording& recording = Ref().recording;
+  const Offline& offline = ReferenceOffline();
+  std::vector<v1::SessionLogRecord> records = {CreateRecord(ReferenceRequest())};
+  std::unique_ptr<Session> session = NewSession(SlicedLimits());
+  session->SetJournal(std::make_unique<MemoryJournal>(&records));
+  FakeStream stream;
+  const uint64_t attachment = MustAttach(*session, AttachFresh(), &stream);
+  constexpr int64_t kBatch = 2'500;  // 9 slices: 8 of 300 and one of 100
+  int64_t done = 0;
+  while (done < recording.size()) {
+    const int64_t n = std::min(kBatch, recording.size() - done);
+    const size_t before = stream.messages.size();
+    absl::StatusOr<bool> more = session->StartBatch(attachment, MakeBatch(recording, done, n), kNow);
+    ASSERT_TRUE(more.ok()) << more.status();
+    ASSERT_EQ(*more, n > 300);
+    const std::vector<v1::StreamResponse> first(stream.messages.begin() + before, stream.messages.end());
+    EXPECT_EQ(CountOutputs(first), 1) << "the first slice's outputs go out at once";
+    EXPECT_EQ(CountAcks(first), 0) << "no acknowledgement before the last slice";
+    int continues = 0;  // ContinueBatch calls, the last (which returns false) included
+    for (bool left = *more; left;) {
+      ASSERT_EQ(AckedThrough(stream.messages), done - 1) << "acknowledged while slices were left";
+      left = session->ContinueBatch();
+      ++continues;
+      ASSERT_EQ(session->batch_pending(), left);
+    }
+    EXPECT_FALSE(session->ContinueBatch()) << "nothing is left to continue";
+    const int64_t slices = (n + 299) / 300;
+    EXPECT_EQ(continues + 1, slices) << "batch at " << done;
+    const std::vector<v1::StreamResponse> all(stream.messages.begin() + before, stream.messages.end());
+    EXPECT_EQ(CountOutputs(all), slices);
+    EXPECT_EQ(CountAcks(all), 1);
+    done += n;
+    ASSERT_EQ(AckedThrough(stream.messages), done - 1);
+  }
+  const Received received = CollectOutputs(stream.messages, offline.detectors);
+  for (size_t i = 0; i < received.sequences.size(); ++i) ASSERT_EQ(received.sequences[i], static_cast<int64_t>(i));
+  ExpectRowsEqual(offline.rows, received.rows);
+  ExpectEngineEventsEqual(offline.events, CollectEvents(stream.messages), 1);
+  // One journal record per batch, not per slice, and one batch counted per batch.
+  const int64_t batches = (recording.size() + kBatch - 1) / kBatch;
+  EXPECT_EQ(static_cast<int64_t>(records.size()), 1 + batches);
+  EXPECT_EQ(session->Snapshot().counts().batches_processed(), batches);
+  EXPECT_EQ(session->Snapshot().counts().samples_processed(), recording.size());
+}
+
+TEST(SessionSliceTest, AnInputFromElsewhereStepsThePendingBatchFirstSoTheJournalOrderHolds) {
+  const Recording& recording = Ref().recording;
+  std::vector<v1::SessionLogRecord> records = {CreateRecord(ReferenceRequest())};
+  std::unique_ptr<Session> session = NewSession(SlicedLimits());
+  session->SetJournal(std::make_unique<MemoryJournal>(&records));
+  FakeStream stream;
+  const uint64_t attachment = MustAttach(*session, AttachFresh(), &stream);
+  // Up to the first alarm, in slices, then a batch left half done.
+  int64_t done = 0;
+  while (CollectEvents(stream.messages).empty()) {
+    ASSERT_LT(done, recording.size()) << "the reference run raises an alarm";
+    ASSERT_TRUE(session->StartBatch(attachment, MakeBatch(recording, done, 1'000), kNow).ok());
+    while (session->ContinueBatch()) {
+    }
+    done += 1'000;
+  }
+  const v1::AlarmEvent raised = CollectEvents(stream.messages).front();
+  ASSERT_TRUE(*session->StartBatch(attachment, MakeBatch(recording, done, 1'000), kNow));
+  ASSERT_TRUE(session->ContinueBatch());
+  EXPECT_EQ(session->Snapshot().next_sequence(), done + 600) << "two slices of 300 stepped";
+  // An acknowledgement out of band (AcknowledgeAlarm) applies after the whole batch, as the
+  // journal has it (the batch's record came first).
+  v1::Acknowledge ack;
+  ack.set_event_id(raised.id());
+  ack.set_by("operator");
+  absl::StatusOr<v1::AlarmEvent> acknowledged = session->Acknowledge(ack, Caller{"tenant", "op", "r2"}, kNow);
+  ASSERT_TRUE(acknowledged.ok()) << acknowledged.status();
+  EXPECT_FALSE(session->batch_pending());
+  EXPECT_EQ(acknowledged->decided_sequence(), done + 999);
+  EXPECT_EQ(AckedThrough(stream.messages), done + 999);
+  EXPECT_FALSE(session->ContinueBatch()) << "the stream's late continuation finds nothing left";
+  // Recovery replays the journal (the batch whole, then the acknowledgement): the same run.
+  absl::StatusOr<std::unique_ptr<Session>> recovered = Session::Recover(records, SlicedLimits(), kNow);
+  ASSERT_TRUE(recovered.ok()) << recovered.status();
+  EXPECT_EQ(RecordBytes(**recovered), RecordBytes(*session));
+  // Close, too, steps what is left before it finishes the detectors.
+  done += 1'000;
+  ASSERT_TRUE(*session->StartBatch(attachment, MakeBatch(recording, done, 1'000), kNow));
+  const v1::RunSummary summary = session->Close(v1::SESSION_STATE_CLOSED, "done", kNow);
+  EXPECT_EQ(summary.session().counts().samples_processed(), done + 1'000);
+  EXPECT_EQ(summary.last_t_ns(), recording.time_ns[done + 999]);
+}
+
 }  // namespace
 }  // namespace hotfire::server

@@ -72,7 +72,57 @@ TEST_P(BatchSizeTest, OutputsAndEventsEqualTheOfflineEngineBitForBit) {
   EXPECT_TRUE(stream.Finish().ok());
 }
 
+// (With the reference run's 4 detectors, a batch of 10 000 is stepped in 3 slices of at most
+// 4 096 samples by default: SessionLimits::slice_detector_steps.)
 INSTANTIATE_TEST_SUITE_P(Sizes, BatchSizeTest, ::testing::Values(1, 50, 997, 10'000));
+
+TEST(SampleStreamTest, BatchesSteppedInManySlicesOffTheReactionGiveTheOfflineOutputsAndOneAckEach) {
+  const ReferenceRun& run = ReferenceRun::Get();
+  server::SessionLimits limits;
+  limits.slice_detector_steps = 4 * 50;  // 50-sample slices: a batch of 997 takes 20
+  ServiceOptions options;
+  options.slice_threads = 2;  // slices of several streams interleave on them
+  TestServer server(limits, {}, options);
+  constexpr int kStreams = 2;
+  constexpr int64_t kBatch = 997;
+  const int64_t n = run.recording.size();
+  std::vector<std::unique_ptr<TestStream>> streams;
+  for (int i = 0; i < kStreams; ++i) {
+    const v1::Session session = server.CreateReference(absl::StrCat("sliced-", i));
+    streams.push_back(std::make_unique<TestStream>(server.stub(), kWriterToken));
+    ASSERT_TRUE(streams.back()->Attach(session.session_id()));
+  }
+  // Every batch of both streams is sent at once: the reactors hold the next reads back while a
+  // batch's slices are stepped, and gRPC's flow control holds the clients.
+  for (int64_t begin = 0; begin < n; begin += kBatch) {
+    for (auto& stream : streams) ASSERT_TRUE(stream->Send(run.Batch(begin, std::min(n, begin + kBatch), begin)));
+  }
+  const ReferenceRun::Offline offline = run.RunOffline(n);
+  for (auto& stream : streams) {
+    ASSERT_TRUE(stream->WaitProcessed(n - 1)) << "not all samples were acknowledged";
+    const std::vector<v1::StreamResponse> received = stream->Received();
+    ExpectEqualsOffline(TestStream::OutputsBySequence(received, offline.detectors), offline, n);
+    ExpectSameEvents(TestStream::Events(received), offline.events);
+    // Outputs in sequence order, and one acknowledgement per batch, each after its batch's last
+    // output and covering exactly it.
+    std::vector<int64_t> acks;
+    int64_t next_output = 0;
+    for (const v1::StreamResponse& response : received) {
+      if (response.has_outputs()) {
+        ASSERT_EQ(response.outputs().first_sequence(), next_output);
+        next_output += response.outputs().t_ns_size();
+      }
+      if (response.has_ack() && response.ack().processed_through() >= 0) {  // not the attach's
+        acks.push_back(response.ack().processed_through());
+        EXPECT_EQ(response.ack().processed_through(), next_output - 1);
+      }
+    }
+    ASSERT_EQ(static_cast<int64_t>(acks.size()), (n + kBatch - 1) / kBatch);
+    for (size_t i = 0; i < acks.size(); ++i) EXPECT_EQ(acks[i], std::min(n, static_cast<int64_t>(i + 1) * kBatch) - 1);
+    stream->WritesDone();
+    EXPECT_TRUE(stream->Finish().ok());
+  }
+}
 
 TEST(SampleStreamTest, StreamWithoutAttachFirstEndsWithFailedPrecondition) {
   TestServer server;

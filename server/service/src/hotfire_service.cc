@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cstdint>
 #include <string>
+#include <thread>
 #include <utility>
 
 #include "absl/random/random.h"
@@ -121,6 +122,12 @@ absl::StatusOr<std::shared_ptr<server::Session>> HotfireService::FindForCall(con
 HotfireService::HotfireService(ServiceOptions options, server::SessionRegistry* registry,
                                server::TenantRegistry* tenants, StructuredLog* log)
     : options_(std::move(options)), registry_(registry), tenants_(tenants), log_(log), start_time_(absl::Now()) {
+  const int slice_threads = options_.slice_threads > 0
+                                ? options_.slice_threads
+                                : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  // At most one slice waits per stream; the bound is only a backstop (PostSlice runs a slice
+  // itself if it were ever reached).
+  slice_work_ = std::make_unique<BlockingWork>(slice_threads, size_t{1} << 20);
   if (options_.archive != nullptr) {
     archive_work_ = std::make_unique<BlockingWork>(std::max(1, options_.archive_threads),
                                                    std::max<size_t>(1, options_.archive_max_queued));

@@ -107,7 +107,44 @@ void SampleStreamReactor::OnReadDone(bool ok) {
     return;
   }
   const absl::Duration wait = Handle(request_);
+  bool slices_left = false;
+  {
+    absl::MutexLock lock(&mu_);
+    slices_left = batch_pending_;
+  }
+  if (slices_left) {
+    // The last thing this reaction does: the slice threads may start the next read (and so the
+    // next OnReadDone) as soon as the batch is done. The quota's wait is taken then.
+    PostSlice(&service_->slice_work(), handle_, session_);
+    return;
+  }
   ScheduleNextRead(wait);
+}
+
+void SampleStreamReactor::PostSlice(BlockingWork* work, std::shared_ptr<TimerHandle> handle,
+                                    std::shared_ptr<server::Session> session) {
+  auto slice = [work, handle, session]() mutable { RunSlice(work, std::move(handle), std::move(session)); };
+  // One slice of one batch waits per stream at most, so the queue is bounded by the streams; if
+  // it were ever full, the slice runs here rather than be lost.
+  if (!work->Post(slice)) slice();
+}
+
+void SampleStreamReactor::RunSlice(BlockingWork* work, std::shared_ptr<TimerHandle> handle,
+                                   std::shared_ptr<server::Session> session) {
+  // The session's work, whether or not the stream is still there: the batch is in the journal.
+  if (session->ContinueBatch()) {
+    // To the back of the queue: streams with large batches take turns.
+    PostSlice(work, std::move(handle), std::move(session));
+    return;
+  }
+  absl::MutexLock lock(&handle->mu);
+  SampleStreamReactor* self = handle->reactor;
+  if (self == nullptr) return;  // done meanwhile
+  {
+    absl::MutexLock inner(&self->mu_);
+    self->batch_pending_ = false;
+  }
+  self->ScheduleNextRead(self->bucket_->Wait(absl::Now()));
 }
 
 void SampleStreamReactor::StartWriteOf(const v1::StreamResponse& message) {
@@ -122,7 +159,7 @@ void SampleStreamReactor::StartWriteOf(const v1::StreamResponse& message) {
   StartWrite(&write_buffer_);
 }
 
-absl::Duration SampleStreamReactor::Handle(const v1::StreamRequest& request) {
+absl::Duration SampleStreamReactor::Handle(v1::StreamRequest& request) {
   const absl::Time now = absl::Now();
   if (request.has_attach()) {
     if (session_ != nullptr) {
@@ -144,9 +181,17 @@ absl::Duration SampleStreamReactor::Handle(const v1::StreamRequest& request) {
   absl::Status status;
   absl::Duration wait = absl::ZeroDuration();
   switch (request.message_case()) {
-    case v1::StreamRequest::kBatch:
-      status = session_->ProcessBatch(attachment_, request.batch(), now);
-      wait = bucket_->Take(request.batch().t_ns_size(), now);
+    case v1::StreamRequest::kBatch: {
+      const int64_t samples = request.batch().t_ns_size();
+      // The session steps a bounded slice here; the rest goes to the service's slice threads, and
+      // the next read waits until the batch is done (backpressure, as for a full queue).
+      absl::StatusOr<bool> more = session_->StartBatch(attachment_, std::move(*request.mutable_batch()), now);
+      status = more.status();
+      if (more.ok() && *more) {
+        absl::MutexLock lock(&mu_);
+        batch_pending_ = true;  // OnReadDone posts the slices, last: no read starts before they end
+      }
+      wait = bucket_->Take(samples, now);
       // Said at most every few seconds, so a bench sending too fast learns why it is held back.
       if (wait > absl::ZeroDuration() && now - last_throttle_notice_ > kThrottleNoticeInterval) {
         last_throttle_notice_ = now;
@@ -158,6 +203,7 @@ absl::Duration SampleStreamReactor::Handle(const v1::StreamRequest& request) {
         Send(std::move(notice));
       }
       break;
+    }
     case v1::StreamRequest::kArm:
       status = session_->ApplyArm(attachment_, request.arm(), caller, now);
       break;
@@ -212,7 +258,7 @@ void SampleStreamReactor::HandleAttach(const v1::Attach& attach) {
 void SampleStreamReactor::ScheduleNextRead(absl::Duration wait) {
   {
     absl::MutexLock lock(&mu_);
-    if (writes_.finish_requested() || reading_ || timer_pending_) return;
+    if (writes_.finish_requested() || reading_ || timer_pending_ || batch_pending_) return;
     if (writes_.queued() >= static_cast<size_t>(service_->options().max_stream_queue)) {
       read_paused_ = true;  // OnWriteDone resumes
       return;

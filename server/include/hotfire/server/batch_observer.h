@@ -32,7 +32,8 @@ class BatchObserver {
 
   void Begin() { observed_ = false; }
   // `outputs`: m rows of `detectors_` outputs (the batch's new samples, m >= 1); `skip`: the
-  // batch's samples sent before.
+  // batch's samples sent before. A batch stepped in slices calls it once per slice: the counts
+  // add up and the last-sample fields are the batch's last.
   void Observe(std::span<const DetectorOutput> outputs, std::span<const AlarmEvent> engine_events, int64_t m,
                int64_t skip);
   // A batch sent before in full (a resume): nothing stepped.

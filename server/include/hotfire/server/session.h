@@ -97,7 +97,21 @@ class Session {
   // One batch from the attached stream. Sends, through the sink: outputs (or changes), events,
   // then an Acknowledgement; or a BatchRejected (the stream stays up). Returns ABORTED if
   // `attachment` is no longer the current one (taken over), FAILED_PRECONDITION if closed.
+  // Steps the whole batch before it returns.
   absl::Status ProcessBatch(uint64_t attachment, const v1::SampleBatch& batch, absl::Time now);
+  // The same, a bounded slice at a time (SessionLimits::slice_detector_steps), for a caller that
+  // must not hold its thread for a whole batch (the stream reactor). The batch is checked,
+  // journaled and answered exactly as by ProcessBatch, but only its first slice is stepped here:
+  // true means some is left, and ContinueBatch steps the next slice (until it returns false).
+  // Outputs and events go out slice by slice, in order; the Acknowledgement once, after the last
+  // slice. Any other input (a batch, a control, an acknowledgement, an attach, a watcher, close)
+  // first steps what is left, so the order of inputs is always the journal's and the outputs
+  // are those of ProcessBatch, bit for bit. Errors as ProcessBatch's.
+  absl::StatusOr<bool> StartBatch(uint64_t attachment, v1::SampleBatch batch, absl::Time now);
+  // Steps the next slice of the batch StartBatch left; true while some is still left. False (and
+  // nothing done) when none is pending: another input finished it meanwhile.
+  bool ContinueBatch();
+  bool batch_pending() const;
   // Controls from the stream: answered with a ControlResult through the sink (an unknown
   // detector or event id is ok = false with a message; the stream stays up).
   absl::Status ApplyArm(uint64_t attachment, const v1::Arm& arm, const Caller& caller, absl::Time now);

@@ -31,6 +31,11 @@ struct SessionLimits {
   int32_t max_watchers_per_session = 8;
   double max_watch_points_per_second = 1'000;
   int32_t max_samples_per_output_message = 4'096;  // Outputs split so messages stay small
+  // The most work one step of a batch does (Session::StartBatch / ContinueBatch), in detector
+  // steps (one detector stepping one sample, ~50 ns here): a batch is stepped in slices of
+  // max(1, slice_detector_steps / detectors) samples, so a stream's reaction holds its thread
+  // for about a millisecond at most (4 096 samples with 4 detectors), whatever the batch.
+  int64_t slice_detector_steps = 16'384;
   size_t watch_queue_decimate = 64;          // a watcher's queued messages before decimating it
   size_t watch_queue_drop = 256;             // ... before dropping it
 };

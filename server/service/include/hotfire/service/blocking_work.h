@@ -1,6 +1,7 @@
-// BlockingWork: a few threads of its own that run work which blocks (the run archive's SQLite
-// reads, docs/archive.md), so that no gRPC reaction waits on a disk. A unary call that needs the
-// archive hands its work here and finishes its reactor from this thread.
+// BlockingWork: a few threads of its own that run work which must not run inside a gRPC
+// reaction: work that blocks (the run archive's SQLite reads, docs/archive.md: a unary call that
+// needs the archive hands its work here and finishes its reactor from this thread) or that is
+// long (the slices of a large batch after the first, SampleStreamReactor).
 //
 // Bounded: at most `max_queued` pieces of work wait; Post refuses more (the caller answers
 // RESOURCE_EXHAUSTED), so a burst of archive queries cannot grow memory without end.

@@ -53,6 +53,9 @@ struct ServiceOptions {
   archive::RunArchive* archive = nullptr;
   int archive_threads = 2;
   size_t archive_max_queued = 256;
+  // Threads that step the slices of large batches after a stream's reaction stepped the first
+  // (SampleStreamReactor); 0: one per core.
+  int slice_threads = 0;
 };
 
 // Routing metadata (docs/scaling.md): the run a call concerns, which the proxy hashes. (The proxy
@@ -128,6 +131,8 @@ class HotfireService final : public SessionServiceBase {
   std::atomic<int>& open_streams_counter() { return open_streams_; }
   std::atomic<int>& open_watchers_counter() { return open_watchers_; }
   DelayedCalls& delayed_calls() { return delayed_calls_; }
+  // Where the streams' batch slices run (one queued per stream at most).
+  BlockingWork& slice_work() { return *slice_work_; }
 
  private:
   // The archive's answers, on archive_work_'s threads; each finishes `reactor`.
@@ -149,6 +154,7 @@ class HotfireService final : public SessionServiceBase {
   std::atomic<int> open_watchers_{0};
   DelayedCalls delayed_calls_;
   std::unique_ptr<BlockingWork> archive_work_;  // null without an archive
+  std::unique_ptr<BlockingWork> slice_work_;
   absl::Mutex buckets_mu_;
   absl::flat_hash_map<std::string, std::shared_ptr<server::TokenBucket>> buckets_ ABSL_GUARDED_BY(buckets_mu_);
 };

@@ -11,6 +11,12 @@
 // the stream with INVALID_ARGUMENT naming it (gRPC's typed reader would report it as the end of
 // the client's stream, and the stream would end OK with the bench's later batches unread).
 //
+// A batch is stepped a bounded slice at a time (Session::StartBatch, SessionLimits::
+// slice_detector_steps): the reaction steps the first slice, the service's slice threads
+// (HotfireService::slice_work) the others, one slice per turn so that streams take turns; the
+// next read starts once the batch is done, so order, backpressure and the one acknowledgement
+// per batch are as for a batch stepped whole.
+//
 // Nothing blocks inside a reaction. Lock order: session, then this reactor's mutex; the reactor
 // never calls into the session with its mutex held, and never in OnWriteDone.
 // Owned by gRPC: deletes itself in OnDone.
@@ -47,8 +53,9 @@ class SampleStreamReactor final : public grpc::ServerBidiReactor<grpc::ByteBuffe
 
  private:
   ~SampleStreamReactor() override;
-  // Handles request_; returns the tokens' wait before the next read (batches only).
-  absl::Duration Handle(const v1::StreamRequest& request);
+  // Handles request_ (a batch is moved out of it); returns the tokens' wait before the next read
+  // (batches only).
+  absl::Duration Handle(v1::StreamRequest& request);
   void HandleAttach(const v1::Attach& attach);
   // Ends the stream with `status` once the queue is written (ABORTED: the queue is dropped, its
   // messages are in the session's replay buffer for the next attach).
@@ -80,6 +87,7 @@ class SampleStreamReactor final : public grpc::ServerBidiReactor<grpc::ByteBuffe
   bool reading_ ABSL_GUARDED_BY(mu_) = false;
   bool read_paused_ ABSL_GUARDED_BY(mu_) = false;  // queue full: resume in OnWriteDone
   bool timer_pending_ ABSL_GUARDED_BY(mu_) = false;
+  bool batch_pending_ ABSL_GUARDED_BY(mu_) = false;  // slices of a batch still to step: no read
   std::string session_id_;  // for the log; set before the attach registers this sink
 
   // What a delayed call reaches: null once the reactor is done, so a late timer does nothing.
@@ -88,6 +96,12 @@ class SampleStreamReactor final : public grpc::ServerBidiReactor<grpc::ByteBuffe
     SampleStreamReactor* reactor ABSL_GUARDED_BY(mu);
   };
   std::shared_ptr<TimerHandle> handle_;
+
+  // The rest of a batch, a slice per turn on `work`; then the reactor (if still there) reads on.
+  static void PostSlice(BlockingWork* work, std::shared_ptr<TimerHandle> handle,
+                        std::shared_ptr<server::Session> session);
+  static void RunSlice(BlockingWork* work, std::shared_ptr<TimerHandle> handle,
+                       std::shared_ptr<server::Session> session);
 };
 
 }  // namespace hotfire::service
