@@ -27,6 +27,11 @@ struct FileSessionStore::Writer {
   // The journal's synced callback; reset when the journal goes (a copy may still be running).
   std::shared_ptr<SessionJournal::SyncedCallback> callback ABSL_GUARDED_BY(mu);
   bool queued = false;  // in the store's sync_queue_ (guarded by the store's sync_mu_)
+  // Group commit: the frames written since the syncer last took them, and where they start in
+  // the file; the next round hands them to the commit log.
+  std::string unsynced ABSL_GUARDED_BY(mu);
+  int64_t unsynced_offset ABSL_GUARDED_BY(mu) = 0;
+  std::string file_name;  // "<session id>.log", set before the writer is shared
 };
 
 // What a session holds: appends serialised records; the store syncs it (the interval policy's
@@ -41,14 +46,25 @@ class FileSessionStore::FileJournal final : public SessionJournal {
   }
 
   absl::Status Append(const v1::SessionLogRecord& record) override {
-    const std::string payload = record.SerializeAsString();
+    const size_t payload_bytes = record.ByteSizeLong();
     absl::Status status;
     {
       absl::MutexLock lock(&writer_->mu);
-      status = writer_->log->Append(payload);
+      if (store_->group_commit_) {
+        // The frame is encoded once, into what the next round hands to the commit log, and
+        // written to the session log from there.
+        std::string& unsynced = writer_->unsynced;
+        const size_t start = unsynced.size();
+        if (start == 0) writer_->unsynced_offset = writer_->log->bytes();
+        journal::AppendRecord(record.SerializeAsString(), &unsynced);
+        status = writer_->log->AppendFrame(std::string_view(unsynced).substr(start));
+        if (!status.ok()) unsynced.resize(start);
+      } else {
+        status = writer_->log->Append(record.SerializeAsString());
+      }
       if (status.ok()) ++writer_->appended;
     }
-    store_->CountAppend(status, static_cast<int64_t>(payload.size()));
+    store_->CountAppend(status, static_cast<int64_t>(payload_bytes));
     return status;
   }
 
@@ -96,15 +112,36 @@ absl::StatusOr<std::unique_ptr<FileSessionStore>> FileSessionStore::Create(const
         absl::StrCat("--data_dir ", data_dir, ": cannot make ", sessions, ": ", error.message()));
   }
   if (absl::Status s = journal::FsyncDirectory(data_dir); !s.ok()) return s;
-  return std::unique_ptr<FileSessionStore>(new FileSessionStore(data_dir, policy, *std::move(lock)));
+  // What the last life committed but had not checkpointed goes back into its session logs
+  // before anyone reads them (whatever the policy is now).
+  const std::string commit_dir = data_dir + "/commit";
+  absl::StatusOr<journal::CommitLog::RedoReport> redo = journal::CommitLog::Redo(commit_dir, sessions);
+  if (!redo.ok()) {
+    return absl::Status(redo.status().code(), absl::StrCat("--data_dir ", data_dir, ": ", redo.status().message()));
+  }
+  std::unique_ptr<journal::CommitLog> commit_log;
+  if (policy.mode == journal::FsyncMode::kBatch) {
+    absl::StatusOr<std::unique_ptr<journal::CommitLog>> created = journal::CommitLog::Create(commit_dir);
+    if (!created.ok()) {
+      return absl::Status(created.status().code(),
+                          absl::StrCat("--data_dir ", data_dir, ": ", created.status().message()));
+    }
+    commit_log = *std::move(created);
+  }
+  auto store = std::unique_ptr<FileSessionStore>(
+      new FileSessionStore(data_dir, policy, *std::move(lock), std::move(commit_log)));
+  store->redo_ = *redo;
+  return store;
 }
 
-FileSessionStore::FileSessionStore(std::string data_dir, journal::FsyncPolicy policy, journal::DataDirLock lock)
+FileSessionStore::FileSessionStore(std::string data_dir, journal::FsyncPolicy policy, journal::DataDirLock lock,
+                                   std::unique_ptr<journal::CommitLog> commit_log)
     : data_dir_(std::move(data_dir)),
       sessions_dir_(data_dir_ + "/sessions"),
       policy_(policy),
       lock_(std::move(lock)),
-      group_commit_(policy.mode == journal::FsyncMode::kBatch) {
+      group_commit_(policy.mode == journal::FsyncMode::kBatch),
+      commit_log_(std::move(commit_log)) {
   if (group_commit_) syncer_ = std::thread([this] { SyncLoop(); });
 }
 
@@ -124,18 +161,24 @@ void FileSessionStore::QueueSync(const std::shared_ptr<Writer>& writer) {
   sync_queue_.push_back(writer);
 }
 
-// One round makes every record appended to the queued logs until then durable, with one
-// fdatasync per log: while it runs, the sessions go on appending, and the next round covers all
-// of that at once. (One syncfs(2) for many logs was tried: it also writes back everything else
-// dirty on the file system, and with the bench's own files there it made rounds slower.)
+// One round makes every record appended to the queued logs until then durable with one
+// fdatasync: the frames each log got since the last round go, as one write, to the commit log
+// (journal/commit_log.h), which is synced once for all of them. While it runs, the sessions go
+// on appending, and the next round covers all of that at once. If the commit log cannot take
+// them (a full disk), the round syncs each session log instead, as the first design did.
+// (One syncfs(2) for many logs was tried: it also writes back everything else dirty on the file
+// system. Many fdatasyncs at once on several threads were no faster than one after the other.)
 void FileSessionStore::SyncLoop() {
   struct Pending {
     std::shared_ptr<Writer> writer;
     journal::LogWriter::SyncTicket ticket;
     uint64_t through = 0;
     std::shared_ptr<SessionJournal::SyncedCallback> callback;
+    std::string frames;  // the log's new frames, at `offset`
+    int64_t offset = 0;
     absl::Status synced;
   };
+  std::vector<journal::CommitLog::Entry> entries;
   for (;;) {
     std::vector<Pending> round;
     {
@@ -158,11 +201,23 @@ void FileSessionStore::SyncLoop() {
       p.ticket = p.writer->log->BeginSync();
       p.through = p.writer->appended;
       p.callback = p.writer->callback;
+      p.frames.swap(p.writer->unsynced);
+      p.offset = p.writer->unsynced_offset;
     }
-    // The waits, with no lock held: the sessions append meanwhile.
-    for (Pending& p : round) p.synced = journal::LogWriter::WaitForDisk(p.ticket);
+    // The writes and the wait, with no lock held: the sessions append meanwhile.
+    entries.clear();
+    for (const Pending& p : round) entries.push_back({p.writer->file_name, p.offset, p.frames});
+    const absl::Status committed = commit_log_->Commit(entries);
     for (Pending& p : round) {
-      {
+      if (!committed.ok()) p.synced = journal::LogWriter::WaitForDisk(p.ticket);
+      if (committed.ok() && !p.frames.empty()) touched_.push_back(p.writer);
+    }
+    if (touched_.size() > 4096) {  // the same writers round after round
+      std::sort(touched_.begin(), touched_.end());
+      touched_.erase(std::unique(touched_.begin(), touched_.end()), touched_.end());
+    }
+    for (Pending& p : round) {
+      if (!committed.ok()) {
         absl::MutexLock lock(&p.writer->mu);
         p.writer->log->EndSync(p.ticket, p.synced);
       }
@@ -174,7 +229,48 @@ void FileSessionStore::SyncLoop() {
       }
       if (p.callback != nullptr) (*p.callback)(p.through, p.synced);  // holding none of the store's locks
     }
+    if (committed.ok()) {
+      absl::MutexLock lock(&mu_);
+      ++stats_.commits;
+    }
+    if (commit_log_->bytes() >= kCheckpointBytes) Checkpoint();
   }
+}
+
+// The commit log's segment is full: a new one takes the next rounds, and once every session log
+// written into the old one is synced itself, the old one goes. A failed sync keeps the old
+// segment (Redo at the next start writes it back again: nothing is lost, it only stays longer).
+void FileSessionStore::Checkpoint() {
+  if (absl::Status rotated = commit_log_->Rotate(); !rotated.ok()) {
+    CountAppend(rotated, 0);
+    return;
+  }
+  std::vector<std::shared_ptr<Writer>> writers;
+  writers.swap(touched_);
+  std::sort(writers.begin(), writers.end());
+  writers.erase(std::unique(writers.begin(), writers.end()), writers.end());
+  bool all_synced = true;
+  for (const std::shared_ptr<Writer>& writer : writers) {
+    journal::LogWriter::SyncTicket ticket;
+    {
+      absl::MutexLock lock(&writer->mu);
+      ticket = writer->log->BeginSync();
+    }
+    const absl::Status synced = journal::LogWriter::WaitForDisk(ticket);
+    {
+      absl::MutexLock lock(&writer->mu);
+      writer->log->EndSync(ticket, synced);
+    }
+    all_synced = all_synced && synced.ok();
+  }
+  if (!all_synced) {
+    // The old segment stays, and so do these writers: the next checkpoint syncs them again.
+    touched_.insert(touched_.end(), writers.begin(), writers.end());
+    return;
+  }
+  if (absl::Status retired = commit_log_->Retire(); !retired.ok()) CountAppend(retired, 0);
+  absl::MutexLock lock(&mu_);
+  ++stats_.checkpoints;
 }
 
 std::string FileSessionStore::LogPath(const std::string& session_id) const {
@@ -188,6 +284,7 @@ journal::FsyncPolicy FileSessionStore::WriterPolicy() const {
 
 std::unique_ptr<SessionJournal> FileSessionStore::Track(std::unique_ptr<journal::LogWriter> log, uint64_t records) {
   auto writer = std::make_shared<Writer>();
+  writer->file_name = std::filesystem::path(log->path()).filename().string();
   {
     absl::MutexLock lock(&writer->mu);
     writer->log = std::move(log);

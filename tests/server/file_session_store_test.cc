@@ -180,6 +180,78 @@ TEST_P(GroupCommitTest, TheSyncerReportsEveryAppendedRecordOfEveryLogDurable) {
 
 INSTANTIATE_TEST_SUITE_P(Sessions, GroupCommitTest, ::testing::Values(2, 12));
 
+// What a power loss after the syncer's report leaves: the commit log, synced, and session logs
+// whose appends since their create (never synced themselves) are gone from the page cache. The
+// next start writes them back from the commit log: every record reported durable is there.
+TEST_F(FileSessionStoreTest, RecordsReportedDurableSurviveLosingTheSessionLogsUnsyncedBytes) {
+  constexpr int kSessions = 3;
+  std::unique_ptr<FileSessionStore> store = MustOpen();
+  std::vector<std::string> ids;
+  std::vector<std::unique_ptr<SessionJournal>> journals;
+  std::vector<uintmax_t> created_bytes;
+  absl::Mutex mu;
+  std::vector<uint64_t> durable(kSessions, 0);
+  for (int j = 0; j < kSessions; ++j) {
+    ids.push_back(absl::StrFormat("s-0000abcd-%016x", j + 1));
+    absl::StatusOr<std::unique_ptr<SessionJournal>> journal = store->Open(ids.back(), CreateRecord(ids.back()));
+    ASSERT_TRUE(journal.ok()) << journal.status();
+    created_bytes.push_back(fs::file_size(LogOf(ids.back())));  // synced by Open
+    (*journal)->SetSyncedCallback([&, j](uint64_t through, const absl::Status& status) {
+      EXPECT_TRUE(status.ok()) << status;
+      absl::MutexLock lock(&mu);
+      durable[j] = std::max(durable[j], through);
+    });
+    journals.push_back(*std::move(journal));
+  }
+  for (int64_t first = 0; first < 300; first += 30) {
+    for (auto& journal : journals) {
+      v1::SessionLogRecord record;
+      *record.mutable_batch() = Batch(first, 30);
+      ASSERT_TRUE(journal->Append(record).ok());
+      journal->RequestSync();
+    }
+  }
+  {
+    absl::MutexLock lock(&mu);
+    const auto all = [&]() ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu) {
+      return std::all_of(durable.begin(), durable.end(), [](uint64_t d) { return d == 11; });
+    };
+    ASSERT_TRUE(mu.AwaitWithTimeout(absl::Condition(&all), absl::Seconds(30)));
+  }
+  const FileSessionStore::Stats stats = store->stats();
+  EXPECT_GT(stats.commits, 0);
+  EXPECT_LE(stats.commits, 10 * kSessions) << "rounds cover several logs, never one commit per append";
+  // The device as the power loss leaves it, copied aside while this life still runs.
+  const fs::path after = dir_ / "after_power_loss";
+  fs::create_directories(after / "sessions");
+  fs::copy(dir_ / "commit", after / "commit", fs::copy_options::recursive);
+  for (int j = 0; j < kSessions; ++j) {
+    const fs::path log = after / "sessions" / LogOf(ids[j]).filename();
+    fs::copy_file(LogOf(ids[j]), log);
+    fs::resize_file(log, created_bytes[j]);
+  }
+  journals.clear();
+  store.reset();
+  absl::StatusOr<std::unique_ptr<FileSessionStore>> next =
+      FileSessionStore::Create(after.string(), journal::FsyncPolicy{});
+  ASSERT_TRUE(next.ok()) << next.status();
+  EXPECT_EQ((*next)->redo().skipped, 0);
+  EXPECT_GE((*next)->redo().entries, kSessions);
+  EXPECT_GE((*next)->redo().segments, 1);
+  // The redone segments are gone; this life's first segment is empty (its header only).
+  std::vector<fs::path> segments;
+  for (const auto& entry : fs::directory_iterator(after / "commit")) segments.push_back(entry.path());
+  ASSERT_EQ(segments.size(), 1u);
+  EXPECT_EQ(fs::file_size(segments[0]), 8u);
+  for (int j = 0; j < kSessions; ++j) {
+    absl::StatusOr<FileSessionStore::RecoveredLog> read = (*next)->Read((after / "sessions" / LogOf(ids[j]).filename()).string());
+    ASSERT_TRUE(read.ok()) << read.status();
+    EXPECT_EQ(read->tail_problem, "");
+    ASSERT_EQ(read->records.size(), 11u);
+    for (int k = 1; k < 11; ++k) EXPECT_EQ(read->records[k].batch().first_sequence(), 30 * (k - 1));
+  }
+}
+
 TEST_F(FileSessionStoreTest, ATornTailIsCutAtTheLastGoodRecordAndCounted) {
   {
     std::unique_ptr<FileSessionStore> store = MustOpen();

@@ -274,11 +274,35 @@ absl::Status LogWriter::Append(std::string_view payload) {
   }
   frame_.clear();
   AppendRecord(payload, &frame_);
-  const int64_t frame_bytes = static_cast<int64_t>(frame_.size());
+  absl::Status status = WriteFrame(frame_);
+  if (frame_.capacity() > kKeptFrameBufferBytes) std::string().swap(frame_);
+  return status;
+}
+
+absl::Status LogWriter::AppendFrame(std::string_view frame) {
+  if (fd_ < 0) return absl::FailedPreconditionError(absl::StrCat("session log ", path_, ": append after Close"));
+  if (frame.size() < static_cast<size_t>(kFrameHeaderBytes) ||
+      frame.size() - kFrameHeaderBytes > kMaxRecordBytes) {
+    return absl::InvalidArgumentError(absl::StrCat("session log ", path_, ": a frame of ", frame.size(),
+                                                   " bytes is not one record of at most ", kMaxRecordBytes,
+                                                   " bytes"));
+  }
+  if (needs_cut_) {
+    if (const int e = CutTo(bytes_); e != 0) {
+      return absl::InternalError(absl::StrCat("session log ", path_,
+                                              ": cutting a failed append's partial record off at byte ", bytes_,
+                                              " failed again (ftruncate: ", ErrnoText(e), ")"));
+    }
+    needs_cut_ = false;
+  }
+  return WriteFrame(frame);
+}
+
+absl::Status LogWriter::WriteFrame(std::string_view frame) {
+  const int64_t frame_bytes = static_cast<int64_t>(frame.size());
   // pwrite at bytes_, not write at the file offset: whatever a failed append left behind is
   // then always past the end of the good records, and the next record goes over it.
-  const int write_error = WriteAt(frame_, bytes_);
-  if (frame_.capacity() > kKeptFrameBufferBytes) std::string().swap(frame_);
+  const int write_error = WriteAt(frame, bytes_);
   if (write_error != 0) return FailAppend(/*in_sync=*/false, write_error, frame_bytes);
   dirty_ = true;
   const absl::Time now = absl::Now();

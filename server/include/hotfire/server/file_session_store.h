@@ -4,7 +4,9 @@
 // a directory.
 //
 // --fsync batch is a group commit: appends return once written, and one syncer thread makes
-// them durable, many per fdatasync, then tells each journal (SessionJournal::SetSyncedCallback).
+// them durable, every session's at once with one fdatasync of a commit log (DIR/commit,
+// journal/commit_log.h), then tells each journal (SessionJournal::SetSyncedCallback). Create
+// first writes back into the session logs whatever a previous life left in the commit log.
 //
 // At start, every log is read back (Read): a tail that fails its checksum (a torn write at a
 // crash) is cut at the last good record and counted; a log that cannot be read at all is moved
@@ -25,6 +27,7 @@
 #include "absl/status/statusor.h"
 #include "absl/synchronization/mutex.h"
 #include "absl/time/time.h"
+#include "hotfire/journal/commit_log.h"
 #include "hotfire/journal/data_dir.h"
 #include "hotfire/journal/log_file.h"
 #include "hotfire/server/session_journal.h"
@@ -71,12 +74,17 @@ class FileSessionStore final : public SessionStore {
     int64_t append_errors = 0;   // every failed append (ENOSPC, EIO): the input was refused
     int64_t tails_cut = 0;       // logs whose tail was cut at recovery
     int64_t open_journals = 0;
-    int64_t group_syncs = 0;     // --fsync batch: the syncer's fdatasync calls (each covers many appends)
+    int64_t group_syncs = 0;     // --fsync batch: logs made durable by a round (each round covers many appends)
+    int64_t commits = 0;         // --fsync batch: rounds made durable by one commit-log fdatasync
+    int64_t checkpoints = 0;     // commit-log segments retired (their session logs synced)
   };
   Stats stats() const;
   // True while the last append failed and none succeeded since: health reports NOT_SERVING for
   // new sessions then.
   bool failing() const;
+
+  // What Create wrote back from the commit log a previous life left.
+  const journal::CommitLog::RedoReport& redo() const { return redo_; }
 
   const std::string& data_dir() const { return data_dir_; }
   const journal::FsyncPolicy& policy() const { return policy_; }
@@ -86,7 +94,10 @@ class FileSessionStore final : public SessionStore {
  private:
   struct Writer;  // a log writer and its lock, shared by a journal and the periodic sync
   class FileJournal;
-  FileSessionStore(std::string data_dir, journal::FsyncPolicy policy, journal::DataDirLock lock);
+  FileSessionStore(std::string data_dir, journal::FsyncPolicy policy, journal::DataDirLock lock,
+                   std::unique_ptr<journal::CommitLog> commit_log);
+  // A commit-log segment is retired past this size (each checkpoint syncs the logs written into it).
+  static constexpr int64_t kCheckpointBytes = int64_t{64} << 20;
   std::string LogPath(const std::string& session_id) const;
   // A journal over `writer`, whose log holds `records` records.
   std::unique_ptr<SessionJournal> Track(std::unique_ptr<journal::LogWriter> writer, uint64_t records);
@@ -95,6 +106,7 @@ class FileSessionStore final : public SessionStore {
   // Group commit (--fsync batch): the syncer thread, and the queue of writers it is asked to sync.
   void QueueSync(const std::shared_ptr<Writer>& writer);
   void SyncLoop();
+  void Checkpoint();  // on the syncer thread
 
   const std::string data_dir_;
   const std::string sessions_dir_;
@@ -110,6 +122,10 @@ class FileSessionStore final : public SessionStore {
   std::vector<std::shared_ptr<Writer>> sync_queue_ ABSL_GUARDED_BY(sync_mu_);
   bool stop_syncer_ ABSL_GUARDED_BY(sync_mu_) = false;
   std::thread syncer_;  // runs SyncLoop while group_commit_
+  // The syncer thread's own: the commit log, and the writers committed into its segment.
+  const std::unique_ptr<journal::CommitLog> commit_log_;
+  std::vector<std::shared_ptr<Writer>> touched_;
+  journal::CommitLog::RedoReport redo_;
 };
 
 }  // namespace hotfire::server

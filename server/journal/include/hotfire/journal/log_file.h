@@ -101,6 +101,10 @@ class LogWriter {
   // A later Append may succeed (when space is returned) and the log stays valid. If cutting the
   // record off fails as well, the next Append retries the cut first and fails if it still fails.
   absl::Status Append(std::string_view payload);
+  // The same with the frame already encoded (AppendRecord of one payload), for a caller that
+  // keeps the frame too (the group commit hands it to the CommitLog). INVALID_ARGUMENT for bytes
+  // that cannot be one frame (shorter than a frame header, or a payload above kMaxRecordBytes).
+  absl::Status AppendFrame(std::string_view frame);
 
   // kInterval: fdatasync if dirty and the last sync is at least the interval before `now`. A
   // caller that calls it every P bounds the loss window by interval + P. No-op for the other
@@ -147,6 +151,7 @@ class LogWriter {
   int DataSync();                                       // 0 or an errno
   int CutTo(int64_t size);                              // ftruncate: 0 or an errno
   absl::Status SyncAt(absl::Time now);
+  absl::Status WriteFrame(std::string_view frame);  // Append's write and policy sync
   // Cuts the file back to bytes_ and returns the error for a failed write or fdatasync.
   absl::Status FailAppend(bool in_sync, int error, int64_t frame_bytes);
 
