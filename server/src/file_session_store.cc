@@ -56,8 +56,15 @@ class FileSessionStore::FileJournal final : public SessionJournal {
         std::string& unsynced = writer_->unsynced;
         const size_t start = unsynced.size();
         if (start == 0) writer_->unsynced_offset = writer_->log->bytes();
-        journal::AppendRecord(record.SerializeAsString(), &unsynced);
-        status = writer_->log->AppendFrame(std::string_view(unsynced).substr(start));
+        if (payload_bytes > journal::kMaxRecordBytes) {
+          status = writer_->log->Append(std::string(payload_bytes, '\0'));  // refused, with its message
+        } else {
+          unsynced.resize(start + journal::kFrameHeaderBytes + payload_bytes);
+          record.SerializeWithCachedSizesToArray(
+              reinterpret_cast<uint8_t*>(unsynced.data() + start + journal::kFrameHeaderBytes));
+          journal::SealRecord(start, &unsynced);
+          status = writer_->log->AppendFrame(std::string_view(unsynced).substr(start));
+        }
         if (!status.ok()) unsynced.resize(start);
       } else {
         status = writer_->log->Append(record.SerializeAsString());

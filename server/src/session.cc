@@ -370,6 +370,23 @@ struct Session::State {
     v1::SessionLogRecord record;
     *record.mutable_time() = TimestampFromTime(now);
     fill(record);
+    return AppendToJournal(record);
+  }
+
+  // A batch's record, without copying the batch into it: the record borrows the batch while it
+  // is appended (protobuf's unsafe_arena_ pair: set a pointer, then release it unowned).
+  absl::Status JournalBatch(const v1::SampleBatch& batch, absl::Time now) {
+    if (journal == nullptr || replaying) return absl::OkStatus();
+    if (!journal_failure.ok()) return journal_failure;
+    v1::SessionLogRecord record;
+    *record.mutable_time() = TimestampFromTime(now);
+    record.unsafe_arena_set_allocated_batch(const_cast<v1::SampleBatch*>(&batch));
+    absl::Status appended = AppendToJournal(record);
+    (void)record.unsafe_arena_release_batch();  // the caller's again, never freed by the record
+    return appended;
+  }
+
+  absl::Status AppendToJournal(const v1::SessionLogRecord& record) {
     absl::Status appended = journal->Append(record);
     if (appended.ok()) {
       replies.RecordAppended();
@@ -420,8 +437,7 @@ struct Session::State {
       return;
     }
     // New samples: the batch changes the session (processed, or its sequence numbers consumed).
-    if (absl::Status stored = Journal(now, [&](v1::SessionLogRecord& r) { *r.mutable_batch() = batch; });
-        !stored.ok()) {
+    if (absl::Status stored = JournalBatch(batch, now); !stored.ok()) {
       Reject(batch, v1::BatchRejected::REASON_NOT_DURABLE, NotStored("batch", stored), false);
       return;
     }

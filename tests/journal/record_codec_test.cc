@@ -243,5 +243,26 @@ TEST(RecordCodecTest, APrefixOfTheHeaderIsATornHeaderNotAnError) {
   EXPECT_EQ(log->tail_problem, "torn file header: 3 of 8 bytes");
 }
 
+
+TEST(RecordCodecTest, SealingAPayloadSerialisedInPlaceGivesTheFrameEncodeRecordGives) {
+  for (const std::string& payload : {std::string(), std::string("abc"), std::string(70'000, '\x5a')}) {
+    std::string out = "prefix";
+    const size_t start = out.size();
+    out.append(kFrameHeaderBytes, '\xff');  // any bytes: they are overwritten
+    out.append(payload);
+    SealRecord(start, &out);
+    EXPECT_EQ(out.substr(0, start), "prefix");
+    EXPECT_EQ(out.substr(start), EncodeRecord(payload)) << payload.size() << " bytes";
+    // The CRC of a payload gathered from pieces is the CRC of the whole.
+    const std::string encoded = EncodeRecord(payload);
+    const uint32_t stored = static_cast<uint8_t>(encoded[4]) | static_cast<uint8_t>(encoded[5]) << 8 |
+                            static_cast<uint8_t>(encoded[6]) << 16 | static_cast<uint32_t>(static_cast<uint8_t>(encoded[7])) << 24;
+    const std::string_view whole(payload);
+    EXPECT_EQ(MaskedFrameCrc(static_cast<uint32_t>(payload.size()), {whole.substr(0, whole.size() / 3), whole.substr(whole.size() / 3)}),
+              stored);
+  }
+  EXPECT_EQ(EncodeRecord("abc"), std::string("\x03\x00\x00\x00\x01\x95\x73\xaa" "abc", 11));  // by hand, the doc's example
+}
+
 }  // namespace
 }  // namespace hotfire::journal

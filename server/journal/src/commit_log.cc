@@ -1,6 +1,8 @@
 #include "hotfire/journal/commit_log.h"
 
 #include <fcntl.h>
+#include <limits.h>
+#include <sys/uio.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -50,6 +52,29 @@ int PwriteAll(int fd, std::string_view data, int64_t offset) {
     if (n == 0) return EIO;
     data.remove_prefix(static_cast<size_t>(n));
     offset += n;
+  }
+  return 0;
+}
+
+// pwritev until done (IOV_MAX pieces at a time); 0 or an errno.
+int PwritevAll(int fd, std::vector<iovec> pieces, int64_t offset) {
+  size_t first = 0;
+  while (first < pieces.size()) {
+    const int count = static_cast<int>(std::min<size_t>(pieces.size() - first, IOV_MAX));
+    const ssize_t n = pwritev(fd, pieces.data() + first, count, static_cast<off_t>(offset));
+    if (n < 0 && errno == EINTR) continue;
+    if (n < 0) return errno;
+    if (n == 0) return EIO;
+    offset += n;
+    for (size_t left = static_cast<size_t>(n); left > 0;) {  // skip what was written
+      iovec& piece = pieces[first];
+      const size_t step = std::min(left, piece.iov_len);
+      piece.iov_base = static_cast<char*>(piece.iov_base) + step;
+      piece.iov_len -= step;
+      left -= step;
+      if (piece.iov_len == 0) ++first;
+    }
+    while (first < pieces.size() && pieces[first].iov_len == 0) ++first;
   }
   return 0;
 }
@@ -198,27 +223,46 @@ absl::Status CommitLog::OpenSegment(int64_t number) {
 }
 
 absl::Status CommitLog::Commit(std::span<const Entry> entries) {
+  // Gathered, not copied: per entry, its frame header and entry header (in buffer_), then its
+  // bytes where they are; one pwritev for the round.
   buffer_.clear();
-  std::string payload;
+  std::vector<size_t> header_at;
   for (const Entry& entry : entries) {
     if (entry.bytes.empty()) continue;
-    payload.clear();
-    PutLe(entry.file.size(), 4, &payload);
-    payload.append(entry.file);
-    PutLe(static_cast<uint64_t>(entry.offset), 8, &payload);
-    payload.append(entry.bytes);
-    AppendRecord(payload, &buffer_);
+    header_at.push_back(buffer_.size());
+    const size_t frame_start = buffer_.size();
+    buffer_.append(kFrameHeaderBytes, '\0');
+    PutLe(entry.file.size(), 4, &buffer_);
+    buffer_.append(entry.file);
+    PutLe(static_cast<uint64_t>(entry.offset), 8, &buffer_);
+    const std::string_view entry_header(buffer_.data() + frame_start + kFrameHeaderBytes,
+                                        buffer_.size() - frame_start - kFrameHeaderBytes);
+    const uint32_t length = static_cast<uint32_t>(entry_header.size() + entry.bytes.size());
+    std::string frame_header;
+    PutLe(length, 4, &frame_header);
+    PutLe(MaskedFrameCrc(length, {entry_header, entry.bytes}), 4, &frame_header);
+    buffer_.replace(frame_start, kFrameHeaderBytes, frame_header);
   }
-  if (buffer_.empty()) return absl::OkStatus();
-  int e = PwriteAll(fd_, buffer_, bytes_);
+  header_at.push_back(buffer_.size());
+  std::vector<iovec> pieces;
+  int64_t total = 0;
+  size_t k = 0;
+  for (const Entry& entry : entries) {
+    if (entry.bytes.empty()) continue;
+    pieces.push_back({buffer_.data() + header_at[k], header_at[k + 1] - header_at[k]});
+    pieces.push_back({const_cast<char*>(entry.bytes.data()), entry.bytes.size()});
+    total += static_cast<int64_t>(header_at[k + 1] - header_at[k] + entry.bytes.size());
+    ++k;
+  }
+  if (pieces.empty()) return absl::OkStatus();
+  int e = PwritevAll(fd_, pieces, bytes_);
   if (e == 0) e = DataSync(fd_, /*full=*/false);
   if (e != 0) {
     (void)ftruncate(fd_, static_cast<off_t>(bytes_));  // a torn record would end the segment early
     return Errno(absl::StrCat("commit to ", SegmentPath(number_)), e);
   }
-  bytes_ += static_cast<int64_t>(buffer_.size());
+  bytes_ += total;
   ++commits_;
-  if (buffer_.capacity() > (size_t{8} << 20)) std::string().swap(buffer_);
   return absl::OkStatus();
 }
 

@@ -88,6 +88,21 @@ void AppendRecord(std::string_view payload, std::string* out) {
   out->append(payload);
 }
 
+void SealRecord(size_t frame_start, std::string* out) {
+  char* const frame = out->data() + frame_start;
+  const std::string_view payload(frame + kFrameHeaderBytes, out->size() - frame_start - kFrameHeaderBytes);
+  PutU32Le(static_cast<uint32_t>(payload.size()), frame);
+  PutU32Le(MaskedFrameCrc(std::string_view(frame, 4), payload), frame + 4);
+}
+
+uint32_t MaskedFrameCrc(uint32_t length, std::initializer_list<std::string_view> pieces) {
+  char length_bytes[4];
+  PutU32Le(length, length_bytes);
+  uint32_t crc = Crc32c(std::string_view(length_bytes, 4));
+  for (std::string_view piece : pieces) crc = Crc32cExtend(crc, piece);
+  return MaskCrc(crc);
+}
+
 std::string EncodeRecord(std::string_view payload) {
   std::string out;
   out.reserve(kFrameHeaderBytes + payload.size());

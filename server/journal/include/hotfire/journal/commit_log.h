@@ -89,7 +89,7 @@ class CommitLog {
   int fd_;
   int64_t bytes_ = 0;
   int64_t commits_ = 0;
-  std::string buffer_;  // one Commit's records, reused
+  std::string buffer_;  // one Commit's frame and entry headers, reused
 };
 
 }  // namespace hotfire::journal

@@ -17,6 +17,7 @@
 #define HOTFIRE_JOURNAL_RECORD_CODEC_H_
 
 #include <cstdint>
+#include <initializer_list>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -45,6 +46,16 @@ std::string EncodeRecord(std::string_view payload);
 
 // EncodeRecord(payload) appended to *out.
 void AppendRecord(std::string_view payload, std::string* out);
+
+// For a payload serialised straight into the buffer (no copy): *out holds, from
+// `frame_start`, kFrameHeaderBytes bytes of any value and then the payload, to its end; this
+// writes the frame header (length, masked CRC) over those bytes, so that out[frame_start, end)
+// == EncodeRecord(payload). Precondition: the payload is at most kMaxRecordBytes.
+void SealRecord(size_t frame_start, std::string* out);
+
+// The masked CRC of a frame whose payload is the concatenation of `pieces` (length included, as
+// in the frame): what a writer that gathers a payload from several buffers stores.
+uint32_t MaskedFrameCrc(uint32_t length, std::initializer_list<std::string_view> pieces);
 
 struct DecodedLog {
   std::vector<std::string> records;  // the payloads of the good records, in file order
