@@ -240,18 +240,16 @@ void FileSessionStore::SyncLoop() {
       absl::MutexLock lock(&mu_);
       ++stats_.commits;
     }
-    if (commit_log_->bytes() >= kCheckpointBytes) Checkpoint();
+    // A full disk: the checkpoint gives the commit log's space back to the session logs.
+    if (commit_log_->bytes() >= kCheckpointBytes || !committed.ok()) Checkpoint();
   }
 }
 
-// The commit log's segment is full: a new one takes the next rounds, and once every session log
-// written into the old one is synced itself, the old one goes. A failed sync keeps the old
-// segment (Redo at the next start writes it back again: nothing is lost, it only stays longer).
+// Between rounds, on the syncer thread (so no commit runs meanwhile): every session log written
+// into the commit log since the last checkpoint is synced itself, then the commit log is emptied.
+// A failed sync keeps it as it is (Redo at the next start writes it back again: nothing is lost,
+// it only stays longer). The rounds wait meanwhile: one fdatasync per log written since.
 void FileSessionStore::Checkpoint() {
-  if (absl::Status rotated = commit_log_->Rotate(); !rotated.ok()) {
-    CountAppend(rotated, 0);
-    return;
-  }
   std::vector<std::shared_ptr<Writer>> writers;
   writers.swap(touched_);
   std::sort(writers.begin(), writers.end());
@@ -271,11 +269,11 @@ void FileSessionStore::Checkpoint() {
     all_synced = all_synced && synced.ok();
   }
   if (!all_synced) {
-    // The old segment stays, and so do these writers: the next checkpoint syncs them again.
+    // The commit log stays as it is, and so do these writers: the next checkpoint syncs them again.
     touched_.insert(touched_.end(), writers.begin(), writers.end());
     return;
   }
-  if (absl::Status retired = commit_log_->Retire(); !retired.ok()) CountAppend(retired, 0);
+  if (absl::Status reset = commit_log_->Reset(); !reset.ok()) CountAppend(reset, 0);
   absl::MutexLock lock(&mu_);
   ++stats_.checkpoints;
 }

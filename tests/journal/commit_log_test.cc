@@ -96,19 +96,32 @@ TEST_F(CommitLogTest, ATornLastRoundIsNotWrittenBackAndTheRoundsBeforeItAre) {
   EXPECT_EQ(ReadFile(dir_ / "logs" / "a.log"), "HEADERone");
 }
 
-TEST_F(CommitLogTest, RetireDeletesOnlyTheSegmentsBeforeTheCurrentOne) {
-  absl::StatusOr<std::unique_ptr<CommitLog>> log = CommitLog::Create((dir_ / "commit").string());
-  ASSERT_TRUE(log.ok());
-  const std::vector<CommitLog::Entry> round = {{"a.log", 0, "x"}};
-  ASSERT_TRUE((*log)->Commit(round).ok());
-  ASSERT_TRUE((*log)->Rotate().ok());
-  ASSERT_TRUE((*log)->Commit(round).ok());
-  EXPECT_TRUE(fs::exists(dir_ / "commit" / "1.commit"));
-  EXPECT_TRUE(fs::exists(dir_ / "commit" / "2.commit"));
-  ASSERT_TRUE((*log)->Retire().ok());
-  EXPECT_FALSE(fs::exists(dir_ / "commit" / "1.commit"));
-  EXPECT_TRUE(fs::exists(dir_ / "commit" / "2.commit"));
+TEST_F(CommitLogTest, ResetEmptiesTheSegmentSoRedoWritesNothingBack) {
+  WriteFile(dir_ / "logs" / "a.log", "HEADER");
+  {
+    absl::StatusOr<std::unique_ptr<CommitLog>> log = CommitLog::Create((dir_ / "commit").string());
+    ASSERT_TRUE(log.ok());
+    const std::vector<CommitLog::Entry> round = {{"a.log", 6, "old"}};
+    ASSERT_TRUE((*log)->Commit(round).ok());
+    EXPECT_GT((*log)->bytes(), 8);
+    ASSERT_TRUE((*log)->Reset().ok());  // a.log was synced meanwhile (a checkpoint)
+    EXPECT_EQ((*log)->bytes(), 8);
+    EXPECT_EQ(fs::file_size(dir_ / "commit" / "1.commit"), 8u);
+    const std::vector<CommitLog::Entry> later = {{"a.log", 9, "new"}};
+    ASSERT_TRUE((*log)->Commit(later).ok());
+  }
+  WriteFile(dir_ / "logs" / "a.log", "HEADERold");  // what the checkpoint's sync kept
+  absl::StatusOr<CommitLog::RedoReport> redo = CommitLog::Redo((dir_ / "commit").string(), (dir_ / "logs").string());
+  ASSERT_TRUE(redo.ok()) << redo.status();
+  EXPECT_EQ(redo->entries, 1) << "only the write after the reset";
+  EXPECT_EQ(ReadFile(dir_ / "logs" / "a.log"), "HEADERoldnew");
   // A second store on a directory with segments left must redo them first.
+  const std::vector<CommitLog::Entry> round = {{"a.log", 0, "x"}};
+  {
+    absl::StatusOr<std::unique_ptr<CommitLog>> log = CommitLog::Create((dir_ / "commit").string());
+    ASSERT_TRUE(log.ok());
+    ASSERT_TRUE((*log)->Commit(round).ok());
+  }
   EXPECT_EQ(CommitLog::Create((dir_ / "commit").string()).status().code(), absl::StatusCode::kFailedPrecondition);
 }
 

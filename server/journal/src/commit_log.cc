@@ -183,12 +183,10 @@ absl::StatusOr<std::unique_ptr<CommitLog>> CommitLog::Create(const std::string& 
   }
   std::unique_ptr<CommitLog> log(new CommitLog(dir, 0, -1));
   if (absl::Status s = log->OpenSegment(1); !s.ok()) return s;
-  log->oldest_ = 1;
   return log;
 }
 
-CommitLog::CommitLog(std::string dir, int64_t number, int fd)
-    : dir_(std::move(dir)), number_(number), oldest_(number), fd_(fd) {}
+CommitLog::CommitLog(std::string dir, int64_t number, int fd) : dir_(std::move(dir)), number_(number), fd_(fd) {}
 
 CommitLog::~CommitLog() {
   if (fd_ >= 0) close(fd_);
@@ -266,14 +264,15 @@ absl::Status CommitLog::Commit(std::span<const Entry> entries) {
   return absl::OkStatus();
 }
 
-absl::Status CommitLog::Rotate() { return OpenSegment(number_ + 1); }
-
-absl::Status CommitLog::Retire() {
-  for (; oldest_ < number_; ++oldest_) {
-    const std::string path = SegmentPath(oldest_);
-    if (unlink(path.c_str()) != 0 && errno != ENOENT) return Errno(absl::StrCat("unlink ", path), errno);
-  }
-  return FsyncDirectory(dir_);
+absl::Status CommitLog::Reset() {
+  int e = 0;
+  do {
+    e = ftruncate(fd_, static_cast<off_t>(kFileHeaderBytes)) == 0 ? 0 : errno;
+  } while (e == EINTR);
+  if (e == 0) e = DataSync(fd_, /*full=*/true);
+  if (e != 0) return Errno(absl::StrCat("reset of ", SegmentPath(number_)), e);
+  bytes_ = kFileHeaderBytes;
+  return absl::OkStatus();
 }
 
 }  // namespace hotfire::journal

@@ -76,7 +76,7 @@ class FileSessionStore final : public SessionStore {
     int64_t open_journals = 0;
     int64_t group_syncs = 0;     // --fsync batch: logs made durable by a round (each round covers many appends)
     int64_t commits = 0;         // --fsync batch: rounds made durable by one commit-log fdatasync
-    int64_t checkpoints = 0;     // commit-log segments retired (their session logs synced)
+    int64_t checkpoints = 0;     // commit log emptied (its session logs synced), at 64 MiB or a full disk
   };
   Stats stats() const;
   // True while the last append failed and none succeeded since: health reports NOT_SERVING for
@@ -96,7 +96,8 @@ class FileSessionStore final : public SessionStore {
   class FileJournal;
   FileSessionStore(std::string data_dir, journal::FsyncPolicy policy, journal::DataDirLock lock,
                    std::unique_ptr<journal::CommitLog> commit_log);
-  // A commit-log segment is retired past this size (each checkpoint syncs the logs written into it).
+  // The commit log is checkpointed past this size, or when a commit fails (a full disk): the logs
+  // written into it are synced, then it is emptied.
   static constexpr int64_t kCheckpointBytes = int64_t{64} << 20;
   std::string LogPath(const std::string& session_id) const;
   // A journal over `writer`, whose log holds `records` records.
@@ -106,7 +107,7 @@ class FileSessionStore final : public SessionStore {
   // Group commit (--fsync batch): the syncer thread, and the queue of writers it is asked to sync.
   void QueueSync(const std::shared_ptr<Writer>& writer);
   void SyncLoop();
-  void Checkpoint();  // on the syncer thread
+  void Checkpoint();  // on the syncer thread, between rounds
 
   const std::string data_dir_;
   const std::string sessions_dir_;
@@ -122,7 +123,8 @@ class FileSessionStore final : public SessionStore {
   std::vector<std::shared_ptr<Writer>> sync_queue_ ABSL_GUARDED_BY(sync_mu_);
   bool stop_syncer_ ABSL_GUARDED_BY(sync_mu_) = false;
   std::thread syncer_;  // runs SyncLoop while group_commit_
-  // The syncer thread's own: the commit log, and the writers committed into its segment.
+  // The syncer thread's own: the commit log, and the writers committed into it since the last
+  // checkpoint.
   const std::unique_ptr<journal::CommitLog> commit_log_;
   std::vector<std::shared_ptr<Writer>> touched_;
   journal::CommitLog::RedoReport redo_;

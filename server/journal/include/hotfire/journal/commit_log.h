@@ -9,16 +9,16 @@
 // not synced yet. A segment is framed and checksummed like a session log (record_codec.h); each
 // record is one write: the session log's file name, the offset in it, and the bytes.
 //
-// Checkpoints keep it small: Rotate starts a new segment; once the caller has fdatasync'ed every
-// session log written before the rotation, Retire deletes the old segment. At start, Redo
+// Checkpoints keep it small: once the caller has fdatasync'ed every session log written into
+// the segment, Reset empties it (the caller must not Commit meanwhile). At start, Redo
 // (before the session logs are read) writes every entry of every segment back into its session
 // log, syncs those logs and deletes the segments: whatever a power loss took from a session
 // log's page cache is back, and recovery then reads the session logs as usual. An entry whose
 // session log no longer exists (the session was forgotten) is skipped; a torn segment tail
 // (the round in progress at the crash, which nobody was told of) ends that segment.
 //
-// Files: DIR/<n>.commit, n from 1 up. Thread-compatible: one syncer thread calls Commit,
-// Rotate and Retire; Redo is a static call before any of them.
+// Files: DIR/<n>.commit (one, n = 1, in this design; Redo reads any number). Thread-compatible:
+// one syncer thread calls Commit and Reset; Redo is a static call before either.
 #ifndef HOTFIRE_JOURNAL_COMMIT_LOG_H_
 #define HOTFIRE_JOURNAL_COMMIT_LOG_H_
 
@@ -69,11 +69,10 @@ class CommitLog {
   // to its size before, so it stays a clean sequence of records.
   absl::Status Commit(std::span<const Entry> entries);
 
-  // Starts segment n + 1 (synced, with its directory entry); the old one stays until Retire.
-  absl::Status Rotate();
-  // Deletes every segment before the current one. Call once every session log written before
-  // the last Rotate is on disk.
-  absl::Status Retire();
+  // Empties the segment (cut back to its header, synced). Call only once every session log
+  // written into it since the last Reset is on disk, and with no Commit running: what it held
+  // is then in the session logs themselves. It is also what frees the space a full disk needs.
+  absl::Status Reset();
 
   int64_t bytes() const { return bytes_; }  // of the current segment
   int64_t commits() const { return commits_; }
@@ -85,7 +84,6 @@ class CommitLog {
 
   const std::string dir_;
   int64_t number_;
-  int64_t oldest_;  // the oldest segment not retired
   int fd_;
   int64_t bytes_ = 0;
   int64_t commits_ = 0;
