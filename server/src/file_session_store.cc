@@ -72,6 +72,8 @@ class FileSessionStore::FileJournal final : public SessionJournal {
       if (status.ok()) ++writer_->appended;
     }
     store_->CountAppend(status, static_cast<int64_t>(payload_bytes));
+    // A full disk: the commit log's space is what a checkpoint can give back at once.
+    if (status.code() == absl::StatusCode::kResourceExhausted && store_->group_commit_) store_->RequestCheckpoint();
     return status;
   }
 
@@ -161,6 +163,11 @@ FileSessionStore::~FileSessionStore() {
   syncer_.join();
 }
 
+void FileSessionStore::RequestCheckpoint() {
+  absl::MutexLock lock(&sync_mu_);
+  checkpoint_requested_ = true;
+}
+
 void FileSessionStore::QueueSync(const std::shared_ptr<Writer>& writer) {
   absl::MutexLock lock(&sync_mu_);
   if (writer->queued) return;
@@ -188,14 +195,17 @@ void FileSessionStore::SyncLoop() {
   std::vector<journal::CommitLog::Entry> entries;
   for (;;) {
     std::vector<Pending> round;
+    bool checkpoint_asked = false;
     {
       absl::MutexLock lock(&sync_mu_);
       sync_mu_.Await(absl::Condition(
           +[](FileSessionStore* self) ABSL_NO_THREAD_SAFETY_ANALYSIS {
-            return self->stop_syncer_ || !self->sync_queue_.empty();
+            return self->stop_syncer_ || !self->sync_queue_.empty() || self->checkpoint_requested_;
           },
           this));
-      if (sync_queue_.empty()) return;  // stopping
+      checkpoint_asked = checkpoint_requested_;
+      checkpoint_requested_ = false;
+      if (sync_queue_.empty() && stop_syncer_) return;
       for (std::shared_ptr<Writer>& w : sync_queue_) {
         w->queued = false;
         Pending& p = round.emplace_back();
@@ -210,6 +220,10 @@ void FileSessionStore::SyncLoop() {
       p.callback = p.writer->callback;
       p.frames.swap(p.writer->unsynced);
       p.offset = p.writer->unsynced_offset;
+    }
+    if (round.empty()) {  // only asked for a checkpoint
+      Checkpoint();
+      continue;
     }
     // The writes and the wait, with no lock held: the sessions append meanwhile.
     entries.clear();
@@ -241,7 +255,7 @@ void FileSessionStore::SyncLoop() {
       ++stats_.commits;
     }
     // A full disk: the checkpoint gives the commit log's space back to the session logs.
-    if (commit_log_->bytes() >= kCheckpointBytes || !committed.ok()) Checkpoint();
+    if (commit_log_->bytes() >= kCheckpointBytes || !committed.ok() || checkpoint_asked) Checkpoint();
   }
 }
 

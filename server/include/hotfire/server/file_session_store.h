@@ -108,6 +108,7 @@ class FileSessionStore final : public SessionStore {
   void QueueSync(const std::shared_ptr<Writer>& writer);
   void SyncLoop();
   void Checkpoint();  // on the syncer thread, between rounds
+  void RequestCheckpoint();  // wakes the syncer for one (an append failed for want of space)
 
   const std::string data_dir_;
   const std::string sessions_dir_;
@@ -122,6 +123,7 @@ class FileSessionStore final : public SessionStore {
   absl::Mutex sync_mu_;
   std::vector<std::shared_ptr<Writer>> sync_queue_ ABSL_GUARDED_BY(sync_mu_);
   bool stop_syncer_ ABSL_GUARDED_BY(sync_mu_) = false;
+  bool checkpoint_requested_ ABSL_GUARDED_BY(sync_mu_) = false;  // an append found the disk full
   std::thread syncer_;  // runs SyncLoop while group_commit_
   // The syncer thread's own: the commit log, and the writers committed into it since the last
   // checkpoint.
