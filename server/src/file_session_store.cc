@@ -237,6 +237,10 @@ void FileSessionStore::SyncLoop() {
       std::sort(touched_.begin(), touched_.end());
       touched_.erase(std::unique(touched_.begin(), touched_.end()), touched_.end());
     }
+    if (committed.ok()) {  // counted before anyone is told (a caller may read stats then)
+      absl::MutexLock lock(&mu_);
+      ++stats_.commits;
+    }
     for (Pending& p : round) {
       if (!committed.ok()) {
         absl::MutexLock lock(&p.writer->mu);
@@ -249,10 +253,6 @@ void FileSessionStore::SyncLoop() {
         CountAppend(p.synced, 0);
       }
       if (p.callback != nullptr) (*p.callback)(p.through, p.synced);  // holding none of the store's locks
-    }
-    if (committed.ok()) {
-      absl::MutexLock lock(&mu_);
-      ++stats_.commits;
     }
     // A full disk: the checkpoint gives the commit log's space back to the session logs.
     if (commit_log_->bytes() >= kCheckpointBytes || !committed.ok() || checkpoint_asked) Checkpoint();
