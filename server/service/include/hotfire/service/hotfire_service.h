@@ -52,6 +52,9 @@ struct ServiceOptions {
   archive::RunArchive* archive = nullptr;
   int archive_threads = 2;
   size_t archive_max_queued = 256;
+  // Threads that step the slices of large batches after a stream's reaction stepped the first
+  // (SampleStreamReactor); 0: one per core.
+  int slice_threads = 0;
 };
 
 // The callback service, but StreamSamples raw (SampleStreamReactor parses its frames itself).
@@ -122,6 +125,8 @@ class HotfireService final : public SessionServiceBase {
   const ServiceOptions& options() const { return options_; }
   std::atomic<int>& open_streams_counter() { return open_streams_; }
   DelayedCalls& delayed_calls() { return delayed_calls_; }
+  // Where the streams' batch slices run (one queued per stream at most).
+  BlockingWork& slice_work() { return *slice_work_; }
 
  private:
   // The archive's answers, on archive_work_'s threads; each finishes `reactor`.
@@ -142,6 +147,7 @@ class HotfireService final : public SessionServiceBase {
   std::atomic<int> open_streams_{0};
   DelayedCalls delayed_calls_;
   std::unique_ptr<BlockingWork> archive_work_;  // null without an archive
+  std::unique_ptr<BlockingWork> slice_work_;
   absl::Mutex buckets_mu_;
   absl::flat_hash_map<std::string, std::shared_ptr<server::TokenBucket>> buckets_ ABSL_GUARDED_BY(buckets_mu_);
 };
