@@ -147,15 +147,22 @@ hotfire::client::SessionClient ClientOf(const std::string& address, const std::s
   return *std::move(client);
 }
 
-TEST(KeepRunTest, ARunWhoseServerIsKilledMovesToTheNextServerAndCompletesAsDetectWould) {
+// A fresh folder for one test (SIGPIPE ignored: the tests write to a child's pipe) holding
+// detect's outputs of the reference run in detect/; empty when detect failed.
+fs::path FreshDirWithDetectsOutputs(const std::string& prefix) {
   ::signal(SIGPIPE, SIG_IGN);
-  const fs::path dir = fs::temp_directory_path() / ("hotfire_keep_run_" + std::to_string(::getpid()));
+  const fs::path dir = fs::temp_directory_path() / (prefix + std::to_string(::getpid()));
   fs::remove_all(dir);
   fs::create_directories(dir);
-  ASSERT_EQ(std::system((kCli + " detect --quiet --recording " + kRecording + " --config " + kConfig + " --out_dir " +
-                         (dir / "detect").string() + " >/dev/null 2>&1")
-                            .c_str()),
-            0);
+  const std::string detect = kCli + " detect --quiet --recording " + kRecording + " --config " + kConfig +
+                             " --out_dir " + (dir / "detect").string() + " >/dev/null 2>&1";
+  if (std::system(detect.c_str()) != 0) return {};
+  return dir;
+}
+
+TEST(KeepRunTest, ARunWhoseServerIsKilledMovesToTheNextServerAndCompletesAsDetectWould) {
+  const fs::path dir = FreshDirWithDetectsOutputs("hotfire_keep_run_");
+  ASSERT_FALSE(dir.empty());
   hotfire::testing::LoopbackHotfired first(dir, "first");
   hotfire::testing::LoopbackHotfired second(dir, "second");
   ASSERT_GT(first.port(), 0) << first.log();
@@ -263,14 +270,8 @@ namespace {
 // The keep-the-run flags are checked before anything connects: usage errors (exit 2) naming them.
 // Past --keep_run_max_mb the firing is still watched: the run goes on unkept, and says so once.
 TEST(KeepRunTest, ARunPastTheKeepLimitGoesOnStreamingUnkeptAndSaysSo) {
-  ::signal(SIGPIPE, SIG_IGN);
-  const fs::path dir = fs::temp_directory_path() / ("hotfire_keep_limit_" + std::to_string(::getpid()));
-  fs::remove_all(dir);
-  fs::create_directories(dir);
-  ASSERT_EQ(std::system((kCli + " detect --quiet --recording " + kRecording + " --config " + kConfig + " --out_dir " +
-                         (dir / "detect").string() + " >/dev/null 2>&1")
-                            .c_str()),
-            0);
+  const fs::path dir = FreshDirWithDetectsOutputs("hotfire_keep_limit_");
+  ASSERT_FALSE(dir.empty());
   hotfire::testing::LoopbackHotfired server(dir, "only");
   ASSERT_GT(server.port(), 0) << server.log();
   const std::string writer = hotfire::testing::ExampleToken("mascotte", "writer");

@@ -19,6 +19,7 @@
 #include "hotfire/journal/data_dir.h"
 #include "hotfire/journal/log_file.h"
 #include "hotfire/journal/record_codec.h"
+#include "pwrite_all.h"
 
 namespace hotfire::journal {
 namespace {
@@ -44,17 +45,7 @@ absl::Status Errno(const std::string& what, int e) {
   return e == ENOSPC || e == EDQUOT ? absl::ResourceExhaustedError(message) : absl::InternalError(message);
 }
 
-int PwriteAll(int fd, std::string_view data, int64_t offset) {
-  while (!data.empty()) {
-    const ssize_t n = pwrite(fd, data.data(), data.size(), static_cast<off_t>(offset));
-    if (n < 0 && errno == EINTR) continue;
-    if (n < 0) return errno;
-    if (n == 0) return EIO;
-    data.remove_prefix(static_cast<size_t>(n));
-    offset += n;
-  }
-  return 0;
-}
+using internal::PwriteAll;
 
 // pwritev until done (IOV_MAX pieces at a time); 0 or an errno.
 int PwritevAll(int fd, std::vector<iovec> pieces, int64_t offset) {

@@ -14,6 +14,7 @@
 #include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
 #include "hotfire/journal/data_dir.h"
+#include "pwrite_all.h"
 
 namespace hotfire::journal {
 
@@ -45,18 +46,7 @@ std::string DirectoryOf(const std::string& path) {
   return path.substr(0, slash);
 }
 
-// pwrite until done; 0 or an errno (EIO for a write that makes no progress).
-int PwriteAll(int fd, std::string_view data, int64_t offset) {
-  while (!data.empty()) {
-    const ssize_t n = pwrite(fd, data.data(), data.size(), static_cast<off_t>(offset));
-    if (n < 0 && errno == EINTR) continue;
-    if (n < 0) return errno;
-    if (n == 0) return EIO;
-    data.remove_prefix(static_cast<size_t>(n));
-    offset += n;
-  }
-  return 0;
-}
+using internal::PwriteAll;
 
 int Retrying(int (*call)(int), int fd) {
   int rc;
