@@ -22,6 +22,7 @@
 #include "hotfire/server/session_recovery.h"
 #include "hotfire/server/session_registry.h"
 #include "support/command_result.h"
+#include "support/passthrough_run.h"
 
 namespace hotfire::server {
 namespace {
@@ -33,19 +34,7 @@ const absl::Time kT0 = absl::FromUnixSeconds(1'700'000'000);
 constexpr char kId[] = "s-0000abcd-0123456789abcdef";
 
 // One channel r, one passthrough detector with a fixed delta of 1: the CUSUM of Eq. 7 on r.
-v1::CreateSessionRequest Request(const std::string& run_id) {
-  v1::CreateSessionRequest request;
-  request.set_run_id(run_id);
-  v1::Channel* channel = request.mutable_config()->add_channels();
-  channel->set_name("r");
-  channel->set_unit("1");
-  v1::Detector* detector = request.mutable_config()->add_detectors();
-  detector->set_name("d0");
-  detector->mutable_passthrough()->set_channel("r");
-  detector->mutable_delta()->set_method(v1::DELTA_METHOD_FIXED);
-  detector->mutable_delta()->set_fixed_delta(1.0);
-  return request;
-}
+v1::CreateSessionRequest Request(const std::string& run_id) { return hotfire::testing::PassthroughRunRequest(run_id); }
 
 v1::SessionLogRecord CreateRecord(const std::string& id) {
   v1::SessionLogRecord record;

@@ -10,6 +10,7 @@
 #include "absl/strings/str_cat.h"
 #include "absl/time/time.h"
 #include "gtest/gtest.h"
+#include "support/passthrough_run.h"
 
 namespace hotfire::server {
 namespace {
@@ -35,19 +36,7 @@ class FakeClock final : public Clock {
   absl::Time now_ = kT0;
 };
 
-v1::CreateSessionRequest Request(const std::string& run_id) {
-  v1::CreateSessionRequest request;
-  request.set_run_id(run_id);
-  v1::Channel* channel = request.mutable_config()->add_channels();
-  channel->set_name("r");
-  channel->set_unit("1");
-  v1::Detector* detector = request.mutable_config()->add_detectors();
-  detector->set_name("d");
-  detector->mutable_passthrough()->set_channel("r");
-  detector->mutable_delta()->set_method(v1::DELTA_METHOD_FIXED);
-  detector->mutable_delta()->set_fixed_delta(1.0);
-  return request;
-}
+v1::CreateSessionRequest Request(const std::string& run_id) { return hotfire::testing::PassthroughRunRequest(run_id); }
 
 std::shared_ptr<Session> Open(SessionRegistry& registry, const std::string& run_id) {
   absl::StatusOr<SessionRegistry::CreateResult> created = registry.Create("acme", {}, Request(run_id), kT0);

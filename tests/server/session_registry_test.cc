@@ -19,6 +19,7 @@
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
 #include "hotfire/protocol/status_reason.h"
+#include "support/passthrough_run.h"
 
 namespace hotfire::server {
 namespace {
@@ -32,19 +33,8 @@ const absl::Time kT0 = absl::FromUnixSeconds(1'700'000'000);
 
 // A small run: one channel, one passthrough detector.
 v1::CreateSessionRequest Request(const std::string& run_id, int detectors = 1) {
-  v1::CreateSessionRequest request;
-  request.set_run_id(run_id);
+  v1::CreateSessionRequest request = hotfire::testing::PassthroughRunRequest(run_id, detectors);
   request.mutable_record()->set_bench("bench");
-  v1::Channel* channel = request.mutable_config()->add_channels();
-  channel->set_name("r");
-  channel->set_unit("1");
-  for (int d = 0; d < detectors; ++d) {
-    v1::Detector* detector = request.mutable_config()->add_detectors();
-    detector->set_name(absl::StrCat("d", d));
-    detector->mutable_passthrough()->set_channel("r");
-    detector->mutable_delta()->set_method(v1::DELTA_METHOD_FIXED);
-    detector->mutable_delta()->set_fixed_delta(1.0);
-  }
   return request;
 }
 
