@@ -118,6 +118,25 @@ absl::Status ValidateArmingSettle(const DetectorConfig& config, DetectorKind kin
   return absl::OkStatus();
 }
 
+// DetectorConfig::trend_samples compensates a rolling-mean reference: signal and rls detectors whose
+// reference is one.
+absl::Status ValidateTrend(const DetectorConfig& config, DetectorKind kind, const std::string& path) {
+  if (config.trend_samples == 0) return absl::OkStatus();
+  const ReferenceConfig* reference = nullptr;
+  if (const auto* signal = std::get_if<SignalResidualConfig>(&config.kind)) reference = &signal->reference;
+  if (const auto* rls = std::get_if<RlsResidualConfig>(&config.kind)) reference = &rls->reference;
+  if (reference == nullptr) {
+    return absl::InvalidArgumentError(absl::StrCat(path, ".trend: a ", std::string(DetectorKindName(kind)),
+                                                   " detector has no rolling reference to compensate (trend is for "
+                                                   "signal and rls detectors)"));
+  }
+  if (reference->kind != ReferenceKind::kRollingMean) {
+    return absl::InvalidArgumentError(
+        absl::StrCat(path, ".trend: needs a rolling-mean reference (a calibration mean does not lag a drift)"));
+  }
+  return absl::OkStatus();
+}
+
 }  // namespace
 
 absl::StatusOr<Detector> Detector::Create(const DetectorConfig& config, int index, const RunChannels& channels,
@@ -144,11 +163,20 @@ absl::StatusOr<Detector> Detector::Create(const DetectorConfig& config, int inde
                     config.cusum.episode_merge_gap_ns);
   detector.arming_settle_samples_ = config.arming_settle_samples;
   detector.settle_remaining_ = config.arming_settle_samples;  // a run starts armed: it settles first
+  if (config.trend_samples != 0) {
+    if (absl::Status s = ValidateTrend(config, kind, path); !s.ok()) return s;
+    absl::StatusOr<ReferenceTrend> trend = ReferenceTrend::Create(config.trend_samples);
+    if (!trend.ok()) return absl::InvalidArgumentError(absl::StrCat(path, ".trend: ", trend.status().message()));
+    detector.trend_ = *std::move(trend);
+  }
   return detector;
 }
 
 void Detector::SetArmed(bool armed) {
-  if (armed && !armed_) settle_remaining_ = arming_settle_samples_;
+  if (armed && !armed_) {
+    settle_remaining_ = arming_settle_samples_;
+    if (trend_) trend_->Restart();
+  }
   armed_ = armed;
 }
 
@@ -192,7 +220,8 @@ template <ResidualGenerator G>
   // arming_settle: the first armed samples after arming decide nothing (reported as calibrating).
   settling_ = armed_ && settle_remaining_ > 0;
   if (settling_) [[unlikely]] --settle_remaining_;
-  const ResidualSample r = generator.Step(sample, !held);
+  ResidualSample r = generator.Step(sample, !held);
+  if (trend_ && r.available) [[unlikely]] r.residual = trend_->Adjust(r.residual, !held);
   if (r.fault != InputFault::kNone) [[unlikely]] {
     *output = HeldOutput(r.fault);
     output->estimate = r.estimate;

@@ -397,6 +397,10 @@ absl::StatusOr<DetectorConfig> DetectorFromProto(const pb::Detector& proto, doub
                                                  config.arming_settle_samples, 0, rate, path + ".arming_settle");
   if (!settle.ok()) return settle.status();
   config.arming_settle_samples = *settle;
+  absl::StatusOr<int64_t> trend =
+      WindowSamples(proto.has_trend(), proto.trend(), config.trend_samples, 1, rate, path + ".trend");
+  if (!trend.ok()) return trend.status();
+  config.trend_samples = *trend;
   config.s1_meaning = proto.s1_meaning();
   config.s2_meaning = proto.s2_meaning();
   absl::StatusOr<DeltaConfig> delta = DeltaFromProto(proto.has_delta(), proto.delta(), rate, path + ".delta");
@@ -571,6 +575,7 @@ pb::RunConfig RunConfigToProto(const RunConfig& config) {
       cusum->mutable_variance_guard()->set_samples(detector.cusum.variance_guard_samples);
     }
     if (detector.arming_settle_samples != 0) p->mutable_arming_settle()->set_samples(detector.arming_settle_samples);
+    if (detector.trend_samples != 0) p->mutable_trend()->set_samples(detector.trend_samples);
     if (detector.hold.enabled || detector.hold.max_hold_samples != 0 ||
         detector.hold.settle_samples != FaultHoldConfig{}.settle_samples ||
         detector.hold.release_fraction != FaultHoldConfig{}.release_fraction) {

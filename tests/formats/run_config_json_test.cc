@@ -279,14 +279,18 @@ TEST(RunConfigJsonTest, ReadsSettleGuardAndReleaseAndKeepsThem) {
     "detectors": [{"name": "d", "signal": {"channel": "x"},
                    "cusum": {"variance_guard": {"seconds": 0.02}},
                    "hold": {"enabled": true, "release_fraction": 0.5},
-                   "arming_settle": {"seconds": 3}}]})",
+                   "arming_settle": {"seconds": 3}, "trend": {"seconds": 5}}]})",
                                                        "test.json");
   ASSERT_TRUE(config.ok()) << config.status();
   const DetectorConfig& d = config->detectors[0];
   EXPECT_EQ(d.cusum.variance_guard_samples, 40);
   EXPECT_EQ(d.hold.release_fraction, 0.5);
   EXPECT_EQ(d.arming_settle_samples, 6000);
+  EXPECT_EQ(d.trend_samples, 10000);
   ExpectRoundTrip(*config);
+  absl::StatusOr<RunConfig> written = ParseRunConfigJson(RunConfigToJson(*config), "written.json");
+  ASSERT_TRUE(written.ok()) << written.status();
+  EXPECT_EQ(written->detectors[0].trend_samples, 10000);  // what tune writes out is read back
   // Left out, they are off: Eq. (7) as written, monitoring from the first armed sample.
   absl::StatusOr<RunConfig> plain = ParseRunConfigJson(
       R"({"run_id": "r", "channels": [{"name": "x"}], "detectors": [{"name": "d", "signal": {"channel": "x"}}]})",
@@ -295,6 +299,7 @@ TEST(RunConfigJsonTest, ReadsSettleGuardAndReleaseAndKeepsThem) {
   EXPECT_EQ(plain->detectors[0].cusum.variance_guard_samples, 0);
   EXPECT_EQ(plain->detectors[0].hold.release_fraction, 1.0);
   EXPECT_EQ(plain->detectors[0].arming_settle_samples, 0);
+  EXPECT_EQ(plain->detectors[0].trend_samples, 0);
   ExpectInvalid(R"({"run_id": "r", "channels": [{"name": "x"}],
     "detectors": [{"name": "d", "signal": {"channel": "x"}, "arming_settle": {"seconds": -1}}]})",
                 "test.json: detectors[0].arming_settle: seconds must be finite and >= 0, got -1");

@@ -33,6 +33,11 @@
 // and delta learn the armed operating point, the sums are held at 0, no flag). A detector is never
 // "monitoring, nominal" while it cannot yet tell a fault from its own start-up.
 //
+// trend_samples (DetectorConfig): the residual of a signal or RLS detector is compensated for its
+// rolling-mean reference's lag under a slow drift (reference_trend.h: r - m, m learnt while not
+// held) before delta and the CUSUM see it; the output's residual is the compensated one. Each
+// arming starts the drift's estimate again.
+//
 // Value type: copyable, movable; not thread-safe. Step never allocates except when appending an
 // alarm event (rare), and touches only *this (and, for a group, reads the sample's earlier outputs).
 #ifndef HOTFIRE_DETECTOR_H_
@@ -57,6 +62,7 @@
 #include "hotfire/group_vote.h"
 #include "hotfire/multivariate_residual.h"
 #include "hotfire/redline.h"
+#include "hotfire/reference_trend.h"
 #include "hotfire/residual_generator.h"
 #include "hotfire/rls_residual.h"
 #include "hotfire/run_channels.h"
@@ -130,6 +136,7 @@ class Detector {
   Generator generator_;
   std::optional<AdaptiveDelta> delta_;  // CUSUM kinds only
   std::optional<Cusum> cusum_;          // CUSUM kinds only
+  std::optional<ReferenceTrend> trend_;  // DetectorConfig::trend_samples > 0
   FaultHoldConfig hold_;
   FlagNames flag_names_;
   EpisodeTracker s1_episodes_;

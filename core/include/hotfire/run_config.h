@@ -237,6 +237,10 @@ struct DetectorConfig {
   // references learn, the sums are held at 0, no flag), so the references settle on the armed
   // operating point before anything is decided. 0: monitoring from the first armed sample.
   int64_t arming_settle_samples = 0;
+  // Signal and RLS detectors with a rolling-mean reference: > 0 subtracts from the residual its
+  // slow mean over this many samples (the reference's lag under a slow drift, reference_trend.h),
+  // learnt only while the detector does not hold a fault. 0: off, the residual as Eq. (5).
+  int64_t trend_samples = 0;
   // What each flag means to the people reading it ("leak or blockage upstream"); empty: the
   // kind's flag names. At most 200 characters each.
   std::string s1_meaning;
