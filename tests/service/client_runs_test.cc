@@ -7,6 +7,7 @@
 // each alarm once, the acknowledgement in the second server's record; the bound; the plain mode).
 #include <chrono>
 #include <memory>
+#include <optional>
 #include <thread>
 #include <vector>
 
@@ -82,23 +83,43 @@ client::ReplayRunOptions Options(const std::string& run_id, bool close = true) {
   return options;
 }
 
+// A TestServer, a client of it, its ServerInfo, and the first `samples` of the reference run
+// batched by `batch`: what every ReplayRun test against a server starts from.
+class ReplayRunTest : public ::testing::Test {
+ protected:
+  ReplayRunTest() : client_(ClientOf(server_)) {
+    absl::StatusOr<v1::ServerInfo> info = client_.GetServerInfo();
+    EXPECT_TRUE(info.ok()) << info.status();
+    if (info.ok()) info_ = *std::move(info);
+  }
+
+  // The run over the first `samples` samples in batches of `batch`; the recording and the batcher
+  // live as long as the test.
+  absl::StatusOr<client::ReplayRun> Prepare(int64_t samples, int batch, const client::ReplayRunOptions& options) {
+    recording_ = FirstSamples(samples);
+    absl::StatusOr<client::RecordingBatcher> batcher = client::RecordingBatcher::Create(recording_, CoreConfig(), batch);
+    if (!batcher.ok()) return batcher.status();
+    batcher_.emplace(*std::move(batcher));
+    return client::ReplayRun::Create(client_, &*batcher_, options);
+  }
+
+  TestServer server_;
+  const client::SessionClient client_;
+  v1::ServerInfo info_;
+  Recording recording_;
+  std::optional<client::RecordingBatcher> batcher_;
+};
+
 // 38 s: p_out_cusum's first episode (from 37.363 s) is still open at the end; the close ends it.
 constexpr int64_t kSamples = 38'000;
 
-TEST(ReplayRunTest, StreamsTheRecordingAndDeliversTheOfflineOutputsAndEveryEventOnce) {
-  TestServer server;
-  const client::SessionClient client = ClientOf(server);
-  const Recording recording = FirstSamples(kSamples);
-  absl::StatusOr<client::RecordingBatcher> batcher = client::RecordingBatcher::Create(recording, CoreConfig(), 500);
-  ASSERT_TRUE(batcher.ok());
-  absl::StatusOr<client::ReplayRun> run = client::ReplayRun::Create(client, &*batcher, Options("replay-run-1"));
+TEST_F(ReplayRunTest, StreamsTheRecordingAndDeliversTheOfflineOutputsAndEveryEventOnce) {
+  absl::StatusOr<client::ReplayRun> run = Prepare(kSamples, 500, Options("replay-run-1"));
   ASSERT_TRUE(run.ok()) << run.status();
-  absl::StatusOr<v1::ServerInfo> info = client.GetServerInfo();
-  ASSERT_TRUE(info.ok());
   const ReferenceRun::Offline offline = ReferenceRun::Get().RunOffline(kSamples);
   Listener listener(offline.detectors);
 
-  const client::ReplayResult result = run->Run(*info, &listener);
+  const client::ReplayResult result = run->Run(info_, &listener);
   ASSERT_TRUE(result.status.ok()) << result.call << ": " << result.status;
   EXPECT_EQ(result.restarts, 0);
   EXPECT_EQ(listener.restarts, 0);
@@ -133,21 +154,14 @@ TEST(ReplayRunTest, StreamsTheRecordingAndDeliversTheOfflineOutputsAndEveryEvent
   EXPECT_EQ(result.summary->session().state(), v1::SESSION_STATE_CLOSED);
 }
 
-TEST(ReplayRunTest, ARunIdWhoseSessionHoldsSamplesIsRefusedBeforeStreaming) {
-  TestServer server;
-  const client::SessionClient client = ClientOf(server);
-  const Recording recording = FirstSamples(1'000);
-  absl::StatusOr<client::RecordingBatcher> batcher = client::RecordingBatcher::Create(recording, CoreConfig(), 100);
-  ASSERT_TRUE(batcher.ok());
-  absl::StatusOr<v1::ServerInfo> info = client.GetServerInfo();
-  ASSERT_TRUE(info.ok());
-  absl::StatusOr<client::ReplayRun> open = client::ReplayRun::Create(client, &*batcher, Options("twice", false));
+TEST_F(ReplayRunTest, ARunIdWhoseSessionHoldsSamplesIsRefusedBeforeStreaming) {
+  absl::StatusOr<client::ReplayRun> open = Prepare(1'000, 100, Options("twice", false));
   ASSERT_TRUE(open.ok());
   Listener first(4);
-  ASSERT_TRUE(open->Run(*info, &first).status.ok());
+  ASSERT_TRUE(open->Run(info_, &first).status.ok());
 
   Listener second(4);
-  const client::ReplayResult again = open->Run(*info, &second);
+  const client::ReplayResult again = open->Run(info_, &second);
   EXPECT_EQ(again.status.code(), absl::StatusCode::kFailedPrecondition);
   EXPECT_EQ(again.call, "") << "a local refusal: its message says all";
   EXPECT_THAT(again.status.message(),
@@ -156,27 +170,20 @@ TEST(ReplayRunTest, ARunIdWhoseSessionHoldsSamplesIsRefusedBeforeStreaming) {
   EXPECT_EQ(again.samples_sent, 0);
 }
 
-TEST(ReplayRunTest, AListenerThatCannotTakeTheSessionStopsTheRunBeforeAnySample) {
-  TestServer server;
-  const client::SessionClient client = ClientOf(server);
-  const Recording recording = FirstSamples(1'000);
-  absl::StatusOr<client::RecordingBatcher> batcher = client::RecordingBatcher::Create(recording, CoreConfig(), 100);
-  ASSERT_TRUE(batcher.ok());
-  absl::StatusOr<v1::ServerInfo> info = client.GetServerInfo();
-  ASSERT_TRUE(info.ok());
-  absl::StatusOr<client::ReplayRun> run = client::ReplayRun::Create(client, &*batcher, Options("no-file"));
+TEST_F(ReplayRunTest, AListenerThatCannotTakeTheSessionStopsTheRunBeforeAnySample) {
+  absl::StatusOr<client::ReplayRun> run = Prepare(1'000, 100, Options("no-file"));
   ASSERT_TRUE(run.ok());
   Listener listener(4);
   listener.refuse = absl::InternalError("cannot open out/outputs.csv");
-  const client::ReplayResult result = run->Run(*info, &listener);
+  const client::ReplayResult result = run->Run(info_, &listener);
   EXPECT_EQ(result.status, listener.refuse);
   EXPECT_EQ(result.call, "");
-  absl::StatusOr<v1::Session> session = client.GetSession(listener.sessions.at(0).session_id());
+  absl::StatusOr<v1::Session> session = client_.GetSession(listener.sessions.at(0).session_id());
   ASSERT_TRUE(session.ok());
   EXPECT_EQ(session->next_sequence(), 0);
 }
 
-TEST(ReplayRunTest, BadOptionsAreInvalidArgumentsNamingTheOption) {
+TEST(ReplayRunOptionsTest, BadOptionsAreInvalidArgumentsNamingTheOption) {
   const Recording recording = FirstSamples(10);
   absl::StatusOr<client::RecordingBatcher> batcher = client::RecordingBatcher::Create(recording, CoreConfig(), 5);
   ASSERT_TRUE(batcher.ok());
