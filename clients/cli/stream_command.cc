@@ -51,7 +51,6 @@
 #include "hotfire/client/episodes_from_events.h"
 #include "hotfire/client/kept_run.h"
 #include "hotfire/client/retry.h"
-#include "hotfire/client/run_history.h"
 #include "hotfire/client/run_session.h"
 #include "hotfire/client/sample_streamer.h"
 #include "hotfire/client/session_client.h"
@@ -371,9 +370,8 @@ void StreamRun::Send(const std::vector<v1::SampleBatch>& batches) {
   for (const v1::SampleBatch& batch : batches) {
     if (!stream_status_.ok()) return;
     absl::StatusOr<int64_t> sequence = run_->Send(batch);  // blocks under backpressure, and while the run moves
-    if (!sequence.ok() && run_->keeping() &&
-        run_->kept_bytes() + client::RunHistory::BytesOf(batch) > static_cast<int64_t>(flags_.keep_run_max_mb * (1 << 20))) {
-      // The keep limit (KeptRun refuses the batch before sending it). The firing is watched on:
+    if (!sequence.ok() && run_->refused_at_keep_limit()) {
+      // The keep limit (KeptRun refused the batch before sending it). The firing is watched on:
       // the run goes on unkept, and the operator is told it can no longer move.
       terminal_.Line(stderr, absl::StrFormat("stream: the samples kept since T0 reached --keep_run_max_mb (%g MiB, %d "
                                              "samples sent): keeping the run stops here; it goes on streaming to "

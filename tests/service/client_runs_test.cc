@@ -341,7 +341,7 @@ TEST(KeptRunTest, ARunWhoseServerGoesAwayMovesToTheNextOneAndDeliversEverythingO
   EXPECT_EQ(recorded, 1);
 }
 
-TEST(KeptRunTest, ABatchPastTheMemoryLimitIsRefusedAndNotSent) {
+TEST(KeptRunTest, ABatchPastTheMemoryLimitIsRefusedAndNotSentAndTheRunGoesOnUnkept) {
   TestServer server;
   Started run = CreateOn(server, "kept-small", /*keep=*/true);
   const ReferenceRun& reference = ReferenceRun::Get();
@@ -353,13 +353,20 @@ TEST(KeptRunTest, ABatchPastTheMemoryLimitIsRefusedAndNotSent) {
   ASSERT_TRUE(kept.ok()) << kept.status();
   ASSERT_TRUE((*kept)->Send(reference.Batch(0, 600, 0)).ok());
   ASSERT_TRUE((*kept)->Send(reference.Batch(600, 1000, 0)).ok());
+  EXPECT_FALSE((*kept)->refused_at_keep_limit());
   const absl::StatusOr<int64_t> refused = (*kept)->Send(reference.Batch(1000, 1001, 0));
   EXPECT_EQ(refused.status().code(), absl::StatusCode::kResourceExhausted);
   EXPECT_THAT(refused.status().message(), HasSubstr("the batch at sequence 1000 (1 samples)"));
   EXPECT_THAT(refused.status().message(), HasSubstr("(1000 samples kept); it was not sent"));
+  EXPECT_TRUE((*kept)->refused_at_keep_limit()) << "what `hotfire stream` tells from a server's quota";
+  // Going on unkept, as `hotfire stream` does: the same batch is sent, nothing held any more.
+  (*kept)->StopKeeping();
+  ASSERT_TRUE((*kept)->Send(reference.Batch(1000, 1001, 0)).ok());
+  EXPECT_FALSE((*kept)->refused_at_keep_limit());
+  EXPECT_EQ((*kept)->kept_bytes(), 0);
   absl::StatusOr<v1::RunSummary> summary = (*kept)->Close("limit");
   ASSERT_TRUE(summary.ok()) << summary.status();
-  EXPECT_EQ(summary->session().next_sequence(), 1000);
+  EXPECT_EQ(summary->session().next_sequence(), 1001);
 }
 
 TEST(KeptRunTest, WithoutKeepingALostSessionStopsTheRunWithSessionLost) {

@@ -147,11 +147,15 @@ void KeptRun::OnSessionEvent(const v1::AlarmEvent& event) {
 
 absl::StatusOr<int64_t> KeptRun::Send(v1::SampleBatch batch) {
   const bool keep = keeping_.load();
+  refused_at_keep_limit_ = false;
   for (;;) {
     if (keep) {
       batch.set_first_sequence(streamer_->next_sequence());
       absl::MutexLock lock(&mu_);
-      if (absl::Status room = history_.CheckRoom(batch); !room.ok()) return room;
+      if (absl::Status room = history_.CheckRoom(batch); !room.ok()) {
+        refused_at_keep_limit_ = true;
+        return room;
+      }
     }
     absl::StatusOr<int64_t> sequence = streamer_->Send(keep ? batch : std::move(batch));
     if (sequence.ok()) {

@@ -106,6 +106,10 @@ class KeptRun {
   // limit and the stream must go on (`hotfire stream` does, and says so). From the sending thread.
   void StopKeeping();
   bool keeping() const { return keeping_.load(); }
+  // Whether the last Send was refused because keeping its batch would pass KeepRunOptions::
+  // max_bytes (nothing sent; StopKeeping, then Send the batch again, goes on unkept). A server's
+  // RESOURCE_EXHAUSTED (a quota) is not this. From the sending thread.
+  bool refused_at_keep_limit() const { return refused_at_keep_limit_; }
   // Arms or disarms a detector from the next sample on (kept, so a move arms it again there).
   absl::Status Arm(const std::string& detector, bool armed);
   // Acknowledges the run's RAISED event `event_id` (an id the handler was given). After a move
@@ -143,6 +147,7 @@ class KeptRun {
   const KeptRunSpec spec_;
   // spec_.keep.enabled until StopKeeping. Written by the sending thread, read by the Filter's.
   std::atomic<bool> keeping_;
+  bool refused_at_keep_limit_ = false;  // the sending thread's
   StreamHandler* const handler_;
   const std::function<void(const RunMove&)> on_move_;
   std::unique_ptr<Filter> filter_;
