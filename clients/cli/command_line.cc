@@ -2,6 +2,8 @@
 
 #include <cctype>
 #include <cstdio>
+#include <filesystem>
+#include <system_error>
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_join.h"
@@ -172,6 +174,13 @@ std::optional<int> ParseCommandLine(CLI::App& app, const std::vector<std::string
     }
   }
   return std::nullopt;
+}
+
+absl::Status CreateOutputDirectory(const std::string& dir, absl::string_view flag) {
+  std::error_code error;
+  std::filesystem::create_directories(dir, error);
+  if (!error) return absl::OkStatus();
+  return absl::FailedPreconditionError(absl::StrCat("cannot create ", flag, " '", dir, "': ", error.message()));
 }
 
 }  // namespace hotfire::cli

@@ -27,6 +27,7 @@
 
 #include <CLI/CLI.hpp>
 
+#include "absl/status/status.h"
 #include "absl/strings/string_view.h"
 
 namespace hotfire::cli {
@@ -55,6 +56,10 @@ std::optional<int> RequireFlags(const CLI::App& app, std::initializer_list<const
 
 // A CLI11 check that a number is not negative: "--seed: must be >= 0, got -3".
 CLI::Validator NonNegative();
+
+// Creates the output folder `dir` (and its parents; an existing one is fine) that flag `flag`
+// names: OK, or "cannot create <flag> '<dir>': <why>" for the command to print its way.
+absl::Status CreateOutputDirectory(const std::string& dir, absl::string_view flag = "--out_dir");
 
 // The output formats of the commands that print a table or a summary.
 enum class OutputFormat { kText, kJson };

@@ -227,11 +227,8 @@ int DetectCommand(const std::vector<std::string>& args) {
     return UsageError(*app, "--out_dir (or both --outputs and --episodes) is required");
   }
   if (!out_dir.empty()) {
-    std::error_code error;
-    std::filesystem::create_directories(out_dir, error);
-    if (error) {
-      std::fprintf(stderr, "hotfire detect: cannot create --out_dir '%s': %s\n", out_dir.c_str(),
-                   error.message().c_str());
+    if (absl::Status created = CreateOutputDirectory(out_dir); !created.ok()) {
+      std::fprintf(stderr, "hotfire detect: %s\n", std::string(created.message()).c_str());
       return 1;
     }
   }

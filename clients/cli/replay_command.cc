@@ -275,9 +275,9 @@ int ReplayCommand(const std::vector<std::string>& args) {
   if (run_id.empty()) run_id = config->run_id;
   if (run_id.empty()) run_id = std::filesystem::path(flags->recording).stem().string();
   if (!flags->out_dir.empty()) {
-    std::error_code error;
-    std::filesystem::create_directories(flags->out_dir, error);
-    if (error) return Fail(absl::StrCat("cannot create --out_dir '", flags->out_dir, "': ", error.message()));
+    if (absl::Status created = CreateOutputDirectory(flags->out_dir); !created.ok()) {
+      return Fail(std::string(created.message()));
+    }
   }
 
   // One channel for the whole run, every attempt included: each call carries its own routing.

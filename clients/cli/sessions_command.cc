@@ -54,9 +54,9 @@ int Fail(const std::string& message, int code) {
 
 int ExportBundle(client::SessionClient& client, const std::string& session_id, const SessionsFlags& flags) {
   const std::string& out_dir = flags.out_dir;
-  std::error_code error;
-  std::filesystem::create_directories(out_dir, error);
-  if (error) return Fail(absl::StrCat("export: cannot create ", out_dir, ": ", error.message()), kExitError);
+  if (absl::Status created = CreateOutputDirectory(out_dir); !created.ok()) {
+    return Fail(absl::StrCat("export: ", created.message()), kExitError);
+  }
   absl::StatusOr<v1::RunExport> bundle = client.ExportSession(session_id);
   if (!bundle.ok()) {
     return Fail(DescribeError(bundle.status(), absl::StrCat("ExportSession ", session_id), flags.connection.server), ExitCodeFor(bundle.status()));

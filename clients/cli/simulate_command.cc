@@ -335,11 +335,8 @@ int SimulateCommand(const std::vector<std::string>& args) {
   const std::string& out_dir = flags.out_dir;
   absl::StatusOr<sim::ScenarioOptions> options = OptionsFromFlags(flags);
   if (!options.ok()) return UsageError(*app, options.status().message());
-  std::error_code error;
-  std::filesystem::create_directories(out_dir, error);
-  if (error) {
-    std::fprintf(stderr, "hotfire simulate: cannot create --out_dir %s: %s\n", out_dir.c_str(),
-                 error.message().c_str());
+  if (absl::Status created = CreateOutputDirectory(out_dir); !created.ok()) {
+    std::fprintf(stderr, "hotfire simulate: %s\n", std::string(created.message()).c_str());
     return 1;
   }
 

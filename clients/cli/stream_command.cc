@@ -529,9 +529,9 @@ int StreamCommand(const std::vector<std::string>& args) {
   absl::StatusOr<RunConfig> config = formats::ReadRunConfigJson(flags->config);
   if (!config.ok()) return Report({std::string(config.status().message())});
   if (!flags->out_dir.empty()) {
-    std::error_code error;
-    std::filesystem::create_directories(flags->out_dir, error);
-    if (error) return Report({absl::StrCat("cannot create --out_dir '", flags->out_dir, "': ", error.message())});
+    if (absl::Status created = CreateOutputDirectory(flags->out_dir); !created.ok()) {
+      return Report({std::string(created.message())});
+    }
   }
   formats::RecordingOptions reading;
   reading.timezone = flags->timezone;

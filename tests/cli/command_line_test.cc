@@ -335,4 +335,21 @@ TEST_F(CommandLineTest, ConfigCheckTakesATemplateOnlyWhenAskedTo) {
   EXPECT_THAT(none.err, HasSubstr("no FILE given"));
 }
 
+// Every command that writes into --out_dir creates it, or says which folder it could not create
+// and why (CreateOutputDirectory): here the folder would be inside a regular file.
+TEST_F(CommandLineTest, AnOutDirThatCannotBeCreatedIsNamedWithTheReason) {
+  const std::string file = Write("a_file", "not a folder\n");
+  const std::string inside = file + "/out";
+  const Result detect = Run("detect --recording " + kRecording + " --config " + kConfig + " --out_dir " + inside);
+  EXPECT_EQ(detect.exit_code, 1);
+  EXPECT_EQ(detect.err, "hotfire detect: cannot create --out_dir '" + inside + "': Not a directory\n");
+  const Result simulate = Run("simulate --quiet --duration_s 1 --out_dir " + inside);
+  EXPECT_EQ(simulate.exit_code, 1);
+  EXPECT_EQ(simulate.err, "hotfire simulate: cannot create --out_dir '" + inside + "': Not a directory\n");
+  // A folder that already exists is fine, and missing parents are made.
+  const Result nested = Run("simulate --quiet --duration_s 1 --out_dir " + (dir_ / "a" / "b").string());
+  EXPECT_EQ(nested.exit_code, 0) << nested.err;
+  EXPECT_TRUE(fs::exists(dir_ / "a" / "b" / "recording.csv"));
+}
+
 }  // namespace
