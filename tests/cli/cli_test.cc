@@ -11,6 +11,7 @@
 #include <gtest/gtest.h>
 
 #include "support/command_result.h"
+#include "support/scratch_dir_test.h"
 
 namespace {
 
@@ -25,22 +26,12 @@ using Result = hotfire::testing::CommandResult;
 
 using hotfire::testing::ReadFile;
 
-class CliTest : public ::testing::Test {
+class CliTest : public hotfire::testing::ScratchDirTest {
  protected:
-  void SetUp() override {
-    dir_ = fs::temp_directory_path() /
-           ("hotfire_cli_" + std::to_string(::getpid()) + "_" +
-            ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
-  }
-  void TearDown() override { fs::remove_all(dir_); }
+  CliTest() : ScratchDirTest("hotfire_cli_") {}
 
-  Result Run(const std::string& args) {
-    return hotfire::testing::RunShell(kCli + " " + args, dir_ / "stdout.txt", dir_ / "stderr.txt");
-  }
+  Result Run(const std::string& args) const { return Shell(kCli + " " + args); }
 
-  fs::path dir_;
 };
 
 const std::string kReferenceRecording = kSource + "/tests/data/reference_run/recording.csv";

@@ -13,6 +13,7 @@
 #include <gtest/gtest.h>
 
 #include "support/command_result.h"
+#include "support/scratch_dir_test.h"
 
 namespace {
 
@@ -49,19 +50,11 @@ std::vector<std::string> Lines(const std::string& text) {
   return lines;
 }
 
-class CommandLineTest : public ::testing::Test {
+class CommandLineTest : public hotfire::testing::ScratchDirTest {
  protected:
-  void SetUp() override {
-    dir_ = fs::temp_directory_path() / ("hotfire_command_line_" + std::to_string(::getpid()) + "_" +
-                                        ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
-  }
-  void TearDown() override { fs::remove_all(dir_); }
+  CommandLineTest() : ScratchDirTest("hotfire_command_line_") {}
 
-  Result Run(const std::string& args) {
-    return hotfire::testing::RunShell(kCli + " " + args, dir_ / "stdout.txt", dir_ / "stderr.txt");
-  }
+  Result Run(const std::string& args) const { return Shell(kCli + " " + args); }
   // `text` (a JSON document) read by Debian's Python, which runs `program` on it as `d`.
   Result Python(const std::string& text, const std::string& program) {
     const fs::path input = dir_ / "document.json";
@@ -71,13 +64,7 @@ class CommandLineTest : public ::testing::Test {
     return hotfire::testing::RunShell("/usr/bin/python3 " + script.string() + " " + input.string(),
                                       dir_ / "py_stdout.txt", dir_ / "py_stderr.txt");
   }
-  std::string Write(const std::string& name, const std::string& text) {
-    const fs::path path = dir_ / name;
-    std::ofstream(path) << text;
-    return path.string();
-  }
 
-  fs::path dir_;
 };
 
 TEST_F(CommandLineTest, HelpAndDashHExitZeroWithOnlyTheCommandsFlags) {

@@ -12,6 +12,7 @@
 #include <gtest/gtest.h>
 
 #include "support/command_result.h"
+#include "support/scratch_dir_test.h"
 
 namespace {
 
@@ -36,21 +37,14 @@ with h5py.File(sys.argv[1], "a") as f:
     f["/acq/table"] = rows
 )";
 
-class DetectHdf5Test : public ::testing::Test {
+class DetectHdf5Test : public hotfire::testing::ScratchDirTest {
  protected:
+  DetectHdf5Test() : ScratchDirTest("hotfire_detect_hdf5_") {}
   void SetUp() override {
-    dir_ = fs::temp_directory_path() /
-           ("hotfire_detect_hdf5_" + std::to_string(::getpid()) + "_" +
-            ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
+    ScratchDirTest::SetUp();
     h5_ = (dir_ / "run.h5").string();
   }
-  void TearDown() override { fs::remove_all(dir_); }
 
-  Result Shell(const std::string& command) {
-    return hotfire::testing::RunShell(command, dir_ / "stdout.txt", dir_ / "stderr.txt");
-  }
   Result Detect(const std::string& recording, const std::string& config, const std::string& out) {
     return Shell(kCli + " detect --quiet --recording '" + recording + "' --config '" + config + "' --out_dir '" +
                  (dir_ / out).string() + "'");
@@ -73,7 +67,6 @@ class DetectHdf5Test : public ::testing::Test {
     EXPECT_TRUE(episodes == ReadFile(dir_ / b / "episodes.csv")) << a << " vs " << b;
   }
 
-  fs::path dir_;
   std::string h5_;
 };
 

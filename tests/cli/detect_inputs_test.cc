@@ -20,6 +20,7 @@
 #include "hotfire/formats/run_config_json.h"
 #include "hotfire/run_monitor.h"
 #include "support/command_result.h"
+#include "support/scratch_dir_test.h"
 
 namespace {
 
@@ -35,18 +36,10 @@ const std::string kReferenceConfig = kSource + "/configs/reference_run.json";
 using hotfire::testing::ReadFile;
 using Result = hotfire::testing::CommandResult;
 
-class DetectInputsTest : public ::testing::Test {
+class DetectInputsTest : public hotfire::testing::ScratchDirTest {
  protected:
-  void SetUp() override {
-    dir_ = fs::temp_directory_path() / ("hotfire_detect_inputs_" + std::to_string(::getpid()) + "_" +
-                                        ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
-  }
-  void TearDown() override { fs::remove_all(dir_); }
-  Result Run(const std::string& args) {
-    return hotfire::testing::RunShell(kCli + " " + args, dir_ / "stdout.txt", dir_ / "stderr.txt");
-  }
+  DetectInputsTest() : ScratchDirTest("hotfire_detect_inputs_") {}
+  Result Run(const std::string& args) const { return Shell(kCli + " " + args); }
   Result Detect(const std::string& recording, const std::string& config, const std::string& out,
                 const std::string& more = "") {
     return Run("detect --quiet --recording " + recording + " --config " + config + " --out_dir " + out + " " + more);
@@ -63,11 +56,6 @@ class DetectInputsTest : public ::testing::Test {
     }
     return out;
   }
-  std::string Write(const std::string& name, const std::string& text) {
-    std::ofstream(dir_ / name) << text;
-    return (dir_ / name).string();
-  }
-  fs::path dir_;
 };
 
 // The reference run's time_ns (whole milliseconds from 0) as local time in Paris on 2024-01-15

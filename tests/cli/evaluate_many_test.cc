@@ -15,6 +15,7 @@
 #include <gtest/gtest.h>
 
 #include "support/command_result.h"
+#include "support/scratch_dir_test.h"
 
 namespace {
 
@@ -61,19 +62,11 @@ double Num(const std::map<std::string, std::string>& row, const std::string& key
   return it == row.end() ? -1e300 : std::stod(it->second);
 }
 
-class EvaluateManyTest : public ::testing::Test {
+class EvaluateManyTest : public hotfire::testing::ScratchDirTest {
  protected:
-  void SetUp() override {
-    dir_ = fs::temp_directory_path() / ("hotfire_eval_many_" + std::to_string(::getpid()) + "_" +
-                                        ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
-  }
-  void TearDown() override { fs::remove_all(dir_); }
+  EvaluateManyTest() : ScratchDirTest("hotfire_eval_many_") {}
 
-  Result Run(const std::string& args) {
-    return hotfire::testing::RunShell(kCli + " evaluate " + args, dir_ / "stdout.txt", dir_ / "stderr.txt");
-  }
+  Result Run(const std::string& args) const { return Shell(kCli + " evaluate " + args); }
 
   // Two runs, in folders runs/a and runs/b (what simulate --out_dir and detect --out_dir write).
   //  a: 100 s; fault 20-40 s; nuisance (noise burst) 60-62 s.
@@ -99,7 +92,6 @@ class EvaluateManyTest : public ::testing::Test {
                                       << "x,s1,p_high," << Sec(30) << "," << Sec(30) << "\n";
   }
 
-  fs::path dir_;
 };
 
 // Hand counts (grace 0, NAB window 10 s, Standard profile; A(0.2) = 0.890421266296, the SKAB
