@@ -67,6 +67,9 @@ def load_library():
         "hotfire_connect": (ctypes.c_int, [ctypes.c_char_p, ctypes.c_char_p, ctypes.c_char_p, D, D, ctypes.POINTER(P)]),
         "hotfire_client_free": (None, [P]),
         "hotfire_session_open": (ctypes.c_int, [P, ctypes.c_char_p, ctypes.c_char_p, I32, ctypes.POINTER(P)]),
+        "hotfire_session_open_kept": (ctypes.c_int, [P, ctypes.c_char_p, ctypes.c_char_p, I32, ctypes.c_char_p, D, D,
+                                                     ctypes.POINTER(P)]),
+        "hotfire_session_moves": (I32, [P]),
         "hotfire_session_id": (ctypes.c_char_p, [P]),
         "hotfire_session_channel_count": (I32, [P]),
         "hotfire_session_channel_name": (ctypes.c_char_p, [P, I32]),
@@ -198,15 +201,17 @@ class CApiTest(unittest.TestCase):
         self.assertEqual(status, OK, self.lib.hotfire_last_error())
         return t_ns[:n.value], outputs[:n.value * detectors]
 
-    def stream_with_ctypes(self, target, run_id):
+    def stream_with_ctypes(self, target, run_id, open_session=None, after_batch=None):
         """The reference run streamed through ctypes in batches of 1000, row-major and
         column-major in turn: (header, table) in detect's columns, the CLEARED events as
-        (detector, flag, start_ns, end_ns), and the summary."""
+        (detector, flag, start_ns, end_ns), and the summary. `open_session(client)` opens the
+        session (default: hotfire_session_open); `after_batch(i)` runs after the i-th send.
+        self.moves is the session's hotfire_session_moves at the end."""
         lib = self.lib
         self.assertEqual(lib.hotfire_c_api_version() // 10000, 1)
         columns, t_ns, values = read_recording(harness.RECORDING)
         client = self.connect(target)
-        session = self.open_session(client, run_id)
+        session = open_session(client) if open_session else self.open_session(client, run_id)
         channels = [lib.hotfire_session_channel_name(session, c).decode()
                     for c in range(lib.hotfire_session_channel_count(session))]
         detectors = lib.hotfire_session_detector_count(session)
@@ -226,6 +231,8 @@ class CApiTest(unittest.TestCase):
             t_read, o_read = self.read_outputs(session, detectors, 5000, 0)
             got_t.append(t_read)
             got.extend(o_read)
+            if after_batch:
+                after_batch(i)
         summary = Summary()
         self.assertEqual(lib.hotfire_session_close(session, b"ctypes test", ctypes.byref(summary)), OK,
                          lib.hotfire_last_error())
@@ -264,6 +271,7 @@ class CApiTest(unittest.TestCase):
                                                      "input_fault", "estimate", "nis", "covariance", "delta_at_floor")]
         cleared = sorted((e.detector_name.decode(), e.flag.decode(), e.start_ns, e.end_ns)
                          for e in events[:n.value] if e.kind == CLEARED)
+        self.moves = lib.hotfire_session_moves(session)
         lib.hotfire_session_free(session)
         lib.hotfire_client_free(client)
         return header, table, cleared, summary
@@ -289,6 +297,55 @@ class CApiTest(unittest.TestCase):
         self.assertGreaterEqual(summary.reconnects, 2)
         self.expect_detects_outputs(header, table)
         self.assertEqual(cleared, self.detects_episodes())
+
+    def open_kept(self, client, run_id, other_targets, keep_max_mb=64.0, move_after_s=1.0):
+        session = ctypes.c_void_p()
+        status = self.lib.hotfire_session_open_kept(client, run_id.encode(), self.config.encode(), 1,
+                                                    other_targets.encode() if other_targets else None, keep_max_mb,
+                                                    move_after_s, ctypes.byref(session))
+        self.assertEqual(status, OK, self.lib.hotfire_last_error())
+        return session
+
+    def test_ctypes_keeps_a_run_whose_server_is_killed_and_gets_detects_outputs_once(self):
+        # The run starts on a server of its own, which is killed (SIGKILL) after 30 of the 60
+        # batches: the library moves the run to the class's server (re-created, the 30 000 kept
+        # samples sent again), and what ctypes read is still detect's, each sample and event once.
+        doomed = harness.Hotfired(tempfile.mkdtemp(dir=self.dir))
+        def kill_midway(i):
+            if i == 29:
+                doomed.kill()
+        try:
+            header, table, cleared, summary = self.stream_with_ctypes(
+                doomed.address, "ctypes_kept",
+                open_session=lambda client: self.open_kept(client, "ctypes_kept", self.server.address),
+                after_batch=kill_midway)
+        finally:
+            doomed.stop()
+        self.assertEqual(self.moves, 1)
+        self.expect_detects_outputs(header, table)
+        self.assertEqual(cleared, self.detects_episodes())
+        self.assertEqual(summary.samples_processed, 60000)  # the moved run's session holds them all
+
+    def test_a_kept_run_refuses_a_batch_past_its_keep_limit_and_sends_nothing_of_it(self):
+        client = self.connect()
+        # The reference run's 5 channels and a time: 48 bytes a sample; 0.01 MiB holds 218 samples.
+        session = self.open_kept(client, "ctypes_kept_small", None, keep_max_mb=0.01)
+        n = self.lib.hotfire_session_channel_count(session)
+        t = np.arange(1, 301, dtype=np.int64) * 1000000
+        values = np.zeros((300, n))
+        first = ctypes.c_int64()
+        self.assertEqual(self.lib.hotfire_session_send(session, t.ctypes.data, 200, values.ctypes.data, n, ROW_MAJOR,
+                                                       ctypes.byref(first)), OK, self.lib.hotfire_last_error())
+        t2 = np.ascontiguousarray(t[200:])
+        self.expect_error(self.lib.hotfire_session_send(session, t2.ctypes.data, 100, values.ctypes.data, n, ROW_MAJOR,
+                                                        ctypes.byref(first)),
+                          RESOURCE_EXHAUSTED, "keep the run: the batch at sequence 200 (100 samples)", "it was not sent")
+        summary = Summary()
+        self.assertEqual(self.lib.hotfire_session_close(session, b"limit", ctypes.byref(summary)), OK,
+                         self.lib.hotfire_last_error())
+        self.assertEqual(summary.samples_processed, 200)
+        self.lib.hotfire_session_free(session)
+        self.lib.hotfire_client_free(client)
 
     # --- the contract's edges ------------------------------------------------------------------
 
@@ -317,6 +374,12 @@ class CApiTest(unittest.TestCase):
                           INVALID_ARGUMENT, "config_json", "bogus")
         self.expect_error(lib.hotfire_session_open(client, b"k", self.config.encode(), 2, ctypes.byref(handle)),
                           INVALID_ARGUMENT, "keep_outputs")
+        self.expect_error(lib.hotfire_session_open_kept(client, b"k", self.config.encode(), 1, None, 0.0, 1.0,
+                                                        ctypes.byref(handle)),
+                          INVALID_ARGUMENT, "keep_max_mb: must be in (0, 1048576] MiB, got 0")
+        self.expect_error(lib.hotfire_session_open_kept(client, b"k", self.config.encode(), 1, None, 1.0, -1.0,
+                                                        ctypes.byref(handle)),
+                          INVALID_ARGUMENT, "move_after_s: must be in (0, 3600] s, got -1")
 
         session = self.open_session(client, "edges")
         t = np.array([0, 1000000], dtype=np.int64)

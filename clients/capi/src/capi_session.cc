@@ -33,11 +33,12 @@ Session::Session(const ClientSettings& settings, v1::Session session, std::vecto
       inbox_(session_.detectors_size(), HOTFIRE_MAX_UNREAD_EVENTS) {}
 
 Session::~Session() {
-  if (streamer_) streamer_->Stop();
+  if (run_) run_->Stop();
 }
 
 absl::StatusOr<std::unique_ptr<Session>> Session::Open(const ClientSettings& settings, const std::string& run_id,
-                                                       std::string_view config_json, bool keep_outputs) {
+                                                       std::string_view config_json, bool keep_outputs,
+                                                       const client::KeepRunOptions& keep) {
   absl::StatusOr<RunConfig> config = formats::ParseRunConfigJson(config_json, "config_json");
   if (!config.ok()) return config.status();
   // Behind a proxy routing by run (docs/scaling.md) every call of the run carries its id.
@@ -68,14 +69,19 @@ absl::StatusOr<std::unique_ptr<Session>> Session::Open(const ClientSettings& set
   std::unique_ptr<Session> session(new Session(settings, created->session(), std::move(channels), keep_outputs,
                                                info->limits().max_batch_samples()));
   const v1::OutputMode mode = keep_outputs ? v1::OUTPUT_MODE_EVERY_SAMPLE : v1::OUTPUT_MODE_CHANGES;
-  client::StreamerOptions options =
-      client::StreamerOptionsFor(*info, mode, "hotfire-c/1.0", /*max_unacked_samples=*/20'000, settings.give_up);
-  absl::StatusOr<std::unique_ptr<client::SampleStreamer>> streamer = client::SampleStreamer::Start(
-      sessions->channel(), connection, session->id(), &session->inbox_, options);
-  if (!streamer.ok()) {
-    return client::WithMessage(streamer.status(), absl::StrCat("StreamSamples: ", streamer.status().message()));
-  }
-  session->streamer_ = *std::move(streamer);
+  client::KeptRunSpec spec;
+  spec.connection = connection;
+  spec.run_id = run_id;
+  spec.config = *std::move(config);
+  spec.record = record;
+  spec.streamer = client::StreamerOptionsFor(*info, mode, "hotfire-c/1.0", /*max_unacked_samples=*/20'000,
+                                             keep.enabled ? keep.move_after : settings.give_up);
+  spec.retry = Retry(settings);
+  spec.keep = keep;
+  absl::StatusOr<std::unique_ptr<client::KeptRun>> run =
+      client::KeptRun::Start(std::move(spec), sessions->channel(), created->session(), &session->inbox_);
+  if (!run.ok()) return client::WithMessage(run.status(), absl::StrCat("StreamSamples: ", run.status().message()));
+  session->run_ = *std::move(run);
   return session;
 }
 
@@ -108,7 +114,7 @@ absl::StatusOr<int64_t> Session::Send(const int64_t* t_ns, int64_t n_samples, co
   if (keep_outputs_) {
     // Every sample sent comes back as outputs: what is unread plus what is on its way plus this
     // batch must fit the bound, so the stream's handler never has to block or drop.
-    const int64_t in_flight = streamer_->next_sequence() - (inbox_.received_through() + 1);
+    const int64_t in_flight = run_->next_sequence() - (inbox_.received_through() + 1);
     const int64_t pending = inbox_.unread_samples() + in_flight;
     const int64_t limit = MaxUnreadSamples(detectors());
     if (pending + n_samples > limit) {
@@ -131,7 +137,8 @@ absl::StatusOr<int64_t> Session::Send(const int64_t* t_ns, int64_t n_samples, co
       for (int64_t i = 0; i < n_samples; ++i) column->add_values(values[i * n_channels + c]);
     }
   }
-  return streamer_->Send(std::move(batch));
+  // Kept: RESOURCE_EXHAUSTED past the keep limit, nothing sent (KeptRun::Send).
+  return run_->Send(std::move(batch));
 }
 
 absl::Status Session::ReadOutputs(int64_t* t_ns, int64_t max_samples, hotfire_output* outputs, int64_t capacity,
@@ -162,24 +169,20 @@ absl::StatusOr<hotfire_summary> Session::Close(const std::string& reason) {
     absl::MutexLock lock(&send_mu_);
     closing_ = true;
   }
-  if (absl::Status finished = streamer_->Finish(); !finished.ok()) {
-    const client::StreamerStats stats = streamer_->stats();
+  if (absl::Status finished = run_->Finish(); !finished.ok()) {
+    const client::StreamerStats stats = run_->stats();
     return client::WithMessage(
-        finished, absl::StrCat("streaming session ", id(), ": ", finished.message(), " (", stats.processed_through + 1,
-                               " of ", streamer_->next_sequence(),
+        finished, absl::StrCat("streaming session ", run_->session().session_id(), ": ", finished.message(), " (",
+                               stats.processed_through + 1, " of ", run_->next_sequence(),
                                " samples acknowledged; the session was not closed)"));
   }
-  client::ConnectionOptions connection = settings_.connection;
-  connection.run_id = session_.run_id();
-  connection.instance = session_.instance();
-  absl::StatusOr<client::SessionClient> sessions = client::SessionClient::Connect(connection);
-  if (!sessions.ok()) return sessions.status();
-  absl::StatusOr<v1::RunSummary> closed = client::RetryIdempotent<v1::RunSummary>(
-      sessions->channel(), Retry(settings_), [&] { return sessions->CloseSession(id(), reason); });
+  // Retried; a session lost at the close moves a kept run and closes it there. The close's own
+  // events (the episodes it ends) reach the inbox through the handler, once.
+  absl::StatusOr<v1::RunSummary> closed = run_->Close(reason);
   if (!closed.ok()) {
-    return client::WithMessage(closed.status(), absl::StrCat("CloseSession ", id(), ": ", closed.status().message()));
+    return client::WithMessage(
+        closed.status(), absl::StrCat("CloseSession ", run_->session().session_id(), ": ", closed.status().message()));
   }
-  inbox_.AddEvents(client::EventsAfter(*closed, inbox_.last_event_id()));
   const v1::SessionCounts& counts = closed->session().counts();
   hotfire_summary s{};
   s.samples_processed = counts.samples_processed();
@@ -193,7 +196,7 @@ absl::StatusOr<hotfire_summary> Session::Close(const std::string& reason) {
   s.last_t_ns = closed->last_t_ns();
   s.events = closed->alarms_size();
   s.events_dropped = inbox_.events_dropped();
-  s.reconnects = streamer_->stats().reconnects;
+  s.reconnects = run_->stats().reconnects;
   summary_ = s;
   return s;
 }

@@ -1,7 +1,8 @@
 // Session: one bench run's session behind a hotfire_session handle. Open creates (or finds
-// again) the run's session with CreateRunSession and attaches a SampleStreamer whose handler is
-// an Inbox; Send turns the caller's arrays into a SampleBatch; Close finishes the stream, closes
-// the session and keeps the summary (a second Close returns it again).
+// again) the run's session with CreateRunSession and streams it through a client::KeptRun whose
+// handler is an Inbox (kept or not: hotfire_session_open_kept); Send turns the caller's arrays
+// into a SampleBatch; Close finishes the stream, closes the run's last session and keeps the
+// summary (a second Close returns it again).
 //
 // Errors are absl::Status with messages that name the argument or the server's answer; the C
 // layer (hotfire_c.cc) checks pointers and turns them into hotfire_status + hotfire_last_error.
@@ -22,6 +23,7 @@
 #include "absl/synchronization/mutex.h"
 #include "absl/time/time.h"
 #include "hotfire/client/connection.h"
+#include "hotfire/client/kept_run.h"
 #include "hotfire/client/sample_streamer.h"
 #include "hotfire/hotfire_c.h"
 #include "hotfire/v1/session_service.pb.h"
@@ -37,8 +39,10 @@ struct ClientSettings {
 
 class Session {
  public:
+  // `keep`: the keep-the-run options (enabled false: a lost session is the caller's error).
   static absl::StatusOr<std::unique_ptr<Session>> Open(const ClientSettings& settings, const std::string& run_id,
-                                                       std::string_view config_json, bool keep_outputs);
+                                                       std::string_view config_json, bool keep_outputs,
+                                                       const client::KeepRunOptions& keep = {});
   ~Session();
 
   // The sequence number of the batch's first sample. Arrays as hotfire_session_send says
@@ -50,7 +54,9 @@ class Session {
   absl::Status ReadEvents(hotfire_event* events, int64_t capacity, absl::Duration timeout, int64_t* count);
   absl::StatusOr<hotfire_summary> Close(const std::string& reason);
 
+  // The run's first session's id (a kept run that moved has another now: moves() > 0).
   const std::string& id() const { return session_.session_id(); }
+  int moves() const { return run_->moves(); }
   const std::vector<std::string>& channels() const { return channels_; }
   int detectors() const { return session_.detectors_size(); }
   const v1::DetectorInfo& detector(int d) const { return session_.detectors(d); }
@@ -65,7 +71,7 @@ class Session {
   const bool keep_outputs_;
   const int32_t server_max_batch_;  // 0: the server states none
   Inbox inbox_;
-  std::unique_ptr<client::SampleStreamer> streamer_;
+  std::unique_ptr<client::KeptRun> run_;
 
   absl::Mutex send_mu_;  // one Send at a time: the bound on unread outputs is checked, then sent
   bool closing_ = false;  // set by Close (which runs alone)

@@ -15,7 +15,9 @@
 #include <utility>
 
 #include "absl/status/status.h"
+#include "absl/strings/ascii.h"
 #include "absl/strings/str_cat.h"
+#include "absl/strings/str_split.h"
 #include "absl/time/time.h"
 #include "capi_session.h"
 #include "hotfire/client/connection.h"
@@ -201,6 +203,48 @@ hotfire_status hotfire_session_open(hotfire_client* client, const char* run_id, 
     *out = new hotfire_session{*std::move(session)};
     return Ok();
   });
+}
+
+hotfire_status hotfire_session_open_kept(hotfire_client* client, const char* run_id, const char* config_json,
+                                         int32_t keep_outputs, const char* other_targets, double keep_max_mb,
+                                         double move_after_s, hotfire_session** out) {
+  return Guard("hotfire_session_open_kept", [&]() -> hotfire_status {
+    if (out == nullptr) return Invalid("out: must not be NULL");
+    *out = nullptr;
+    if (client == nullptr) return Invalid("client: must not be NULL");
+    std::string run, config, targets;
+    if (absl::Status s = TakeString(run_id, "run_id", true, HOTFIRE_MAX_STRING_BYTES, &run); !s.ok()) return Fail(s);
+    if (absl::Status s = TakeString(config_json, "config_json", true, HOTFIRE_MAX_CONFIG_BYTES, &config); !s.ok()) {
+      return Fail(s);
+    }
+    if (absl::Status s = TakeString(other_targets, "other_targets", false, HOTFIRE_MAX_STRING_BYTES, &targets);
+        !s.ok()) {
+      return Fail(s);
+    }
+    if (keep_outputs != 0 && keep_outputs != 1) return Invalid(absl::StrCat("keep_outputs: 0 or 1, got ", keep_outputs));
+    if (!(keep_max_mb > 0.0 && keep_max_mb <= 1048576.0)) {
+      return Invalid(absl::StrCat("keep_max_mb: must be in (0, 1048576] MiB, got ", keep_max_mb));
+    }
+    if (!(move_after_s > 0.0 && move_after_s <= 3600.0)) {
+      return Invalid(absl::StrCat("move_after_s: must be in (0, 3600] s, got ", move_after_s));
+    }
+    hotfire::client::KeepRunOptions keep;
+    keep.enabled = true;
+    keep.max_bytes = static_cast<int64_t>(keep_max_mb * (1 << 20));
+    for (absl::string_view target : absl::StrSplit(targets, ',', absl::SkipWhitespace())) {
+      keep.other_targets.emplace_back(absl::StripAsciiWhitespace(target));
+    }
+    keep.move_after = absl::Seconds(move_after_s);
+    absl::StatusOr<std::unique_ptr<hotfire::capi::Session>> session =
+        hotfire::capi::Session::Open(client->settings, run, config, keep_outputs == 1, keep);
+    if (!session.ok()) return Fail(session.status());
+    *out = new hotfire_session{*std::move(session)};
+    return Ok();
+  });
+}
+
+int32_t hotfire_session_moves(const hotfire_session* session) {
+  return session == nullptr ? 0 : session->session->moves();
 }
 
 const char* hotfire_session_id(const hotfire_session* session) {

@@ -50,7 +50,7 @@ extern "C" {
 #endif
 
 /* Major * 10000 + minor * 100 + patch. */
-#define HOTFIRE_C_API_VERSION 10000
+#define HOTFIRE_C_API_VERSION 10100 /* 1.1.0: hotfire_session_open_kept, hotfire_session_moves */
 
 /* Status codes: the gRPC/Abseil codes, number for number. */
 typedef enum hotfire_status {
@@ -215,6 +215,24 @@ HOTFIRE_C_EXPORT void hotfire_client_free(hotfire_client* client);
 HOTFIRE_C_EXPORT hotfire_status hotfire_session_open(hotfire_client* client, const char* run_id,
                                                      const char* config_json, int32_t keep_outputs,
                                                      hotfire_session** out);
+
+/* hotfire_session_open, keeping the run (docs/c-api.md, "Keep the run"): the library holds every
+ * sample sent since T0 (at most `keep_max_mb` MiB, counted as 8 bytes a time and a value; a send
+ * past it is HOTFIRE_RESOURCE_EXHAUSTED, nothing of that batch sent), so that when the session is
+ * lost (its instance died and another answered, or it restarted without --data_dir) or its
+ * instance stays unreachable for `move_after_s` seconds, the run is re-created on the next server
+ * (the client's target first, then `other_targets`: comma-separated "host:port", NULL or "" for
+ * none; with none, a proxy routing by run picks a live instance), every kept sample sent again,
+ * and the stream goes on. What the reads return stays exactly once: outputs already read are not
+ * repeated, alarm events already delivered (same detector, direction, start) are suppressed.
+ * keep_max_mb in (0, 1048576]; move_after_s in (0, 3600]; at most 10 moves. */
+HOTFIRE_C_EXPORT hotfire_status hotfire_session_open_kept(hotfire_client* client, const char* run_id,
+                                                          const char* config_json, int32_t keep_outputs,
+                                                          const char* other_targets, double keep_max_mb,
+                                                          double move_after_s, hotfire_session** out);
+/* How many times a kept run moved to another server (0 for a session opened without keep).
+ * hotfire_session_id stays the run's first session's id. */
+HOTFIRE_C_EXPORT int32_t hotfire_session_moves(const hotfire_session* session);
 
 /* The session's id (opaque text), its channels in the configuration's order (the order of the
  * values' channels in hotfire_session_send) and its detectors in configuration order (the order
