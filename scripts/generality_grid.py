@@ -10,6 +10,7 @@ Usage (from the repository root, after building `hotfire`; Debian's /usr/bin/pyt
     /usr/bin/python3 scripts/generality_grid.py score --config configs/reference_run.json \
         --detector ekf_p_out [--json out/generality/score_ekf_p_out.json]
     /usr/bin/python3 scripts/generality_grid.py score --peer pca
+    /usr/bin/python3 scripts/generality_grid.py summary out/generality/score_*.json
 
 `generate` writes out/generality/<circuit>/<run>/ (recording.csv, labels.csv, truth.csv,
 circuit.json, by `hotfire simulate`) and out/generality/manifest.json, which lists every run with
@@ -622,6 +623,44 @@ def score(args):
     print("wrote %s" % json_path, file=sys.stderr)
 
 
+def pooled_row(path):
+    """One detector's pooled figures from a score JSON: faults (from `overall`), false alarms
+    summed over the fault-free runs and divided by their summed armed time, noise bursts alarmed,
+    and the faults found and F1 by fault kind."""
+    with open(path) as f:
+        report = json.load(f)
+    runs = report["runs"]
+    fault_free = [r for r in runs if r["kind"] == "none"]
+    bursts = [r for r in runs if r["kind"] == "noise_burst"]
+    armed_h = sum(r["armed_s"] for r in fault_free) / 3600.0
+    false_alarms = sum(r["false_alarms"] for r in fault_free)
+    kinds = {kind: summarise([r for r in runs if r["kind"] == kind]) for kind in FAULTS}
+    return {"title": report["title"], "overall": report["overall"], "false_alarms": false_alarms,
+            "armed_h": armed_h, "bursts": len(bursts),
+            "bursts_alarmed": sum(1 for r in bursts if r["burst_alarms"]), "kinds": kinds}
+
+
+def summary(args):
+    """The pooled table of docs/generality.md from score JSONs, one row per JSON."""
+    rows = [pooled_row(path) for path in args.json]
+    lines = ["| detector | faults found | of them by an episode open at onset | found <= 0.5 s | <= 1 s | "
+             "mean delay s | point-wise F1 | false alarms | per armed hour | noise bursts alarmed |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        o = r["overall"]
+        rate = r["false_alarms"] / r["armed_h"] if r["armed_h"] > 0 else float("nan")
+        lines.append("| %s | %d of %d | %d | %d | %d | %s | %s | %d | %.0f | %d of %d |" % (
+            r["title"], o["found"], o["runs"], o["found_by_open_episode"], o["within_0_5_s"], o["within_1_s"],
+            fmt(o["mean_delay_s"]), fmt(o["mean_f1"]), r["false_alarms"], rate, r["bursts_alarmed"], r["bursts"]))
+    lines += ["", "By fault kind (found / found <= 0.5 s / <= 1 s / point-wise F1, of the runs of that kind):", ""]
+    for r in rows:
+        parts = ["%s %d/%d, %d, %d, F1 %s" % (kind, k["found"], k["runs"], k["within_0_5_s"], k["within_1_s"],
+                                             fmt(k["mean_f1"])) for kind, k in r["kinds"].items()]
+        lines.append("- %s: %s; armed time of the fault-free runs %.2f h" % (r["title"], "; ".join(parts),
+                                                                            r["armed_h"]))
+    print("\n".join(lines))
+
+
 def main(argv=None):
     common = argparse.ArgumentParser(add_help=False)
     common.add_argument("--out", default=DEFAULT_OUT, help="grid directory (default out/generality)")
@@ -646,9 +685,13 @@ def main(argv=None):
                              "runs for this many false alarms per hour, then score the tuned configuration")
     scorer.add_argument("--tune_args", default="", help="more flags for hotfire tune, e.g. '--keep t_det'")
     scorer.add_argument("--json", help="JSON output (default <out>/score_<config>.<detector>.json)")
+    summarizer = commands.add_parser("summary", help="pool score JSONs into one Markdown table")
+    summarizer.add_argument("json", nargs="+", help="score JSON files (written by score)")
     args = parser.parse_args(argv)
     if args.command == "generate":
         generate(args)
+    elif args.command == "summary":
+        summary(args)
     else:
         score(args)
 
