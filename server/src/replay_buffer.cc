@@ -31,16 +31,81 @@ void ReplayBuffer::Append(int64_t sequence, int64_t t_ns, std::span<const double
   }
   // Full: the oldest slot is overwritten; remember what it held.
   const int64_t slot = head_;
-  dropped_any_ = true;
-  last_dropped_sequence_ = sequences_[slot];
-  last_dropped_t_ns_ = times_[slot];
-  const auto old = outputs_.begin() + slot * detectors_;
-  last_dropped_outputs_.assign(old, old + detectors_);
+  DropSlot(slot);
   sequences_[slot] = sequence;
   times_[slot] = t_ns;
   std::copy(inputs.begin(), inputs.end(), inputs_.begin() + slot * channels_);
   std::copy(outputs.begin(), outputs.end(), outputs_.begin() + slot * detectors_);
   head_ = head_ + 1 == capacity_ ? 0 : head_ + 1;
+}
+
+void ReplayBuffer::AppendBatch(int64_t first_sequence, std::span<const int64_t> t_ns,
+                               std::span<const std::span<const double>> columns,
+                               std::span<const DetectorOutput> outputs) {
+  const auto m = static_cast<int64_t>(t_ns.size());
+  if (m == 0) return;
+  const auto d = static_cast<size_t>(detectors_);
+  if (capacity_ == 0) {  // nothing is held: the batch's last sample is the last dropped
+    dropped_any_ = true;
+    last_dropped_sequence_ = first_sequence + m - 1;
+    last_dropped_t_ns_ = t_ns[m - 1];
+    last_dropped_outputs_.assign(outputs.begin() + (m - 1) * d, outputs.begin() + m * d);
+    return;
+  }
+  // Only the last `capacity_` samples of the batch can stay; the ones before them are dropped
+  // as soon as they would be appended, and the last of those is the last dropped.
+  int64_t i = 0;
+  if (m > capacity_) {
+    i = m - capacity_;
+    // Whatever the ring held is dropped too, but sample i - 1 of the batch is dropped last.
+    dropped_any_ = true;
+    last_dropped_sequence_ = first_sequence + i - 1;
+    last_dropped_t_ns_ = t_ns[i - 1];
+    last_dropped_outputs_.assign(outputs.begin() + (i - 1) * d, outputs.begin() + i * d);
+    // The ring is then exactly the batch's last capacity_ samples, from slot 0.
+    sequences_.clear();
+    times_.clear();
+    inputs_.clear();
+    outputs_.clear();
+    head_ = 0;
+    size_ = 0;
+  }
+  if (size_ == 0 && i < m) Reserve();
+  while (i < m) {
+    int64_t slot = 0;
+    int64_t run = 0;
+    if (size_ < capacity_) {  // growing: append at the end of the vectors
+      slot = size_;
+      run = std::min(m - i, capacity_ - size_);
+      sequences_.resize(static_cast<size_t>(size_ + run));
+      times_.resize(static_cast<size_t>(size_ + run));
+      inputs_.resize(static_cast<size_t>((size_ + run) * channels_));
+      outputs_.resize(static_cast<size_t>(size_ + run) * d);
+      size_ += run;
+    } else {  // full: overwrite from the oldest slot up to the end of the vectors
+      slot = head_;
+      run = std::min(m - i, capacity_ - head_);
+      DropSlot(slot + run - 1);  // the newest of the overwritten slots is dropped last
+      head_ = slot + run == capacity_ ? 0 : slot + run;
+    }
+    for (int64_t k = 0; k < run; ++k) sequences_[slot + k] = first_sequence + i + k;
+    std::copy_n(t_ns.begin() + i, run, times_.begin() + slot);
+    for (int c = 0; c < channels_; ++c) {
+      const std::span<const double> column = columns[c];
+      double* to = inputs_.data() + slot * channels_ + c;
+      for (int64_t k = 0; k < run; ++k) to[k * channels_] = column[i + k];
+    }
+    std::copy_n(outputs.begin() + i * d, run * d, outputs_.begin() + slot * d);
+    i += run;
+  }
+}
+
+void ReplayBuffer::DropSlot(int64_t slot) {
+  dropped_any_ = true;
+  last_dropped_sequence_ = sequences_[slot];
+  last_dropped_t_ns_ = times_[slot];
+  const auto old = outputs_.begin() + slot * detectors_;
+  last_dropped_outputs_.assign(old, old + detectors_);
 }
 
 void ReplayBuffer::Reserve() {

@@ -30,6 +30,13 @@ class ReplayBuffer {
   // One processed sample. `inputs`: channels values; `outputs`: detectors values.
   void Append(int64_t sequence, int64_t t_ns, std::span<const double> inputs,
               std::span<const DetectorOutput> outputs);
+  // A batch of consecutive samples, first_sequence, first_sequence + 1, ...: exactly what
+  // t_ns.size() calls of Append would hold (the same slots, the same last dropped sample), with
+  // block copies instead of one sample at a time (the per-batch path of the session).
+  // `columns[c][i]`: channel c of sample i (the batch's column layout, each t_ns.size() long);
+  // `outputs`: t_ns.size() rows of `detectors` values.
+  void AppendBatch(int64_t first_sequence, std::span<const int64_t> t_ns,
+                   std::span<const std::span<const double>> columns, std::span<const DetectorOutput> outputs);
 
   int64_t size() const { return size_; }
   int64_t capacity() const { return capacity_; }
@@ -57,6 +64,8 @@ class ReplayBuffer {
 
  private:
   void Reserve();
+  // Remembers slot `slot` as the last sample dropped, before it is overwritten.
+  void DropSlot(int64_t slot);
   int64_t Physical(int64_t i) const {
     const int64_t p = head_ + i;
     return p >= capacity_ ? p - capacity_ : p;

@@ -466,7 +466,6 @@ struct Session::State {
   // keeps the buffers, sends. The first slice of a batch counts its resent samples; the last one
   // counts the batch and acknowledges it.
   void Step(const v1::SampleBatch& batch, int64_t first, int64_t n, int64_t end, absl::Time now, bool first_slice) {
-    const int detectors = def.detectors;
     const int64_t offset = next_sequence - first;  // where this slice starts in the batch
     const int64_t skip = first_slice ? offset : 0;  // samples of the batch sent before
     const int64_t m = end - offset;
@@ -486,24 +485,35 @@ struct Session::State {
     v1::DetectorChanges changes;
     changes.set_first_sequence(first_new);
     changes.set_last_sequence(first + end - 1);
-    int64_t invalid = 0;
     for (int64_t i = 0; i < m; ++i) {
-      const int64_t sequence = first_new + i;
       const int64_t t_ns = t[i];
       // RunMonitor refuses a sample whose time does not increase; only the others move time on.
       if (!any_processed || t_ns > max_t_ns) {
         if (arming.has_pending()) arming.Resolve(t_ns, any_processed ? std::optional<int64_t>(max_t_ns) : std::nullopt);
         max_t_ns = t_ns;
-        max_t_sequence = sequence;
+        max_t_sequence = first_new + i;
         if (!any_processed) first_t_ns = t_ns;
         any_processed = true;
       }
-      const std::span<const DetectorOutput> row(outputs.data() + i * detectors, static_cast<size_t>(detectors));
-      for (const DetectorOutput& o : row) invalid += o.state == DetectorState::kInputInvalid;
-      for (int c = 0; c < def.channels; ++c) row_inputs[c] = columns[c][i];
-      ring.Append(sequence, t_ns, row_inputs, row);
-      tracker.Step(sequence, t_ns, row, want_changes ? &changes : nullptr);
-      watchers.AddSample(sequence, t_ns, row, row_inputs);
+    }
+    int64_t invalid = 0;
+    for (const DetectorOutput& o : outputs) invalid += o.state == DetectorState::kInputInvalid;
+    // The ring takes the slice in one call (block copies); the tracker and the watchers need the
+    // samples one by one only when someone wants the changes or the decimated series: otherwise
+    // the tracker only has to remember the slice's last row.
+    ring.AppendBatch(first_new, t, columns, outputs);
+    if (want_changes) {
+      for (int64_t i = 0; i < m; ++i) {
+        tracker.Step(first_new + i, t[i], RowOf(i), &changes);
+      }
+    } else {
+      tracker.Seed(RowOf(m - 1));
+    }
+    if (!watchers.empty()) {
+      for (int64_t i = 0; i < m; ++i) {
+        for (int c = 0; c < def.channels; ++c) row_inputs[c] = columns[c][i];
+        watchers.AddSample(first_new + i, t[i], RowOf(i), row_inputs);
+      }
     }
     last_t_ns = t[m - 1];
     next_sequence = first + end;
@@ -526,6 +536,11 @@ struct Session::State {
     EmitEngineEvents(t, first_new, now);
     observer.Observe(outputs, engine_events, m, skip);
     if (end == n) SendAck();  // one acknowledgement per batch, after its last slice
+  }
+
+  // Sample i's row of the slice just stepped (`outputs`).
+  std::span<const DetectorOutput> RowOf(int64_t i) const {
+    return {outputs.data() + i * def.detectors, static_cast<size_t>(def.detectors)};
   }
 
   // Outputs messages of at most max_samples_per_output_message samples each.
@@ -1103,7 +1118,9 @@ absl::StatusOr<v1::AlarmEvent> Session::Acknowledge(const v1::Acknowledge& ack, 
 v1::RunSummary Session::Close(v1::SessionState state, std::string reason, absl::Time now) {
   absl::MutexLock lock(&mu_);
   state_->FinishPending();
-  return state_->Close(state, std::move(reason), now);
+  v1::RunSummary summary = state_->Close(state, std::move(reason), now);
+  open_.store(false, std::memory_order_release);
+  return summary;
 }
 
 absl::StatusOr<uint64_t> Session::AddWatcher(const v1::WatchRequest& request, WatchSink* sink, absl::Time now) {
@@ -1155,10 +1172,7 @@ v1::SessionState Session::state() const {
   return state_->state;
 }
 
-bool Session::open() const {
-  absl::MutexLock lock(&mu_);
-  return state_->state == v1::SESSION_STATE_OPEN;
-}
+bool Session::open() const { return open_.load(std::memory_order_acquire); }
 
 absl::Time Session::last_activity() const {
   absl::MutexLock lock(&mu_);
@@ -1241,6 +1255,7 @@ absl::StatusOr<std::unique_ptr<Session>> Session::Recover(std::span<const v1::Se
       if (record.has_batch() || record.has_arm()) s.stream.MarkHadStream();
     }
     if (s.state == v1::SESSION_STATE_OPEN) s.last_activity = now;  // idle time starts again
+    session->open_.store(s.state == v1::SESSION_STATE_OPEN, std::memory_order_release);
   }
   return session;
 }

@@ -148,6 +148,9 @@ class Session {
   const std::string& bench() const;  // the run record's bench
   absl::Time create_time() const;
   v1::SessionState state() const;
+  // Whether state() is OPEN, without the session's mutex (an atomic mirror, set where the state
+  // changes): the registry reads it for every session at every create, and must not wait there
+  // behind a batch being stepped.
   bool open() const;
   absl::Time last_activity() const;  // create, attach, batch or control
   absl::Time close_time() const;     // InfiniteFuture while open
@@ -220,6 +223,7 @@ class Session {
   mutable absl::Mutex mu_;
   const std::unique_ptr<State> state_ ABSL_PT_GUARDED_BY(mu_);
   std::atomic<bool> archived_{false};
+  std::atomic<bool> open_{true};  // state_->state == OPEN; written under mu_ by Close and Recover
   // How the journal's syncer reaches this session: null once it is destroyed. Lock order: the
   // relay's mutex, then the session's (the destructor holds only the relay's).
   struct SyncRelay {
