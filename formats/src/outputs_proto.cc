@@ -56,37 +56,49 @@ uint32_t FlagBits(const DetectorOutput& output) {
   return (output.flag_s1 ? kS1 : 0u) | (output.flag_s2 ? kS2 : 0u) | (output.delta_at_floor ? kFloor : 0u);
 }
 
+namespace {
+
+// Grows `field` by n and returns where the new values go: the row loop below then writes
+// through plain pointers instead of one bounds-checked Add per value.
+template <typename T>
+T* Extend(google::protobuf::RepeatedField<T>* field, int n) {
+  field->Reserve(field->size() + n);
+  return field->AddNAlreadyReserved(n);
+}
+
+}  // namespace
+
 void AppendOutputs(int64_t first_sequence, std::span<const int64_t> t_ns, std::span<const DetectorOutput> rows,
                    int detectors, v1::Outputs* out) {
   if (out->t_ns_size() == 0 && out->detectors_size() == 0) out->set_first_sequence(first_sequence);
   while (out->detectors_size() < detectors) out->add_detectors();
-  const size_t n = t_ns.size();
+  const int n = static_cast<int>(t_ns.size());
   out->mutable_t_ns()->Add(t_ns.begin(), t_ns.end());
+  if (n == 0) return;
   for (int d = 0; d < detectors; ++d) {
     v1::DetectorSeries& series = *out->mutable_detectors(d);
-    const int size = series.residual_size() + static_cast<int>(n);
-    series.mutable_residual()->Reserve(size);
-    series.mutable_delta()->Reserve(size);
-    series.mutable_s1()->Reserve(size);
-    series.mutable_s2()->Reserve(size);
-    series.mutable_flags()->Reserve(size);
-    series.mutable_state()->Reserve(size);
-    series.mutable_input_fault()->Reserve(size);
-    series.mutable_estimate()->Reserve(size);
-    series.mutable_nis()->Reserve(size);
-    series.mutable_covariance()->Reserve(size);
-    for (size_t i = 0; i < n; ++i) {
-      const DetectorOutput& o = rows[i * detectors + d];
-      series.add_residual(o.residual);
-      series.add_delta(o.delta);
-      series.add_s1(o.s1);
-      series.add_s2(o.s2);
-      series.add_flags(FlagBits(o));
-      series.add_state(DetectorStateToProto(o.state));
-      series.add_input_fault(InputFaultToProto(o.input_fault));
-      series.add_estimate(o.estimate);
-      series.add_nis(o.nis);
-      series.add_covariance(o.covariance);
+    double* residual = Extend(series.mutable_residual(), n);
+    double* delta = Extend(series.mutable_delta(), n);
+    double* s1 = Extend(series.mutable_s1(), n);
+    double* s2 = Extend(series.mutable_s2(), n);
+    uint32_t* flags = Extend(series.mutable_flags(), n);
+    int* state = Extend(series.mutable_state(), n);
+    int* input_fault = Extend(series.mutable_input_fault(), n);
+    double* estimate = Extend(series.mutable_estimate(), n);
+    double* nis = Extend(series.mutable_nis(), n);
+    double* covariance = Extend(series.mutable_covariance(), n);
+    const DetectorOutput* o = rows.data() + d;
+    for (int i = 0; i < n; ++i, o += detectors) {
+      residual[i] = o->residual;
+      delta[i] = o->delta;
+      s1[i] = o->s1;
+      s2[i] = o->s2;
+      flags[i] = FlagBits(*o);
+      state[i] = DetectorStateToProto(o->state);
+      input_fault[i] = InputFaultToProto(o->input_fault);
+      estimate[i] = o->estimate;
+      nis[i] = o->nis;
+      covariance[i] = o->covariance;
     }
   }
 }
