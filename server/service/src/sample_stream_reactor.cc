@@ -332,9 +332,16 @@ void SampleStreamReactor::OnDone() {
 }
 
 void SampleStreamReactor::LogResponse(const v1::StreamResponse& response) {
+  // Outputs, changes and acknowledgements (nearly every message) are not logged: nothing to
+  // build for them, not even the request id's copy.
+  const v1::StreamResponse::MessageCase kind = response.message_case();
+  if (kind != v1::StreamResponse::kAttached && kind != v1::StreamResponse::kEvent &&
+      kind != v1::StreamResponse::kRejected && kind != v1::StreamResponse::kControl) {
+    return;
+  }
   StructuredLog* log = service_->log();
   const std::string request_id = call_ ? call_->request_id : "";
-  switch (response.message_case()) {
+  switch (kind) {
     case v1::StreamResponse::kAttached: {
       const v1::Attached& a = response.attached();
       // The events replayed after it were logged when they happened (on an earlier stream).
