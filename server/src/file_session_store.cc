@@ -1,5 +1,7 @@
 #include "hotfire/server/file_session_store.h"
 
+#include <fcntl.h>
+
 #include <algorithm>
 #include <cerrno>
 #include <cstring>
@@ -18,6 +20,18 @@ namespace {
 
 constexpr char kLogSuffix[] = ".log";
 
+// A writer keeps the buffer of its last round for the next one up to this size, so that a
+// stream's rounds reuse one allocation instead of each allocating (and, past malloc's mmap
+// threshold, mapping, faulting in and unmapping) a fresh one. Larger ones are freed.
+constexpr size_t kMaxSpareFrameBytes = size_t{1} << 20;
+
+// Asks the kernel to start writing [offset, offset + bytes) of `fd` back to the device, without
+// waiting (sync_file_range SYNC_FILE_RANGE_WRITE); nothing is promised about durability.
+void StartWriteback(int fd, int64_t offset, int64_t bytes) {
+  if (fd < 0 || bytes <= 0) return;
+  (void)::sync_file_range(fd, offset, bytes, SYNC_FILE_RANGE_WRITE);
+}
+
 }  // namespace
 
 struct FileSessionStore::Writer {
@@ -31,6 +45,7 @@ struct FileSessionStore::Writer {
   // the file; the next round hands them to the commit log.
   std::string unsynced ABSL_GUARDED_BY(mu);
   int64_t unsynced_offset ABSL_GUARDED_BY(mu) = 0;
+  std::string spare ABSL_GUARDED_BY(mu);  // empty; the capacity of an earlier round's frames
   std::string file_name;  // "<session id>.log", set before the writer is shared
 };
 
@@ -219,6 +234,7 @@ void FileSessionStore::SyncLoop() {
       p.through = p.writer->appended;
       p.callback = p.writer->callback;
       p.frames.swap(p.writer->unsynced);
+      p.writer->unsynced.swap(p.writer->spare);  // appends go on into the last round's buffer
       p.offset = p.writer->unsynced_offset;
     }
     if (round.empty()) {  // only asked for a checkpoint
@@ -231,7 +247,15 @@ void FileSessionStore::SyncLoop() {
     const absl::Status committed = commit_log_->Commit(entries);
     for (Pending& p : round) {
       if (!committed.ok()) p.synced = journal::LogWriter::WaitForDisk(p.ticket);
-      if (committed.ok() && !p.frames.empty()) touched_.push_back(p.writer);
+      if (committed.ok() && !p.frames.empty()) {
+        touched_.push_back(p.writer);
+        // The session log's copy of these frames is durable through the commit log; start its
+        // own writeback now, so that the checkpoint's fdatasync of each log (every
+        // kCheckpointBytes) finds little left to write instead of stalling every stream for the
+        // whole 64 MiB at once. Only a hint: it waits for nothing, and its errors are the
+        // checkpoint's to see.
+        StartWriteback(p.ticket.fd, p.offset, static_cast<int64_t>(p.frames.size()));
+      }
     }
     if (touched_.size() > 4096) {  // the same writers round after round
       std::sort(touched_.begin(), touched_.end());
@@ -253,6 +277,11 @@ void FileSessionStore::SyncLoop() {
         CountAppend(p.synced, 0);
       }
       if (p.callback != nullptr) (*p.callback)(p.through, p.synced);  // holding none of the store's locks
+      if (p.frames.capacity() <= kMaxSpareFrameBytes) {
+        p.frames.clear();
+        absl::MutexLock lock(&p.writer->mu);
+        if (p.writer->spare.capacity() < p.frames.capacity()) p.writer->spare.swap(p.frames);
+      }
     }
     // A full disk: the checkpoint gives the commit log's space back to the session logs.
     if (commit_log_->bytes() >= kCheckpointBytes || !committed.ok() || checkpoint_asked) Checkpoint();
