@@ -42,6 +42,7 @@
 #include "hotfire/cmdline/seconds_flag.h"
 #include "hotfire/metrics/build_info.h"
 #include "hotfire/metrics/grpc_metrics_interceptor.h"
+#include "hotfire/metrics/journal_collector.h"
 #include "hotfire/metrics/process_collector.h"
 #include "hotfire/metrics/service_metrics.h"
 #include "hotfire/metrics/stream_activity_collector.h"
@@ -512,6 +513,7 @@ int main(int argc, char** argv) {
   std::unique_ptr<prometheus::Exposer> exposer;
   std::shared_ptr<hotfire::metrics::ProcessCollector> process_collector;
   std::shared_ptr<hotfire::metrics::StreamActivityCollector> activity_collector;
+  std::shared_ptr<hotfire::metrics::JournalCollector> journal_collector;
   int metrics_port = 0;
   if (metrics != nullptr) {
     try {
@@ -528,6 +530,11 @@ int main(int argc, char** argv) {
     exposer->RegisterCollectable(metrics->registry());
     exposer->RegisterCollectable(process_collector);
     exposer->RegisterCollectable(activity_collector);
+    if (store != nullptr) {  // --data_dir: the session logs' and the commit log's counters
+      const hotfire::server::FileSessionStore* stored = store.get();
+      journal_collector = std::make_shared<hotfire::metrics::JournalCollector>([stored] { return stored->stats(); });
+      exposer->RegisterCollectable(journal_collector);
+    }
     const std::vector<int> ports = exposer->GetListeningPorts();
     metrics_port = ports.empty() ? 0 : ports.front();
   }

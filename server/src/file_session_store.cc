@@ -11,6 +11,7 @@
 
 #include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
+#include "absl/time/clock.h"
 #include "hotfire/journal/record_codec.h"
 #include "hotfire/server/proto_time.h"
 #include "hotfire/server/session_registry.h"
@@ -244,7 +245,11 @@ void FileSessionStore::SyncLoop() {
     // The writes and the wait, with no lock held: the sessions append meanwhile.
     entries.clear();
     for (const Pending& p : round) entries.push_back({p.writer->file_name, p.offset, p.frames});
+    int64_t round_bytes = 0;
+    for (const Pending& p : round) round_bytes += static_cast<int64_t>(p.frames.size());
+    const absl::Time commit_start = absl::Now();
     const absl::Status committed = commit_log_->Commit(entries);
+    const double commit_seconds = absl::ToDoubleSeconds(absl::Now() - commit_start);
     for (Pending& p : round) {
       if (!committed.ok()) p.synced = journal::LogWriter::WaitForDisk(p.ticket);
       if (committed.ok() && !p.frames.empty()) {
@@ -264,6 +269,8 @@ void FileSessionStore::SyncLoop() {
     if (committed.ok()) {  // counted before anyone is told (a caller may read stats then)
       absl::MutexLock lock(&mu_);
       ++stats_.commits;
+      stats_.commit_bytes += round_bytes;
+      stats_.commit_seconds += commit_seconds;
     }
     for (Pending& p : round) {
       if (!committed.ok()) {
@@ -293,6 +300,13 @@ void FileSessionStore::SyncLoop() {
 // A failed sync keeps it as it is (Redo at the next start writes it back again: nothing is lost,
 // it only stays longer). The rounds wait meanwhile: one fdatasync per log written since.
 void FileSessionStore::Checkpoint() {
+  const absl::Time start = absl::Now();
+  CheckpointLogs();
+  absl::MutexLock lock(&mu_);
+  stats_.checkpoint_seconds += absl::ToDoubleSeconds(absl::Now() - start);
+}
+
+void FileSessionStore::CheckpointLogs() {
   std::vector<std::shared_ptr<Writer>> writers;
   writers.swap(touched_);
   std::sort(writers.begin(), writers.end());

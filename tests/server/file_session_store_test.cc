@@ -18,6 +18,7 @@
 #include "absl/time/time.h"
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
+#include "hotfire/journal/record_codec.h"
 #include "hotfire/server/proto_time.h"
 #include "hotfire/server/session_recovery.h"
 #include "hotfire/server/session_registry.h"
@@ -139,10 +140,12 @@ TEST_P(GroupCommitTest, TheSyncerReportsEveryAppendedRecordOfEveryLogDurable) {
       durable[j] = std::max(durable[j], through);
     });
   }
+  int64_t framed_bytes = 0;  // what the rounds must have written into the commit log
   for (int64_t first = 0; first < 200; first += 10) {
     for (auto& journal : journals) {
       v1::SessionLogRecord record;
       *record.mutable_batch() = Batch(first, 10);
+      framed_bytes += journal::kFrameHeaderBytes + static_cast<int64_t>(record.ByteSizeLong());
       ASSERT_TRUE(journal->Append(record).ok());
       journal->RequestSync();
     }
@@ -155,7 +158,14 @@ TEST_P(GroupCommitTest, TheSyncerReportsEveryAppendedRecordOfEveryLogDurable) {
     EXPECT_TRUE(mu.AwaitWithTimeout(absl::Condition(&all), absl::Seconds(30)))
         << "durable through " << absl::StrJoin(durable, ", ") << " of 21 records";
   }
-  EXPECT_GT(store->stats().group_syncs, 0);
+  const FileSessionStore::Stats stats = store->stats();
+  EXPECT_GT(stats.group_syncs, 0);
+  // Every appended frame went through the commit log once (the create is synced by Open itself),
+  // and the rounds were timed.
+  EXPECT_EQ(stats.commit_bytes, framed_bytes);
+  EXPECT_GE(stats.commits, 1);
+  EXPECT_LE(stats.commits, 20 * sessions);
+  EXPECT_GT(stats.commit_seconds, 0);
   EXPECT_EQ(*journals[0]->SyncNow(), 21u);
   journals.clear();
   store.reset();

@@ -77,6 +77,9 @@ class FileSessionStore final : public SessionStore {
     int64_t group_syncs = 0;     // --fsync batch: logs made durable by a round (each round covers many appends)
     int64_t commits = 0;         // --fsync batch: rounds made durable by one commit-log fdatasync
     int64_t checkpoints = 0;     // commit log emptied (its session logs synced), at 64 MiB or a full disk
+    int64_t commit_bytes = 0;    // --fsync batch: session-log bytes the rounds wrote into the commit log
+    double commit_seconds = 0;   // --fsync batch: wall time of the rounds' commits (write + fdatasync), s
+    double checkpoint_seconds = 0;  // wall time of the checkpoints (every log's fdatasync + the reset), s
   };
   Stats stats() const;
   // True while the last append failed and none succeeded since: health reports NOT_SERVING for
@@ -107,7 +110,8 @@ class FileSessionStore final : public SessionStore {
   // Group commit (--fsync batch): the syncer thread, and the queue of writers it is asked to sync.
   void QueueSync(const std::shared_ptr<Writer>& writer);
   void SyncLoop();
-  void Checkpoint();  // on the syncer thread, between rounds
+  void Checkpoint();  // on the syncer thread, between rounds; timed into stats_.checkpoint_seconds
+  void CheckpointLogs();  // what Checkpoint does
   void RequestCheckpoint();  // wakes the syncer for one (an append failed for want of space)
 
   const std::string data_dir_;
