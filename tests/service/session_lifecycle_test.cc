@@ -1,6 +1,14 @@
 // Session calls through gRPC: idempotent create, tenants and roles, limits, close, the idle
 // timeout, watching, acknowledgements and server info.
+#include <pthread.h>
+
+#include <string>
+#include <thread>
+#include <vector>
+
 #include "absl/strings/match.h"
+#include "absl/synchronization/mutex.h"
+#include "absl/synchronization/notification.h"
 #include "absl/strings/str_replace.h"
 #include "absl/time/clock.h"
 #include "gtest/gtest.h"
@@ -288,6 +296,100 @@ TEST(SessionLifecycleTest, AnOperatorAcknowledgesAnAlarmAndTheStreamSeesIt) {
   for (const auto& e : exported.summary().alarms()) recorded |= e.acknowledged_by() == "test director";
   EXPECT_TRUE(recorded);
 }
+
+// A factory that builds the real session, and first says on which thread it runs and waits for
+// `release` when the run id starts with "held".
+struct HeldBuilds {
+  absl::Mutex mu;
+  std::vector<std::string> threads ABSL_GUARDED_BY(mu);
+  int held ABSL_GUARDED_BY(mu) = 0;  // builds waiting for `release` now
+  absl::Notification release;
+
+  server::RegistryOptions::SessionFactory Factory() {
+    return [this](std::string id, std::string tenant, const v1::CreateSessionRequest& request,
+                  const server::SessionLimits& limits, absl::Time now) {
+      char name[16] = {};
+      pthread_getname_np(pthread_self(), name, sizeof(name));
+      {
+        absl::MutexLock lock(&mu);
+        threads.push_back(name);
+      }
+      if (absl::StartsWith(request.run_id(), "held")) {
+        {
+          absl::MutexLock lock(&mu);
+          ++held;
+        }
+        release.WaitForNotification();
+        absl::MutexLock lock(&mu);
+        --held;
+      }
+      return server::Session::Create(std::move(id), std::move(tenant), request, limits, now);
+    };
+  }
+};
+
+TEST(SessionLifecycleTest, TheSessionIsBuiltOnTheServiceCreateThreadsNotInTheGrpcReaction) {
+  HeldBuilds builds;
+  server::RegistryOptions options;
+  options.session_factory = builds.Factory();
+  TestServer server({}, options);
+  v1::CreateSessionResponse response;
+  ASSERT_TRUE(Create(server, kWriterToken, ReferenceRequest("run-1"), &response).ok());
+  EXPECT_TRUE(response.created());
+  EXPECT_EQ(response.session().run_id(), "run-1");
+  absl::MutexLock lock(&builds.mu);
+  EXPECT_EQ(builds.threads, std::vector<std::string>{"hotfire-create"});
+}
+
+TEST(SessionLifecycleTest, CreatesPastTheBuildQueueAreResourceExhaustedAndTheQueuedOnesStillComplete) {
+  HeldBuilds builds;
+  server::RegistryOptions options;
+  options.session_factory = builds.Factory();
+  ServiceOptions service_options;
+  service_options.create_threads = 1;
+  service_options.create_max_queued = 1;
+  TestServer server({}, options, service_options);
+  // The one create thread holds the first build; one more create may wait for it.
+  std::thread first([&] {
+    v1::CreateSessionResponse response;
+    EXPECT_TRUE(Create(server, kWriterToken, ReferenceRequest("held-1"), &response).ok());
+  });
+  {
+    absl::MutexLock lock(&builds.mu);
+    const auto one_held = [&]() ABSL_EXCLUSIVE_LOCKS_REQUIRED(builds.mu) { return builds.held == 1; };
+    EXPECT_TRUE(builds.mu.AwaitWithTimeout(absl::Condition(&one_held), absl::Seconds(60)));
+  }
+  // Of two more, one waits in the queue and the other is refused at once, whichever comes first:
+  // while the build is held, the only answer that can come back is the refusal.
+  absl::Mutex mu;
+  std::vector<grpc::Status> answers;  // in the order they came back
+  const auto create = [&](const std::string& run_id) {
+    v1::CreateSessionResponse response;
+    const grpc::Status status = Create(server, kWriterToken, ReferenceRequest(run_id), &response);
+    absl::MutexLock lock(&mu);
+    answers.push_back(status);
+  };
+  std::thread second(create, "held-2");
+  std::thread third(create, "held-3");
+  {
+    absl::MutexLock lock(&mu);
+    const auto one_back = [&]() ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu) { return !answers.empty(); };
+    EXPECT_TRUE(mu.AwaitWithTimeout(absl::Condition(&one_back), absl::Seconds(60)));
+    if (!answers.empty()) {
+      EXPECT_EQ(answers[0].error_code(), grpc::RESOURCE_EXHAUSTED);
+      EXPECT_EQ(answers[0].error_message(),
+                "CreateSession: 1 creates are already waiting to be built (the server's limit); retry with backoff");
+    }
+  }
+  builds.release.Notify();
+  first.join();
+  second.join();
+  third.join();
+  ASSERT_EQ(answers.size(), 2u);
+  EXPECT_TRUE(answers[1].ok()) << answers[1].error_message();  // the queued one, built once released
+  EXPECT_EQ(server.registry().open_sessions(), 2);
+}
+
 
 }  // namespace
 }  // namespace hotfire::service::testing

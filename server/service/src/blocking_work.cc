@@ -1,12 +1,20 @@
 #include "hotfire/service/blocking_work.h"
 
+#include <pthread.h>
+
 #include <utility>
 
 namespace hotfire::service {
 
-BlockingWork::BlockingWork(int threads, size_t max_queued) : max_queued_(max_queued) {
+BlockingWork::BlockingWork(int threads, size_t max_queued, std::string name) : max_queued_(max_queued) {
+  if (name.size() > 15) name.resize(15);  // pthread_setname_np's limit (16 bytes with the NUL)
   threads_.reserve(threads);
-  for (int i = 0; i < threads; ++i) threads_.emplace_back([this] { Loop(); });
+  for (int i = 0; i < threads; ++i) {
+    threads_.emplace_back([this, name] {
+      pthread_setname_np(pthread_self(), name.c_str());
+      Loop();
+    });
+  }
 }
 
 BlockingWork::~BlockingWork() {

@@ -129,10 +129,12 @@ HotfireService::HotfireService(ServiceOptions options, server::SessionRegistry* 
                                 : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   // At most one slice waits per stream; the bound is only a backstop (PostSlice runs a slice
   // itself if it were ever reached).
-  slice_work_ = std::make_unique<BlockingWork>(slice_threads, size_t{1} << 20);
+  slice_work_ = std::make_unique<BlockingWork>(slice_threads, size_t{1} << 20, "hotfire-slice");
+  create_work_ = std::make_unique<BlockingWork>(std::max(1, options_.create_threads),
+                                                std::max<size_t>(1, options_.create_max_queued), "hotfire-create");
   if (options_.archive != nullptr) {
     archive_work_ = std::make_unique<BlockingWork>(std::max(1, options_.archive_threads),
-                                                   std::max<size_t>(1, options_.archive_max_queued));
+                                                   std::max<size_t>(1, options_.archive_max_queued), "hotfire-archive");
   }
 }
 
@@ -183,38 +185,56 @@ grpc::ServerUnaryReactor* HotfireService::CreateSession(grpc::CallbackServerCont
                                                        v1::CreateSessionResponse* response) {
   absl::StatusOr<CallInfo> call = Authorize(context, server::Role::kWriter, "CreateSession");
   if (!call.ok()) return Finish(context, call.status());
-  const server::Principal& who = call->principal;
   if (absl::Status routed = CheckRoutingKey(context, request->run_id(), "this CreateSession request",
                                             /*routing_key_required=*/true);
       !routed.ok()) {
     return Finish(context, routed);
   }
+  // The build blocks (the engine, the journal's first record): off the reaction, answered from
+  // the create thread when it is done. The request and response stay valid until Finish.
+  grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
+  auto work = [this, context, reactor, request, response, call = *std::move(call)] {
+    const absl::Status status = BuildSession(call, *request, response);
+    reactor->Finish(ToGrpc(context, status));
+  };
+  if (!create_work_->Post(std::move(work))) {
+    reactor->Finish(ToGrpc(context, absl::ResourceExhaustedError(absl::StrCat(
+                                        "CreateSession: ", create_work_->max_queued(),
+                                        " creates are already waiting to be built (the server's limit); retry "
+                                        "with backoff"))));
+  }
+  return reactor;
+}
+
+absl::Status HotfireService::BuildSession(const CallInfo& call, const v1::CreateSessionRequest& request,
+                                          v1::CreateSessionResponse* response) {
+  const server::Principal& who = call.principal;
   // Draining, run ids, and every quota: the registry's (admission.h).
   server::TenantAllowance allowance;
   allowance.max_open_sessions = who.quotas.max_open_sessions;
   allowance.max_detectors_per_session = who.quotas.max_detectors_per_session;
   allowance.max_samples_per_second = who.quotas.max_samples_per_second;
   absl::StatusOr<server::SessionRegistry::CreateResult> result =
-      registry_->Create(who.tenant, allowance, *request, absl::Now());
+      registry_->Create(who.tenant, allowance, request, absl::Now());
   if (!result.ok()) {
-    log_->Warning("session_create_refused", {{"request_id", call->request_id},
+    log_->Warning("session_create_refused", {{"request_id", call.request_id},
                                              {"tenant", who.tenant},
-                                             {"run_id", request->run_id()},
+                                             {"run_id", request.run_id()},
                                              {"code", absl::StatusCodeToString(result.status().code())},
                                              {"reason", std::string(result.status().message())}});
-    return Finish(context, result.status());
+    return result.status();
   }
   *response->mutable_session() = result->session->Snapshot();
   response->set_created(result->created);
   log_->Info(result->created ? "session_created" : "session_create_repeated",
-             {{"request_id", call->request_id},
+             {{"request_id", call.request_id},
               {"tenant", who.tenant},
               {"token", who.label},
               {"session", result->session->session_id()},
-              {"run_id", request->run_id()},
+              {"run_id", request.run_id()},
               {"detectors", result->session->detector_count()},
               {"config_sha256", response->session().config_sha256()}});
-  return Finish(context, absl::OkStatus());
+  return absl::OkStatus();
 }
 
 grpc::ServerUnaryReactor* HotfireService::GetSession(grpc::CallbackServerContext* context,

@@ -1,7 +1,8 @@
 // BlockingWork: a few threads of its own that run work which must not run inside a gRPC
 // reaction: work that blocks (the run archive's SQLite reads, docs/archive.md: a unary call that
 // needs the archive hands its work here and finishes its reactor from this thread) or that is
-// long (the slices of a large batch after the first, SampleStreamReactor).
+// long (the slices of a large batch after the first, SampleStreamReactor; building a new
+// session's engine, CreateSession).
 //
 // Bounded: at most `max_queued` pieces of work wait; Post refuses more (the caller answers
 // RESOURCE_EXHAUSTED), so a burst of archive queries cannot grow memory without end.
@@ -14,6 +15,7 @@
 #include <cstddef>
 #include <deque>
 #include <functional>
+#include <string>
 #include <thread>
 #include <vector>
 
@@ -23,7 +25,8 @@ namespace hotfire::service {
 
 class BlockingWork {
  public:
-  BlockingWork(int threads, size_t max_queued);
+  // `name` (at most 15 characters, as Linux keeps them) names the threads for ps, perf and gdb.
+  BlockingWork(int threads, size_t max_queued, std::string name = "hotfire-work");
   ~BlockingWork();
   BlockingWork(const BlockingWork&) = delete;
   BlockingWork& operator=(const BlockingWork&) = delete;

@@ -55,6 +55,12 @@ struct ServiceOptions {
   // Threads that step the slices of large batches after a stream's reaction stepped the first
   // (SampleStreamReactor); 0: one per core.
   int slice_threads = 0;
+  // CreateSession builds the session's engine (RunMonitor::Create: up to ~2 s for several tuned
+  // detectors under the sanitizers) and, with --data_dir, writes and syncs its first record: on
+  // `create_threads` threads of the service's own, never in the gRPC reaction; at most
+  // `create_max_queued` creates wait for one (more: RESOURCE_EXHAUSTED, retry with backoff).
+  int create_threads = 2;
+  size_t create_max_queued = 256;
 };
 
 // The callback service, but StreamSamples raw (SampleStreamReactor parses its frames itself).
@@ -135,6 +141,10 @@ class HotfireService final : public SessionServiceBase {
   grpc::ServerUnaryReactor* GetFromArchive(grpc::CallbackServerContext* context, const CallInfo& call,
                                            const std::string& session_id, absl::Status not_held,
                                            v1::Session* session, v1::RunExport* bundle);
+  // CreateSession's work after the cheap checks, on create_work_'s threads: the registry's
+  // create (the engine, the journal), the response and the log line.
+  absl::Status BuildSession(const CallInfo& call, const v1::CreateSessionRequest& request,
+                            v1::CreateSessionResponse* response);
   grpc::ServerUnaryReactor* ListArchive(grpc::CallbackServerContext* context, const CallInfo& call,
                                         const v1::ListSessionsRequest& request, v1::ListSessionsResponse* response);
 
@@ -148,6 +158,7 @@ class HotfireService final : public SessionServiceBase {
   DelayedCalls delayed_calls_;
   std::unique_ptr<BlockingWork> archive_work_;  // null without an archive
   std::unique_ptr<BlockingWork> slice_work_;
+  std::unique_ptr<BlockingWork> create_work_;  // CreateSession's builds
   absl::Mutex buckets_mu_;
   absl::flat_hash_map<std::string, std::shared_ptr<server::TokenBucket>> buckets_ ABSL_GUARDED_BY(buckets_mu_);
 };
