@@ -477,6 +477,14 @@ int main(int argc, char** argv) {
   service_options.allow_insecure_tokens_from_any_peer = absl::GetFlag(FLAGS_allow_plaintext_tokens_from_any_peer);
   service_options.require_routing_key = absl::GetFlag(FLAGS_require_routing_key);
   service_options.archive = archive.get();
+  if (metrics != nullptr) {  // StreamSamples counts itself (grpc_metrics_interceptor.h)
+    hotfire::metrics::ServiceMetrics* counted = metrics.get();
+    const hotfire::metrics::RpcLabels stream_rpc{"hotfire.v1.SessionService", "StreamSamples", "bidi_stream"};
+    service_options.stream_rpc_started = [counted, stream_rpc] { counted->CountRpcStarted(stream_rpc); };
+    service_options.stream_rpc_finished = [counted, stream_rpc](int code, double seconds) {
+      counted->CountRpcHandled(stream_rpc, hotfire::metrics::RpcCodeLabel(code), seconds);
+    };
+  }
   hotfire::service::HotfireService service(service_options, &registry, &tenants, &log);
 
   std::shared_ptr<grpc::ServerCredentials> credentials;

@@ -81,6 +81,7 @@ std::string_view RpcCodeLabel(int code) {
 
 grpc::experimental::Interceptor* GrpcMetricsInterceptorFactory::CreateServerInterceptor(
     grpc::experimental::ServerRpcInfo* info) {
+  if (info->method() != nullptr && info->method() == kSelfCountedMethod) return nullptr;  // counts itself
   RpcName name = RpcNameOf(info->method() == nullptr ? "" : info->method());
   RpcLabels labels{std::move(name.service), std::move(name.method), std::string(RpcTypeLabel(info->type()))};
   metrics_->CountRpcStarted(labels);

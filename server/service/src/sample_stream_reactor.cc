@@ -32,6 +32,7 @@ SampleStreamReactor::SampleStreamReactor(HotfireService* service, grpc::Callback
     handle_->reactor = this;
   }
   service_->open_streams_counter()++;
+  if (service_->options().stream_rpc_started) service_->options().stream_rpc_started();
   absl::StatusOr<HotfireService::CallInfo> call = service_->Authorize(context, server::Role::kWriter, "StreamSamples");
   if (!call.ok()) {
     service_->log()->Warning("stream_refused", {{"peer", context->peer()},
@@ -317,12 +318,16 @@ void SampleStreamReactor::OnDone() {
   }
   if (session_ != nullptr) session_->Detach(attachment_);
   service_->open_streams_counter()--;
+  grpc::Status status;
+  {
+    absl::MutexLock lock(&mu_);
+    status = writes_.finish_status();
+  }
+  if (service_->options().stream_rpc_finished) {
+    service_->options().stream_rpc_finished(static_cast<int>(status.error_code()),
+                                            absl::ToDoubleSeconds(absl::Now() - start_));
+  }
   if (call_) {
-    grpc::Status status;
-    {
-      absl::MutexLock lock(&mu_);
-      status = writes_.finish_status();
-    }
     service_->log()->Info("stream_ended", {{"request_id", call_->request_id},
                                            {"session", session_id_},
                                            {"code", static_cast<int>(status.error_code())},

@@ -6,7 +6,12 @@
 //   grpc_server_handled_total{grpc_service, grpc_method, grpc_type, grpc_code} when its status is sent
 //   grpc_server_handling_seconds{grpc_service, grpc_method, grpc_type}         start to status, s
 //
-// as a gRPC server interceptor, so that no handler or reactor has to count. For StreamSamples and
+// as a gRPC server interceptor, so that no handler or reactor has to count, except one:
+// StreamSamples is not intercepted (the factory returns no interceptor for it, kSelfCountedMethod)
+// and its reactor reports the same three series itself (ServiceOptions::stream_rpc_started /
+// stream_rpc_finished, wired in hotfired_main.cc). An interceptor on a call runs on every read
+// and write of it, and on the bench stream that was about one and a half thread switches more
+// per batch (perf sched, docs/service-performance.md, fifth round). For StreamSamples and
 // WatchSession the handled count and the time are at the end of the stream: their non-OK codes
 // are the stream errors, and their durations are the streams' lifetimes.
 //
@@ -33,6 +38,9 @@ struct RpcName {
   std::string method;
 };
 RpcName RpcNameOf(std::string_view full_method);
+
+// The method whose reactor counts itself instead of being intercepted.
+inline constexpr std::string_view kSelfCountedMethod = "/hotfire.v1.SessionService/StreamSamples";
 
 // go-grpc-prometheus's grpc_type values.
 std::string_view RpcTypeLabel(grpc::experimental::ServerRpcInfo::Type type);

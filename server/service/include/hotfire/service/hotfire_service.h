@@ -15,6 +15,7 @@
 #define HOTFIRE_SERVICE_HOTFIRE_SERVICE_H_
 
 #include <atomic>
+#include <functional>
 #include <memory>
 #include <string>
 
@@ -61,6 +62,13 @@ struct ServiceOptions {
   // `create_max_queued` creates wait for one (more: RESOURCE_EXHAUSTED, retry with backoff).
   int create_threads = 2;
   size_t create_max_queued = 256;
+  // StreamSamples' own RPC metrics (hotfired: grpc_server_started_total, grpc_server_handled_total
+  // and grpc_server_handling_seconds; the metrics interceptor skips this method, see
+  // grpc_metrics_interceptor.h): called by each stream's reactor when it starts, and when it is
+  // done with the gRPC code it finished with and its lifetime in seconds. Empty: not counted.
+  // Called on gRPC's threads; must be thread-safe and must not block.
+  std::function<void()> stream_rpc_started;
+  std::function<void(int code, double seconds)> stream_rpc_finished;
 };
 
 // The callback service, but StreamSamples raw (SampleStreamReactor parses its frames itself).

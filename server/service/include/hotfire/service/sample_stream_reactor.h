@@ -29,6 +29,8 @@
 #include <string>
 
 #include "absl/synchronization/mutex.h"
+#include "absl/time/clock.h"
+#include "absl/time/time.h"
 #include "grpcpp/grpcpp.h"
 #include "hotfire/server/session.h"
 #include "hotfire/server/token_bucket.h"
@@ -81,6 +83,7 @@ class SampleStreamReactor final : public grpc::ServerBidiReactor<grpc::ByteBuffe
   // The in-flight write's bytes: one write at a time (WriteQueue), so one writer at a time.
   grpc::ByteBuffer write_buffer_;
   absl::Time last_throttle_notice_ = absl::InfinitePast();  // reaction thread only
+  const absl::Time start_ = absl::Now();  // for ServiceOptions::stream_rpc_finished
 
   absl::Mutex mu_;
   WriteQueue<v1::StreamResponse> writes_ ABSL_GUARDED_BY(mu_);
