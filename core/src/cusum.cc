@@ -39,6 +39,25 @@ void Cusum::Reset() {
   quiet1_ = quiet2_ = config_.variance_guard_samples;
 }
 
+CusumStep Cusum::StepExtended(double s1, double s2, double threshold) {
+  if (config_.sum_cap > 0.0) {
+    const double cap = config_.sum_cap * threshold;
+    s1 = s1 < cap ? s1 : cap;
+    s2 = s2 < cap ? s2 : cap;
+  }
+  bool flag_s1 = s1 > threshold;
+  bool flag_s2 = s2 > threshold;
+  bool variance_change = false;
+  if (config_.variance_guard_samples > 0) GuardFlags(s1, s2, threshold, &flag_s1, &flag_s2, &variance_change);
+  s1_ = s1;
+  s2_ = s2;
+  if ((flag_s1 || flag_s2) && config_.restart_after_detection) {
+    if (flag_s1) s1_ = 0.0;
+    if (flag_s2) s2_ = 0.0;
+  }
+  return CusumStep{s1, s2, flag_s1, flag_s2, variance_change};
+}
+
 void Cusum::GuardFlags(double s1, double s2, double threshold, bool* flag_s1, bool* flag_s2,
                        bool* variance_change) {
   const int64_t w = config_.variance_guard_samples;

@@ -238,7 +238,9 @@ template <ResidualGenerator G>
   FinishStep(sample.t_ns, out, events, output);
 }
 
-void Detector::UpdateHold(const DetectorOutput& out) {
+// always_inline (and FinishStep below): inside StepWith, so that its DetectorOutput, whose address
+// a call would take, can stay in registers, and a sample pays no prologue for either.
+[[gnu::always_inline]] inline void Detector::UpdateHold(const DetectorOutput& out) {
   const bool monitoring = out.state == DetectorState::kMonitoring;
   const double building = hold_.sum_fraction * cusum_->config().lambda * out.delta;
   // A variance change (the variance guard saw both sums build) is not held: delta adapts to the
@@ -319,8 +321,8 @@ void Detector::StepGroupInto(GroupVote& group, const SampleView& sample, std::ve
   FinishStep(sample.t_ns, out, events, output);
 }
 
-void Detector::FinishStep(int64_t t_ns, const DetectorOutput& out, std::vector<AlarmEvent>* events,
-                          DetectorOutput* output) {
+[[gnu::always_inline]] inline void Detector::FinishStep(int64_t t_ns, const DetectorOutput& out,
+                                                        std::vector<AlarmEvent>* events, DetectorOutput* output) {
   flagged_previous_ = out.flag_s1 || out.flag_s2;
   s1_episodes_.Step(t_ns, out.flag_s1, events);
   s2_episodes_.Step(t_ns, out.flag_s2, events);

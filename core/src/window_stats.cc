@@ -46,11 +46,10 @@ void BasicRollingMean<kWithVariance>::Rebase() {
 
 template <bool kWithVariance>
 void BasicRollingMean<kWithVariance>::Clear() {
-  next_rebase_ = rebase_period_;
+  until_rebase_ = rebase_period_;
   next_ = 0;
   count_ = 0;
-  pushed_ = 0;
-  run_start_ = 0;
+  run_ = 0;
   last_ = std::numeric_limits<double>::quiet_NaN();
   inverse_count_ = 0.0;
   shift_ = 0.0;

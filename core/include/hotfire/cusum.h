@@ -86,25 +86,15 @@ class Cusum {
     // Eq. (7) of the paper.
     const double up = s1_ + r - drift;
     const double down = s2_ - r - drift;
-    double s1 = cusum_internal::PositivePart(up);
-    double s2 = cusum_internal::PositivePart(down);
+    const double s1 = cusum_internal::PositivePart(up);
+    const double s2 = cusum_internal::PositivePart(down);
     const double threshold = config_.lambda * delta;
-    if (config_.sum_cap > 0.0) [[unlikely]] {
-      const double cap = config_.sum_cap * threshold;
-      s1 = s1 < cap ? s1 : cap;
-      s2 = s2 < cap ? s2 : cap;
-    }
-    bool flag_s1 = s1 > threshold;
-    bool flag_s2 = s2 > threshold;
-    bool variance_change = false;
-    if (config_.variance_guard_samples > 0) [[unlikely]] GuardFlags(s1, s2, threshold, &flag_s1, &flag_s2, &variance_change);
+    // The paper's rule without a cap, a guard or Page's restart: one test of a flag fixed at
+    // creation instead of three of the configuration.
+    if (!plain_) [[unlikely]] return StepExtended(s1, s2, threshold);
     s1_ = s1;
     s2_ = s2;
-    if ((flag_s1 || flag_s2) && config_.restart_after_detection) [[unlikely]] {
-      if (flag_s1) s1_ = 0.0;
-      if (flag_s2) s2_ = 0.0;
-    }
-    return CusumStep{s1, s2, flag_s1, flag_s2, variance_change};
+    return CusumStep{s1, s2, s1 > threshold, s2 > threshold, false};
   }
 
   void Reset();  // both sums to 0 (and the variance guard's counters to a quiet start)
@@ -115,11 +105,17 @@ class Cusum {
 
  private:
   explicit Cusum(const CusumConfig& config)
-      : config_(config), quiet1_(config.variance_guard_samples), quiet2_(config.variance_guard_samples) {}
+      : config_(config),
+        plain_(config.sum_cap == 0.0 && config.variance_guard_samples == 0 && !config.restart_after_detection),
+        quiet1_(config.variance_guard_samples),
+        quiet2_(config.variance_guard_samples) {}
+  // After Eq. (7) with a cap, a guard or Page's restart: the rest of StepWithDrift.
+  CusumStep StepExtended(double s1, double s2, double threshold);
   // The variance guard (see the conventions): updates the run counters and narrows the flags.
   void GuardFlags(double s1, double s2, double threshold, bool* flag_s1, bool* flag_s2, bool* variance_change);
 
   CusumConfig config_;
+  bool plain_;  // sum_cap 0, no variance guard, no restart: StepWithDrift decides inline
   double s1_ = 0.0;
   double s2_ = 0.0;
   // Variance guard: consecutive samples with S > lambda delta (above) and with S <= lambda delta / 2

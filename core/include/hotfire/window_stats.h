@@ -113,14 +113,14 @@ class BasicRollingMean {
     *slot = x;
     // A new run of equal values starts at this push unless x repeats the last value (a NaN
     // never does). last_ is NaN while the window is empty, so Mean() reads NaN then.
-    if (!(x == last_)) run_start_ = pushed_;
-    ++pushed_;
+    run_ = x == last_ ? run_ + 1 : 1;
     last_ = x;
     const int64_t next = next_ + 1;
     next_ = next == window_ ? 0 : next;
-    // The window is full at every re-base: the period is a multiple of the window.
-    if (pushed_ == next_rebase_) [[unlikely]] {
-      next_rebase_ += rebase_period_;
+    // The window is full at every re-base: the period is a multiple of the window. A count down
+    // rather than a comparison of the pushes with the next re-base's: one decrement and a flag.
+    if (--until_rebase_ == 0) [[unlikely]] {
+      until_rebase_ = rebase_period_;
       Rebase();
     }
   }
@@ -153,7 +153,7 @@ class BasicRollingMean {
       : window_(window),
         rebase_period_(window >= kMinRebasePeriod ? window
                                                   : window * ((kMinRebasePeriod + window - 1) / window)),
-        next_rebase_(rebase_period_),
+        until_rebase_(rebase_period_),
         ring_(static_cast<size_t>(window), 0.0) {}
   // While the window fills: the value only enters.
   void Fill(double x) {
@@ -166,16 +166,15 @@ class BasicRollingMean {
   }
   void Rebase();
   // Every value in the window is the last one (true for an empty window).
-  bool EqualRun() const { return pushed_ - run_start_ >= count_; }
+  bool EqualRun() const { return run_ >= count_; }
 
   int64_t window_;
   int64_t rebase_period_;     // a multiple of window_, >= min(window_, kMinRebasePeriod)
-  int64_t next_rebase_;       // pushed_ at which the next re-base happens
+  int64_t until_rebase_;      // pushes until the next re-base (rebase_period_ after one)
   std::vector<double> ring_;  // the last count_ values; ring_[next_] is the oldest when full
   int64_t next_ = 0;          // where the next value goes
   int64_t count_ = 0;
-  int64_t pushed_ = 0;        // values pushed since Clear
-  int64_t run_start_ = 0;     // push index of the first of the trailing equal values
+  int64_t run_ = 0;           // how many of the last values pushed are equal (0 when empty)
   double last_ = std::numeric_limits<double>::quiet_NaN();  // the last value pushed
   double inverse_count_ = 0.0;  // 1 / count_
   double shift_ = 0.0;
