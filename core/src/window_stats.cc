@@ -20,28 +20,64 @@ absl::Status ValidateWindow(int64_t window) {
 
 }  // namespace window_stats_internal
 
+namespace {
+
+using window_stats_internal::CompensatedPairSum;
+using window_stats_internal::CompensatedSum;
+using window_stats_internal::DoublePair;
+
+// The four lanes of two pair sums as one compensated value.
+double Total(CompensatedPairSum low, const CompensatedPairSum& high) {
+  low.Merge(high);
+  CompensatedSum total;
+  total.Add(low.sum[0]);
+  total.Add(low.sum[1]);
+  total.compensation += low.compensation[0] + low.compensation[1];
+  return total.value();
+}
+
+// The compensated sum of ring[0, n) - shift and, with kSquares, of its squares, in four
+// independent lanes: slots 4j, 4j + 1 (one pair sum) and 4j + 2, 4j + 3 (another), the last n % 4
+// slots in the first lane; merged at the end. A single compensated sum is a chain of dependent
+// additions, three cycles a value: the re-bases cost kind 0 about 3 ns a sample that way
+// (docs/performance.md, "Third round"). Every lane is compensated, so the result is as close to
+// exact as the one-lane sum, though its last bit may differ from it. The deviations are summed
+// the same way with or without the squares, so both rolling means keep the same sum, bit for bit.
+template <bool kSquares>
+void LaneSums(const double* ring, int64_t n, double shift, double* sum, double* sum_squares) {
+  CompensatedPairSum low, high, squares_low, squares_high;
+  const DoublePair shifts = {shift, shift};
+  int64_t i = 0;
+  for (; i + 3 < n; i += 4) {
+    const DoublePair d_low = DoublePair{ring[i], ring[i + 1]} - shifts;
+    const DoublePair d_high = DoublePair{ring[i + 2], ring[i + 3]} - shifts;
+    low.Add(d_low);
+    high.Add(d_high);
+    if constexpr (kSquares) {
+      squares_low.Add(d_low * d_low);
+      squares_high.Add(d_high * d_high);
+    }
+  }
+  for (; i < n; ++i) {
+    const double d = ring[i] - shift;
+    low.Add(DoublePair{d, 0.0});
+    if constexpr (kSquares) squares_low.Add(DoublePair{d * d, 0.0});
+  }
+  *sum = Total(low, high);
+  if constexpr (kSquares) *sum_squares = Total(squares_low, squares_high);
+}
+
+}  // namespace
+
 template <bool kWithVariance>
 void BasicRollingMean<kWithVariance>::Rebase() {
   // The new shift only needs to be close to the mean (so that x - shift_ is small); the running
-  // estimate is that. The sums are then recomputed from the ring, compensated, so that the
-  // rounding error the plain per-push updates gathered since the last re-base is dropped:
+  // estimate is that. The sums are then recomputed from the ring, compensated (LaneSums), so that
+  // the rounding error the plain per-push updates gathered since the last re-base is dropped:
   // O(window) once every rebase_period_ (>= window) pushes.
   shift_ = shift_ + sum_ * inverse_count_;
-  const double* const ring = ring_.data();
-  if constexpr (kWithVariance) {
-    window_stats_internal::CompensatedPairSum sums;
-    for (int64_t i = 0; i < count_; ++i) {
-      const double d = ring[i] - shift_;
-      sums.Add(window_stats_internal::DoublePair{d, d * d});
-    }
-    const window_stats_internal::DoublePair value = sums.value();
-    sum_ = value[0];
-    sum_squares_ = value[1];
-  } else {
-    window_stats_internal::CompensatedSum sum;
-    for (int64_t i = 0; i < count_; ++i) sum.Add(ring[i] - shift_);
-    sum_ = sum.value();
-  }
+  double unused_squares = 0.0;
+  LaneSums<kWithVariance>(ring_.data(), count_, shift_, &sum_, kWithVariance ? &sum_squares_ : &unused_squares);
 }
 
 template <bool kWithVariance>

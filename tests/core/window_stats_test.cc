@@ -1,5 +1,6 @@
 #include "hotfire/window_stats.h"
 
+#include <bit>
 #include <cmath>
 #include <cstdint>
 #include <limits>
@@ -267,6 +268,41 @@ INSTANTIATE_TEST_SUITE_P(
       return absl::StrCat("window", info.param.window, "_samples", info.param.samples, "_seed",
                           info.param.seed);
     });
+
+// The re-base sums the ring in four lanes (slots 4j, 4j + 1 and 4j + 2, 4j + 3, the last
+// window % 4 slots in the first lane). Right after each re-base, for every remainder of the window
+// by 4 and on both sides of kMinRebasePeriod, the mean and the variance read the naive two-pass
+// values (a slot dropped or counted twice would be off by about 50 / window), and RollingMean's
+// mean is RollingMeanVariance's bit for bit (both sum the deviations in the same lanes).
+class RollingMeanRebaseLanesTest : public ::testing::TestWithParam<int64_t> {};
+
+TEST_P(RollingMeanRebaseLanesTest, MomentsRightAfterEachRebaseMatchTheNaiveReference) {
+  const int64_t window = GetParam();
+  StepSignal signal(static_cast<uint64_t>(window));
+  RollingMeanVariance stats = *RollingMeanVariance::Create(window);
+  RollingMean mean_only = *RollingMean::Create(window);
+  History history(window);
+  const int64_t period = stats.rebase_period();
+  int64_t rebases = 0;
+  for (int64_t i = 1; i <= 5 * period; ++i) {
+    const double x = signal.Next();
+    stats.Push(x);
+    mean_only.Push(x);
+    history.Push(x);
+    if (i % period != 0) continue;  // the push that just re-based
+    ++rebases;
+    const NaiveMoments naive = Naive(history.Window());
+    const double mean = static_cast<double>(naive.mean);
+    const double variance = static_cast<double>(naive.variance);
+    EXPECT_NEAR(stats.Mean(), mean, 1e-15 * std::fabs(mean) + 1e-9) << "push " << i;
+    EXPECT_NEAR(stats.Variance(), variance, 1e-9 * variance + 1e-6) << "push " << i;
+    EXPECT_EQ(std::bit_cast<uint64_t>(mean_only.Mean()), std::bit_cast<uint64_t>(stats.Mean())) << "push " << i;
+  }
+  EXPECT_EQ(rebases, 5);
+}
+
+INSTANTIATE_TEST_SUITE_P(EveryLaneRemainder, RollingMeanRebaseLanesTest,
+                         ::testing::Values<int64_t>(1, 2, 3, 4, 5, 6, 7, 9, 63, 65, 66, 67, 1001));
 
 TEST(RollingMaxAbsTest, CreateRejectsWindowBelowOne) {
   absl::StatusOr<RollingMaxAbs> stats = RollingMaxAbs::Create(0);

@@ -29,7 +29,8 @@ namespace hotfire {
 namespace window_stats_internal {
 
 // Neumaier's compensated sum: value() carries about twice the precision of a plain sum. Used by
-// the re-base of the rolling means, which recomputes their sums from the ring buffer.
+// the re-base of the rolling means, which recomputes their sums from the ring buffer (in
+// independent lanes, CompensatedPairSum, merged at the end).
 // Neumaier adds the rounding error of each addition, (sum - t) + x or (x - t) + sum depending on
 // which operand is larger in magnitude; both are exact, so that error is the exact error of the
 // addition (+0 when there is none). Knuth's TwoSum computes the same exact error, hence the same
@@ -59,6 +60,11 @@ struct CompensatedPairSum {
     const DoublePair x_part = t - sum;
     compensation += (sum - (t - x_part)) + (x - x_part);
     sum = t;
+  }
+  // Adds another pair sum (lane by lane): its sum as one more value, its compensation to ours.
+  void Merge(const CompensatedPairSum& other) {
+    Add(other.sum);
+    compensation += other.compensation;
   }
   DoublePair value() const { return sum + compensation; }
 };
