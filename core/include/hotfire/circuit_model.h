@@ -132,13 +132,14 @@ struct SubStepRow {
 };
 
 // One backward-Euler sub-step of Eq. (6) from *x (updated in place). tau_bq = tau b q,
-// tau_k = tau d q^0.125, dk_dq = 0.125 d q^-0.875.
+// tau_k = tau d q^0.125, tau_k_squared = (tau d)^2 q^0.25 (tau_k^2 up to rounding), dk_dq =
+// 0.125 d q^-0.875.
 inline SubStepRow BackwardEulerSubStep(double* x, double p1, double b, double tau, double tau_bq, double tau_k,
-                                       double q_eighth, double dk_dq) {
+                                       double tau_k_squared, double q_eighth, double dk_dq) {
   // w^2 + tau k w - A = 0, w = sqrt(P1 - P2_next) >= 0.
   const double a = (p1 - *x) + tau_bq;
   if (a > 0.0) [[likely]] {
-    const double s = IeeeSqrt(tau_k * tau_k + 4.0 * a);
+    const double s = IeeeSqrt(tau_k_squared + 4.0 * a);
     // w = (s - tau k) / 2 written without the cancellation when A << (tau k)^2; s + tau k > 0.
     // 2/s is divided in parallel with w (not 2w/s after it): a shorter chain to the Jacobian.
     const double w = 2.0 * a / (s + tau_k);
@@ -164,21 +165,27 @@ inline SubStepRow BackwardEulerSubStep(double* x, double p1, double b, double ta
 inline Eq6StepRow DiscreteEq6StepRow(double p2, double d, double p1, double q, double b, double h,
                                      int substeps) {
   const double tau = substeps == 1 ? h : h / substeps;
-  const double q_eighth = EighthRoot(q);
+  const double q_quarter = IeeeSqrt(IeeeSqrt(q));
+  const double q_eighth = IeeeSqrt(q_quarter);        // EighthRoot(q), bit for bit
   const double k = d * q_eighth;                      // inflow gain of Eq. (6)
   const double dk_dq = 0.125 * d * (q_eighth / q);    // d(d q^0.125)/dq = 0.125 d q^-0.875
   const double tau_k = tau * k;
+  // (tau k)^2 as (tau d)^2 q^0.25: s = sqrt((tau k)^2 + 4A) then waits for two of the eighth
+  // root's three square roots, not three (the sample's chain starts at q; docs/performance.md,
+  // "Third round"). It differs from tau_k * tau_k by a rounding.
+  const double tau_d = tau * d;
+  const double tau_k_squared = (tau_d * tau_d) * q_quarter;
   const double tau_bq = tau * b * q;
 
   // The first sub-step's Jacobian is the map's so far (they start as identity and zero); only
   // their first rows change.
   double x = p2;
   const circuit_model_internal::SubStepRow first =
-      circuit_model_internal::BackwardEulerSubStep(&x, p1, b, tau, tau_bq, tau_k, q_eighth, dk_dq);
+      circuit_model_internal::BackwardEulerSubStep(&x, p1, b, tau, tau_bq, tau_k, tau_k_squared, q_eighth, dk_dq);
   Eq6StepRow out{0.0, first.dx_dp2, first.dx_dd, first.dx_dp1, first.dx_dq};
   for (int i = 1; i < substeps; ++i) {
     const circuit_model_internal::SubStepRow r =
-        circuit_model_internal::BackwardEulerSubStep(&x, p1, b, tau, tau_bq, tau_k, q_eighth, dk_dq);
+        circuit_model_internal::BackwardEulerSubStep(&x, p1, b, tau, tau_bq, tau_k, tau_k_squared, q_eighth, dk_dq);
     // Chain rule: the sub-step's Jacobian wrt (P2, d) is [[dx_dp2, dx_dd], [0, 1]].
     out.dp2_dd = r.dx_dp2 * out.dp2_dd + r.dx_dd;
     out.dp2_dp2 = r.dx_dp2 * out.dp2_dp2;
