@@ -7,6 +7,7 @@
 #include <gtest/gtest.h>
 
 #include "hotfire/run_monitor.h"
+#include "support/one_channel_run.h"
 
 namespace hotfire {
 namespace {
@@ -16,17 +17,9 @@ constexpr int64_t kMs = 1'000'000;
 // A passthrough residual r = x with a fixed delta of 1 and lambda 2 (h = 2): ready at once, so
 // every armed sample is a decision unless it settles.
 RunConfig Config(int64_t settle) {
-  RunConfig config;
-  config.run_id = "settle";
-  config.channels = {{"x", "", false, ChannelRole::kOther}};
-  DetectorConfig d;
-  d.name = "pass";
-  d.kind = PassthroughResidualConfig{"x"};
-  d.delta.method = DeltaMethod::kFixed;
-  d.delta.fixed_delta = 1.0;
-  d.cusum.lambda = 2.0;
+  DetectorConfig d = testing::FixedDeltaPassthrough(1.0, 2.0);
   d.arming_settle_samples = settle;
-  config.detectors = {d};
+  RunConfig config = testing::OneChannelRun("settle", d);
   // Samples are at t = (i + 1) ms: disarmed from sample 5 (6 ms), armed again from sample 7 (8 ms).
   config.arming = {{6 * kMs, "", false}, {8 * kMs, "", true}};
   return config;

@@ -11,6 +11,7 @@
 
 #include "hotfire/detector_kind.h"
 #include "hotfire/run_monitor.h"
+#include "support/one_channel_run.h"
 
 namespace hotfire {
 namespace {
@@ -36,11 +37,7 @@ DetectorConfig RollingSignal(bool hold, double sum_cap) {
 
 // Flags per sample (either direction) of a run of white noise with a step on [kOnset, kEnd).
 std::vector<bool> Flags(const DetectorConfig& detector, uint64_t seed) {
-  RunConfig config;
-  config.run_id = "hold";
-  config.channels = {{"x", "", false, ChannelRole::kOther}};
-  config.detectors = {detector};
-  absl::StatusOr<RunMonitor> monitor = RunMonitor::Create(config);
+  absl::StatusOr<RunMonitor> monitor = RunMonitor::Create(testing::OneChannelRun("hold", detector));
   EXPECT_TRUE(monitor.ok()) << monitor.status();
   std::mt19937_64 rng(seed);
   std::normal_distribution<double> noise(0.0, 0.2);
@@ -131,21 +128,12 @@ TEST(FaultHoldTest, SumCapBoundsBothSums) {
 //   S1, drift 1   2   4   3.5  3    2.5  2    1.5  1    0    ...                           (flags 1-4)
 //   S1, drift .25 2   4   4    4    4    4    4    4    3.75 3.5  3.25 3    2.75 2.5  2.25 2  (flags 1-14)
 std::vector<DetectorOutput> ReleaseRun(double release_fraction) {
-  RunConfig config;
-  config.run_id = "release";
-  config.channels = {{"x", "", false, ChannelRole::kOther}};
-  DetectorConfig d;
-  d.name = "pass";
-  d.kind = PassthroughResidualConfig{"x"};
-  d.delta.method = DeltaMethod::kFixed;
-  d.delta.fixed_delta = 1.0;
-  d.cusum.lambda = 2.0;
+  DetectorConfig d = testing::FixedDeltaPassthrough(1.0, 2.0);
   d.cusum.sum_cap = 2.0;
   d.hold.enabled = true;
   d.hold.settle_samples = 0;
   d.hold.release_fraction = release_fraction;
-  config.detectors = {d};
-  absl::StatusOr<RunMonitor> monitor = RunMonitor::Create(config);
+  absl::StatusOr<RunMonitor> monitor = RunMonitor::Create(testing::OneChannelRun("release", d));
   EXPECT_TRUE(monitor.ok()) << monitor.status();
   const double r[] = {3, 3, 0.5, 0.5, 0.5, 0.5, 0.5, 0.5, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0};
   std::vector<DetectorOutput> all;

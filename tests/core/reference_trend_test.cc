@@ -10,6 +10,7 @@
 #include <gtest/gtest.h>
 
 #include "hotfire/run_monitor.h"
+#include "support/one_channel_run.h"
 
 namespace hotfire {
 namespace {
@@ -63,18 +64,11 @@ TEST(ReferenceTrendTest, TheHorizonIsBounded) {
 // s (W + 1) / 2, the raw residual's constant value (closed form). With the trend the detector's
 // residual is that minus m: the lag itself at the first available sample (m = 0 then), 0 after.
 RunConfig RampConfig(int64_t trend_samples, int64_t window) {
-  RunConfig config;
-  config.run_id = "ramp";
-  config.channels = {{"x", "", false, ChannelRole::kOther}};
-  DetectorConfig d;
+  DetectorConfig d = testing::FixedDeltaPassthrough(1.0, 5.0);
   d.name = "ramp";
   d.kind = SignalResidualConfig{"x", {ReferenceKind::kRollingMean, window, 0}};
-  d.delta.method = DeltaMethod::kFixed;
-  d.delta.fixed_delta = 1.0;
-  d.cusum.lambda = 5.0;
   d.trend_samples = trend_samples;
-  config.detectors = {d};
-  return config;
+  return testing::OneChannelRun("ramp", d);
 }
 
 TEST(ReferenceTrendTest, ASignalDetectorOnARampSeesNoResidualOnceTheLagIsLearnt) {

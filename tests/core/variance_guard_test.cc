@@ -9,6 +9,7 @@
 
 #include "hotfire/cusum.h"
 #include "hotfire/run_monitor.h"
+#include "support/one_channel_run.h"
 
 namespace hotfire {
 namespace {
@@ -122,11 +123,7 @@ struct Seen {
 };
 
 Seen BurstRun(const DetectorConfig& detector, uint64_t seed, double burst_factor, double step) {
-  RunConfig config;
-  config.run_id = "guard";
-  config.channels = {{"x", "", false, ChannelRole::kOther}};
-  config.detectors = {detector};
-  absl::StatusOr<RunMonitor> monitor = RunMonitor::Create(config);
+  absl::StatusOr<RunMonitor> monitor = RunMonitor::Create(testing::OneChannelRun("guard", detector));
   EXPECT_TRUE(monitor.ok()) << monitor.status();
   std::mt19937_64 rng(seed);
   std::normal_distribution<double> noise(0.0, 0.2);
