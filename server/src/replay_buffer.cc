@@ -45,23 +45,14 @@ void ReplayBuffer::AppendBatch(int64_t first_sequence, std::span<const int64_t> 
   const auto m = static_cast<int64_t>(t_ns.size());
   if (m == 0) return;
   const auto d = static_cast<size_t>(detectors_);
-  if (capacity_ == 0) {  // nothing is held: the batch's last sample is the last dropped
-    dropped_any_ = true;
-    last_dropped_sequence_ = first_sequence + m - 1;
-    last_dropped_t_ns_ = t_ns[m - 1];
-    last_dropped_outputs_.assign(outputs.begin() + (m - 1) * d, outputs.begin() + m * d);
-    return;
-  }
-  // Only the last `capacity_` samples of the batch can stay; the ones before them are dropped
-  // as soon as they would be appended, and the last of those is the last dropped.
+  // Only the last `capacity_` samples of the batch can stay (none with capacity 0); the ones
+  // before them are dropped as soon as they would be appended, and the last of those is the
+  // last dropped.
   int64_t i = 0;
   if (m > capacity_) {
     i = m - capacity_;
     // Whatever the ring held is dropped too, but sample i - 1 of the batch is dropped last.
-    dropped_any_ = true;
-    last_dropped_sequence_ = first_sequence + i - 1;
-    last_dropped_t_ns_ = t_ns[i - 1];
-    last_dropped_outputs_.assign(outputs.begin() + (i - 1) * d, outputs.begin() + i * d);
+    RememberDropped(first_sequence + i - 1, t_ns[i - 1], outputs.subspan((i - 1) * d, d));
     // The ring is then exactly the batch's last capacity_ samples, from slot 0.
     sequences_.clear();
     times_.clear();
@@ -101,11 +92,16 @@ void ReplayBuffer::AppendBatch(int64_t first_sequence, std::span<const int64_t> 
 }
 
 void ReplayBuffer::DropSlot(int64_t slot) {
+  RememberDropped(sequences_[slot], times_[slot],
+                  std::span<const DetectorOutput>(outputs_).subspan(static_cast<size_t>(slot * detectors_),
+                                                                      static_cast<size_t>(detectors_)));
+}
+
+void ReplayBuffer::RememberDropped(int64_t sequence, int64_t t_ns, std::span<const DetectorOutput> row) {
   dropped_any_ = true;
-  last_dropped_sequence_ = sequences_[slot];
-  last_dropped_t_ns_ = times_[slot];
-  const auto old = outputs_.begin() + slot * detectors_;
-  last_dropped_outputs_.assign(old, old + detectors_);
+  last_dropped_sequence_ = sequence;
+  last_dropped_t_ns_ = t_ns;
+  last_dropped_outputs_.assign(row.begin(), row.end());
 }
 
 void ReplayBuffer::Reserve() {

@@ -66,6 +66,8 @@ class ReplayBuffer {
   void Reserve();
   // Remembers slot `slot` as the last sample dropped, before it is overwritten.
   void DropSlot(int64_t slot);
+  // Remembers (sequence, t_ns, row) as the last sample dropped.
+  void RememberDropped(int64_t sequence, int64_t t_ns, std::span<const DetectorOutput> row);
   int64_t Physical(int64_t i) const {
     const int64_t p = head_ + i;
     return p >= capacity_ ? p - capacity_ : p;
