@@ -71,6 +71,7 @@ absl::StatusOr<RunChannels> RunChannels::Create(const RunConfig& config) {
     }
     channels.channels_.push_back(channel);
     channels.conversions_.push_back(*conversion);
+    channels.identity_ = channels.identity_ && conversion->scale == 1.0 && conversion->offset == 0.0;
   }
   return channels;
 }

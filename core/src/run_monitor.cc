@@ -104,10 +104,6 @@ RunMonitor::RunMonitor(RunConfig config, RunChannels channels, std::vector<Detec
       si_(channels_.size(), 0.0),
       raw_(channels_.size(), 0.0) {
   next_arming_t_ns_ = NextArmingTime();
-  si_identity_ = true;
-  for (int c = 0; c < channels_.size(); ++c) {
-    si_identity_ = si_identity_ && channels_.conversion(c).scale == 1.0 && channels_.conversion(c).offset == 0.0;
-  }
 }
 
 void RunMonitor::SetArmed(int detector, bool armed) {
@@ -126,14 +122,7 @@ void RunMonitor::Step(int64_t t_ns, std::span<const double> raw, std::span<Detec
     return;
   }
   if (t_ns >= next_arming_t_ns_) [[unlikely]] ApplyArming(t_ns);
-  if (si_identity_) {
-    // value * 1 + 0 == value + 0 for every double (-0 becomes +0 either way): the same bits, one
-    // multiplication fewer on the path from the sample to its decision.
-    const double* in = raw.data();
-    for (double& si : si_) si = *in++ + 0.0;
-  } else {
-    channels_.ToSi(raw, si_);
-  }
+  channels_.ToSi(raw, si_);
   SampleView sample;
   sample.t_ns = t_ns;
   sample.dt_s = first ? 1.0 / config_.sample_rate_hz : static_cast<double>(t_ns - last_t_ns_) * 1e-9;

@@ -43,6 +43,12 @@ class RunChannels {
   void ToSi(std::span<const double> raw, std::span<double> si) const {
     const double* in = raw.data();
     double* out = si.data();
+    if (identity_) {
+      // Every channel already in SI (scale 1, offset 0: Pa, kg/s, K): value * 1 + 0 == value + 0
+      // for every double (-0 becomes +0 either way), the same bits with one multiplication fewer.
+      for (size_t c = 0; c < conversions_.size(); ++c) *out++ = *in++ + 0.0;
+      return;
+    }
     for (const UnitConversion& conversion : conversions_) *out++ = conversion.ToSi(*in++);
   }
 
@@ -51,6 +57,7 @@ class RunChannels {
 
   std::vector<ChannelConfig> channels_;
   std::vector<UnitConversion> conversions_;  // gauge pressures have the ambient folded into offset
+  bool identity_ = true;                     // every conversion is scale 1, offset 0
 };
 
 }  // namespace hotfire

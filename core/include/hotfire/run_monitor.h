@@ -79,7 +79,6 @@ class RunMonitor {
   size_t next_arming_ = 0;
   int64_t next_arming_t_ns_ = 0;  // NextArmingTime(), kept so that Step compares one number
   std::vector<double> si_;   // this sample in SI, reused
-  bool si_identity_ = false;  // every channel is in SI already (scale 1, offset 0: Pa, kg/s, K)
   std::vector<double> raw_;  // this sample's raw values (StepBatch), reused
   int64_t samples_ = 0;
   int64_t last_t_ns_ = 0;
