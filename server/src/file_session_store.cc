@@ -244,9 +244,11 @@ void FileSessionStore::SyncLoop() {
     }
     // The writes and the wait, with no lock held: the sessions append meanwhile.
     entries.clear();
-    for (const Pending& p : round) entries.push_back({p.writer->file_name, p.offset, p.frames});
     int64_t round_bytes = 0;
-    for (const Pending& p : round) round_bytes += static_cast<int64_t>(p.frames.size());
+    for (const Pending& p : round) {
+      entries.push_back({p.writer->file_name, p.offset, p.frames});
+      round_bytes += static_cast<int64_t>(p.frames.size());
+    }
     const absl::Time commit_start = absl::Now();
     const absl::Status committed = commit_log_->Commit(entries);
     const double commit_seconds = absl::ToDoubleSeconds(absl::Now() - commit_start);
