@@ -185,23 +185,69 @@ hotfire_status hotfire_connect(const char* target, const char* token, const char
 
 void hotfire_client_free(hotfire_client* client) { delete client; }
 
+namespace {
+
+// What hotfire_session_open_kept adds to hotfire_session_open's arguments.
+struct KeptArguments {
+  const char* other_targets;
+  double keep_max_mb;
+  double move_after_s;
+};
+
+absl::StatusOr<hotfire::client::KeepRunOptions> KeepOptions(const KeptArguments& kept) {
+  std::string targets;
+  if (absl::Status s = TakeString(kept.other_targets, "other_targets", false, HOTFIRE_MAX_STRING_BYTES, &targets);
+      !s.ok()) {
+    return s;
+  }
+  if (!(kept.keep_max_mb > 0.0 && kept.keep_max_mb <= 1048576.0)) {
+    return absl::InvalidArgumentError(absl::StrCat("keep_max_mb: must be in (0, 1048576] MiB, got ", kept.keep_max_mb));
+  }
+  if (!(kept.move_after_s > 0.0 && kept.move_after_s <= 3600.0)) {
+    return absl::InvalidArgumentError(absl::StrCat("move_after_s: must be in (0, 3600] s, got ", kept.move_after_s));
+  }
+  hotfire::client::KeepRunOptions keep;
+  keep.enabled = true;
+  keep.max_bytes = static_cast<int64_t>(kept.keep_max_mb * (1 << 20));
+  for (absl::string_view target : absl::StrSplit(targets, ',', absl::SkipWhitespace())) {
+    keep.other_targets.emplace_back(absl::StripAsciiWhitespace(target));
+  }
+  keep.move_after = absl::Seconds(kept.move_after_s);
+  return keep;
+}
+
+// hotfire_session_open and hotfire_session_open_kept (`kept` non-null): the arguments checked in
+// their order, then the session opened.
+hotfire_status OpenSession(hotfire_client* client, const char* run_id, const char* config_json, int32_t keep_outputs,
+                           const KeptArguments* kept, hotfire_session** out) {
+  if (out == nullptr) return Invalid("out: must not be NULL");
+  *out = nullptr;
+  if (client == nullptr) return Invalid("client: must not be NULL");
+  std::string run, config;
+  if (absl::Status s = TakeString(run_id, "run_id", true, HOTFIRE_MAX_STRING_BYTES, &run); !s.ok()) return Fail(s);
+  if (absl::Status s = TakeString(config_json, "config_json", true, HOTFIRE_MAX_CONFIG_BYTES, &config); !s.ok()) {
+    return Fail(s);
+  }
+  if (keep_outputs != 0 && keep_outputs != 1) return Invalid(absl::StrCat("keep_outputs: 0 or 1, got ", keep_outputs));
+  hotfire::client::KeepRunOptions keep;  // not kept
+  if (kept != nullptr) {
+    absl::StatusOr<hotfire::client::KeepRunOptions> options = KeepOptions(*kept);
+    if (!options.ok()) return Fail(options.status());
+    keep = *std::move(options);
+  }
+  absl::StatusOr<std::unique_ptr<hotfire::capi::Session>> session =
+      hotfire::capi::Session::Open(client->settings, run, config, keep_outputs == 1, keep);
+  if (!session.ok()) return Fail(session.status());
+  *out = new hotfire_session{*std::move(session)};
+  return Ok();
+}
+
+}  // namespace
+
 hotfire_status hotfire_session_open(hotfire_client* client, const char* run_id, const char* config_json,
                                     int32_t keep_outputs, hotfire_session** out) {
   return Guard("hotfire_session_open", [&]() -> hotfire_status {
-    if (out == nullptr) return Invalid("out: must not be NULL");
-    *out = nullptr;
-    if (client == nullptr) return Invalid("client: must not be NULL");
-    std::string run, config;
-    if (absl::Status s = TakeString(run_id, "run_id", true, HOTFIRE_MAX_STRING_BYTES, &run); !s.ok()) return Fail(s);
-    if (absl::Status s = TakeString(config_json, "config_json", true, HOTFIRE_MAX_CONFIG_BYTES, &config); !s.ok()) {
-      return Fail(s);
-    }
-    if (keep_outputs != 0 && keep_outputs != 1) return Invalid(absl::StrCat("keep_outputs: 0 or 1, got ", keep_outputs));
-    absl::StatusOr<std::unique_ptr<hotfire::capi::Session>> session =
-        hotfire::capi::Session::Open(client->settings, run, config, keep_outputs == 1);
-    if (!session.ok()) return Fail(session.status());
-    *out = new hotfire_session{*std::move(session)};
-    return Ok();
+    return OpenSession(client, run_id, config_json, keep_outputs, nullptr, out);
   });
 }
 
@@ -209,37 +255,8 @@ hotfire_status hotfire_session_open_kept(hotfire_client* client, const char* run
                                          int32_t keep_outputs, const char* other_targets, double keep_max_mb,
                                          double move_after_s, hotfire_session** out) {
   return Guard("hotfire_session_open_kept", [&]() -> hotfire_status {
-    if (out == nullptr) return Invalid("out: must not be NULL");
-    *out = nullptr;
-    if (client == nullptr) return Invalid("client: must not be NULL");
-    std::string run, config, targets;
-    if (absl::Status s = TakeString(run_id, "run_id", true, HOTFIRE_MAX_STRING_BYTES, &run); !s.ok()) return Fail(s);
-    if (absl::Status s = TakeString(config_json, "config_json", true, HOTFIRE_MAX_CONFIG_BYTES, &config); !s.ok()) {
-      return Fail(s);
-    }
-    if (absl::Status s = TakeString(other_targets, "other_targets", false, HOTFIRE_MAX_STRING_BYTES, &targets);
-        !s.ok()) {
-      return Fail(s);
-    }
-    if (keep_outputs != 0 && keep_outputs != 1) return Invalid(absl::StrCat("keep_outputs: 0 or 1, got ", keep_outputs));
-    if (!(keep_max_mb > 0.0 && keep_max_mb <= 1048576.0)) {
-      return Invalid(absl::StrCat("keep_max_mb: must be in (0, 1048576] MiB, got ", keep_max_mb));
-    }
-    if (!(move_after_s > 0.0 && move_after_s <= 3600.0)) {
-      return Invalid(absl::StrCat("move_after_s: must be in (0, 3600] s, got ", move_after_s));
-    }
-    hotfire::client::KeepRunOptions keep;
-    keep.enabled = true;
-    keep.max_bytes = static_cast<int64_t>(keep_max_mb * (1 << 20));
-    for (absl::string_view target : absl::StrSplit(targets, ',', absl::SkipWhitespace())) {
-      keep.other_targets.emplace_back(absl::StripAsciiWhitespace(target));
-    }
-    keep.move_after = absl::Seconds(move_after_s);
-    absl::StatusOr<std::unique_ptr<hotfire::capi::Session>> session =
-        hotfire::capi::Session::Open(client->settings, run, config, keep_outputs == 1, keep);
-    if (!session.ok()) return Fail(session.status());
-    *out = new hotfire_session{*std::move(session)};
-    return Ok();
+    const KeptArguments kept{other_targets, keep_max_mb, move_after_s};
+    return OpenSession(client, run_id, config_json, keep_outputs, &kept, out);
   });
 }
 
